@@ -2,7 +2,7 @@
 # its own). Built as one static library per method so each compiles and tests alone;
 # gyrocal::analysis links them all.
 
-add_library(gyrocal_analysis_base STATIC units.cc)
+add_library(gyrocal_analysis_base STATIC units.cc uncertainty.cc)
 target_include_directories(gyrocal_analysis_base PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gyrocal_analysis_base PUBLIC gyrocal::common fmt::fmt)
 
@@ -24,11 +24,29 @@ target_link_libraries(gyrocal_analysis_allan
 add_library(gyrocal_analysis_rate STATIC rate_scale_factor.cc)
 target_link_libraries(gyrocal_analysis_rate PUBLIC gyrocal_analysis_base PRIVATE Eigen3::Eigen)
 
+# Sine fits (3- and 4-parameter), per-frequency sensitivity/phase, response model fit.
+add_library(gyrocal_analysis_sine STATIC sine_fit.cc)
+target_link_libraries(gyrocal_analysis_sine PUBLIC gyrocal_analysis_base
+                      PRIVATE Ceres::ceres Eigen3::Eigen)
+
+# Quadrature decoding (Heydemann) and half-sine angular shock.
+add_library(gyrocal_analysis_shock STATIC quadrature.cc)
+target_link_libraries(gyrocal_analysis_shock PUBLIC gyrocal_analysis_base
+                      PRIVATE Ceres::ceres Eigen3::Eigen)
+
+# 8/16-position calibration with Earth rate and gravity.
+add_library(gyrocal_analysis_multiposition STATIC multiposition.cc)
+target_link_libraries(gyrocal_analysis_multiposition PUBLIC gyrocal_analysis_base
+                      PRIVATE Ceres::ceres Eigen3::Eigen)
+
 add_library(gyrocal_analysis INTERFACE)
 add_library(gyrocal::analysis ALIAS gyrocal_analysis)
 target_link_libraries(gyrocal_analysis INTERFACE gyrocal_analysis_allan gyrocal_analysis_rate
-                      gyrocal_analysis_edf gyrocal_analysis_noise_fit)
+                      gyrocal_analysis_edf gyrocal_analysis_noise_fit gyrocal_analysis_sine
+                      gyrocal_analysis_shock gyrocal_analysis_multiposition)
 
+gyrocal_add_test(NAME analysis_uncertainty_test SOURCES uncertainty_test.cc
+                 LIBS gyrocal_analysis_base)
 gyrocal_add_test(NAME analysis_edf_test SOURCES edf_test.cc LIBS gyrocal_analysis_edf)
 gyrocal_add_test(NAME analysis_noise_fit_test SOURCES noise_fit_test.cc
                  LIBS gyrocal_analysis_noise_fit)

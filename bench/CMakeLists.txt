@@ -3,3 +3,12 @@ find_package(benchmark REQUIRED CONFIG)
 
 add_executable(oadev_bench oadev_bench.cc)
 target_link_libraries(oadev_bench PRIVATE gyrocal::analysis benchmark::benchmark)
+
+add_executable(sine_bench sine_bench.cc)
+target_link_libraries(sine_bench PRIVATE gyrocal::analysis benchmark::benchmark)
+
+add_executable(shock_bench shock_bench.cc)
+target_link_libraries(shock_bench PRIVATE gyrocal::analysis benchmark::benchmark)
+
+add_executable(multiposition_bench multiposition_bench.cc)
+target_link_libraries(multiposition_bench PRIVATE gyrocal::analysis benchmark::benchmark)

@@ -44,6 +44,47 @@ struct AnalyzeRateArgs {
 };
 int RunAnalyzeRate(const GlobalArgs& g, const AnalyzeRateArgs& a);
 
+// gyrocal analyze sine: one frequency, columns t,reference,output.
+struct AnalyzeSineArgs {
+  std::string input;
+  double frequency_hz = 0;
+  std::string reference = "angle";  // quantity of the reference channel: angle|rate|acceleration
+  std::string dut = "rate";         // quantity the DUT senses: angle|rate|acceleration
+  bool json = false;
+};
+int RunAnalyzeSine(const GlobalArgs& g, const AnalyzeSineArgs& a);
+
+// gyrocal analyze response: columns frequency_hz,sensitivity,phase_lag_deg.
+struct AnalyzeResponseArgs {
+  std::string input;
+  bool json = false;
+};
+int RunAnalyzeResponse(const GlobalArgs& g, const AnalyzeResponseArgs& a);
+
+// gyrocal analyze shock: columns t,angle,output or t,ux,uy,output.
+struct AnalyzeShockArgs {
+  std::string input;
+  std::string reference = "angle";  // angle|quadrature
+  double grating_pitch_deg = 0;     // angle per signal period (quadrature only)
+  std::string dut = "rate";         // rate|acceleration|angle
+  bool json = false;
+};
+int RunAnalyzeShock(const GlobalArgs& g, const AnalyzeShockArgs& a);
+
+// gyrocal analyze multiposition: one row per position,
+// position,ax_mps2,ay_mps2,az_mps2,gx_dph,gy_dph,gz_dph.
+struct AnalyzeMultipositionArgs {
+  std::string input;
+  int scheme = 0;  // 8 or 16
+  double latitude_deg = 0;
+  bool latitude_given = false;
+  double height_m = 0;
+  double heading_deg = 0;
+  double gravity_mps2 = 0;  // 0: WGS-84 normal gravity at latitude and height
+  bool json = false;
+};
+int RunAnalyzeMultiposition(const GlobalArgs& g, const AnalyzeMultipositionArgs& a);
+
 struct SynthStaticArgs {
   std::string preset = "tactical";
   double duration_s = 3600;

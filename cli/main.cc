@@ -46,6 +46,66 @@ void AddAnalyze(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>
                 "Polynomial terms beyond bias + k1: any of abs,square,cube (default all)");
   r->add_flag("--json", rate.json, "Print one JSON object (docs/analysis-json.md)");
   r->callback([&] { run = [&] { return gyrocal::cli::RunAnalyzeRate(g, rate); }; });
+  static gyrocal::cli::AnalyzeSineArgs sine;
+  CLI::App* sn = analyze->add_subcommand(
+      "sine", "Sensitivity and phase lag at one frequency (sine fit of reference and output)");
+  sn->add_option("--input", sine.input, "File with columns t,reference,output")->required();
+  sn->add_option("--frequency", sine.frequency_hz, "Excitation frequency, Hz")->required();
+  sn->add_option("--reference", sine.reference,
+                 "Quantity of the reference channel: angle (default), rate, acceleration")
+      ->check(CLI::IsMember({"angle", "rate", "acceleration"}));
+  sn->add_option("--dut", sine.dut, "Quantity the DUT senses: rate (default), angle, acceleration")
+      ->check(CLI::IsMember({"angle", "rate", "acceleration"}));
+  sn->add_flag("--json", sine.json, "Print one JSON object (docs/analysis-json.md)");
+  sn->callback([&] { run = [&] { return gyrocal::cli::RunAnalyzeSine(g, sine); }; });
+
+  static gyrocal::cli::AnalyzeResponseArgs response;
+  CLI::App* rs = analyze->add_subcommand(
+      "response", "Frequency-response model fit: DC sensitivity, delay, -3 dB bandwidth");
+  rs->add_option("--input", response.input,
+                 "File with columns frequency_hz,sensitivity,phase_lag_deg")
+      ->required();
+  rs->add_flag("--json", response.json, "Print one JSON object (docs/analysis-json.md)");
+  rs->callback([&] { run = [&] { return gyrocal::cli::RunAnalyzeResponse(g, response); }; });
+
+  static gyrocal::cli::AnalyzeShockArgs shock;
+  CLI::App* sh = analyze->add_subcommand(
+      "shock", "Half-sine angular shock: per-pulse width, peaks, sensitivity and delay");
+  sh->add_option("--input", shock.input, "File with columns t,angle,output or t,ux,uy,output")
+      ->required();
+  sh->add_option("--reference", shock.reference,
+                 "Reference channel: angle (default) or quadrature (raw ux,uy)")
+      ->check(CLI::IsMember({"angle", "quadrature"}));
+  sh->add_option("--grating-pitch-deg", shock.grating_pitch_deg,
+                 "Angle per quadrature signal period, deg (needed with --reference quadrature)");
+  sh->add_option("--dut", shock.dut, "Quantity the DUT senses: rate (default), acceleration, angle")
+      ->check(CLI::IsMember({"angle", "rate", "acceleration"}));
+  sh->add_flag("--json", shock.json, "Print one JSON object (docs/analysis-json.md)");
+  sh->callback([&] { run = [&] { return gyrocal::cli::RunAnalyzeShock(g, shock); }; });
+
+  static gyrocal::cli::AnalyzeMultipositionArgs mp;
+  CLI::App* m = analyze->add_subcommand("multiposition",
+                                        "8/16-position calibration with Earth rate and gravity");
+  m->add_option(
+       "--input", mp.input,
+       "File with one row per position: position,ax_mps2,ay_mps2,az_mps2,gx_dph,gy_dph,gz_dph")
+      ->required();
+  m->add_option("--scheme", mp.scheme, "Position scheme: 8 or 16")
+      ->required()
+      ->check(CLI::IsMember({8, 16}));
+  CLI::Option* lat = m->add_option("--latitude-deg", mp.latitude_deg, "Site latitude, deg")
+                         ->required()
+                         ->check(CLI::Range(-90.0, 90.0));
+  m->add_option("--height-m", mp.height_m, "Site height above the ellipsoid, m (default 0)");
+  m->add_option("--heading-deg", mp.heading_deg,
+                "Table heading, deg clockwise from North seen from above (default 0)");
+  m->add_option("--gravity-mps2", mp.gravity_mps2,
+                "Measured local gravity, m/s^2 (default: WGS-84 normal gravity)");
+  m->add_flag("--json", mp.json, "Print one JSON object (docs/analysis-json.md)");
+  m->callback([&, lat] {
+    mp.latitude_given = lat->count() > 0;
+    run = [&] { return gyrocal::cli::RunAnalyzeMultiposition(g, mp); };
+  });
 }
 
 void AddSynth(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {

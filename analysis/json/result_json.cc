@@ -2,14 +2,14 @@
 
 #include <cmath>
 
+#include "json_util.h"
+
 namespace gyrocal::analysis {
 
 namespace {
 
+using json_util::Num;
 using nlohmann::json;
-
-json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-json Num(const std::optional<double>& v) { return v ? Num(*v) : json(nullptr); }
 
 json NumArray(const std::vector<AllanPoint>& pts, double AllanPoint::*field) {
   json a = json::array();

@@ -9,6 +9,7 @@
 
 #include "gyrocal/analysis/allan.h"
 #include "gyrocal/analysis/rate_scale_factor.h"
+#include "gyrocal/analysis/uncertainty.h"
 
 namespace gyrocal::analysis {
 
@@ -17,5 +18,17 @@ inline constexpr int kResultJsonVersion = 1;
 
 nlohmann::json AllanResultToJson(const AllanResult& r);
 nlohmann::json RateScaleFactorResultToJson(const RateScaleFactorResult& r);
+
+// {"quantity", "unit", "value", "components": [{"name", "type" ("A"|"B"),
+// "standard_uncertainty", "unit", "sensitivity", "contribution", "dof"}],
+// "combined_standard_uncertainty", "coverage_factor", "expanded_uncertainty",
+// "effective_dof"} (infinite dof → null). docs/analysis-json.md.
+nlohmann::json UncertaintyBudgetToJson(const UncertaintyBudget& b);
+
+// --- sine fit and frequency response (sine_json.cc) ---
+
+// --- quadrature and shock (shock_json.cc) ---
+
+// --- multi-position (multiposition_json.cc) ---
 
 }  // namespace gyrocal::analysis

@@ -1,0 +1,87 @@
+// Uncertainty budgets (DESIGN.md §3.6, GUM / JCGM 100:2008 §5, uncorrelated inputs).
+//
+// A budget belongs to one reported number y (its quantity name, unit and value). Each
+// component is one input quantity x_i with its standard uncertainty u(x_i) in its own
+// unit and its sensitivity coefficient c_i = ∂y/∂x_i, so its contribution to y is
+// u_i(y) = |c_i|·u(x_i) in y's unit. The combined standard uncertainty is
+// u_c = sqrt(Σ u_i(y)²), the expanded uncertainty U = k·u_c (k = 2 unless stated), and
+// the effective degrees of freedom follow Welch–Satterthwaite (components with no dof
+// given count as infinite, as type B components usually do).
+//
+// The reference standard enters as an ordinary component (kind kTypeB, named by its
+// certificate), so a station's certificate flows into every result that uses it.
+//
+// Value type; not thread-safe for concurrent mutation.
+#pragma once
+
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "gyrocal/common/status.h"
+
+namespace gyrocal::analysis {
+
+enum class UncertaintyKind {
+  kTypeA,  // evaluated statistically: scatter, fit covariance
+  kTypeB,  // other means: certificate, resolution, timing, model
+};
+
+// "A" or "B".
+const char* UncertaintyKindName(UncertaintyKind kind);
+
+struct UncertaintyComponent {
+  std::string name;  // e.g. "reference standard (certificate PTB-1234)", "fit covariance"
+  UncertaintyKind kind = UncertaintyKind::kTypeB;
+  double standard_uncertainty = 0;  // u(x_i), in `unit`
+  std::string unit;                 // unit of x_i (may differ from the budget's unit)
+  double sensitivity = 1;           // c_i = ∂y/∂x_i, budget unit per `unit`
+  // Degrees of freedom of u(x_i); infinity when exactly known (most type B).
+  double dof = std::numeric_limits<double>::infinity();
+
+  // |c_i|·u(x_i), in the budget's unit.
+  double contribution() const;
+};
+
+class UncertaintyBudget {
+ public:
+  UncertaintyBudget() = default;
+  UncertaintyBudget(std::string quantity, std::string unit, double value);
+
+  // Adds a component. A relative component (u given as a fraction of y, e.g. a
+  // certificate's 0.05 % = 5e-4) is added with AddRelative: its sensitivity is |y| and
+  // its unit "1".
+  UncertaintyBudget& Add(UncertaintyComponent component);
+  UncertaintyBudget& Add(std::string name, UncertaintyKind kind, double standard_uncertainty,
+                         std::string unit, double sensitivity = 1,
+                         double dof = std::numeric_limits<double>::infinity());
+  UncertaintyBudget& AddRelative(std::string name, UncertaintyKind kind,
+                                 double relative_standard_uncertainty,
+                                 double dof = std::numeric_limits<double>::infinity());
+
+  const std::string& quantity() const { return quantity_; }
+  const std::string& unit() const { return unit_; }
+  double value() const { return value_; }
+  const std::vector<UncertaintyComponent>& components() const { return components_; }
+
+  // u_c = sqrt(Σ (c_i u_i)²); 0 for an empty budget; NaN if any component is NaN.
+  double combined_standard_uncertainty() const;
+  // Welch–Satterthwaite ν_eff = u_c⁴ / Σ (c_i u_i)⁴/ν_i; infinity when every ν_i is.
+  double effective_dof() const;
+  double coverage_factor() const { return coverage_factor_; }
+  void set_coverage_factor(double k) { coverage_factor_ = k; }
+  // k·u_c.
+  double expanded_uncertainty() const;
+
+  // Every component finite, u ≥ 0, dof > 0 (or infinite), k > 0.
+  Status Validate() const;
+
+ private:
+  std::string quantity_;
+  std::string unit_;
+  double value_ = 0;
+  double coverage_factor_ = 2;
+  std::vector<UncertaintyComponent> components_;
+};
+
+}  // namespace gyrocal::analysis

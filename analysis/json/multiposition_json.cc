@@ -1,0 +1,1 @@
+// PLACEHOLDER (issue 3 in progress): replaced by its owner.

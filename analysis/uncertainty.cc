@@ -1,0 +1,96 @@
+#include "gyrocal/analysis/uncertainty.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <utility>
+
+namespace gyrocal::analysis {
+
+const char* UncertaintyKindName(UncertaintyKind kind) {
+  return kind == UncertaintyKind::kTypeA ? "A" : "B";
+}
+
+double UncertaintyComponent::contribution() const {
+  return std::abs(sensitivity) * standard_uncertainty;
+}
+
+UncertaintyBudget::UncertaintyBudget(std::string quantity, std::string unit, double value)
+    : quantity_(std::move(quantity)), unit_(std::move(unit)), value_(value) {}
+
+UncertaintyBudget& UncertaintyBudget::Add(UncertaintyComponent component) {
+  components_.push_back(std::move(component));
+  return *this;
+}
+
+UncertaintyBudget& UncertaintyBudget::Add(std::string name, UncertaintyKind kind,
+                                          double standard_uncertainty, std::string unit,
+                                          double sensitivity, double dof) {
+  return Add(UncertaintyComponent{std::move(name), kind, standard_uncertainty, std::move(unit),
+                                  sensitivity, dof});
+}
+
+UncertaintyBudget& UncertaintyBudget::AddRelative(std::string name, UncertaintyKind kind,
+                                                  double relative_standard_uncertainty,
+                                                  double dof) {
+  return Add(UncertaintyComponent{std::move(name), kind, relative_standard_uncertainty, "1",
+                                  std::abs(value_), dof});
+}
+
+double UncertaintyBudget::combined_standard_uncertainty() const {
+  // Scaled sum of squares: contributions can span many decades.
+  double scale = 0;
+  for (const UncertaintyComponent& c : components_) {
+    const double u = c.contribution();
+    if (std::isnan(u)) return u;
+    scale = std::max(scale, u);
+  }
+  if (scale == 0 || !std::isfinite(scale)) return scale;
+  double s = 0;
+  for (const UncertaintyComponent& c : components_) {
+    const double r = c.contribution() / scale;
+    s += r * r;
+  }
+  return scale * std::sqrt(s);
+}
+
+double UncertaintyBudget::effective_dof() const {
+  const double uc = combined_standard_uncertainty();
+  if (!(uc > 0)) return std::numeric_limits<double>::infinity();
+  double denom = 0;
+  for (const UncertaintyComponent& c : components_) {
+    if (std::isinf(c.dof)) continue;
+    const double r = c.contribution() / uc;
+    denom += r * r * r * r / c.dof;
+  }
+  return denom > 0 ? 1.0 / denom : std::numeric_limits<double>::infinity();
+}
+
+double UncertaintyBudget::expanded_uncertainty() const {
+  return coverage_factor_ * combined_standard_uncertainty();
+}
+
+Status UncertaintyBudget::Validate() const {
+  if (!(coverage_factor_ > 0) || !std::isfinite(coverage_factor_)) {
+    return InvalidArgumentError(
+        fmt::format("{}: coverage factor must be positive, got {}", quantity_, coverage_factor_));
+  }
+  for (const UncertaintyComponent& c : components_) {
+    if (!std::isfinite(c.standard_uncertainty) || c.standard_uncertainty < 0) {
+      return InvalidArgumentError(
+          fmt::format("{}: component '{}' has standard uncertainty {} (must be finite and >= 0)",
+                      quantity_, c.name, c.standard_uncertainty));
+    }
+    if (!std::isfinite(c.sensitivity)) {
+      return InvalidArgumentError(
+          fmt::format("{}: component '{}' has sensitivity {}", quantity_, c.name, c.sensitivity));
+    }
+    if (!(c.dof > 0)) {
+      return InvalidArgumentError(fmt::format(
+          "{}: component '{}' has {} degrees of freedom (must be > 0)", quantity_, c.name, c.dof));
+    }
+  }
+  return Status();
+}
+
+}  // namespace gyrocal::analysis

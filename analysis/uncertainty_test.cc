@@ -1,0 +1,80 @@
+#include "gyrocal/analysis/uncertainty.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace gyrocal::analysis {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+TEST(UncertaintyBudgetTest, EmptyBudgetIsZero) {
+  UncertaintyBudget b("sensitivity", "1", 1.0);
+  EXPECT_EQ(b.combined_standard_uncertainty(), 0);
+  EXPECT_EQ(b.expanded_uncertainty(), 0);
+  EXPECT_TRUE(std::isinf(b.effective_dof()));
+}
+
+TEST(UncertaintyBudgetTest, RootSumOfSquaresWithSensitivities) {
+  // 3-4-5: c·u = 2·1.5 = 3 and |−0.5|·8 = 4 combine to exactly 5.
+  UncertaintyBudget b("delay", "s", 1e-3);
+  b.Add("timing", UncertaintyKind::kTypeB, 1.5, "us", 2.0)
+      .Add("fit", UncertaintyKind::kTypeA, 8, "us", -0.5);
+  EXPECT_DOUBLE_EQ(b.components()[1].contribution(), 4);
+  EXPECT_DOUBLE_EQ(b.combined_standard_uncertainty(), 5);
+  EXPECT_DOUBLE_EQ(b.expanded_uncertainty(), 10);
+  b.set_coverage_factor(3);
+  EXPECT_DOUBLE_EQ(b.expanded_uncertainty(), 15);
+}
+
+TEST(UncertaintyBudgetTest, RelativeComponentScalesWithValue) {
+  UncertaintyBudget b("sensitivity", "mV/(deg/s)", -20);
+  b.AddRelative("reference standard (certificate X-1)", UncertaintyKind::kTypeB, 5e-4);
+  EXPECT_DOUBLE_EQ(b.combined_standard_uncertainty(), 0.01);
+  EXPECT_EQ(b.components()[0].unit, "1");
+}
+
+TEST(UncertaintyBudgetTest, SurvivesContributionsFarApartInMagnitude) {
+  // Without scaling, 1e-200² underflows to 0 and 1e200² overflows.
+  UncertaintyBudget tiny("x", "1", 0), huge("y", "1", 0);
+  tiny.Add("a", UncertaintyKind::kTypeA, 3e-200, "1")
+      .Add("b", UncertaintyKind::kTypeA, 4e-200, "1");
+  huge.Add("a", UncertaintyKind::kTypeA, 3e200, "1").Add("b", UncertaintyKind::kTypeA, 4e200, "1");
+  EXPECT_NEAR(tiny.combined_standard_uncertainty() / 5e-200, 1, 1e-15);
+  EXPECT_NEAR(huge.combined_standard_uncertainty() / 5e200, 1, 1e-15);
+}
+
+TEST(UncertaintyBudgetTest, WelchSatterthwaite) {
+  // Two equal type A components with 4 and 9 dof: ν = (2u²)² / (u⁴/4 + u⁴/9) = 4·36/13.
+  UncertaintyBudget b("x", "1", 0);
+  b.Add("a", UncertaintyKind::kTypeA, 1, "1", 1, 4).Add("b", UncertaintyKind::kTypeA, 1, "1", 1, 9);
+  EXPECT_DOUBLE_EQ(b.effective_dof(), 4.0 * 36.0 / 13.0);
+  // A type B component with infinite dof adds to u_c but not to the denominator.
+  b.Add("c", UncertaintyKind::kTypeB, std::sqrt(2.0), "1", 1, kInf);
+  EXPECT_DOUBLE_EQ(b.effective_dof(), 16.0 * 36.0 / 13.0);
+}
+
+TEST(UncertaintyBudgetTest, ValidateRejectsBadComponents) {
+  UncertaintyBudget ok("x", "1", 1);
+  ok.Add("a", UncertaintyKind::kTypeA, 1, "1");
+  EXPECT_TRUE(ok.Validate().ok());
+  UncertaintyBudget neg = ok;
+  neg.Add("neg", UncertaintyKind::kTypeB, -1, "1");
+  EXPECT_EQ(neg.Validate().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(neg.Validate().message().find("neg"), std::string::npos);
+  UncertaintyBudget nan = ok;
+  nan.Add("nan", UncertaintyKind::kTypeB, std::nan(""), "1");
+  EXPECT_FALSE(nan.Validate().ok());
+  EXPECT_TRUE(std::isnan(nan.combined_standard_uncertainty()));
+  UncertaintyBudget dof = ok;
+  dof.Add("dof", UncertaintyKind::kTypeA, 1, "1", 1, 0);
+  EXPECT_FALSE(dof.Validate().ok());
+  UncertaintyBudget k = ok;
+  k.set_coverage_factor(0);
+  EXPECT_FALSE(k.Validate().ok());
+}
+
+}  // namespace
+}  // namespace gyrocal::analysis
