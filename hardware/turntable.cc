@@ -124,7 +124,7 @@ Status CheckCommand(const Capabilities& caps, const HoldRateCommand& c) {
         fmt::format("{}: accel_dps2 is a magnitude (>= 0; 0 = axis limit)", kWhat));
   }
   if (!ax->continuous) {
-    return InvalidArgumentError(fmt::format(
+    return OutOfRangeError(fmt::format(
         "{}: axis {} has limited travel [{}, {}] deg; a constant rate needs a continuous axis",
         kWhat, c.axis, ax->min_angle_deg, ax->max_angle_deg));
   }

@@ -17,3 +17,10 @@ gyrocal_add_test(NAME sim_models_test
   SOURCES random_test.cc noise_test.cc flicker_noise_test.cc bias_instability_test.cc
           gyro_model_test.cc presets_test.cc
   LIBS gyrocal::sim_models Eigen3::Eigen)
+
+# The simulated turntable controller (servo physics + register map behaviour).
+add_library(gyrocal_sim_lab STATIC table_controller.cc table_registers.cc)
+add_library(gyrocal::sim_lab ALIAS gyrocal_sim_lab)
+target_link_libraries(gyrocal_sim_lab PUBLIC gyrocal::hardware gyrocal::sim_models
+                      PRIVATE fmt::fmt)
+gyrocal_add_test(NAME sim_lab_test SOURCES table_controller_test.cc LIBS gyrocal::sim_lab)

@@ -155,6 +155,8 @@ class Turntable {
 
 // The checks every implementation applies before sending (pure; shared by the client and
 // the simulated controller so both refuse the same commands with the same message).
+// INVALID_ARGUMENT: unsupported mode, no such axis, a non-finite value or a negative
+// magnitude. OUT_OF_RANGE: a value beyond a limit (docs/modbus-register-map.md §5.2).
 Status CheckCommand(const Capabilities& caps, const MoveToCommand& cmd);
 Status CheckCommand(const Capabilities& caps, const HoldRateCommand& cmd);
 Status CheckCommand(const Capabilities& caps, const SineCommand& cmd);

@@ -1,0 +1,258 @@
+#include "gyrocal/sim/table_controller.h"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+
+namespace gyrocal::sim {
+namespace {
+
+namespace rm = hardware::regmap;
+using hardware::FaultCode;
+using hardware::TableMode;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDt = 1e-3;  // physics step, s
+
+hardware::Capabilities RateTableCaps() {
+  hardware::Capabilities c;
+  c.vendor = "gyrocal-sim";
+  c.model = "rate table";
+  c.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 1000;
+  a.max_accel_dps2 = 200;
+  c.axes.push_back(a);
+  return c;
+}
+
+hardware::Capabilities ExciterCaps() {
+  hardware::Capabilities c;
+  c.mode_support = hardware::kSupportsSine | hardware::kSupportsShock | hardware::kSupportsPosition;
+  hardware::AxisLimits a;
+  a.continuous = false;
+  a.min_angle_deg = -30;
+  a.max_angle_deg = 30;
+  a.max_rate_dps = 1000;
+  a.max_accel_dps2 = 1e5;
+  a.sine_min_hz = 0.5;
+  a.sine_max_hz = 200;
+  a.sine_max_amplitude_deg = 5;
+  a.shock_max_peak_dps2 = 20000;
+  a.shock_min_width_s = 0.005;
+  a.shock_max_width_s = 0.15;
+  c.axes.push_back(a);
+  return c;
+}
+
+TableControllerConfig Config(hardware::Capabilities caps) {
+  TableControllerConfig cfg;
+  cfg.capabilities = std::move(caps);
+  return cfg;
+}
+
+void Simulate(TableController& t, double seconds) {
+  const auto n = static_cast<long>(std::llround(seconds / kDt));
+  for (long i = 0; i < n; ++i) t.Advance(kDt);
+}
+
+rm::CommandBlock Cmd(rm::CommandCode code, double p1 = 0, double p2 = 0, double p3 = 0,
+                     std::uint16_t seq = 1, std::uint16_t axis = 0) {
+  return rm::CommandBlock{code, axis, p1, p2, p3, seq};
+}
+
+TEST(TableControllerTest, HoldRateRampsAndSettlesWithinRampPlusSettleTime) {
+  TableController t(Config(RateTableCaps()));
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kHoldRate, 100, 50), 0).ok());
+  EXPECT_EQ(t.mode(), TableMode::kRate);
+  // Ramp 100/50 = 2 s; then settle_time 0.5 s; the servo transient (ω_s = 2π·30 rad/s,
+  // ζ = 0.8) decays by e^{-ζω_s t}: below the band in well under 0.1 s.
+  Simulate(t, 2.0);
+  EXPECT_FALSE(t.GetStatus().axes[0].settled);
+  Simulate(t, 0.5 + 0.1);
+  EXPECT_TRUE(t.GetStatus().axes[0].settled);
+  EXPECT_NEAR(t.axis(0).ref_rate_dps, 100, 1e-9);
+  // Cogging ripple: d/ω_s² angle error amplitude, times the cogging frequency
+  // (100/360·24 Hz = 6.7 Hz) in rate: 0.2/(2π·30)²·2π·6.7 ≈ 2.4e-4 deg/s; bound it by 1e-3.
+  EXPECT_NEAR(t.axis(0).rate_dps, 100, 1e-3);
+}
+
+TEST(TableControllerTest, WholeRevolutionsAtConstantRateAreExact) {
+  TableController t(Config(RateTableCaps()));
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kHoldRate, 36, 200), 0).ok());
+  Simulate(t, 1.0);
+  const double a0 = t.axis(0).ref_angle_deg;
+  Simulate(t, 10.0);
+  // The reference is integrated exactly per segment: 36 deg/s · 10 s = one revolution, to
+  // the rounding of summing 10^4 steps of 1 ms (≈ 1e-12 relative).
+  EXPECT_NEAR(t.axis(0).ref_angle_deg - a0, 360, 1e-9);
+}
+
+TEST(TableControllerTest, MoveToTakesTheShortWayOnAContinuousAxis) {
+  TableController t(Config(RateTableCaps()));
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kMoveTo, 350, 100, 100), 0).ok());
+  Simulate(t, 6);
+  EXPECT_TRUE(t.GetStatus().axes[0].settled);
+  EXPECT_NEAR(t.GetStatus().axes[0].angle_deg, 350, 1e-3);
+  EXPECT_NEAR(t.axis(0).angle_deg, -10, 1e-3);  // 0 → 350 is −10 deg the short way
+  // From 350 to 10: +20 deg, not -340.
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kMoveTo, 10, 100, 100, 2), 0).ok());
+  Simulate(t, 0.2);
+  EXPECT_GT(t.axis(0).ref_rate_dps, 0);
+  Simulate(t, 3);
+  EXPECT_NEAR(t.GetStatus().axes[0].angle_deg, 10, 1e-3);
+  EXPECT_NEAR(t.axis(0).angle_deg, 10, 1e-3);  // unwrapped
+  EXPECT_TRUE(t.GetStatus().axes[0].settled);
+}
+
+TEST(TableControllerTest, ShockPulseHasTheCommandedShapeThenBrakesToIdle) {
+  TableControllerConfig cfg = Config(ExciterCaps());
+  cfg.cogging_accel_dps2 = 0;
+  TableController t(cfg);
+  const double peak = 10000, width = 0.02;
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kShock, peak, width), 0).ok());
+  EXPECT_EQ(t.mode(), TableMode::kShock);
+  double max_ref = 0, max_act = 0;
+  for (int i = 0; i < 20; ++i) {
+    t.Advance(kDt);
+    max_ref = std::max(max_ref, t.axis(0).ref_accel_dps2);
+    max_act = std::max(max_act, t.axis(0).accel_dps2);
+  }
+  // The 1 ms grid hits the peak at t = 10 ms exactly.
+  EXPECT_NEAR(max_ref, peak, 1e-9 * peak);
+  // With feed-forward and no disturbance the servo error stays at rounding level.
+  EXPECT_NEAR(max_act, peak, 1e-6 * peak);
+  EXPECT_NEAR(t.axis(0).ref_rate_dps, 2 * peak * width / kPi, 1e-9);  // plateau ω_end = 2aT/π
+  Simulate(t, 0.2 + 127.4 / 1e5 + 0.01);
+  EXPECT_EQ(t.mode(), TableMode::kIdle);
+  EXPECT_EQ(t.axis(0).ref_rate_dps, 0);
+}
+
+TEST(TableControllerTest, SineReachesItsAmplitudeAfterTheRamp) {
+  TableControllerConfig cfg = Config(ExciterCaps());
+  cfg.cogging_accel_dps2 = 0;
+  TableController t(cfg);
+  const double f = 10, amp = 2;
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kSine, f, amp), 0).ok());
+  Simulate(t, 0.5 + 0.6);  // ramp max(2/f, 0.5 s) = 0.5 s, then settle 0.5 s
+  EXPECT_TRUE(t.GetStatus().axes[0].settled);
+  double lo = 1e9, hi = -1e9;
+  for (int i = 0; i < 100; ++i) {  // one period
+    t.Advance(kDt);
+    lo = std::min(lo, t.axis(0).angle_deg);
+    hi = std::max(hi, t.axis(0).angle_deg);
+  }
+  // 10 Hz on a 1 ms grid samples the crest exactly (t = 25 ms + k·100 ms).
+  EXPECT_NEAR((hi - lo) / 2, amp, 1e-6);
+}
+
+TEST(TableControllerTest, RefusedCommandsLeaveTheTableAlone) {
+  TableController t(Config(RateTableCaps()));
+  const Status s = t.Execute(Cmd(rm::CommandCode::kHoldRate, 2000, 0), 0);
+  EXPECT_EQ(s.code(), StatusCode::kOutOfRange) << s;
+  EXPECT_EQ(t.mode(), TableMode::kIdle);
+  std::array<std::uint16_t, rm::kStatusCount> r{};
+  ASSERT_TRUE(t.ReadInputRegisters(rm::kInStatusBase, r).ok());
+  rm::StatusExtra ex;
+  rm::DecodeStatus(r, 1, &ex);
+  EXPECT_EQ(ex.command_result, rm::CommandResult::kOutOfLimits);
+  EXPECT_EQ(t.Execute(Cmd(rm::CommandCode::kSine, 1, 1), 0).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(t.Execute(Cmd(rm::CommandCode::kHoldRate, 1, 0, 0, 1, 3), 0).code(),
+            StatusCode::kInvalidArgument);  // no axis 3
+  EXPECT_EQ(t.Execute(Cmd(static_cast<rm::CommandCode>(99)), 0).code(),
+            StatusCode::kInvalidArgument);
+}
+
+TEST(TableControllerTest, WatchdogStopsTheTableWhenTheHeartbeatStalls) {
+  TableController t(Config(RateTableCaps()));
+  std::array<std::uint16_t, 1> hb{1};
+  ASSERT_TRUE(t.WriteHoldingRegisters(rm::kHoldHeartbeat, hb, 0.0).ok());
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kHoldRate, 100, 200), 0.0).ok());
+  Simulate(t, 1.0);
+  hb[0] = 2;
+  ASSERT_TRUE(t.WriteHoldingRegisters(rm::kHoldHeartbeat, hb, 0.9).ok());
+  t.CheckWatchdog(1.8);  // 0.9 s since the last change: fine
+  EXPECT_EQ(t.mode(), TableMode::kRate);
+  t.CheckWatchdog(1.95);  // 1.05 s: stop
+  EXPECT_EQ(t.mode(), TableMode::kFault);
+  EXPECT_EQ(t.GetStatus().fault, FaultCode::kHeartbeatLost);
+  EXPECT_FALSE(t.GetStatus().fault_text.empty());
+  // Braking: no motion and no reset until at rest.
+  EXPECT_EQ(t.Execute(Cmd(rm::CommandCode::kHoldRate, 10, 0, 0, 3), 2.0).code(),
+            StatusCode::kFailedPrecondition);
+  EXPECT_EQ(t.Execute(Cmd(rm::CommandCode::kResetFault, 0, 0, 0, 4), 2.0).code(),
+            StatusCode::kFailedPrecondition);
+  Simulate(t, 100.0 / 200 + 0.01);
+  EXPECT_EQ(t.axis(0).ref_rate_dps, 0);
+  EXPECT_EQ(t.mode(), TableMode::kFault);
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kResetFault, 0, 0, 0, 5), 2.0).ok());
+  EXPECT_EQ(t.mode(), TableMode::kIdle);
+  EXPECT_EQ(t.GetStatus().fault, FaultCode::kNone);
+}
+
+TEST(TableControllerTest, CommandBlockExecutesOnceThroughTheRegisters) {
+  TableController t(Config(RateTableCaps()));
+  std::array<std::uint16_t, rm::kCommandCount> block{};
+  rm::EncodeCommand(Cmd(rm::CommandCode::kHoldRate, -50, 100, 0, 7), block);
+  ASSERT_TRUE(t.WriteHoldingRegisters(rm::kHoldCommandBase, block, 0).ok());
+  EXPECT_EQ(t.mode(), TableMode::kRate);
+  EXPECT_EQ(t.GetStatus().command_seq_ack, 7u);
+  Simulate(t, 1.0);
+  // The same block again (a client retrying after a lost response) does not re-plan.
+  const double rate = t.axis(0).ref_rate_dps;
+  ASSERT_TRUE(t.WriteHoldingRegisters(rm::kHoldCommandBase, block, 0).ok());
+  t.Advance(kDt);
+  EXPECT_EQ(t.axis(0).ref_rate_dps, rate);
+  std::array<std::uint16_t, rm::kCommandCount> back{};
+  ASSERT_TRUE(t.ReadHoldingRegisters(rm::kHoldCommandBase, back).ok());
+  EXPECT_EQ(back, block);
+  EXPECT_EQ(t.WriteHoldingRegisters(rm::kHoldingCount, std::array<std::uint16_t, 1>{1}, 0).code(),
+            StatusCode::kOutOfRange);
+  std::array<std::uint16_t, 2> over{};
+  EXPECT_EQ(t.ReadInputRegisters(287, over).code(), StatusCode::kOutOfRange);
+}
+
+TEST(TableControllerTest, IdentityAndStatusReadBackThroughTheMap) {
+  TableController t(Config(RateTableCaps()));
+  std::array<std::uint16_t, rm::kIdentityCount> id{};
+  std::array<std::uint16_t, rm::kLimitsCount> lim{};
+  ASSERT_TRUE(t.ReadInputRegisters(0, id).ok());
+  ASSERT_TRUE(t.ReadInputRegisters(rm::kInLimitsBase, lim).ok());
+  Result<hardware::Capabilities> caps = rm::DecodeCapabilities(id, lim);
+  ASSERT_TRUE(caps.ok()) << caps.status();
+  EXPECT_EQ(caps->model, "rate table");
+  EXPECT_EQ(caps->axes[0].max_rate_dps, 1000);
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kHoldRate, 20, 200), 0).ok());
+  Simulate(t, 1.0);
+  std::array<std::uint16_t, rm::kStatusCount> st{};
+  ASSERT_TRUE(t.ReadInputRegisters(rm::kInStatusBase, st).ok());
+  rm::StatusExtra ex;
+  const hardware::TableStatus s = rm::DecodeStatus(st, 1, &ex);
+  EXPECT_EQ(s.mode, TableMode::kRate);
+  EXPECT_NEAR(s.time_s, 1.0, 1e-9);
+  EXPECT_NEAR(s.axes[0].rate_dps, 20, 1e-3);
+  EXPECT_EQ(ex.target[0], 20);
+  EXPECT_GE(s.heartbeat_counter, 1000u);
+}
+
+TEST(TableControllerTest, DisconnectStopsAndLimitedTravelFaults) {
+  TableController t(Config(RateTableCaps()));
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kHoldRate, 100, 200), 0).ok());
+  Simulate(t, 1);
+  t.OnAllClientsDisconnected();
+  EXPECT_EQ(t.mode(), TableMode::kStopping);
+  Simulate(t, 0.51);
+  EXPECT_EQ(t.mode(), TableMode::kIdle);
+  EXPECT_EQ(t.GetStatus().fault, FaultCode::kNone);
+
+  // A pulse too long for a ±30 deg exciter: 15000 deg/s² for 0.1 s sweeps αT²/π = 47.7 deg.
+  TableController x(Config(ExciterCaps()));
+  ASSERT_TRUE(x.Execute(Cmd(rm::CommandCode::kShock, 15000, 0.1), 0).ok());
+  Simulate(x, 0.2);
+  EXPECT_EQ(x.mode(), TableMode::kFault);
+  EXPECT_EQ(x.GetStatus().fault, FaultCode::kPositionLimit);
+}
+
+}  // namespace
+}  // namespace gyrocal::sim
