@@ -19,8 +19,11 @@ gyrocal_add_test(NAME sim_models_test
   LIBS gyrocal::sim_models Eigen3::Eigen)
 
 # The simulated turntable controller (servo physics + register map behaviour).
-add_library(gyrocal_sim_lab STATIC table_controller.cc table_registers.cc)
+add_library(gyrocal_sim_lab STATIC table_controller.cc table_registers.cc table_station.cc)
 add_library(gyrocal::sim_lab ALIAS gyrocal_sim_lab)
 target_link_libraries(gyrocal_sim_lab PUBLIC gyrocal::hardware gyrocal::sim_models
-                      PRIVATE fmt::fmt)
+                      Threads::Threads PRIVATE fmt::fmt PkgConfig::MODBUS)
 gyrocal_add_test(NAME sim_lab_test SOURCES table_controller_test.cc LIBS gyrocal::sim_lab)
+# Our Modbus client against the simulated station over real loopback TCP.
+gyrocal_add_test(NAME modbus_loopback_test SOURCES modbus_loopback_test.cc
+                 LIBS gyrocal::sim_lab gyrocal::hardware PkgConfig::MODBUS)

@@ -42,7 +42,9 @@ CommandResult TableController::Check(const CommandBlock& b, std::string* why) co
                   fmt::format("unknown command {}", static_cast<int>(b.code)));
   }
   if (!motion) {
-    if (b.code == CommandCode::kResetFault && stopping_) {
+    const bool moving = std::any_of(axes_.begin(), axes_.end(),
+                                    [](const Axis& a) { return a.state.ref_rate_dps != 0; });
+    if (b.code == CommandCode::kResetFault && moving) {
       return refuse(CommandResult::kNotAllowedNow, "reset_fault: the table is still braking");
     }
     return CommandResult::kOk;

@@ -1,0 +1,77 @@
+// ModbusTurntable: the Turntable interface over Modbus TCP (libmodbus), speaking the
+// register map of docs/modbus-register-map.md.
+//
+// Connection. Connect() opens the connection, checks the map's magic and version, reads the
+// capabilities once and starts the heartbeat thread, which writes a changed value to holding
+// register 0 every heartbeat_period. A failed request (timeout, reset, malformed response)
+// closes the connection; the next call reconnects, with exponential backoff between attempts
+// (reconnect_backoff_min doubling up to reconnect_backoff_max) — calls made during the
+// backoff fail fast with UNAVAILABLE. After a reconnect the first request is a stop: the
+// controller stopped the table when the link dropped, and nothing resumes by itself.
+//
+// Errors: UNAVAILABLE for connection failures, timeouts and device-busy/failure exceptions
+// (retryable); DATA_LOSS for malformed responses; FAILED_PRECONDITION for a command the table
+// refused (the message carries the table's reason) or a foreign register map;
+// INVALID_ARGUMENT / OUT_OF_RANGE for commands outside the capabilities, checked before
+// anything is sent (turntable.h).
+//
+// Commands are acknowledged synchronously: the controller executes a command block before it
+// answers the write. Each block carries a new sequence number, so a retried block is never
+// executed twice.
+//
+// Thread-safety: all methods are safe from any thread; requests are serialized on one
+// connection. The destructor commands a stop (best effort) and closes the connection.
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "gyrocal/common/status.h"
+#include "gyrocal/hardware/turntable.h"
+
+namespace gyrocal::hardware {
+
+struct ModbusTurntableOptions {
+  std::string host = "127.0.0.1";
+  int port = 502;
+  int unit_id = 1;
+  std::chrono::milliseconds response_timeout{500};
+  std::chrono::milliseconds heartbeat_period{100};  // must be well under the 1 s watchdog
+  std::chrono::milliseconds reconnect_backoff_min{100};
+  std::chrono::milliseconds reconnect_backoff_max{5000};
+
+  Status Validate() const;
+};
+
+class ModbusTurntable final : public Turntable {
+ public:
+  // UNAVAILABLE when the table cannot be reached; FAILED_PRECONDITION when it does not serve
+  // register map version 1.
+  static Result<std::unique_ptr<ModbusTurntable>> Connect(ModbusTurntableOptions options);
+  ~ModbusTurntable() override;
+  ModbusTurntable(const ModbusTurntable&) = delete;
+  ModbusTurntable& operator=(const ModbusTurntable&) = delete;
+
+  Result<Capabilities> GetCapabilities() override;
+  Result<TableStatus> ReadStatus() override;
+  Status MoveTo(const MoveToCommand& cmd) override;
+  Status HoldRate(const HoldRateCommand& cmd) override;
+  Status Sine(const SineCommand& cmd) override;
+  Status Shock(const ShockCommand& cmd) override;
+  Status Stop() override;
+  Status EmergencyStop() override;
+  Status ResetFault() override;
+
+  // "host:port", for messages.
+  const std::string& endpoint() const;
+  // Number of successful (re)connections so far (1 after Connect).
+  int connections() const;
+
+ private:
+  class Impl;
+  explicit ModbusTurntable(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace gyrocal::hardware

@@ -1,0 +1,246 @@
+// ModbusTurntable (our client) against TableStation (the simulated controller) over real
+// TCP on 127.0.0.1, plus a raw libmodbus client standing in for a third-party one.
+#include <gtest/gtest.h>
+#include <modbus.h>
+
+#include <array>
+#include <cerrno>
+#include <chrono>
+#include <thread>
+
+#include "gyrocal/hardware/modbus_registers.h"
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/sim/table_station.h"
+
+namespace gyrocal {
+namespace {
+
+namespace rm = hardware::regmap;
+using hardware::FaultCode;
+using hardware::TableMode;
+using namespace std::chrono_literals;
+
+hardware::Capabilities RateTable() {
+  hardware::Capabilities c;
+  c.vendor = "gyrocal-sim";
+  c.model = "single-axis rate table";
+  c.serial = "SIM-RT-1";
+  c.firmware = "sim-1";
+  c.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 1000;
+  a.max_accel_dps2 = 500;
+  c.axes.push_back(a);
+  return c;
+}
+
+std::unique_ptr<sim::TableStation> StartStation(double speed = 20) {
+  sim::TableStationOptions o;
+  o.table.capabilities = RateTable();
+  o.speed = speed;
+  Result<std::unique_ptr<sim::TableStation>> st = sim::TableStation::Start(o);
+  EXPECT_TRUE(st.ok()) << st.status();
+  return st.ok() ? *std::move(st) : nullptr;
+}
+
+hardware::ModbusTurntableOptions ClientOptions(int port) {
+  hardware::ModbusTurntableOptions o;
+  o.port = port;
+  o.response_timeout = 300ms;
+  o.reconnect_backoff_min = 50ms;
+  o.reconnect_backoff_max = 200ms;
+  return o;
+}
+
+// Polls `pred` on the status until it holds or `wall` passes (the condition is about
+// simulated time; the deadline only keeps a broken build from hanging).
+template <class Pred>
+bool WaitFor(hardware::Turntable& t, Pred pred, std::chrono::milliseconds wall = 5000ms) {
+  const auto end = std::chrono::steady_clock::now() + wall;
+  while (std::chrono::steady_clock::now() < end) {
+    Result<hardware::TableStatus> s = t.ReadStatus();
+    if (s.ok() && pred(*s)) return true;
+    std::this_thread::sleep_for(10ms);
+  }
+  return false;
+}
+
+TEST(ModbusLoopbackTest, ReadsIdentityAndDrivesARateStep) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  auto table = hardware::ModbusTurntable::Connect(ClientOptions(station->port()));
+  ASSERT_TRUE(table.ok()) << table.status();
+  Result<hardware::Capabilities> caps = (*table)->GetCapabilities();
+  ASSERT_TRUE(caps.ok());
+  EXPECT_EQ(caps->model, "single-axis rate table");
+  EXPECT_EQ(caps->serial, "SIM-RT-1");
+  EXPECT_EQ(caps->axes.at(0).max_rate_dps, 1000);
+  ASSERT_TRUE((*table)->HoldRate({0, 100, 500}).ok());
+  ASSERT_TRUE(WaitFor(**table, [](const hardware::TableStatus& s) {
+    return s.mode == TableMode::kRate && s.all_settled();
+  }));
+  Result<hardware::TableStatus> st = (*table)->ReadStatus();
+  ASSERT_TRUE(st.ok());
+  // Settled means within the rate band: 1e-3 + 1e-5·100 deg/s.
+  EXPECT_NEAR(st->axes[0].rate_dps, 100, 2e-3);
+  EXPECT_GT(st->time_s, 0.7);  // ramp 0.2 s + settle 0.5 s of simulated time
+  ASSERT_TRUE((*table)->Stop().ok());
+  EXPECT_TRUE(
+      WaitFor(**table, [](const hardware::TableStatus& s) { return s.mode == TableMode::kIdle; }));
+}
+
+TEST(ModbusLoopbackTest, LimitsAreRefusedBeforeSending) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  auto table = hardware::ModbusTurntable::Connect(ClientOptions(station->port()));
+  ASSERT_TRUE(table.ok()) << table.status();
+  std::uint32_t ack_before = 0;
+  station->WithController(
+      [&](sim::TableController& c) { ack_before = c.GetStatus().command_seq_ack; });
+  const Status s = (*table)->HoldRate({0, 1500, 0});
+  EXPECT_EQ(s.code(), StatusCode::kOutOfRange) << s;
+  EXPECT_EQ((*table)->Sine({0, 10, 1}).code(), StatusCode::kInvalidArgument);  // no sine mode
+  station->WithController([&](sim::TableController& c) {
+    EXPECT_EQ(c.GetStatus().command_seq_ack, ack_before);  // nothing reached the controller
+    EXPECT_EQ(c.mode(), TableMode::kIdle);
+  });
+}
+
+TEST(ModbusLoopbackTest, RefusalByTheControllerCarriesItsReason) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  auto table = hardware::ModbusTurntable::Connect(ClientOptions(station->port()));
+  ASSERT_TRUE(table.ok()) << table.status();
+  station->WithController([](sim::TableController& c) {
+    c.InjectFault(FaultCode::kDriveFault, "amplifier over-temperature");
+  });
+  const Status s = (*table)->HoldRate({0, 10, 0});
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s;
+  EXPECT_NE(s.message().find("not_allowed_now"), std::string::npos) << s;
+  EXPECT_NE(s.message().find("amplifier over-temperature"), std::string::npos) << s;
+  ASSERT_TRUE(WaitFor(**table, [](const hardware::TableStatus& st) {
+    return st.fault == FaultCode::kDriveFault && st.axes[0].rate_dps == 0;
+  }));
+  const Status reset = (*table)->ResetFault();
+  EXPECT_TRUE(reset.ok()) << reset;
+  EXPECT_TRUE((*table)->HoldRate({0, 10, 0}).ok());
+}
+
+TEST(ModbusLoopbackTest, ExceptionsMapToStatuses) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  auto table = hardware::ModbusTurntable::Connect(ClientOptions(station->port()));
+  ASSERT_TRUE(table.ok()) << table.status();
+  station->SetExceptionCode(MODBUS_EXCEPTION_SLAVE_OR_SERVER_BUSY);
+  Result<hardware::TableStatus> st = (*table)->ReadStatus();
+  EXPECT_EQ(st.status().code(), StatusCode::kUnavailable) << st.status();
+  station->SetExceptionCode(MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS);
+  st = (*table)->ReadStatus();
+  EXPECT_EQ(st.status().code(), StatusCode::kFailedPrecondition) << st.status();
+  station->SetExceptionCode(0);
+  EXPECT_TRUE((*table)->ReadStatus().ok());  // the device answered each time: still connected
+  EXPECT_EQ((*table)->connections(), 1);
+}
+
+TEST(ModbusLoopbackTest, ReconnectsWithBackoffAfterTheLinkDrops) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  auto table = hardware::ModbusTurntable::Connect(ClientOptions(station->port()));
+  ASSERT_TRUE(table.ok()) << table.status();
+  ASSERT_TRUE((*table)->HoldRate({0, 50, 0}).ok());
+  station->DropConnections();
+  // The heartbeat or the next request notices the drop; the next call reconnects (the first
+  // attempt is immediate, later ones back off). Meanwhile the controller stopped the table
+  // when its last client went, and the client's first request after reconnecting is a stop.
+  const auto end = std::chrono::steady_clock::now() + 5s;
+  while ((*table)->connections() < 2 && std::chrono::steady_clock::now() < end) {
+    static_cast<void>((*table)->ReadStatus());
+    std::this_thread::sleep_for(10ms);
+  }
+  ASSERT_EQ((*table)->connections(), 2);
+  Result<hardware::TableStatus> after = (*table)->ReadStatus();
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_TRUE(after->mode == TableMode::kStopping || after->mode == TableMode::kIdle)
+      << hardware::TableModeName(after->mode);
+  EXPECT_EQ((*table)->connections(), 2);
+  // After the reconnect a new command is executed, not mistaken for a repeat.
+  EXPECT_TRUE((*table)->HoldRate({0, -20, 0}).ok());
+  EXPECT_TRUE(WaitFor(**table, [](const hardware::TableStatus& s) {
+    return s.mode == TableMode::kRate && s.axes[0].rate_dps < -19.9;
+  }));
+}
+
+TEST(ModbusLoopbackTest, FailsFastDuringBackoffWhenTheTableIsGone) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  auto table = hardware::ModbusTurntable::Connect(ClientOptions(station->port()));
+  ASSERT_TRUE(table.ok()) << table.status();
+  station.reset();  // the controller process dies
+  Status s;
+  for (int i = 0; i < 50 && s.ok(); ++i) {
+    s = (*table)->ReadStatus().status();
+    std::this_thread::sleep_for(5ms);
+  }
+  EXPECT_EQ(s.code(), StatusCode::kUnavailable) << s;
+  // Reconnecting fails (connection refused) and arms the backoff: the next call within
+  // reconnect_backoff_min (50 ms) fails without trying, and says when it will.
+  Status again = (*table)->ReadStatus().status();
+  if (again.message().find("next reconnect attempt") == std::string::npos) {
+    again = (*table)->ReadStatus().status();
+  }
+  EXPECT_EQ(again.code(), StatusCode::kUnavailable);
+  EXPECT_NE(again.message().find("next reconnect attempt"), std::string::npos) << again;
+  EXPECT_EQ((*table)->Stop().code(), StatusCode::kUnavailable);
+}
+
+TEST(ModbusLoopbackTest, ConnectFailsClearlyWithoutAServer) {
+  int port = 0;
+  {
+    auto station = StartStation();
+    ASSERT_TRUE(station);
+    port = station->port();
+  }
+  auto table = hardware::ModbusTurntable::Connect(ClientOptions(port));
+  ASSERT_FALSE(table.ok());
+  EXPECT_EQ(table.status().code(), StatusCode::kUnavailable);
+  EXPECT_NE(table.status().message().find("127.0.0.1"), std::string::npos) << table.status();
+}
+
+// A client that commands motion and then never writes the heartbeat (as a crashed server
+// would): the controller must stop the table by itself after 1 s of wall time.
+TEST(ModbusLoopbackTest, ControllerStopsTheTableWhenTheHeartbeatStalls) {
+  auto station = StartStation(/*speed=*/1);
+  ASSERT_TRUE(station);
+  modbus_t* ctx = modbus_new_tcp("127.0.0.1", station->port());
+  ASSERT_NE(ctx, nullptr);
+  ASSERT_EQ(modbus_connect(ctx), 0) << modbus_strerror(errno);
+  std::array<std::uint16_t, rm::kCommandCount> block{};
+  rm::EncodeCommand({rm::CommandCode::kHoldRate, 0, 30, 0, 0, 1}, block);
+  ASSERT_EQ(modbus_write_registers(ctx, rm::kHoldCommandBase, rm::kCommandCount, block.data()),
+            rm::kCommandCount)
+      << modbus_strerror(errno);
+  std::array<std::uint16_t, rm::kStatusCount> st{};
+  std::this_thread::sleep_for(700ms);
+  ASSERT_EQ(modbus_read_input_registers(ctx, rm::kInStatusBase, rm::kStatusCount, st.data()),
+            rm::kStatusCount);
+  EXPECT_EQ(rm::DecodeStatus(st, 1).mode, TableMode::kRate);  // 0.7 s < 1 s: still running
+  std::this_thread::sleep_for(600ms);
+  ASSERT_EQ(modbus_read_input_registers(ctx, rm::kInStatusBase, rm::kStatusCount, st.data()),
+            rm::kStatusCount);
+  const hardware::TableStatus s = rm::DecodeStatus(st, 1);
+  EXPECT_EQ(s.mode, TableMode::kFault);
+  EXPECT_EQ(s.fault, FaultCode::kHeartbeatLost);
+  // Unsupported function codes and addresses outside the map are Modbus exceptions.
+  std::uint8_t bits[8];
+  EXPECT_EQ(modbus_read_bits(ctx, 0, 8, bits), -1);
+  EXPECT_EQ(errno, EMBXILFUN);
+  EXPECT_EQ(modbus_read_input_registers(ctx, 280, 10, st.data()), -1);
+  EXPECT_EQ(errno, EMBXILADD);
+  EXPECT_EQ(modbus_write_register(ctx, rm::kHoldingCount, 1), -1);
+  EXPECT_EQ(errno, EMBXILADD);
+  modbus_close(ctx);
+  modbus_free(ctx);
+}
+
+}  // namespace
+}  // namespace gyrocal
