@@ -13,3 +13,12 @@ if(TARGET cli_test)
   add_dependencies(cli_test gyrocal)
 endif()
 include(${CMAKE_CURRENT_SOURCE_DIR}/recovery.cmake)
+
+# The Modbus register map driven by an independent (pymodbus) client.
+gyrocal_add_test(NAME modbus_third_party_test SOURCES modbus_third_party_test.cc run_process.cc
+  LIBS gyrocal::sim_lab)
+if(TARGET modbus_third_party_test)
+  target_include_directories(modbus_third_party_test PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(modbus_third_party_test PRIVATE
+    GYROCAL_THIRD_PARTY_CLIENT="${CMAKE_CURRENT_SOURCE_DIR}/modbus/third_party_client.py")
+endif()
