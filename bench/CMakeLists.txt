@@ -12,3 +12,4 @@ target_link_libraries(shock_bench PRIVATE gyrocal::analysis benchmark::benchmark
 
 add_executable(multiposition_bench multiposition_bench.cc)
 target_link_libraries(multiposition_bench PRIVATE gyrocal::analysis benchmark::benchmark)
+

@@ -7,7 +7,7 @@
 #include <cstdio>
 
 #include "cli/commands.h"
-#include "cli/version.h"
+#include "cli/json_output.h"
 #include "gyrocal/analysis/allan.h"
 #include "gyrocal/analysis/result_json.h"
 #include "gyrocal/common/executor.h"
@@ -138,10 +138,8 @@ Status Run(const GlobalArgs& g, const AnalyzeAllanArgs& a) {
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
 
   if (a.json) {
-    nlohmann::json j = analysis::AllanResultToJson(*result);
-    j["input"] = {{"path", a.input}, {"column", file.column_names()[column]}};
-    j["software"] = {{"name", "gyrocal"}, {"version", kVersion}};
-    std::printf("%s\n", j.dump(2).c_str());
+    PrintResultJson(analysis::AllanResultToJson(*result),
+                    {{"path", a.input}, {"column", file.column_names()[column]}});
   } else {
     PrintTable(*result, source);
   }
@@ -150,9 +148,6 @@ Status Run(const GlobalArgs& g, const AnalyzeAllanArgs& a) {
 
 }  // namespace
 
-int RunAnalyzeAllan(const GlobalArgs& g, const AnalyzeAllanArgs& a) {
-  Status s = Run(g, a);
-  return s.ok() ? kExitOk : ReportError(s);
-}
+int RunAnalyzeAllan(const GlobalArgs& g, const AnalyzeAllanArgs& a) { return ExitCode(Run(g, a)); }
 
 }  // namespace gyrocal::cli

@@ -7,7 +7,7 @@
 #include <string_view>
 
 #include "cli/commands.h"
-#include "cli/version.h"
+#include "cli/json_output.h"
 #include "gyrocal/analysis/rate_scale_factor.h"
 #include "gyrocal/analysis/result_json.h"
 #include "gyrocal/io/data_file.h"
@@ -124,10 +124,7 @@ Status Run(const AnalyzeRateArgs& a) {
   Result<RateScaleFactorResult> r = analysis::AnalyzeRateScaleFactor(steps, opt);
   if (!r.ok()) return r.status().WithContext(a.input);
   if (a.json) {
-    nlohmann::json j = analysis::RateScaleFactorResultToJson(*r);
-    j["input"] = {{"path", a.input}};
-    j["software"] = {{"name", "gyrocal"}, {"version", kVersion}};
-    std::printf("%s\n", j.dump(2).c_str());
+    PrintResultJson(analysis::RateScaleFactorResultToJson(*r), {{"path", a.input}});
   } else {
     PrintTable(*r, a.input);
   }
@@ -136,9 +133,6 @@ Status Run(const AnalyzeRateArgs& a) {
 
 }  // namespace
 
-int RunAnalyzeRate(const GlobalArgs&, const AnalyzeRateArgs& a) {
-  Status s = Run(a);
-  return s.ok() ? kExitOk : ReportError(s);
-}
+int RunAnalyzeRate(const GlobalArgs&, const AnalyzeRateArgs& a) { return ExitCode(Run(a)); }
 
 }  // namespace gyrocal::cli

@@ -17,6 +17,8 @@ inline constexpr int kExitBadInput = 2;  // bad arguments or bad input data
 // errors caused by the input (invalid argument, not found, permission, out of range,
 // failed precondition) and kExitFailure otherwise.
 int ReportError(const Status& status);
+// kExitOk for OK, else ReportError(status).
+inline int ExitCode(const Status& status) { return status.ok() ? kExitOk : ReportError(status); }
 
 struct GlobalArgs {
   int threads = 0;  // 0: one per hardware thread
@@ -48,8 +50,14 @@ int RunAnalyzeRate(const GlobalArgs& g, const AnalyzeRateArgs& a);
 struct AnalyzeSineArgs {
   std::string input;
   double frequency_hz = 0;
-  std::string reference = "angle";  // quantity of the reference channel: angle|rate|acceleration
-  std::string dut = "rate";         // quantity the DUT senses: angle|rate|acceleration
+  std::string reference = "angle";   // quantity of the reference channel: angle|rate|acceleration
+  std::string dut = "rate";          // quantity the DUT senses: angle|rate|acceleration
+  bool free_frequency = false;       // 4-parameter fit on the DUT (own clock)
+  bool no_drift = false;             // no linear drift column
+  bool no_trim = false;              // use the whole record, not whole periods
+  double reference_uncertainty = 0;  // relative, reference amplitude (certificate)
+  double reference_phase_uncertainty_deg = 0;  // reference phase (certificate)
+  double timing_uncertainty_s = 0;             // inter-channel time skew
   bool json = false;
 };
 int RunAnalyzeSine(const GlobalArgs& g, const AnalyzeSineArgs& a);
@@ -57,6 +65,7 @@ int RunAnalyzeSine(const GlobalArgs& g, const AnalyzeSineArgs& a);
 // gyrocal analyze response: columns frequency_hz,sensitivity,phase_lag_deg.
 struct AnalyzeResponseArgs {
   std::string input;
+  std::string model = "auto";  // auto|delay|lowpass2_delay
   bool json = false;
 };
 int RunAnalyzeResponse(const GlobalArgs& g, const AnalyzeResponseArgs& a);
@@ -64,9 +73,11 @@ int RunAnalyzeResponse(const GlobalArgs& g, const AnalyzeResponseArgs& a);
 // gyrocal analyze shock: columns t,angle,output or t,ux,uy,output.
 struct AnalyzeShockArgs {
   std::string input;
-  std::string reference = "angle";  // angle|quadrature
-  double grating_pitch_deg = 0;     // angle per signal period (quadrature only)
-  std::string dut = "rate";         // rate|acceleration|angle
+  std::string reference = "angle";         // angle|quadrature
+  double grating_pitch_deg = 0;            // angle per signal period (quadrature only)
+  std::string dut = "rate";                // rate|acceleration|angle
+  double cutoff_factor = 10;               // k in f_c = k/T
+  std::string differentiator = "central";  // central|dft
   bool json = false;
 };
 int RunAnalyzeShock(const GlobalArgs& g, const AnalyzeShockArgs& a);

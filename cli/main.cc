@@ -56,6 +56,16 @@ void AddAnalyze(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>
       ->check(CLI::IsMember({"angle", "rate", "acceleration"}));
   sn->add_option("--dut", sine.dut, "Quantity the DUT senses: rate (default), angle, acceleration")
       ->check(CLI::IsMember({"angle", "rate", "acceleration"}));
+  sn->add_flag("--free-frequency", sine.free_frequency,
+               "Fit the DUT with a free frequency (4-parameter fit; DUT on its own clock)");
+  sn->add_flag("--no-drift", sine.no_drift, "Fit without the linear drift column");
+  sn->add_flag("--no-trim", sine.no_trim, "Use the whole record, not whole periods");
+  sn->add_option("--reference-uncertainty", sine.reference_uncertainty,
+                 "Relative standard uncertainty of the reference amplitude (certificate)");
+  sn->add_option("--reference-phase-uncertainty-deg", sine.reference_phase_uncertainty_deg,
+                 "Standard uncertainty of the reference phase, deg (certificate)");
+  sn->add_option("--timing-uncertainty-s", sine.timing_uncertainty_s,
+                 "Standard uncertainty of the time skew between the channels, s");
   sn->add_flag("--json", sine.json, "Print one JSON object (docs/analysis-json.md)");
   sn->callback([&] { run = [&] { return gyrocal::cli::RunAnalyzeSine(g, sine); }; });
 
@@ -65,6 +75,8 @@ void AddAnalyze(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>
   rs->add_option("--input", response.input,
                  "File with columns frequency_hz,sensitivity,phase_lag_deg")
       ->required();
+  rs->add_option("--model", response.model, "Model: auto (default), delay, lowpass2_delay")
+      ->check(CLI::IsMember({"auto", "delay", "lowpass2_delay"}));
   rs->add_flag("--json", response.json, "Print one JSON object (docs/analysis-json.md)");
   rs->callback([&] { run = [&] { return gyrocal::cli::RunAnalyzeResponse(g, response); }; });
 
@@ -80,6 +92,11 @@ void AddAnalyze(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>
                  "Angle per quadrature signal period, deg (needed with --reference quadrature)");
   sh->add_option("--dut", shock.dut, "Quantity the DUT senses: rate (default), acceleration, angle")
       ->check(CLI::IsMember({"angle", "rate", "acceleration"}));
+  sh->add_option("--cutoff-factor", shock.cutoff_factor,
+                 "Low-pass cut-off f_c = K/T for the pulse width T (default 10)");
+  sh->add_option("--differentiator", shock.differentiator,
+                 "Angle differentiation: central (differences, default) or dft")
+      ->check(CLI::IsMember({"central", "dft"}));
   sh->add_flag("--json", shock.json, "Print one JSON object (docs/analysis-json.md)");
   sh->callback([&] { run = [&] { return gyrocal::cli::RunAnalyzeShock(g, shock); }; });
 

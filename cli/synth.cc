@@ -155,14 +155,8 @@ Status SynthRate(const SynthRateArgs& a) {
 
 }  // namespace
 
-int RunSynthStatic(const GlobalArgs&, const SynthStaticArgs& a) {
-  Status s = SynthStatic(a);
-  return s.ok() ? kExitOk : ReportError(s);
-}
+int RunSynthStatic(const GlobalArgs&, const SynthStaticArgs& a) { return ExitCode(SynthStatic(a)); }
 
-int RunSynthRate(const GlobalArgs&, const SynthRateArgs& a) {
-  Status s = SynthRate(a);
-  return s.ok() ? kExitOk : ReportError(s);
-}
+int RunSynthRate(const GlobalArgs&, const SynthRateArgs& a) { return ExitCode(SynthRate(a)); }
 
 }  // namespace gyrocal::cli

@@ -2,7 +2,7 @@
 # The Modbus/DDS station simulator of a later issue builds on these.
 add_library(gyrocal_sim_models STATIC
   random.cc noise.cc flicker_noise.cc bias_instability.cc rate_sensor.cc gyro_model.cc
-  presets.cc)
+  presets.cc imu_model.cc)
 add_library(gyrocal::sim_models ALIAS gyrocal_sim_models)
 target_include_directories(gyrocal_sim_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gyrocal_sim_models PUBLIC gyrocal::common PRIVATE Eigen3::Eigen)
@@ -17,6 +17,9 @@ gyrocal_add_test(NAME sim_models_test
   SOURCES random_test.cc noise_test.cc flicker_noise_test.cc bias_instability_test.cc
           gyro_model_test.cc presets_test.cc
   LIBS gyrocal::sim_models Eigen3::Eigen)
+# IMU triad model of the multi-position calibration (issue 3).
+gyrocal_add_test(NAME sim_imu_model_test SOURCES imu_model_test.cc
+                 LIBS gyrocal::sim_models Eigen3::Eigen)
 
 # The simulated turntable controller (servo physics + register map behaviour).
 add_library(gyrocal_sim_lab STATIC table_controller.cc table_registers.cc table_station.cc)

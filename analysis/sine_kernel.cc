@@ -1,0 +1,213 @@
+#include "sine_kernel.h"
+
+#include <unsupported/Eigen/FFT>
+
+#include <algorithm>
+#include <cstdint>
+#include <limits>
+
+namespace gyrocal::analysis::sine_internal {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586476925286766559;
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+
+// t_i may differ from t_first + i·dt by the rounding of its own computation (i/fs,
+// printed and parsed back): a few ulps of max |t|. 16 ulps still moves ω·t by < 1e-9 rad
+// for 10^5 cycles, far below the 1e-5° the fits are tested to.
+constexpr double kUniformUlps = 16;
+
+// Largest 2^a·3^b·5^c ≤ n (n ≥ 1): always ≥ 0.8·n or so, and fast for any FFT.
+std::size_t SmoothLengthAtMost(std::size_t n) {
+  std::size_t best = 1;
+  for (std::size_t p2 = 1; p2 <= n; p2 *= 2) {
+    for (std::size_t p3 = p2; p3 <= n; p3 *= 3) {
+      for (std::size_t p5 = p3; p5 <= n; p5 *= 5) best = std::max(best, p5);
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+TimeAxis MakeTimeAxis(SampleView t) {
+  TimeAxis ax;
+  ax.t = t;
+  ax.n = t.size();
+  ax.t_first_s = t[0];
+  ax.t_last_s = t[ax.n - 1];
+  // Mean as t_first + mean(t_i − t_first): the differences are small and exact-ish.
+  double sum = 0;
+  for (std::size_t i = 0; i < ax.n; ++i) sum += t[i] - ax.t_first_s;
+  ax.t_centre_s = ax.t_first_s + sum / static_cast<double>(ax.n);
+  ax.dt_s = (ax.t_last_s - ax.t_first_s) / static_cast<double>(ax.n - 1);
+  ax.half_span_s = std::max(ax.t_last_s - ax.t_centre_s, ax.t_centre_s - ax.t_first_s);
+  const double tol = kUniformUlps * kEps * std::max(std::abs(ax.t_first_s), std::abs(ax.t_last_s));
+  ax.uniform = true;
+  for (std::size_t i = 0; i < ax.n && ax.uniform; ++i) {
+    const double grid = ax.t_first_s + static_cast<double>(i) * ax.dt_s;
+    ax.uniform = std::abs(t[i] - grid) <= tol;
+  }
+  return ax;
+}
+
+QrAccumulator::QrAccumulator(int cols)
+    : cols_(cols), buf_(Eigen::MatrixXd::Zero(cols + kChunk, cols)) {}
+
+void QrAccumulator::Flush() {
+  if (fill_ == 0) return;
+  qr_.compute(buf_.topRows(cols_ + fill_));
+  buf_.topRows(cols_) = qr_.matrixQR().topRows(cols_).triangularView<Eigen::Upper>();
+  rows_ += static_cast<std::size_t>(fill_);
+  fill_ = 0;
+}
+
+LinearSolution Solve(const Eigen::MatrixXd& r_aug, const Eigen::VectorXd& scale) {
+  const int p = static_cast<int>(r_aug.cols()) - 1;
+  LinearSolution s;
+  const Eigen::MatrixXd r11 = r_aug.topLeftCorner(p, p);
+  double max_pivot = 0;
+  for (int j = 0; j < p; ++j) max_pivot = std::max(max_pivot, std::abs(r11(j, j)));
+  for (int j = 0; j < p; ++j) {
+    if (!(std::abs(r11(j, j)) > 1e-12 * max_pivot)) s.full_rank = false;
+  }
+  const Eigen::MatrixXd r_inv =
+      r11.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(p, p));
+  const Eigen::VectorXd gamma = r_inv * r_aug.col(p).head(p);
+  s.beta = scale.cwiseProduct(gamma);
+  s.xtx_inverse = scale.asDiagonal() * (r_inv * r_inv.transpose()) * scale.asDiagonal();
+  s.ssr = r_aug(p, p) * r_aug(p, p);
+  return s;
+}
+
+namespace {
+
+// Goertzel recurrence for G bins at once (independent chains, so the loop runs at the
+// throughput of 3 flops per bin and sample instead of its latency). Returns the plain
+// DFT X(k) = e^{jω}·s₁ − s₂ of each bin (integer k, so e^{−jω(N−1)} = e^{jω}). Its
+// rounding error grows like N·ε/sin ω (about 1e-9 relative at ω = 0.06 rad and N = 10^6),
+// harmless for a start value; bins with ω < 1e-3 rad/sample use the direct sum instead.
+template <int G, typename T>
+void GoertzelGroup(const T* x, std::ptrdiff_t stride, std::size_t n, double mean, const long* k,
+                   std::complex<double>* out) {
+  double coeff[G], s1[G] = {}, s2[G] = {};
+  for (int g = 0; g < G; ++g) coeff[g] = 2 * std::cos(kTwoPi * k[g] / static_cast<double>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v = static_cast<double>(x[static_cast<std::ptrdiff_t>(i) * stride]) - mean;
+    for (int g = 0; g < G; ++g) {
+      const double s0 = v + coeff[g] * s1[g] - s2[g];
+      s2[g] = s1[g];
+      s1[g] = s0;
+    }
+  }
+  for (int g = 0; g < G; ++g) {
+    const double w = kTwoPi * k[g] / static_cast<double>(n);
+    out[g] = std::complex<double>(std::cos(w), std::sin(w)) * s1[g] - s2[g];
+  }
+}
+
+// Direct DFT of one bin by a re-anchored rotating phasor (accurate for any ω).
+template <typename T>
+std::complex<double> DirectBin(const T* x, std::ptrdiff_t stride, std::size_t n, double mean,
+                               long k) {
+  const auto nn = static_cast<std::int64_t>(n);
+  const double step = -kTwoPi * static_cast<double>(k) / static_cast<double>(n);
+  const double rc = std::cos(step), rs = std::sin(step);
+  double re = 0, im = 0;
+  for (std::size_t k0 = 0; k0 < n; k0 += kAnchor) {
+    std::int64_t m = (static_cast<std::int64_t>(k) * static_cast<std::int64_t>(k0)) % nn;
+    if (m < 0) m += nn;
+    const double angle = -kTwoPi * static_cast<double>(m) / static_cast<double>(n);
+    double zc = std::cos(angle), zs = std::sin(angle);
+    const std::size_t k1 = std::min(n, k0 + kAnchor);
+    for (std::size_t i = k0; i < k1; ++i) {
+      const double v = static_cast<double>(x[static_cast<std::ptrdiff_t>(i) * stride]) - mean;
+      re += v * zc;
+      im += v * zs;
+      const double c = zc * rc - zs * rs;
+      zs = zs * rc + zc * rs;
+      zc = c;
+    }
+  }
+  return {re, im};
+}
+
+}  // namespace
+
+std::vector<std::complex<double>> HannBins(SampleView x, double mean, long k_lo, long k_hi) {
+  const std::size_t n = x.size();
+  // Plain bins k_lo − 1 … k_hi + 1.
+  std::vector<long> ks;
+  for (long k = k_lo - 1; k <= k_hi + 1; ++k) ks.push_back(k);
+  std::vector<std::complex<double>> plain(ks.size());
+  constexpr double kMinGoertzelOmega = 1e-3;
+  x.Visit([&](const auto* base, std::ptrdiff_t stride) {
+    std::vector<long> fast;
+    std::vector<std::size_t> fast_index;
+    for (std::size_t b = 0; b < ks.size(); ++b) {
+      if (std::abs(kTwoPi * ks[b] / static_cast<double>(n)) < kMinGoertzelOmega) {
+        plain[b] = DirectBin(base, stride, n, mean, ks[b]);
+      } else {
+        fast.push_back(ks[b]);
+        fast_index.push_back(b);
+      }
+    }
+    constexpr int kGroup = 8;  // enough independent chains to hide the recurrence latency
+    std::complex<double> out[kGroup];
+    for (std::size_t g = 0; g < fast.size(); g += kGroup) {
+      const std::size_t m = std::min<std::size_t>(kGroup, fast.size() - g);
+      long k4[kGroup];
+      for (std::size_t j = 0; j < kGroup; ++j) k4[j] = fast[g + std::min(j, m - 1)];
+      GoertzelGroup<kGroup>(base, stride, n, mean, k4, out);
+      for (std::size_t j = 0; j < m; ++j) plain[fast_index[g + j]] = out[j];
+    }
+  });
+  std::vector<std::complex<double>> h(static_cast<std::size_t>(k_hi - k_lo + 1));
+  for (std::size_t b = 1; b + 1 < plain.size(); ++b) {
+    h[b - 1] = 0.5 * plain[b] - 0.25 * (plain[b - 1] + plain[b + 1]);
+  }
+  return h;
+}
+
+double CoarsePeakBin(SampleView x, double mean, double k_min, double k_max) {
+  const std::size_t n = x.size();
+  const std::size_t m = SmoothLengthAtMost(n);
+  std::vector<double> w(m);
+  for (std::size_t i = 0; i < m; ++i) {
+    const double hann = 0.5 - 0.5 * std::cos(kTwoPi * static_cast<double>(i) / m);
+    w[i] = hann * (x[i] - mean);
+  }
+  Eigen::FFT<double> fft;
+  fft.SetFlag(Eigen::FFT<double>::HalfSpectrum);
+  std::vector<std::complex<double>> spec;
+  fft.fwd(spec, w);
+  const double to_m = static_cast<double>(m) / static_cast<double>(n);
+  const auto lo = static_cast<std::size_t>(std::max(1.0, std::floor(k_min * to_m)));
+  const auto hi = static_cast<std::size_t>(std::max(1.0, std::ceil(k_max * to_m)));
+  std::size_t best = lo;
+  double best_power = -1;
+  for (std::size_t k = lo; k <= hi && k < spec.size() && 2 * k < m; ++k) {
+    const double p = std::norm(spec[k]);
+    if (p > best_power) {
+      best_power = p;
+      best = k;
+    }
+  }
+  return static_cast<double>(best) * static_cast<double>(n) / static_cast<double>(m);
+}
+
+double InterpolatedPeakBin(const std::vector<std::complex<double>>& h, long k_lo) {
+  std::size_t m = 0;
+  for (std::size_t i = 1; i < h.size(); ++i) {
+    if (std::abs(h[i]) > std::abs(h[m])) m = i;
+  }
+  if (m == 0 || m + 1 >= h.size()) return std::numeric_limits<double>::quiet_NaN();
+  const int eps = std::abs(h[m + 1]) > std::abs(h[m - 1]) ? 1 : -1;
+  const double alpha = std::abs(h[m + eps]) / std::abs(h[m]);
+  // Hann window: |W(δ)| ∝ sinc(δ)/(1 − δ²), so the ratio of the two largest bins gives
+  // δ = ε(2α − 1)/(α + 1) exactly for a single tone.
+  const double delta = eps * (2 * alpha - 1) / (alpha + 1);
+  return static_cast<double>(k_lo) + static_cast<double>(m) + delta;
+}
+
+}  // namespace gyrocal::analysis::sine_internal
