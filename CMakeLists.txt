@@ -31,6 +31,7 @@ find_package(CLI11 2.1 REQUIRED CONFIG)
 find_package(nlohmann_json 3.11 REQUIRED CONFIG)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus>=3.1.6)  # no CMake config shipped
+find_package(tomlplusplus 3 REQUIRED CONFIG)
 
 if(GYROCAL_BUILD_TESTS)
   enable_testing()

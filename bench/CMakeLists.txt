@@ -13,3 +13,6 @@ target_link_libraries(shock_bench PRIVATE gyrocal::analysis benchmark::benchmark
 add_executable(multiposition_bench multiposition_bench.cc)
 target_link_libraries(multiposition_bench PRIVATE gyrocal::analysis benchmark::benchmark)
 
+# Throughput of the simulated lab (not Google Benchmark: a search over --speed).
+add_executable(sim_stream_bench sim_stream_bench.cc)
+target_link_libraries(sim_stream_bench PRIVATE gyrocal::sim_lab gyrocal::hardware)

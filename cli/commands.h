@@ -118,4 +118,14 @@ struct SynthRateArgs {
 };
 int RunSynthRate(const GlobalArgs& g, const SynthRateArgs& a);
 
+// gyrocal sim: the simulated lab (docs/simulator.md).
+struct SimArgs {
+  std::string config;      // lab TOML file
+  double speed = 1;        // simulated seconds per wall second
+  std::uint64_t seed = 1;  // lab seed: DUT truths and noise
+  std::string truth_dir;   // write <station>.json truths and lab.json here
+  double duration_s = 0;   // wall seconds to run; 0: until SIGINT/SIGTERM
+};
+int RunSim(const GlobalArgs& g, const SimArgs& a);
+
 }  // namespace gyrocal::cli

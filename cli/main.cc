@@ -155,6 +155,22 @@ void AddSynth(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& 
   r->callback([&] { run = [&] { return gyrocal::cli::RunSynthRate(g, rt); }; });
 }
 
+void AddSim(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
+  static gyrocal::cli::SimArgs sim;
+  CLI::App* s = app.add_subcommand(
+      "sim", "Run the simulated lab: turntables over Modbus TCP and samples over DDS, on loopback");
+  s->add_option("--config", sim.config, "Lab file (TOML), e.g. deploy/lab-sim.toml")->required();
+  s->add_option("--speed", sim.speed, "Simulated seconds per wall second (default 1)")
+      ->check(CLI::PositiveNumber);
+  s->add_option("--seed", sim.seed, "Lab seed for DUT truths and noise (default 1)");
+  s->add_option("--truth-dir", sim.truth_dir,
+                "Write each station's true parameters to DIR/<station>.json");
+  s->add_option("--duration", sim.duration_s,
+                "Stop after this many wall seconds (default: run until SIGINT/SIGTERM)")
+      ->check(CLI::NonNegativeNumber);
+  s->callback([&] { run = [&] { return gyrocal::cli::RunSim(g, sim); }; });
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -172,6 +188,7 @@ int main(int argc, char** argv) {
   std::function<int()> run;
   AddAnalyze(app, g, run);
   AddSynth(app, g, run);
+  AddSim(app, g, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

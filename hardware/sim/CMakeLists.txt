@@ -22,11 +22,18 @@ gyrocal_add_test(NAME sim_imu_model_test SOURCES imu_model_test.cc
                  LIBS gyrocal::sim_models Eigen3::Eigen)
 
 # The simulated turntable controller (servo physics + register map behaviour).
-add_library(gyrocal_sim_lab STATIC table_controller.cc table_registers.cc table_station.cc)
+add_library(gyrocal_sim_lab STATIC table_controller.cc table_registers.cc table_station.cc
+            kinematics.cc dut.cc sim_station.cc lab_config.cc)
 add_library(gyrocal::sim_lab ALIAS gyrocal_sim_lab)
 target_link_libraries(gyrocal_sim_lab PUBLIC gyrocal::hardware gyrocal::sim_models
-                      Threads::Threads PRIVATE fmt::fmt PkgConfig::MODBUS)
-gyrocal_add_test(NAME sim_lab_test SOURCES table_controller_test.cc LIBS gyrocal::sim_lab)
+                      nlohmann_json::nlohmann_json Threads::Threads
+                      PRIVATE gyrocal_analysis_base fmt::fmt PkgConfig::MODBUS
+                              tomlplusplus::tomlplusplus)
+gyrocal_add_test(NAME sim_lab_test SOURCES table_controller_test.cc kinematics_test.cc
+                 LIBS gyrocal::sim_lab)
 # Our Modbus client against the simulated station over real loopback TCP.
 gyrocal_add_test(NAME modbus_loopback_test SOURCES modbus_loopback_test.cc
                  LIBS gyrocal::sim_lab gyrocal::hardware PkgConfig::MODBUS)
+# A whole station: Modbus in, DDS out, on loopback.
+gyrocal_add_test(NAME sim_station_test SOURCES sim_station_test.cc lab_config_test.cc
+                 LIBS gyrocal::sim_lab PkgConfig::MODBUS)

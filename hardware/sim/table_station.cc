@@ -20,6 +20,10 @@ namespace gyrocal::sim {
 
 namespace rm = hardware::regmap;
 
+namespace {
+int Be16(const std::uint8_t* p) { return (p[0] << 8) | p[1]; }
+}  // namespace
+
 Status TableStationOptions::Validate() const {
   GYROCAL_RETURN_IF_ERROR(table.Validate());
   if (!(speed > 0) || !(physics_step_s > 0) || physics_step_s > 0.01) {
@@ -98,17 +102,24 @@ void TableStation::PhysicsLoop(std::stop_token stop) {
     const double now = WallNow();
     const double elapsed = now - last_wall;
     last_wall = now;
-    std::lock_guard lock(mu_);
-    controller_.CheckWatchdog(now);
-    if (stalled_) continue;
-    owed_s += elapsed * options_.speed;
-    int n = 0;
-    while (owed_s >= step && n < kMaxStepsPerWake) {
-      controller_.Advance(step);
-      owed_s -= step;
-      ++n;
+    {
+      std::lock_guard lock(mu_);
+      controller_.CheckWatchdog(now);
+      if (stalled_) continue;
+      owed_s += elapsed * options_.speed;
+      int n = 0;
+      while (owed_s >= step && n < kMaxStepsPerWake) {
+        controller_.Advance(step);
+        if (options_.on_step) options_.on_step(controller_);
+        owed_s -= step;
+        ++n;
+      }
+      if (n == kMaxStepsPerWake) {  // fell behind: simulated time slips, never jumps
+        owed_s = 0;
+        ++slips_;
+      }
     }
-    if (n == kMaxStepsPerWake) owed_s = 0;  // fell behind: simulated time slips, never jumps
+    if (options_.after_steps) options_.after_steps();
   }
 }
 
@@ -123,14 +134,73 @@ struct ModbusCtx {
   }
 };
 
-int Be16(const std::uint8_t* p) { return (p[0] << 8) | p[1]; }
-
 }  // namespace
+
+int TableStation::HandleRequest(const std::uint8_t* pdu, int pdu_len, modbus_mapping_t* map) {
+  const int function = pdu[0];
+  const int addr = pdu_len >= 3 ? Be16(pdu + 1) : -1;
+  const bool write =
+      function == MODBUS_FC_WRITE_SINGLE_REGISTER || function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS;
+  std::vector<std::uint16_t> values;
+  int count = 0;
+  if (function == MODBUS_FC_WRITE_SINGLE_REGISTER && pdu_len >= 5) {
+    values.push_back(static_cast<std::uint16_t>(Be16(pdu + 3)));
+    count = 1;
+  } else if (function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS && pdu_len >= 6) {
+    count = Be16(pdu + 3);
+    for (int i = 0; i < count && 6 + 2 * i + 1 < pdu_len; ++i) {
+      values.push_back(static_cast<std::uint16_t>(Be16(pdu + 6 + 2 * i)));
+    }
+  } else if (pdu_len >= 5) {
+    count = Be16(pdu + 3);
+  }
+  const bool admin = addr >= kAdminBase && addr + count <= kAdminBase + kAdminCount;
+  // Exception mode answers everything but the admin block (so it can be switched off).
+  const int exc = exception_code_.load();
+  if (exc != 0 && !admin) return exc;
+  if (function != MODBUS_FC_READ_HOLDING_REGISTERS && function != MODBUS_FC_READ_INPUT_REGISTERS &&
+      !write) {
+    return MODBUS_EXCEPTION_ILLEGAL_FUNCTION;
+  }
+  std::lock_guard lock(mu_);
+  if (admin && function != MODBUS_FC_READ_INPUT_REGISTERS) {
+    if (write) {
+      for (std::size_t i = 0; i < values.size(); ++i) {
+        admin_[static_cast<std::size_t>(addr - kAdminBase) + i] = values[i];
+      }
+      if (options_.admin_write) {
+        const Status s = options_.admin_write(addr, values, controller_);
+        if (!s.ok()) return MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
+      }
+    }
+    std::copy(admin_.begin(), admin_.end(), map->tab_registers + kAdminBase);
+    return 0;
+  }
+  if (function == MODBUS_FC_READ_HOLDING_REGISTERS && addr + count > rm::kHoldingCount) {
+    return MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS;
+  }
+  if (write) {
+    const Status s = controller_.WriteHoldingRegisters(addr, values, WallNow());
+    if (!s.ok()) {
+      return addr + static_cast<int>(values.size()) > rm::kHoldingCount
+                 ? MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS
+                 : MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
+    }
+  }
+  // Refresh the mapping from the controller; modbus_reply range-checks input-register reads
+  // against it (exception 02 beyond 287). Both ranges are the whole map: cannot fail.
+  static_cast<void>(controller_.ReadInputRegisters(
+      0, std::span(map->tab_input_registers, rm::kInStatusBase + rm::kStatusCount)));
+  static_cast<void>(
+      controller_.ReadHoldingRegisters(0, std::span(map->tab_registers, rm::kHoldingCount)));
+  return 0;
+}
 
 void TableStation::ServerLoop(std::stop_token stop) {
   ModbusCtx m;
   m.ctx = modbus_new_tcp(options_.host.c_str(), port_);
-  m.map = modbus_mapping_new_start_address(0, 0, 0, 0, 0, rm::kHoldingCount, 0,
+  // The mapping only formats replies; HandleRequest range-checks every request first.
+  m.map = modbus_mapping_new_start_address(0, 0, 0, 0, 0, kAdminBase + kAdminCount, 0,
                                            rm::kInStatusBase + rm::kStatusCount);
   if (!m.ctx || !m.map) return;
   const int header = modbus_get_header_length(m.ctx);
@@ -175,56 +245,12 @@ void TableStation::ServerLoop(std::stop_token stop) {
         if (rc < 0) close_client(fd);
         continue;
       }
-      const std::uint8_t* pdu = query.data() + header;
-      const int function = pdu[0];
-      const int exc = exception_code_.load();
+      const int exc = HandleRequest(query.data() + header, rc - header, m.map);
       if (exc != 0) {
         modbus_reply_exception(m.ctx, query.data(), static_cast<unsigned>(exc));
-        continue;
+      } else {
+        modbus_reply(m.ctx, query.data(), rc, m.map);
       }
-      if (function != MODBUS_FC_READ_HOLDING_REGISTERS &&
-          function != MODBUS_FC_READ_INPUT_REGISTERS &&
-          function != MODBUS_FC_WRITE_SINGLE_REGISTER &&
-          function != MODBUS_FC_WRITE_MULTIPLE_REGISTERS) {
-        modbus_reply_exception(m.ctx, query.data(), MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
-        continue;
-      }
-      const int addr = Be16(pdu + 1);
-      bool reply_normally = true;
-      {
-        std::lock_guard lock(mu_);
-        const double wall = WallNow();
-        if (function == MODBUS_FC_WRITE_SINGLE_REGISTER ||
-            function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS) {
-          std::vector<std::uint16_t> values;
-          if (function == MODBUS_FC_WRITE_SINGLE_REGISTER) {
-            values.push_back(static_cast<std::uint16_t>(Be16(pdu + 3)));
-          } else {
-            const int count = Be16(pdu + 3);
-            for (int i = 0; i < count && 6 + 2 * i + 1 < rc - header; ++i) {
-              values.push_back(static_cast<std::uint16_t>(Be16(pdu + 6 + 2 * i)));
-            }
-          }
-          const Status s = controller_.WriteHoldingRegisters(addr, values, wall);
-          if (!s.ok()) {
-            modbus_reply_exception(
-                m.ctx, query.data(),
-                s.code() == StatusCode::kOutOfRange &&
-                        addr + static_cast<int>(values.size()) > rm::kHoldingCount
-                    ? MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS
-                    : MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE);
-            reply_normally = false;
-          }
-        }
-        // Refresh the mapping from the controller; modbus_reply range-checks the request
-        // against it and answers exception 02 outside the map.
-        // Both ranges are the whole map: these cannot fail.
-        static_cast<void>(controller_.ReadInputRegisters(
-            0, std::span(m.map->tab_input_registers, rm::kInStatusBase + rm::kStatusCount)));
-        static_cast<void>(controller_.ReadHoldingRegisters(
-            0, std::span(m.map->tab_registers, rm::kHoldingCount)));
-      }
-      if (reply_normally) modbus_reply(m.ctx, query.data(), rc, m.map);
     }
   }
   while (!clients.empty()) close_client(clients.back());

@@ -15,18 +15,26 @@
 // Thread-safety: all public methods are safe from any thread.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <span>
 #include <string>
 #include <thread>
 
 #include "gyrocal/common/status.h"
 #include "gyrocal/sim/table_controller.h"
 
+struct _modbus_mapping_t;  // libmodbus's modbus_mapping_t (kept out of this header)
+
 namespace gyrocal::sim {
+
+// The simulator's admin (fault injection) block of holding registers.
+inline constexpr int kAdminBase = 900;
+inline constexpr int kAdminCount = 10;
 
 struct TableStationOptions {
   TableControllerConfig table;
@@ -34,6 +42,15 @@ struct TableStationOptions {
   int port = 0;                    // 0: any free port (see TableStation::port())
   double speed = 1;                // simulated seconds per wall second (> 0)
   double physics_step_s = 1e-3;    // simulated time per physics step
+  // Called on the physics thread under the station lock after every step (samplers).
+  std::function<void(const TableController&)> on_step;
+  // Called on the physics thread without the lock after each batch of steps (publishers).
+  std::function<void()> after_steps;
+  // Called (under the station lock) for each write to the simulator admin block, holding
+  // registers kAdminBase .. kAdminBase + kAdminCount − 1 (docs/modbus-register-map.md §6).
+  // An error answers exception 03.
+  std::function<Status(int addr, std::span<const std::uint16_t> values, TableController&)>
+      admin_write;
 
   Status Validate() const;
 };
@@ -60,11 +77,15 @@ class TableStation {
   // 0: normal; else every request is answered with this Modbus exception code.
   void SetExceptionCode(int code) { exception_code_ = code; }
   int connected_clients() const { return clients_.load(); }
+  // Times the physics thread could not keep up with `speed` and let simulated time slip.
+  std::uint64_t slips() const { return slips_.load(); }
 
  private:
   explicit TableStation(TableStationOptions options);
   void PhysicsLoop(std::stop_token stop);
   void ServerLoop(std::stop_token stop);
+  // Checks and applies one request; returns 0 to reply from `map`, else an exception code.
+  int HandleRequest(const std::uint8_t* pdu, int pdu_len, ::_modbus_mapping_t* map);
   double WallNow() const;
 
   TableStationOptions options_;
@@ -76,6 +97,8 @@ class TableStation {
   std::atomic<bool> stalled_{false};
   std::atomic<int> exception_code_{0};
   std::atomic<int> clients_{0};
+  std::atomic<std::uint64_t> slips_{0};
+  std::array<std::uint16_t, kAdminCount> admin_{};  // guarded by mu_
   std::jthread physics_;
   std::jthread server_;
 };
