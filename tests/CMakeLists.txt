@@ -22,3 +22,7 @@ if(TARGET modbus_third_party_test)
   target_compile_definitions(modbus_third_party_test PRIVATE
     GYROCAL_THIRD_PARTY_CLIENT="${CMAKE_CURRENT_SOURCE_DIR}/modbus/third_party_client.py")
 endif()
+
+# The simulated lab end to end against the analysis library (Modbus + DDS on loopback).
+gyrocal_add_test(NAME sim_lab_integration_test SOURCES sim_lab_integration_test.cc
+  LIBS gyrocal::sim_lab gyrocal::hardware gyrocal::analysis)

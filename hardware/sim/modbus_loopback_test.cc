@@ -6,6 +6,7 @@
 #include <array>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 #include "gyrocal/hardware/modbus_registers.h"
@@ -168,6 +169,62 @@ TEST(ModbusLoopbackTest, ReconnectsWithBackoffAfterTheLinkDrops) {
   EXPECT_TRUE(WaitFor(**table, [](const hardware::TableStatus& s) {
     return s.mode == TableMode::kRate && s.axes[0].rate_dps < -19.9;
   }));
+}
+
+TEST(ModbusLoopbackTest, SineShockMoveAndEmergencyStopOverTheWire) {
+  sim::TableStationOptions o;
+  hardware::Capabilities& c = o.table.capabilities;
+  c.model = "exciter";
+  c.mode_support = hardware::kSupportsSine | hardware::kSupportsShock | hardware::kSupportsPosition;
+  hardware::AxisLimits a;
+  a.continuous = false;
+  a.min_angle_deg = -90;
+  a.max_angle_deg = 90;
+  a.max_rate_dps = 600;
+  a.max_accel_dps2 = 1e5;
+  a.sine_min_hz = 0.5;
+  a.sine_max_hz = 200;
+  a.sine_max_amplitude_deg = 5;
+  a.shock_max_peak_dps2 = 20000;
+  a.shock_min_width_s = 0.005;
+  a.shock_max_width_s = 0.1;
+  c.axes.push_back(a);
+  o.speed = 10;
+  o.physics_step_s = 1e-4;
+  auto station = sim::TableStation::Start(o);
+  ASSERT_TRUE(station.ok()) << station.status();
+  auto table = hardware::ModbusTurntable::Connect(ClientOptions((*station)->port()));
+  ASSERT_TRUE(table.ok()) << table.status();
+  ASSERT_TRUE((*table)->MoveTo({0, 30, 0, 0}).ok());
+  EXPECT_TRUE(WaitFor(**table, [](const hardware::TableStatus& s) {
+    return s.mode == TableMode::kPosition && s.all_settled() &&
+           std::abs(s.axes[0].angle_deg - 30) < 1e-3;
+  }));
+  ASSERT_TRUE((*table)->Sine({0, 5, 2}).ok());
+  EXPECT_TRUE(WaitFor(**table, [](const hardware::TableStatus& s) {
+    return s.mode == TableMode::kSine && s.all_settled();
+  }));
+  ASSERT_TRUE((*table)->Stop().ok());
+  EXPECT_TRUE(
+      WaitFor(**table, [](const hardware::TableStatus& s) { return s.mode == TableMode::kIdle; }));
+  ASSERT_TRUE((*table)->Shock({0, 5000, 0.01}).ok());
+  EXPECT_TRUE(WaitFor(**table, [](const hardware::TableStatus& s) {
+    // During the plateau the table turns at 2aT/π = 31.8 deg/s.
+    return s.mode == TableMode::kShock && std::abs(s.axes[0].rate_dps - 31.83) < 0.1;
+  }));
+  ASSERT_TRUE((*table)->EmergencyStop().ok());
+  Result<hardware::TableStatus> st = (*table)->ReadStatus();
+  ASSERT_TRUE(st.ok());
+  EXPECT_EQ(st->mode, TableMode::kEmergencyStop);
+  EXPECT_EQ((*table)->Sine({0, 5, 1}).code(), StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(WaitFor(**table, [](const hardware::TableStatus& s) {
+    return std::abs(s.axes[0].rate_dps) < 1e-3;  // at rest up to the cogging residual
+  }));
+  EXPECT_TRUE((*table)->ResetFault().ok());
+  st = (*table)->ReadStatus();
+  ASSERT_TRUE(st.ok());
+  EXPECT_EQ(st->mode, TableMode::kIdle);
+  EXPECT_EQ(st->fault, FaultCode::kNone);
 }
 
 TEST(ModbusLoopbackTest, FailsFastDuringBackoffWhenTheTableIsGone) {

@@ -1,0 +1,327 @@
+// The simulated lab against the analysis library, end to end: commands over Modbus TCP,
+// samples over DDS (loopback), analysis of what arrived, compared with the simulator's
+// truth. These are the physics and DUT-model checks of issue 4 §4.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <vector>
+
+#include "gyrocal/analysis/allan.h"
+#include "gyrocal/analysis/quadrature.h"
+#include "gyrocal/analysis/rate_scale_factor.h"
+#include "gyrocal/analysis/shock.h"
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/sim/presets.h"
+#include "gyrocal/sim/sim_station.h"
+
+namespace gyrocal {
+namespace {
+
+using namespace std::chrono_literals;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kLatitudeDeg = 45;
+const double kEarthUpDps = 7.292115e-5 * 180 / kPi * std::sin(kLatitudeDeg * kPi / 180);
+
+std::string Id(const char* s) { return std::string(s) + "_" + std::to_string(::getpid()); }
+
+hardware::AxisLimits Axis(double rate, double accel) {
+  hardware::AxisLimits a;
+  a.max_rate_dps = rate;
+  a.max_accel_dps2 = accel;
+  return a;
+}
+
+// Columns of every block received until `until` returns true (on the samples so far).
+struct Recording {
+  std::vector<hardware::ChannelInfo> channels;
+  std::vector<std::vector<double>> columns;
+  std::vector<double> t_s;
+  std::size_t Column(std::string_view name) const {
+    for (std::size_t i = 0; i < channels.size(); ++i) {
+      if (channels[i].name == name) return i;
+    }
+    ADD_FAILURE() << "no channel " << name;
+    return 0;
+  }
+};
+
+template <class Until>
+Status Record(hardware::Acquisition& acq, Recording* rec, Until until) {
+  while (!until(*rec)) {
+    Result<hardware::SampleBlock> b = acq.Next(5s);
+    if (!b.ok()) return b.status();
+    if (rec->channels.empty()) {
+      rec->channels = b->channels;
+      rec->columns.resize(b->channels.size());
+    }
+    for (std::size_t i = 0; i < b->n_samples; ++i) {
+      rec->t_s.push_back(b->t0_s + static_cast<double>(i) * b->dt_s);
+      for (std::size_t c = 0; c < b->channels.size(); ++c) {
+        rec->columns[c].push_back(b->data[i * b->channels.size() + c]);
+      }
+    }
+  }
+  return Status();
+}
+
+sim::GyroErrorParams Noiseless(sim::GyroErrorParams p) {
+  p.arw_deg_per_sqrt_h = p.bias_instability_deg_per_h = p.rrw_deg_per_h_per_sqrt_h = 0;
+  p.rate_ramp_deg_per_h2 = 0;
+  p.angle_quantum_deg = p.output_lsb = 0;
+  return p;
+}
+
+// Shock table: the quadrature signals decode (analysis library) to the table angle, and the
+// shock analysis of the streamed record finds the commanded pulse and the DUT's delay.
+TEST(SimLabIntegrationTest, ShockTableQuadratureDecodesAndThePulseIsRecovered) {
+  sim::SimStationConfig c;
+  c.id = Id("shock");
+  hardware::Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = hardware::kSupportsShock | hardware::kSupportsPosition;
+  caps.has_quadrature_output = true;
+  hardware::AxisLimits a = Axis(1000, 1e5);
+  a.continuous = false;
+  a.min_angle_deg = -180;
+  a.max_angle_deg = 180;
+  a.shock_max_peak_dps2 = 20000;
+  a.shock_min_width_s = 0.005;
+  a.shock_max_width_s = 0.15;
+  caps.axes = {a};
+  c.sample_rate_hz = 20000;
+  c.table.physics_step_s = 5e-5;
+  c.table.speed = 5;
+  c.block_samples = 1000;
+  c.encoder.quadrature = true;
+  c.encoder.pitch_deg = 0.1;
+  c.site.latitude_deg = kLatitudeDeg;
+  Result<sim::GyroErrorParams> p = sim::GyroPreset("tactical");
+  ASSERT_TRUE(p.ok());
+  sim::GyroErrorParams gp = Noiseless(*p);
+  gp.sample_rate_hz = c.sample_rate_hz;
+  constexpr double kDutDelayS = 5e-4;
+  auto dut = sim::MakeSingleAxisGyroDut(gp, {kDutDelayS, 0, 0.7}, 2, 3);
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  auto sub = hardware::DdsAcquisition::Create(c.id);
+  ASSERT_TRUE(sub.ok()) << sub.status();
+  auto st = sim::SimStation::Start(c, *std::move(dut));
+  ASSERT_TRUE(st.ok()) << st.status();
+  hardware::ModbusTurntableOptions mo;
+  mo.port = (*st)->modbus_port();
+  auto table = hardware::ModbusTurntable::Connect(mo);
+  ASSERT_TRUE(table.ok()) << table.status();
+
+  Recording rec;
+  ASSERT_TRUE(Record(**sub, &rec, [](const Recording& r) { return r.t_s.size() >= 2000; }).ok());
+  constexpr double kPeakDps2 = 8000, kWidthS = 0.02;
+  ASSERT_TRUE((*table)->Shock({0, kPeakDps2, kWidthS}).ok());
+  const std::size_t n0 = rec.t_s.size();
+  ASSERT_TRUE(Record(**sub, &rec, [&](const Recording& r) {
+                return r.t_s.size() >= n0 + 20000 * 3 / 10;  // the pulse and 0.2 s of plateau
+              }).ok());
+  EXPECT_EQ((*sub)->checker().losses(), 0u);
+
+  const auto& ux = rec.columns[rec.Column("encoder.ux")];
+  const auto& uy = rec.columns[rec.Column("encoder.uy")];
+  const auto& angle = rec.columns[rec.Column("table.axis0.angle")];
+  Result<analysis::QuadratureDecodeResult> dec = analysis::DecodeQuadrature(ux, uy, 0.1);
+  ASSERT_TRUE(dec.ok()) << dec.status();
+  // Noise floor: σ_φ ≈ (σ/a)·sqrt((1 + r²)/(2cos²α)) = 1e-3·1.04 rad (quadrature_test), as
+  // angle pitch·σ_φ/2π = 1.7e-5 deg; 6σ bounds the largest of 10^4 samples.
+  const double sigma_deg =
+      0.1 * 1e-3 * std::sqrt((1 + 1.08 * 1.08) / (2 * std::pow(std::cos(4 * kPi / 180), 2))) /
+      (2 * kPi);
+  // The decoded angle is incremental (its zero is arbitrary): compare after removing the
+  // mean offset.
+  double offset = 0;
+  for (std::size_t i = 0; i < angle.size(); ++i) offset += dec->angle_deg[i] - angle[i];
+  offset /= static_cast<double>(angle.size());
+  double max_err = 0, sum2 = 0;
+  for (std::size_t i = 0; i < angle.size(); ++i) {
+    const double e = dec->angle_deg[i] - angle[i] - offset;
+    max_err = std::max(max_err, std::abs(e));
+    sum2 += e * e;
+  }
+  const double rms = std::sqrt(sum2 / static_cast<double>(angle.size()));
+  // 6σ bounds the largest of 10^4 samples; the rms of n = 10^4 samples is within
+  // 5/sqrt(2n) = 3.5 % of σ (χ² spread), and the Heydemann fit leaves a floor below that.
+  EXPECT_LT(max_err, 6 * sigma_deg);
+  EXPECT_NEAR(rms, sigma_deg, 5 / std::sqrt(2.0 * static_cast<double>(angle.size())) * sigma_deg);
+
+  Result<analysis::ShockResult> r =
+      analysis::AnalyzeShockQuadrature(rec.t_s, ux, uy, rec.columns[rec.Column("dut.out")], 0.1);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_EQ(r->pulses.size(), 1u);
+  const analysis::ShockPulse& pulse = r->pulses[0];
+  // Width: the estimator's shape bias is below 1e-4·T (shock_test); the servo follows the
+  // commanded half-sine with feed-forward, so the pulse is the commanded one.
+  EXPECT_NEAR(pulse.width_s, kWidthS, 1e-4 * kWidthS + 4 * pulse.width_s_uncertainty);
+  // Rate DUT: the reference peak is the plateau ω_end = 2aT/π.
+  const double omega_end = 2 * kPeakDps2 * kWidthS / kPi;
+  EXPECT_NEAR(pulse.peak_reference, omega_end,
+              4 * pulse.peak_reference_uncertainty + 1e-6 * omega_end);
+  // Sensitivity: the noiseless gyro's mean-output slope between rest and the plateau.
+  auto ref = sim::GyroModel::Create(gp, 1);
+  ASSERT_TRUE(ref.ok());
+  const double s_true =
+      ((*ref)->MeanOutput(omega_end + kEarthUpDps) - (*ref)->MeanOutput(kEarthUpDps)) / omega_end;
+  EXPECT_NEAR(pulse.sensitivity, s_true, 4 * pulse.sensitivity_uncertainty + 1e-6);
+  // Delay: a pure delay, so the LS shift is the delay itself.
+  EXPECT_NEAR(pulse.delay_s, kDutDelayS, 4 * pulse.delay_s_uncertainty + 1e-7);
+}
+
+// Rate table: a sweep in both directions over whole revolutions recovers the simulated
+// gyro's scale factor, nonlinearity and asymmetry.
+TEST(SimLabIntegrationTest, RateSweepRecoversScaleFactorNonlinearityAndAsymmetry) {
+  sim::SimStationConfig c;
+  c.id = Id("rates");
+  hardware::Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+  caps.axes = {Axis(500, 500)};
+  c.sample_rate_hz = 200;
+  c.table.physics_step_s = 5e-3;
+  c.table.speed = 400;
+  c.block_samples = 200;
+  c.site.latitude_deg = kLatitudeDeg;
+  Result<sim::GyroErrorParams> p = sim::GyroPreset("fog-analog");
+  ASSERT_TRUE(p.ok());
+  sim::GyroErrorParams gp = *p;
+  gp.sample_rate_hz = c.sample_rate_hz;
+  auto dut = sim::MakeSingleAxisGyroDut(gp, {}, 2, 11);
+  ASSERT_TRUE(dut.ok());
+  auto sub = hardware::DdsAcquisition::Create(c.id);
+  ASSERT_TRUE(sub.ok());
+  auto st = sim::SimStation::Start(c, *std::move(dut));
+  ASSERT_TRUE(st.ok()) << st.status();
+  hardware::ModbusTurntableOptions mo;
+  mo.port = (*st)->modbus_port();
+  auto table = hardware::ModbusTurntable::Connect(mo);
+  ASSERT_TRUE(table.ok());
+  auto expected = sim::GyroModel::Create(gp, 1);
+  ASSERT_TRUE(expected.ok());
+
+  std::vector<analysis::RateStep> measured, ideal;
+  constexpr double kDwellS = 36;                          // 1, 2, 5, 10, 20 and 45 revolutions
+  const double sigma_n_dps = gp.arw_deg_per_sqrt_h / 60;  // white noise density, deg/√s
+  for (double mag : {10.0, 20.0, 50.0, 100.0, 200.0, 450.0}) {
+    for (double rate : {mag, -mag}) {
+      ASSERT_TRUE((*table)->HoldRate({0, rate, 0}).ok());
+      // Select the window from the stream itself: settled in rate mode at this rate, then
+      // kDwellS of samples = mag/10 whole revolutions at every rate. Equal dwells give every
+      // step the same noise, so the unweighted fits' residual-based uncertainties hold.
+      const auto rev = static_cast<std::size_t>(std::llround(kDwellS * c.sample_rate_hz));
+      Recording rec;
+      std::size_t first = 0;
+      bool started = false;
+      ASSERT_TRUE(Record(**sub, &rec, [&](const Recording& r) {
+                    if (r.channels.empty()) return false;
+                    const auto& settled = r.columns[r.Column("table.settled")];
+                    const auto& rt = r.columns[r.Column("table.axis0.rate")];
+                    for (std::size_t i = first; !started && i < settled.size(); ++i) {
+                      if (settled[i] == 1 && std::abs(rt[i] - rate) < 0.01) {
+                        started = true;
+                        first = i;
+                      }
+                    }
+                    if (!started) first = settled.size();
+                    return started && settled.size() >= first + rev;
+                  }).ok());
+      const auto& out = rec.columns[rec.Column("dut.out")];
+      double mean = 0;
+      for (std::size_t i = first; i < first + rev; ++i) mean += out[i];
+      mean /= static_cast<double>(rev);
+      measured.push_back({rate, mean});
+      ideal.push_back({rate, (*expected)->MeanOutput(rate + kEarthUpDps)});
+      // Each step mean within 5σ of the noise-free mean: σ² = K²(N²/T + (0.664·B)²) with
+      // a margin for the drift terms (RRW over the whole sweep, < 0.2 σ here).
+      const double dwell = kDwellS;
+      const double b_dps = gp.bias_instability_deg_per_h / 3600;
+      const double sigma = std::abs(gp.scale_factor) * std::sqrt(sigma_n_dps * sigma_n_dps / dwell +
+                                                                 std::pow(0.664 * b_dps, 2));
+      EXPECT_NEAR(mean, ideal.back().output, 5 * sigma + 1e-9) << rate;
+    }
+  }
+  Result<analysis::RateScaleFactorResult> m = analysis::AnalyzeRateScaleFactor(measured);
+  Result<analysis::RateScaleFactorResult> t = analysis::AnalyzeRateScaleFactor(ideal);
+  ASSERT_TRUE(m.ok() && t.ok());
+  // Each step mean carries σ_U ≈ K·N/sqrt(T) = 6.6·3.3e-4/6 = 3.7e-4 mV (white noise over
+  // 36 s). Through the LS slope: σ_K = σ_U/sqrt(Σ(Ω − Ω̄)²) = 3.7e-4/703 = 5.2e-7
+  // mV/(deg/s); the nonlinearity (max residual in ppm of K·Ω_max = 2970 mV) moves by at most
+  // (|ΔU| + |ΔK|·Ω_max + |ΔB|)/2970 with each Δ ≲ 5σ: 5·(3.7e-4 + 2.4e-4 + 1.1e-4)/2970
+  // ppm·1e6 = 1.2 ppm; the asymmetry (K₊ − K₋)/K by 2·σ_K±/K with σ_K± = σ_U/sqrt(Σ₊Ω²)
+  // = 7.4e-7: 0.22 ppm. Bounds at 5σ.
+  EXPECT_NEAR(m->scale_factor, t->scale_factor, 5 * 5.2e-7);
+  EXPECT_NEAR(m->nonlinearity_ppm, t->nonlinearity_ppm, 1.2);
+  ASSERT_TRUE(m->asymmetry_ppm && t->asymmetry_ppm);
+  EXPECT_NEAR(*m->asymmetry_ppm, *t->asymmetry_ppm, 5 * 0.22);
+  // And the polynomial model of the measured steps returns the simulated gyro's own terms
+  // (gyro_model.h step 1): k1 = K(1 + ε₀), asymmetry 2·k_abs/k1 = a, k3 = K·c₃·10⁻⁶/FS²,
+  // each within 5 of its reported standard uncertainties.
+  analysis::RateScaleFactorOptions po;
+  po.fit_polynomial = true;
+  Result<analysis::RateScaleFactorResult> poly = analysis::AnalyzeRateScaleFactor(measured, po);
+  ASSERT_TRUE(poly.ok() && poly->polynomial) << poly.status();
+  auto term = [&](const char* name) {
+    for (const analysis::PolynomialTerm& x : poly->polynomial->terms) {
+      if (x.name == name) return x;
+    }
+    ADD_FAILURE() << name;
+    return analysis::PolynomialTerm{};
+  };
+  const double k = gp.scale_factor;
+  const analysis::PolynomialTerm k1 = term("k1"), ka = term("k_abs"), k3 = term("k3");
+  EXPECT_NEAR(k1.value, k * (1 + gp.scale_factor_error_ppm * 1e-6), 5 * k1.uncertainty);
+  EXPECT_NEAR(ka.value, k * gp.asymmetry_ppm * 1e-6 / 2, 5 * ka.uncertainty);
+  EXPECT_NEAR(k3.value,
+              k * gp.nonlinearity_cube_ppm_fs * 1e-6 / (gp.full_scale_dps * gp.full_scale_dps),
+              5 * k3.uncertainty);
+}
+
+// A static record from the position of rest: the Allan analysis of what arrived recovers the
+// simulated gyro's angle random walk and bias instability.
+TEST(SimLabIntegrationTest, StaticRecordAllanRecoversArwAndBiasInstability) {
+  sim::SimStationConfig c;
+  c.id = Id("allan");
+  hardware::Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+  caps.axes = {Axis(500, 500)};
+  c.sample_rate_hz = 200;
+  c.table.physics_step_s = 5e-3;
+  c.table.speed = 5000;
+  c.block_samples = 1000;
+  c.site.latitude_deg = kLatitudeDeg;
+  Result<sim::GyroErrorParams> p = sim::GyroPreset("tactical");
+  ASSERT_TRUE(p.ok());
+  sim::GyroErrorParams gp = *p;
+  gp.sample_rate_hz = c.sample_rate_hz;  // the recovery tests' tactical scenario
+  auto dut = sim::MakeSingleAxisGyroDut(gp, {}, 2, 6);
+  ASSERT_TRUE(dut.ok());
+  auto sub = hardware::DdsAcquisition::Create(c.id);
+  ASSERT_TRUE(sub.ok());
+  auto st = sim::SimStation::Start(c, *std::move(dut));
+  ASSERT_TRUE(st.ok()) << st.status();
+  constexpr std::size_t kSamples = std::size_t{1} << 21;  // 2.9 h at 200 Hz
+  Recording rec;
+  ASSERT_TRUE(
+      Record(**sub, &rec, [](const Recording& r) { return r.t_s.size() >= kSamples; }).ok());
+  EXPECT_EQ((*sub)->checker().losses(), 0u);
+  std::vector<double> y(rec.columns[rec.Column("dut.out")].begin(),
+                        rec.columns[rec.Column("dut.out")].begin() + kSamples);
+  analysis::AllanOptions o;
+  o.sample_rate_hz = c.sample_rate_hz;
+  Result<analysis::AllanResult> r = analysis::AnalyzeAllan(y, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  const analysis::NoiseTermReport& n = r->noise[1];
+  const analysis::NoiseTermReport& b = r->noise[2];
+  ASSERT_TRUE(n.resolved && b.resolved);
+  // Pull bounds calibrated on the same scenario in tests/allan_recovery_test.cc (pull =
+  // (estimate − target)/σ̂: N |mean| + 3 SD = 5.0, B 4.9), plus its model tolerances
+  // (target vs truth: 1e-3 for N, 1 % for B under the Gauss–Markov sum).
+  EXPECT_NEAR(n.value, gp.arw_deg_per_sqrt_h, 5.0 * n.uncertainty + 1e-3 * gp.arw_deg_per_sqrt_h);
+  EXPECT_NEAR(b.value, gp.bias_instability_deg_per_h,
+              4.9 * b.uncertainty + 0.01 * gp.bias_instability_deg_per_h);
+}
+
+}  // namespace
+}  // namespace gyrocal
