@@ -17,16 +17,6 @@ constexpr double kEps = std::numeric_limits<double>::epsilon();
 // for 10^5 cycles, far below the 1e-5° the fits are tested to.
 constexpr double kUniformUlps = 16;
 
-// Largest 2^a·3^b·5^c ≤ n (n ≥ 1): always ≥ 0.8·n or so, and fast for any FFT.
-std::size_t SmoothLengthAtMost(std::size_t n) {
-  std::size_t best = 1;
-  for (std::size_t p2 = 1; p2 <= n; p2 *= 2) {
-    for (std::size_t p3 = p2; p3 <= n; p3 *= 3) {
-      for (std::size_t p5 = p3; p5 <= n; p5 *= 5) best = std::max(best, p5);
-    }
-  }
-  return best;
-}
 
 }  // namespace
 
@@ -171,7 +161,11 @@ std::vector<std::complex<double>> HannBins(SampleView x, double mean, long k_lo,
 
 double CoarsePeakBin(SampleView x, double mean, double k_min, double k_max) {
   const std::size_t n = x.size();
-  const std::size_t m = SmoothLengthAtMost(n);
+  // A power-of-two prefix (≥ n/2): kissfft's radix-4 path is several times faster than a
+  // mixed-radix length near n, and the coarse peak only has to land within the caller's
+  // ±3-bin direct window (one m-bin is at most two n-bins).
+  std::size_t m = 1;
+  while (2 * m <= n) m *= 2;
   std::vector<double> w(m);
   for (std::size_t i = 0; i < m; ++i) {
     const double hann = 0.5 - 0.5 * std::cos(kTwoPi * static_cast<double>(i) / m);

@@ -109,8 +109,8 @@ LinearSolution Solve(const Eigen::MatrixXd& r_augmented, const Eigen::VectorXd& 
 std::vector<std::complex<double>> HannBins(SampleView x, double mean, long k_lo, long k_hi);
 
 // Peak bin of the Hann-windowed spectrum within [k_min, k_max] (N-sample bin units,
-// clamped to 1 ≤ k < N/2) from an FFT of the largest prefix of length 2^a·3^b·5^c (fast
-// for Eigen's FFT), mapped back to the N-sample bin scale.
+// clamped to 1 ≤ k < N/2) from an FFT of the largest power-of-two prefix (≥ N/2; fast for
+// Eigen's FFT), mapped back to the N-sample bin scale.
 double CoarsePeakBin(SampleView x, double mean, double k_min, double k_max);
 
 // Interpolated DFT (Hann, 2-point): the fractional bin k + δ of the peak of |H| within
