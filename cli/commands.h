@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "gyrocal/common/status.h"
@@ -127,5 +128,23 @@ struct SimArgs {
   double duration_s = 0;   // wall seconds to run; 0: until SIGINT/SIGTERM
 };
 int RunSim(const GlobalArgs& g, const SimArgs& a);
+
+// gyrocal record: command one station over Modbus and write its DDS stream to a file.
+struct RecordArgs {
+  std::string station;  // station id (DDS topic gyrocal_samples_<id>)
+  std::string host = "127.0.0.1";
+  int port = 0;    // the station's Modbus TCP port
+  int domain = 0;  // DDS domain
+  int axis = 0;
+  std::optional<double> move_deg, hold_rate_dps;
+  std::string sine;           // "HZ:AMPLITUDE_DEG"
+  std::string shock;          // "PEAK_DPS2:WIDTH_S"
+  bool wait_settled = false;  // start recording when the table reports settled
+  double pre_s = 0;           // station seconds recorded before the command
+  double duration_s = 0;      // station seconds recorded (after the command or settling)
+  std::string select;         // "name=channel,..." (default: every channel, own names)
+  std::string output;         // .csv or .npy; first column t
+};
+int RunRecord(const GlobalArgs& g, const RecordArgs& a);
 
 }  // namespace gyrocal::cli

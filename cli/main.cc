@@ -171,6 +171,29 @@ void AddSim(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& ru
   s->callback([&] { run = [&] { return gyrocal::cli::RunSim(g, sim); }; });
 }
 
+void AddRecord(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
+  static gyrocal::cli::RecordArgs rec;
+  CLI::App* r = app.add_subcommand(
+      "record", "Command one station over Modbus and record its DDS sample stream to a file");
+  r->add_option("--station", rec.station, "Station id (DDS topic gyrocal_samples_<id>)")
+      ->required();
+  r->add_option("--port", rec.port, "The station's Modbus TCP port")->required();
+  r->add_option("--host", rec.host, "The station's Modbus host (default 127.0.0.1)");
+  r->add_option("--domain", rec.domain, "DDS domain (default 0)");
+  r->add_option("--axis", rec.axis, "Table axis of the command (default 0)");
+  r->add_option("--move-deg", rec.move_deg, "Command: move to this angle, deg");
+  r->add_option("--hold-rate-dps", rec.hold_rate_dps, "Command: hold this rate, deg/s");
+  r->add_option("--sine", rec.sine, "Command: sine HZ:AMPLITUDE_DEG");
+  r->add_option("--shock", rec.shock, "Command: half-sine shock PEAK_DPS2:WIDTH_S");
+  r->add_flag("--wait-settled", rec.wait_settled, "Start recording when the table reports settled");
+  r->add_option("--pre", rec.pre_s, "Station seconds to record before the command (default 0)");
+  r->add_option("--duration", rec.duration_s, "Station seconds to record")->required();
+  r->add_option("--select", rec.select,
+                "Columns to write as NAME=CHANNEL,... (default: every channel)");
+  r->add_option("--output", rec.output, "Output file (.csv or .npy); first column t")->required();
+  r->callback([&] { run = [&] { return gyrocal::cli::RunRecord(g, rec); }; });
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -189,6 +212,7 @@ int main(int argc, char** argv) {
   AddAnalyze(app, g, run);
   AddSynth(app, g, run);
   AddSim(app, g, run);
+  AddRecord(app, g, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,85 @@
+// `gyrocal sim` and `gyrocal record` as a user runs them: the lab in one process, a
+// recording client in another, talking Modbus TCP and DDS over loopback.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <fstream>
+#include <thread>
+
+#include "gyrocal/io/data_file.h"
+#include "tests/cli_test_util.h"
+
+namespace gyrocal::clitest {
+namespace {
+
+using nlohmann::json;
+
+class SimCliTest : public CliTest {};
+
+// Ports from the pid keep parallel test processes apart (20000–29999 on loopback).
+int PortFor(int offset) { return 20000 + (::getpid() * 7 + offset) % 10000; }
+
+TEST_F(SimCliTest, LabRunsAndARecordingArrivesThroughModbusAndDds) {
+  const int port = PortFor(0);
+  const std::string station = "rt_" + std::to_string(::getpid());
+  const std::string lab = File("lab.toml");
+  std::ofstream(lab) << "[site]\nlatitude_deg = 45\n\n[[station]]\nid = \"" << station
+                     << "\"\nkind = \"rate_table\"\nport = " << port
+                     << "\nsample_rate_hz = 200\nblock_samples = 20\nphysics_step_s = 0.005\n";
+  ProcessResult sim;
+  std::thread lab_thread([&] {
+    sim = RunGyrocal(
+        {"sim", "--config", lab, "--speed", "20", "--duration", "4", "--truth-dir", File("truth")});
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  const std::string out = File("rec.csv");
+  const ProcessResult rec =
+      RunGyrocal({"record", "--station", station, "--port", std::to_string(port), "--hold-rate-dps",
+                  "36", "--wait-settled", "--duration", "10", "--select",
+                  "rate_dps=table.axis0.rate,output=dut.out", "--output", out});
+  lab_thread.join();
+  ASSERT_TRUE(rec.ExitedWith(0)) << ::testing::PrintToString(rec);
+  ASSERT_TRUE(sim.ExitedWith(0)) << ::testing::PrintToString(sim);
+  EXPECT_NE(sim.out.find("modbus 127.0.0.1:" + std::to_string(port)), std::string::npos) << sim.out;
+  EXPECT_NE(sim.out.find("gyrocal sim: ready, 1 stations"), std::string::npos);
+  EXPECT_NE(sim.out.find("gyrocal sim: stopped"), std::string::npos);
+  EXPECT_NE(rec.err.find("recorded 2000 samples"), std::string::npos) << rec.err;
+
+  Result<io::DataFile> f = io::DataFile::Open(out);
+  ASSERT_TRUE(f.ok()) << f.status();
+  ASSERT_EQ(f->rows(), 2000u);  // 10 s of station time at 200 Hz
+  EXPECT_EQ(f->column_names(), (std::vector<std::string>{"t", "rate_dps", "output"}));
+  Result<SampleView> rate = f->Column(1);
+  ASSERT_TRUE(rate.ok());
+  // Settled means within the rate band 1e-3 + 1e-5·36 deg/s of the command.
+  for (std::size_t i = 0; i < f->rows(); ++i) ASSERT_NEAR((*rate)[i], 36, 1.4e-3) << i;
+  const json truth = json::parse(ReadBytes(File("truth/" + station + ".json")));
+  EXPECT_EQ(truth["kind"], "rate_table");
+  EXPECT_EQ(truth["modbus_port"], port);
+  EXPECT_EQ(truth["dut"]["gyro"]["scale_factor"]["unit"], "mV/(deg/s)");
+  const json index = json::parse(ReadBytes(File("truth/lab.json")));
+  EXPECT_EQ(index["stations"][0]["dds_topic"], "gyrocal_samples_" + station);
+}
+
+TEST_F(SimCliTest, BadLabFilesAndRecordArgumentsAreOneLineErrors) {
+  const std::string lab = File("bad.toml");
+  std::ofstream(lab) << "[[station]]\nid = \"a\"\nkind = \"rate_table\"\nspeeed = 2\n";
+  ProcessResult r = RunGyrocal({"sim", "--config", lab, "--duration", "1"});
+  EXPECT_TRUE(r.ExitedWith(2)) << ::testing::PrintToString(r);
+  EXPECT_NE(r.err.find("unknown key station[1].speeed"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1);
+  r = RunGyrocal({"sim", "--config", File("missing.toml")});
+  EXPECT_TRUE(r.ExitedWith(2)) << ::testing::PrintToString(r);
+  r = RunGyrocal(
+      {"record", "--station", "x", "--port", "1", "--duration", "1", "--output", File("o.txt")});
+  EXPECT_TRUE(r.ExitedWith(2)) << ::testing::PrintToString(r);
+  EXPECT_NE(r.err.find(".csv or .npy"), std::string::npos) << r.err;
+  r = RunGyrocal({"record", "--station", "x", "--port", std::to_string(PortFor(1)), "--duration",
+                  "1", "--output", File("o.csv")});
+  EXPECT_FALSE(r.ExitedWith(0));  // nothing listens there
+  EXPECT_NE(r.err.find("cannot connect to turntable"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace gyrocal::clitest
