@@ -9,10 +9,14 @@
 #include <vector>
 
 #include "gyrocal/analysis/allan.h"
+#include "gyrocal/analysis/multiposition.h"
+#include "gyrocal/analysis/multiposition_scheme.h"
 #include "gyrocal/analysis/quadrature.h"
 #include "gyrocal/analysis/rate_scale_factor.h"
 #include "gyrocal/analysis/shock.h"
 #include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/sim/imu_model.h"
+#include "gyrocal/sim/kinematics.h"
 #include "gyrocal/sim/presets.h"
 #include "gyrocal/sim/sim_station.h"
 
@@ -321,6 +325,113 @@ TEST(SimLabIntegrationTest, StaticRecordAllanRecoversArwAndBiasInstability) {
   EXPECT_NEAR(n.value, gp.arw_deg_per_sqrt_h, 5.0 * n.uncertainty + 1e-3 * gp.arw_deg_per_sqrt_h);
   EXPECT_NEAR(b.value, gp.bias_instability_deg_per_h,
               4.9 * b.uncertainty + 0.01 * gp.bias_instability_deg_per_h);
+}
+
+// Position table: the 16 positions of DESIGN.md §3.1 commanded through Modbus (angles from
+// the table's inverse kinematics), static dwells recorded over DDS, the multi-position fit
+// of the means recovers the simulated IMU's accelerometer and gyro error terms.
+TEST(SimLabIntegrationTest, SixteenPositionsOnThePositionTableRecoverTheImuModel) {
+  sim::SimStationConfig c;
+  c.id = Id("mp");
+  hardware::Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+  caps.axes = {Axis(300, 200), Axis(300, 200), Axis(300, 200)};
+  c.axes = {{0, 0, 1}, {1, 0, 0}, {0, 0, 1}};
+  c.sample_rate_hz = 100;
+  c.table.physics_step_s = 1e-3;
+  c.table.speed = 200;
+  c.block_samples = 50;
+  c.site.latitude_deg = kLatitudeDeg;
+  c.site.height_m = 100;
+  const sim::ImuErrorParams truth = [] {
+    sim::ImuErrorParams p = sim::DrawImu(sim::ImuGrade::kTactical, 21);
+    p.sample_rate_hz = 100;
+    return p;
+  }();
+  auto dut = sim::MakeImuDut(truth, {}, 5);
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  auto sub = hardware::DdsAcquisition::Create(c.id);
+  ASSERT_TRUE(sub.ok());
+  auto st = sim::SimStation::Start(c, *std::move(dut));
+  ASSERT_TRUE(st.ok()) << st.status();
+  hardware::ModbusTurntableOptions mo;
+  mo.port = (*st)->modbus_port();
+  auto table = hardware::ModbusTurntable::Connect(mo);
+  ASSERT_TRUE(table.ok());
+  Result<sim::TableKinematics> kin = sim::TableKinematics::Create(c.axes, c.mount, c.site);
+  ASSERT_TRUE(kin.ok());
+
+  constexpr double kDwellS = 30;
+  std::vector<analysis::PositionMeans> means;
+  for (int pos = 1; pos <= 16; ++pos) {
+    Result<std::vector<double>> angles =
+        kin->AnglesFor(analysis::RotationEnuFromBody(pos, c.site.heading_deg));
+    ASSERT_TRUE(angles.ok()) << angles.status();
+    for (int k = 0; k < 3; ++k) ASSERT_TRUE((*table)->MoveTo({k, (*angles)[k], 0, 0}).ok());
+    Result<hardware::TableStatus> ack = (*table)->ReadStatus();
+    ASSERT_TRUE(ack.ok());
+    const double t_command = ack->time_s;
+    const auto want = static_cast<std::size_t>(kDwellS * c.sample_rate_hz);
+    Recording rec;
+    std::size_t first = 0;
+    bool started = false;
+    ASSERT_TRUE(Record(**sub, &rec, [&](const Recording& r) {
+                  if (r.channels.empty()) return false;
+                  const auto& settled = r.columns[r.Column("table.settled")];
+                  for (std::size_t i = first; !started && i < settled.size(); ++i) {
+                    if (r.t_s[i] > t_command + 0.005 && settled[i] == 1) {
+                      started = true;
+                      first = i;
+                    }
+                  }
+                  if (!started) first = settled.size();
+                  return started && settled.size() >= first + want;
+                }).ok());
+    analysis::PositionMeans m;
+    m.position = pos;
+    const char* names[6] = {"dut.ax", "dut.ay", "dut.az", "dut.gx", "dut.gy", "dut.gz"};
+    for (int j = 0; j < 6; ++j) {
+      const auto& col = rec.columns[rec.Column(names[j])];
+      double sum = 0;
+      for (std::size_t i = first; i < first + want; ++i) sum += col[i];
+      const double mean = sum / static_cast<double>(want);
+      if (j < 3) {
+        m.f_mps2[static_cast<std::size_t>(j)] = mean;
+      } else {
+        m.omega_dph[static_cast<std::size_t>(j - 3)] = mean * 3600;  // deg/s → deg/h
+      }
+    }
+    means.push_back(m);
+  }
+  EXPECT_EQ((*sub)->checker().losses(), 0u);
+  analysis::MultipositionOptions o;
+  o.latitude_deg = c.site.latitude_deg;
+  o.height_m = c.site.height_m;
+  Result<analysis::MultipositionResult> r = analysis::AnalyzeMultiposition(means, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  // Within k·σ of the reported uncertainties. k = 5 (a seeded draw beyond 5σ is a bias, not
+  // luck) times 1.5: the fit takes the stops as independent, which the continuous
+  // Gauss–Markov instability makes 1.3–1.5x optimistic for the biases (the result's own
+  // warning; analysis/multiposition_mc_test.cc measures it).
+  constexpr double kK = 5 * 1.5;
+  const analysis::AccelerometerEstimate& acc = r->accelerometer;
+  const analysis::GyroEstimate& gyro = r->gyro;
+  for (int i = 0; i < 3; ++i) {
+    const auto iu = static_cast<std::size_t>(i);
+    EXPECT_NEAR(acc.bias_mps2[iu], truth.accel_bias_mps2[iu], kK * acc.bias_mps2_uncertainty[iu]);
+    EXPECT_NEAR(acc.k2_per_mps2[iu], truth.accel_k2_per_mps2[iu],
+                kK * acc.k2_per_mps2_uncertainty[iu]);
+    EXPECT_NEAR(gyro.bias_dph[iu], truth.gyro_bias_dph[iu], kK * gyro.bias_dph_uncertainty[iu]);
+    for (int j = 0; j < 3; ++j) {
+      const auto ju = static_cast<std::size_t>(j);
+      EXPECT_NEAR(acc.scale_misalignment[iu][ju], truth.accel_scale_misalignment[iu][ju],
+                  kK * acc.scale_misalignment_uncertainty[iu][ju])
+          << i << j;
+      EXPECT_NEAR(gyro.g_sensitivity_dph_per_g[iu][ju], truth.gyro_g_sensitivity_dph_per_g[iu][ju],
+                  kK * gyro.g_sensitivity_dph_per_g_uncertainty[iu][ju])
+          << i << j;
+    }
+  }
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "gyrocal/analysis/earth.h"
@@ -111,6 +112,34 @@ SensedInput TableKinematics::Sense(const std::vector<AxisMotion>& motion) const 
     }
   }
   return s;
+}
+
+Result<std::vector<double>> TableKinematics::AnglesFor(const Mat3d& R) const {
+  const bool zxz = axes_.size() == 3 && axes_[0] == Vec3d{0, 0, 1} && axes_[1] == Vec3d{1, 0, 0} &&
+                   axes_[2] == Vec3d{0, 0, 1} && mount_ == Identity3();
+  if (!zxz) {
+    return FailedPreconditionError("AnglesFor solves only the (inner z, middle x, outer z) table");
+  }
+  const Mat3d rtr = Multiply(Transpose(R), R);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      if (std::abs(rtr[i][j] - (i == j ? 1.0 : 0.0)) > 1e-9) {
+        return InvalidArgumentError("AnglesFor: the matrix is not a rotation");
+      }
+    }
+  }
+  // M = Rz(α)·Rx(β)·Rz(γ) = R_base_from_body; see kinematics_test for the entries used.
+  const Mat3d m = Multiply(Transpose(R_enu_from_base_), R);
+  const double to_deg = 180 / kPi;
+  const double beta = std::acos(std::clamp(m[2][2], -1.0, 1.0));
+  double alpha = 0, gamma = 0;
+  if (std::sin(beta) > 1e-9) {
+    alpha = std::atan2(m[0][2], -m[1][2]);
+    gamma = std::atan2(m[2][0], m[2][1]);
+  } else {
+    alpha = std::atan2(m[1][0], m[0][0]);  // β = 0: Rz(α); β = π: Rz(α)·Rx(π), γ = 0
+  }
+  return std::vector<double>{gamma * to_deg, beta * to_deg, alpha * to_deg};
 }
 
 }  // namespace gyrocal::sim

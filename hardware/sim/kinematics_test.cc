@@ -64,6 +64,38 @@ TEST(KinematicsTest, ChainOfAxesTumblesTheDut) {
               3, kTight);
 }
 
+TEST(KinematicsTest, AnglesForReachesEveryOrientationOfAThreeAxisTable) {
+  for (double heading : {0.0, 37.0}) {
+    Site site;
+    site.heading_deg = heading;
+    Result<TableKinematics> k =
+        TableKinematics::Create({{0, 0, 1}, {1, 0, 0}, {0, 0, 1}}, Identity3(), site);
+    ASSERT_TRUE(k.ok());
+    // All 24 axis-aligned orientations (the 16 multi-position ones among them) plus a
+    // generic one: the angles reproduce the rotation.
+    std::vector<Mat3d> targets;
+    for (int a = 0; a < 4; ++a) {
+      for (const Mat3d& face :
+           {Identity3(), AxisAngle({1, 0, 0}, 90), AxisAngle({1, 0, 0}, 180),
+            AxisAngle({1, 0, 0}, 270), AxisAngle({0, 1, 0}, 90), AxisAngle({0, 1, 0}, 270)}) {
+        targets.push_back(Multiply(AxisAngle({0, 0, 1}, 90.0 * a), face));
+      }
+    }
+    targets.push_back(Multiply(AxisAngle({0.6, 0.0, 0.8}, 33), AxisAngle({0, 1, 0}, 71)));
+    for (const Mat3d& target : targets) {
+      Result<std::vector<double>> angles = k->AnglesFor(target);
+      ASSERT_TRUE(angles.ok()) << angles.status();
+      std::vector<AxisMotion> m;
+      for (double a : *angles) m.push_back({a, 0, 0});
+      const Mat3d got = k->Sense(m).R_enu_from_body;
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) EXPECT_NEAR(got[i][j], target[i][j], kTight);
+      }
+    }
+  }
+  EXPECT_FALSE(Make({{0, 0, 1}}).AnglesFor(Identity3()).ok());
+}
+
 TEST(KinematicsTest, RejectsBadInput) {
   Site site;
   EXPECT_FALSE(TableKinematics::Create({{0, 0, 2}}, Identity3(), site).ok());

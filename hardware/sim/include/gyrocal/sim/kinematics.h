@@ -70,6 +70,13 @@ class TableKinematics {
   // `motion` has one entry per axis (k = 0 innermost).
   SensedInput Sense(const std::vector<AxisMotion>& motion) const;
 
+  // Table angles (deg, k = 0 innermost) that put the body at R_enu_from_body, for the
+  // position table's chain (inner z, middle x, outer z; mount = identity): the z-x-z Euler
+  // decomposition of R_up(A)·R_enu_from_body. In the gimbal-lock poses (middle axis at 0 or
+  // 180°) the inner angle is 0. FAILED_PRECONDITION for any other chain; INVALID_ARGUMENT
+  // when R is not a rotation (to 1e-9).
+  Result<std::vector<double>> AnglesFor(const Mat3d& R_enu_from_body) const;
+
  private:
   TableKinematics() = default;
   std::vector<Vec3d> axes_;
