@@ -26,3 +26,7 @@ endif()
 # The simulated lab end to end against the analysis library (Modbus + DDS on loopback).
 gyrocal_add_test(NAME sim_lab_integration_test SOURCES sim_lab_integration_test.cc
   LIBS gyrocal::sim_lab gyrocal::hardware gyrocal::analysis)
+
+# The .proto files as a third-party contract: Python stubs from Debian's protoc + grpcio.
+add_test(NAME api_python_stubs
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/api/python_stubs.sh ${PROJECT_SOURCE_DIR}/api)
