@@ -12,6 +12,7 @@
 #include "cli/commands.h"
 #include "gyrocal/hardware/dds_samples.h"
 #include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/hardware/window.h"
 #include "gyrocal/io/writers.h"
 
 namespace gyrocal::cli {
@@ -81,90 +82,48 @@ Status Run(const RecordArgs& a) {
                            hardware::ModbusTurntable::Connect(mo));
   GYROCAL_RETURN_IF_ERROR(acq->WaitForPublisher(10s));
 
-  std::vector<hardware::ChannelInfo> channels;
-  std::vector<std::size_t> picks;  // block column of each output column
-  std::vector<double> t;
-  std::vector<std::vector<double>> cols;
-  double t_begin = -1;
-  long long remaining = 0;  // samples still to record once recording
-  bool commanded = commands == 0;
-  bool recording = false;
-  double t_command = 0;  // station time at which the command was acknowledged
-  auto command = [&]() -> Status {
-    if (a.move_deg) return table->MoveTo({a.axis, *a.move_deg, 0, 0});
-    if (a.hold_rate_dps) return table->HoldRate({a.axis, *a.hold_rate_dps, 0});
-    if (!a.sine.empty()) {
-      GYROCAL_ASSIGN_OR_RETURN(auto fa, ParsePair(a.sine, "--sine"));
-      return table->Sine({a.axis, fa.first, fa.second});
-    }
-    GYROCAL_ASSIGN_OR_RETURN(auto pw, ParsePair(a.shock, "--shock"));
-    return table->Shock({a.axis, pw.first, pw.second});
-  };
-  while (true) {
-    Result<hardware::SampleBlock> b = acq->Next(10s);
-    if (!b.ok()) return b.status().WithContext("station " + a.station);
-    if (channels.empty()) {
-      if (select.empty()) {
-        for (std::size_t c = 0; c < b->channels.size(); ++c) {
-          channels.push_back(b->channels[c]);
-          picks.push_back(c);
-        }
-      } else {
-        for (const auto& [name, ch] : select) {
-          const std::optional<std::size_t> c = b->FindChannel(ch);
-          if (!c) {
-            std::string have;
-            for (const auto& x : b->channels) have += (have.empty() ? "" : ", ") + x.name;
-            return InvalidArgumentError(fmt::format(
-                "--select: station {} has no channel '{}' (it has: {})", a.station, ch, have));
-          }
-          channels.push_back({name, b->channels[*c].unit});
-          picks.push_back(*c);
-        }
-      }
-      cols.resize(picks.size());
-      t_begin = b->t0_s;  // the pre-command window starts here
-    }
-    const std::size_t settled_col = b->FindChannel("table.settled").value_or(0);
-    for (std::size_t i = 0; i < b->n_samples; ++i) {
-      const double ti = b->t0_s + static_cast<double>(i) * b->dt_s;
-      if (!commanded && ti >= t_begin + a.pre_s) {
-        GYROCAL_RETURN_IF_ERROR(command());
-        commanded = true;
-        // Blocks already in flight were sampled before the command took effect: the
-        // station time of the acknowledgement separates them from the new motion.
-        GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus ack, table->ReadStatus());
-        t_command = ack.time_s;
-        if (!a.wait_settled) {
-          recording = true;
-          remaining = std::llround(a.duration_s / b->dt_s);
-        }
-        // Samples already in flight precede the command; the window keeps them (pre).
-      }
-      if (!recording && commanded && a.wait_settled) {
-        // The command clears "settled": a settled sample after it is the new steady state.
-        // (A sample stamped at the command's own time is the state before it; half a
-        // period absorbs the rounding between the block's t0 + i·dt and the clock.)
-        if (ti > t_command + 0.5 * b->dt_s && b->data[i * b->channels.size() + settled_col] == 1) {
-          recording = true;
-          t.clear();
-          for (auto& c : cols) c.clear();
-          remaining = std::llround(a.duration_s / b->dt_s);
-        }
-      }
-      if (!recording && !a.wait_settled && commands == 0) {
-        recording = true;
-        remaining = std::llround(a.duration_s / b->dt_s);
-      }
-      if (recording && remaining-- <= 0) break;
-      t.push_back(ti);
-      for (std::size_t k = 0; k < picks.size(); ++k) {
-        cols[k].push_back(b->data[i * b->channels.size() + picks[k]]);
-      }
-    }
-    if (recording && remaining <= 0) break;
+  hardware::WindowRequest req;
+  req.duration_s = a.duration_s;
+  req.wait_settled = a.wait_settled;
+  req.pre_s = a.pre_s;
+  std::vector<std::string> renamed;
+  for (const auto& [name, channel] : select) {
+    req.channels.push_back(channel);
+    renamed.push_back(name);
   }
+  if (commands > 0) {
+    req.command = [&]() -> Result<double> {
+      Status s;
+      if (a.move_deg) {
+        s = table->MoveTo({a.axis, *a.move_deg, 0, 0});
+      } else if (a.hold_rate_dps) {
+        s = table->HoldRate({a.axis, *a.hold_rate_dps, 0});
+      } else if (!a.sine.empty()) {
+        GYROCAL_ASSIGN_OR_RETURN(auto fa, ParsePair(a.sine, "--sine"));
+        s = table->Sine({a.axis, fa.first, fa.second});
+      } else {
+        GYROCAL_ASSIGN_OR_RETURN(auto pw, ParsePair(a.shock, "--shock"));
+        s = table->Shock({a.axis, pw.first, pw.second});
+      }
+      GYROCAL_RETURN_IF_ERROR(s);
+      // The acknowledgement's station time separates samples in flight from the new motion.
+      GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus ack, table->ReadStatus());
+      return ack.time_s;
+    };
+  }
+  Result<hardware::Window> w = hardware::AcquireWindow(*acq, req);
   if (commands > 0) static_cast<void>(table->Stop());
+  if (!w.ok()) return w.status().WithContext("station " + a.station);
+  std::vector<double> t(w->rows);
+  for (std::size_t i = 0; i < w->rows; ++i) t[i] = w->t0_s + static_cast<double>(i) * w->dt_s;
+  std::vector<hardware::ChannelInfo> channels = w->channels;
+  for (std::size_t k = 0; k < renamed.size(); ++k) channels[k].name = renamed[k];
+  std::vector<std::vector<double>> cols(channels.size());
+  for (std::size_t k = 0; k < channels.size(); ++k) {
+    const SampleView v = w->column(k);
+    cols[k].resize(w->rows);
+    for (std::size_t i = 0; i < w->rows; ++i) cols[k][i] = v[i];
+  }
   std::vector<std::string> names = {"t"};
   for (const auto& c : channels) names.push_back(c.name);
   std::vector<std::span<const double>> spans = {t};

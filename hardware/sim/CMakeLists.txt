@@ -35,5 +35,5 @@ gyrocal_add_test(NAME sim_lab_test SOURCES table_controller_test.cc kinematics_t
 gyrocal_add_test(NAME modbus_loopback_test SOURCES modbus_loopback_test.cc
                  LIBS gyrocal::sim_lab gyrocal::hardware PkgConfig::MODBUS)
 # A whole station: Modbus in, DDS out, on loopback.
-gyrocal_add_test(NAME sim_station_test SOURCES sim_station_test.cc lab_config_test.cc
+gyrocal_add_test(NAME sim_station_test SOURCES sim_station_test.cc lab_config_test.cc window_test.cc
                  LIBS gyrocal::sim_lab PkgConfig::MODBUS)

@@ -1,0 +1,59 @@
+// AcquireWindow: the measurement window of one step, selected from the stream's own
+// timestamps and state channels (DESIGN.md §4: the server never waits on wall-clock time for
+// data). Used by `gyrocal record` and the job procedures.
+//
+// Sequence: blocks are read from the Acquisition; once `pre_s` of station time has been seen
+// (0: at the first block) the optional `command` runs and returns the station time at which
+// the table acknowledged it (e.g. ReadStatus().time_s after the command). Samples stamped at
+// or before that time show the state before the command. The window is then
+//   - with wait_settled: the `samples` rows starting at the first later sample whose
+//     "table.settled" channel is 1 (the command clears "settled", so this is the new steady
+//     state), and the table must stay settled through the window (else ABORTED: retry);
+//   - without: the pre_s rows before the acknowledgement plus `samples` rows after it.
+// Errors: DATA_LOSS / DEADLINE_EXCEEDED from the stream (the window is unusable: retry),
+// CANCELLED when `stop` is requested, INVALID_ARGUMENT for a missing channel, and whatever
+// `command` returns.
+//
+// Thread-safety: uses `acquisition` from the calling thread only.
+#pragma once
+
+#include <chrono>
+#include <functional>
+#include <stop_token>
+#include <string>
+#include <vector>
+
+#include "gyrocal/hardware/acquisition.h"
+
+namespace gyrocal::hardware {
+
+struct WindowRequest {
+  std::size_t samples = 0;  // rows after the command (or after settling)
+  double duration_s = 0;    // or, when samples is 0: round(duration_s / dt) rows
+  bool wait_settled = true;
+  double pre_s = 0;  // station seconds recorded before the command (wait_settled = false)
+  // Runs the step's command; returns the station time of its acknowledgement. Empty: no
+  // command (the window starts at the first block, or at the first settled sample).
+  std::function<Result<double>()> command;
+  std::vector<std::string> channels;  // columns to keep (empty: all), in this order
+  std::chrono::milliseconds block_timeout{5000};
+};
+
+struct Window {
+  std::vector<ChannelInfo> channels;
+  double t0_s = 0;  // station time of row 0
+  double dt_s = 0;
+  std::size_t rows = 0;
+  std::vector<double> data;  // rows × channels, row-major
+
+  SampleView column(std::size_t c) const {
+    return SampleView(data.data() + c, rows, static_cast<std::ptrdiff_t>(channels.size()));
+  }
+  // Index of a channel by name, or INVALID_ARGUMENT listing the channels.
+  Result<std::size_t> Find(std::string_view name) const;
+};
+
+Result<Window> AcquireWindow(Acquisition& acquisition, const WindowRequest& request,
+                             std::stop_token stop = {});
+
+}  // namespace gyrocal::hardware

@@ -1,0 +1,126 @@
+// AcquireWindow on a simulated station over loopback Modbus and DDS.
+#include "gyrocal/hardware/window.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "gyrocal/hardware/dds_samples.h"
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/sim/presets.h"
+#include "gyrocal/sim/sim_station.h"
+
+namespace gyrocal::hardware {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct Rig {
+  std::unique_ptr<DdsAcquisition> acq;
+  std::unique_ptr<sim::SimStation> station;
+  std::unique_ptr<ModbusTurntable> table;
+};
+
+Rig Start(const char* tag, double speed) {
+  sim::SimStationConfig c;
+  c.id = std::string(tag) + "_" + std::to_string(::getpid());
+  Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = kSupportsPosition | kSupportsRate | kSupportsShock;
+  AxisLimits a;
+  a.max_rate_dps = 500;
+  a.max_accel_dps2 = 1e4;
+  a.shock_max_peak_dps2 = 5000;
+  a.shock_min_width_s = 0.005;
+  a.shock_max_width_s = 0.1;
+  caps.axes = {a};
+  c.sample_rate_hz = 1000;
+  c.block_samples = 50;
+  c.table.speed = speed;
+  Result<sim::GyroErrorParams> p = sim::GyroPreset("fog-analog");
+  EXPECT_TRUE(p.ok());
+  Rig r;
+  auto acq = DdsAcquisition::Create(c.id);
+  EXPECT_TRUE(acq.ok()) << acq.status();
+  r.acq = *std::move(acq);
+  auto st = sim::SimStation::Start(c, *sim::MakeSingleAxisGyroDut(*p, {}, 2, 1));
+  EXPECT_TRUE(st.ok()) << st.status();
+  r.station = *std::move(st);
+  ModbusTurntableOptions mo;
+  mo.port = r.station->modbus_port();
+  auto t = ModbusTurntable::Connect(mo);
+  EXPECT_TRUE(t.ok()) << t.status();
+  r.table = *std::move(t);
+  return r;
+}
+
+std::function<Result<double>()> Command(ModbusTurntable& t, std::function<Status()> cmd) {
+  return [&t, cmd]() -> Result<double> {
+    GYROCAL_RETURN_IF_ERROR(cmd());
+    GYROCAL_ASSIGN_OR_RETURN(TableStatus s, t.ReadStatus());
+    return s.time_s;
+  };
+}
+
+TEST(AcquireWindowTest, SettledWindowAfterARateCommand) {
+  Rig r = Start("win_rate", 20);
+  WindowRequest q;
+  q.samples = 500;
+  q.channels = {"table.axis0.rate", "dut.out"};
+  q.command = Command(*r.table, [&] { return r.table->HoldRate({0, 90, 0}); });
+  Result<Window> w = AcquireWindow(*r.acq, q);
+  ASSERT_TRUE(w.ok()) << w.status();
+  ASSERT_EQ(w->rows, 500u);
+  ASSERT_EQ(w->channels.size(), 2u);
+  EXPECT_EQ(w->channels[1].unit, "mV");
+  // Ramp 90/1e4 s, then settled: every row within the rate band 1e-3 + 1e-5·90 deg/s.
+  for (std::size_t i = 0; i < w->rows; ++i) ASSERT_NEAR(w->column(0)[i], 90, 2e-3) << i;
+  EXPECT_EQ(*w->Find("dut.out"), 1u);
+  EXPECT_FALSE(w->Find("nope").ok());
+}
+
+TEST(AcquireWindowTest, PreWindowHoldsTheStateBeforeAShock) {
+  Rig r = Start("win_shock", 5);
+  WindowRequest q;
+  q.samples = 200;
+  q.wait_settled = false;
+  q.pre_s = 0.05;
+  q.channels = {"table.axis0.rate"};
+  q.command = Command(*r.table, [&] { return r.table->Shock({0, 4000, 0.02}); });
+  Result<Window> w = AcquireWindow(*r.acq, q);
+  ASSERT_TRUE(w.ok()) << w.status();
+  ASSERT_EQ(w->rows, 50u + 200u);  // 50 ms before the acknowledgement at 1 kHz, then 200
+  for (std::size_t i = 0; i < 50; ++i) ASSERT_NEAR(w->column(0)[i], 0, 1e-3) << i;
+  // Within 200 ms after the command the 20 ms pulse has reached its plateau 2aT/π = 50.9.
+  EXPECT_NEAR(w->column(0)[w->rows - 1], 2 * 4000 * 0.02 / 3.14159265358979323846, 0.05);
+}
+
+TEST(AcquireWindowTest, LeavingSettledMidWindowAbortsAndStopCancels) {
+  Rig r = Start("win_abort", 20);
+  WindowRequest q;
+  q.samples = 100000;  // 100 s of station time: the fault comes first
+  q.command = Command(*r.table, [&] { return r.table->HoldRate({0, 20, 0}); });
+  std::jthread fault([&] {
+    std::this_thread::sleep_for(300ms);
+    r.station->table().WithController(
+        [](sim::TableController& c) { c.InjectFault(FaultCode::kDriveFault, "test"); });
+  });
+  Result<Window> w = AcquireWindow(*r.acq, q);
+  EXPECT_EQ(w.status().code(), StatusCode::kAborted) << w.status();
+  EXPECT_NE(w.status().message().find("left its settled state"), std::string::npos);
+
+  std::stop_source stop;
+  stop.request_stop();
+  WindowRequest q2;
+  q2.samples = 10;
+  EXPECT_EQ(AcquireWindow(*r.acq, q2, stop.get_token()).status().code(), StatusCode::kCancelled);
+  WindowRequest q3;
+  q3.samples = 10;
+  q3.channels = {"no.such.channel"};
+  EXPECT_EQ(AcquireWindow(*r.acq, q3).status().code(), StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace gyrocal::hardware

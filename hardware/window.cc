@@ -1,0 +1,119 @@
+#include "gyrocal/hardware/window.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+
+namespace gyrocal::hardware {
+
+namespace {
+
+std::string ChannelList(const std::vector<ChannelInfo>& channels) {
+  std::string s;
+  for (const ChannelInfo& c : channels) s += (s.empty() ? "" : ", ") + c.name;
+  return s;
+}
+
+}  // namespace
+
+Result<std::size_t> Window::Find(std::string_view name) const {
+  for (std::size_t i = 0; i < channels.size(); ++i) {
+    if (channels[i].name == name) return i;
+  }
+  return InvalidArgumentError(
+      fmt::format("no channel '{}' in the window (it has: {})", name, ChannelList(channels)));
+}
+
+Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::stop_token stop) {
+  if (req.samples == 0 && !(req.duration_s > 0)) {
+    return InvalidArgumentError("a window needs samples >= 1 or duration_s > 0");
+  }
+  if (req.pre_s < 0 || (req.pre_s > 0 && req.wait_settled)) {
+    return InvalidArgumentError("pre_s must be >= 0, and 0 when waiting for settled");
+  }
+  Window w;
+  std::vector<std::size_t> picks;
+  std::size_t c_settled = 0;
+  double t_first = 0, t_ack = 0;
+  bool have_layout = false, commanded = !req.command, started = false;
+  std::size_t remaining = req.samples;
+  // Rows before the acknowledgement kept for the pre window (wait_settled = false).
+  std::deque<std::pair<double, std::vector<double>>> pre;
+  std::size_t pre_rows = 0;
+  std::vector<double> row;
+  while (true) {
+    if (stop.stop_requested()) return Status(StatusCode::kCancelled, "acquisition cancelled");
+    Result<SampleBlock> b = acq.Next(req.block_timeout);
+    if (!b.ok()) return b.status();
+    const std::size_t nc = b->channels.size();
+    if (!have_layout) {
+      have_layout = true;
+      t_first = b->t0_s;
+      w.dt_s = b->dt_s;
+      pre_rows = static_cast<std::size_t>(std::llround(req.pre_s / b->dt_s));
+      if (remaining == 0) {
+        remaining = static_cast<std::size_t>(std::max(1LL, std::llround(req.duration_s / b->dt_s)));
+      }
+      if (req.channels.empty()) {
+        for (std::size_t c = 0; c < nc; ++c) picks.push_back(c);
+      } else {
+        for (const std::string& name : req.channels) {
+          const std::optional<std::size_t> c = b->FindChannel(name);
+          if (!c) {
+            return InvalidArgumentError(fmt::format("station {} has no channel '{}' (it has: {})",
+                                                    b->station, name, ChannelList(b->channels)));
+          }
+          picks.push_back(*c);
+        }
+      }
+      for (std::size_t c : picks) w.channels.push_back(b->channels[c]);
+      const std::optional<std::size_t> s = b->FindChannel("table.settled");
+      if (req.wait_settled && !s) {
+        return InvalidArgumentError(
+            fmt::format("station {} publishes no table.settled channel", b->station));
+      }
+      c_settled = s.value_or(0);
+    }
+    for (std::size_t i = 0; i < b->n_samples; ++i) {
+      const double t = b->t0_s + static_cast<double>(i) * b->dt_s;
+      const double* src = b->data.data() + i * nc;
+      if (!commanded && t >= t_first + req.pre_s) {
+        Result<double> ack = req.command();
+        if (!ack.ok()) return ack.status();
+        t_ack = *ack;
+        commanded = true;
+      }
+      // A sample stamped at the acknowledgement shows the state before the command; half a
+      // period absorbs the rounding between t0 + i·dt and the station clock.
+      const bool after = commanded && (!req.command || t > t_ack + 0.5 * b->dt_s);
+      if (!started) {
+        if (req.wait_settled) {
+          if (!(after && src[c_settled] == 1)) continue;
+        } else if (!after) {
+          row.assign(picks.size(), 0);
+          for (std::size_t k = 0; k < picks.size(); ++k) row[k] = src[picks[k]];
+          pre.emplace_back(t, row);
+          while (pre.size() > pre_rows) pre.pop_front();
+          continue;
+        }
+        started = true;
+        w.t0_s = pre.empty() ? t : pre.front().first;
+        for (const auto& [pt, pr] : pre) w.data.insert(w.data.end(), pr.begin(), pr.end());
+        w.rows = pre.size();
+        pre.clear();
+      } else if (req.wait_settled && src[c_settled] != 1) {
+        return Status(StatusCode::kAborted,
+                      fmt::format("the table left its settled state at t = {:.6f} s, {} samples "
+                                  "into the window",
+                                  t, w.rows));
+      }
+      for (std::size_t k = 0; k < picks.size(); ++k) w.data.push_back(src[picks[k]]);
+      ++w.rows;
+      if (--remaining == 0) return w;
+    }
+  }
+}
+
+}  // namespace gyrocal::hardware
