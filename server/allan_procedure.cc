@@ -1,0 +1,97 @@
+// allan_variance: one static record of the given duration with the table at rest, then the
+// Allan analysis (DESIGN.md §3.3).
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "gyrocal/analysis/allan.h"
+#include "gyrocal/analysis/result_json.h"
+#include "procedure_internal.h"
+#include "procedure_params.h"
+
+namespace gyrocal::server {
+
+namespace {
+
+constexpr std::string_view kType = "allan_variance";
+
+// IEEE 952 terms → docs/api.md metric keys, in NoiseTerm order.
+constexpr const char* kMetricKeys[] = {"allan.quantization_deg", "allan.arw_deg_per_sqrt_h",
+                                       "allan.bias_instability_dph", "allan.rrw_dph_per_sqrt_h",
+                                       "allan.rate_ramp_dph2"};
+
+class AllanVarianceProcedure final : public Procedure {
+ public:
+  AllanVarianceProcedure(double duration_s, analysis::TauSpec taus, std::string channel)
+      : duration_s_(duration_s), taus_(std::move(taus)), channel_(std::move(channel)) {
+    plan_.push_back({fmt::format("static record, {:g} s", duration_s), duration_s + 2});
+  }
+  std::string_view type() const override { return kType; }
+  const std::vector<StepPlan>& steps() const override { return plan_; }
+
+  Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
+    hardware::WindowRequest req;
+    req.duration_s = duration_s_;
+    req.channels = {"dut." + channel_};
+    // Stop brings the table to rest; the window starts once it reports settled.
+    req.command = [&]() {
+      return CommandAndAcknowledge(ctx.table(), [&] { return ctx.table().Stop(); });
+    };
+    ctx.Activity(plan_[0].description);
+    GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
+                             hardware::AcquireWindow(ctx.acquisition(), req, ctx.stop_token()));
+    StepData d;
+    d.index = index;
+    d.window = std::move(w);
+    d.meta = {{"duration_s", duration_s_}};
+    return d;
+  }
+
+  Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {
+    if (steps.size() != 1) return InvalidArgumentError("allan_variance has one step");
+    const hardware::Window& w = steps[0].window;
+    GYROCAL_ASSIGN_OR_RETURN(std::size_t c, w.Find("dut." + channel_));
+    if (w.channels[c].unit != "deg/s") {
+      return FailedPreconditionError(
+          fmt::format("allan_variance needs a DUT channel in deg/s; dut.{} is in {}", channel_,
+                      w.channels[c].unit));
+    }
+    analysis::AllanOptions o;
+    o.sample_rate_hz = 1.0 / w.dt_s;
+    o.taus = taus_;
+    GYROCAL_ASSIGN_OR_RETURN(analysis::AllanResult r, analysis::AnalyzeAllan(w.column(c), o));
+    ProcedureOutput out;
+    out.analysis = analysis::AllanResultToJson(r);
+    for (std::size_t i = 0; i < r.noise.size() && i < 5; ++i) {
+      const analysis::NoiseTermReport& t = r.noise[i];
+      if (t.resolved) out.metrics.push_back({kMetricKeys[i], t.value, t.unit, t.uncertainty});
+    }
+    return out;
+  }
+
+ private:
+  double duration_s_;
+  analysis::TauSpec taus_;
+  std::string channel_;
+  std::vector<StepPlan> plan_;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Procedure>> MakeAllanVariance(const nlohmann::json& p,
+                                                     const StationContext& st) {
+  GYROCAL_RETURN_IF_ERROR(params::OnlyKeys(p, kType, {"duration_s", "taus", "channel"}));
+  if (st.capabilities.axes.empty()) {
+    return FailedPreconditionError(fmt::format("station {} has no table axis", st.station_id));
+  }
+  GYROCAL_ASSIGN_OR_RETURN(double duration,
+                           params::Number(p, kType, "duration_s", std::nan(""), 1, 7 * 86400.0));
+  if (std::isnan(duration)) return InvalidArgumentError("allan_variance: duration_s is required");
+  GYROCAL_ASSIGN_OR_RETURN(std::string taus_text, params::String(p, kType, "taus", "octave"));
+  Result<analysis::TauSpec> taus = analysis::TauSpec::Parse(taus_text);
+  if (!taus.ok()) return taus.status().WithContext("allan_variance: taus");
+  GYROCAL_ASSIGN_OR_RETURN(std::string channel, params::String(p, kType, "channel", "out"));
+  return std::unique_ptr<Procedure>(new AllanVarianceProcedure(duration, *taus, channel));
+}
+
+}  // namespace gyrocal::server

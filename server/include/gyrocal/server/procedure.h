@@ -1,0 +1,101 @@
+// Procedures: one class per job type (DESIGN.md §5). A procedure validates its parameters
+// against the station, plans its steps, runs one step at a time — drive the table, acquire
+// the step's window — and finally analyses the steps' raw data with the analysis library.
+//
+// The job engine owns everything around it: it checkpoints each StepData (a blob plus a
+// step row) before running the next step, reuses checkpointed steps after a restart, retries
+// a failed step, and stores the output with its verdict. So RunStep must be repeatable (the
+// same step run again gives an equivalent window) and Analyze must be pure.
+//
+// Thread-safety: a procedure is used by one job thread.
+#pragma once
+
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <stop_token>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "gyrocal/common/status.h"
+#include "gyrocal/hardware/acquisition.h"
+#include "gyrocal/hardware/turntable.h"
+#include "gyrocal/hardware/window.h"
+
+namespace gyrocal::server {
+
+// What a procedure knows about the station it runs on (from the server config and the
+// station's reference standard).
+struct StationContext {
+  std::string station_id;
+  hardware::Capabilities capabilities;
+  double latitude_deg = 0;
+  double height_m = 0;
+  double heading_deg = 0;
+  double gravity_mps2 = 0;  // 0: WGS-84 normal gravity
+  std::string certificate;  // reference standard certificate number
+  // Relative standard uncertainty of the reference rate/angle scale (certificate, k = 1).
+  double reference_relative_uncertainty = 0;
+};
+
+struct StepPlan {
+  std::string description;  // for progress: "hold +100 deg/s, 2 revolutions"
+  double estimated_s = 0;   // station time the step takes (moves, settling, window)
+};
+
+// One step's raw data: what the engine checkpoints.
+struct StepData {
+  int index = 0;
+  hardware::Window window;
+  nlohmann::json meta;  // what was commanded (e.g. {"rate_dps": -100, "revolutions": 2})
+};
+
+struct MetricValue {
+  std::string metric;  // docs/api.md keys, e.g. "rate.scale_factor"
+  double value = 0;
+  std::string unit;
+  double standard_uncertainty = 0;  // NaN when the method gives none
+};
+
+struct ProcedureOutput {
+  nlohmann::json analysis;  // the analysis JSON contract (docs/analysis-json.md)
+  std::vector<MetricValue> metrics;
+};
+
+// The job engine's side of a running step.
+class ProcedureContext {
+ public:
+  virtual ~ProcedureContext() = default;
+  virtual hardware::Turntable& table() = 0;
+  virtual hardware::Acquisition& acquisition() = 0;
+  virtual std::stop_token stop_token() const = 0;
+  // What the table is doing now, for progress reports.
+  virtual void Activity(std::string text) = 0;
+};
+
+class Procedure {
+ public:
+  virtual ~Procedure() = default;
+  virtual std::string_view type() const = 0;  // "rate_scale_factor", ...
+  virtual const std::vector<StepPlan>& steps() const = 0;
+  // Drives the table and acquires step `index` (0-based). Errors are retryable unless
+  // INVALID_ARGUMENT / FAILED_PRECONDITION (the table refused: parameters or state).
+  virtual Result<StepData> RunStep(int index, ProcedureContext& ctx) = 0;
+  // Pure: the steps' data (all of them, in order) → analysis JSON and metrics.
+  virtual Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const = 0;
+};
+
+// Builds the procedure of a job type from its parameters (the JSON form of the API's
+// params message, docs/api.md), validated against the station: INVALID_ARGUMENT naming the
+// field and the rule, FAILED_PRECONDITION when the station cannot run it (and why).
+// Types: "rate_scale_factor", "allan_variance" (the others follow).
+Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
+                                                 const nlohmann::json& params,
+                                                 const StationContext& station);
+
+// A command followed by a status read: returns the station time of the acknowledgement, as
+// hardware::WindowRequest::command wants it.
+Result<double> CommandAndAcknowledge(hardware::Turntable& table,
+                                     const std::function<Status()>& command);
+
+}  // namespace gyrocal::server

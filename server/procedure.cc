@@ -1,0 +1,27 @@
+#include "gyrocal/server/procedure.h"
+
+#include <fmt/format.h>
+
+#include "procedure_internal.h"
+
+namespace gyrocal::server {
+
+Result<double> CommandAndAcknowledge(hardware::Turntable& table,
+                                     const std::function<Status()>& command) {
+  GYROCAL_RETURN_IF_ERROR(command());
+  GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus st, table.ReadStatus());
+  return st.time_s;
+}
+
+Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
+                                                 const nlohmann::json& params,
+                                                 const StationContext& station) {
+  if (type == "rate_scale_factor") return MakeRateScaleFactor(params, station);
+  if (type == "allan_variance") return MakeAllanVariance(params, station);
+  return InvalidArgumentError(
+      fmt::format("unknown or not yet available job type '{}' (available: rate_scale_factor, "
+                  "allan_variance)",
+                  type));
+}
+
+}  // namespace gyrocal::server

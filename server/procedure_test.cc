@@ -1,0 +1,165 @@
+// Procedures run step by step on a simulated station, as the job engine will run them.
+#include "gyrocal/server/procedure.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+
+#include "gyrocal/hardware/dds_samples.h"
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/sim/presets.h"
+#include "gyrocal/sim/sim_station.h"
+
+namespace gyrocal::server {
+namespace {
+
+// The engine's side, minimal: the station's table and stream, no checkpoints.
+class SimContext final : public ProcedureContext {
+ public:
+  SimContext(hardware::Turntable& t, hardware::Acquisition& a) : table_(t), acq_(a) {}
+  hardware::Turntable& table() override { return table_; }
+  hardware::Acquisition& acquisition() override { return acq_; }
+  std::stop_token stop_token() const override { return stop_.get_token(); }
+  void Activity(std::string text) override { activities.push_back(std::move(text)); }
+  std::vector<std::string> activities;
+
+ private:
+  hardware::Turntable& table_;
+  hardware::Acquisition& acq_;
+  std::stop_source stop_;
+};
+
+struct Rig {
+  sim::GyroErrorParams dut;
+  StationContext station;
+  std::unique_ptr<hardware::DdsAcquisition> acq;
+  std::unique_ptr<sim::SimStation> sim;
+  std::unique_ptr<hardware::ModbusTurntable> table;
+};
+
+Rig Start(const char* tag, const char* preset, double rate_hz, double speed) {
+  Rig r;
+  sim::SimStationConfig c;
+  c.id = std::string(tag) + "_" + std::to_string(::getpid());
+  hardware::Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 500;
+  a.max_accel_dps2 = 500;
+  caps.axes = {a};
+  c.sample_rate_hz = rate_hz;
+  c.table.physics_step_s = 1 / rate_hz;
+  c.table.speed = speed;
+  c.block_samples = 200;
+  c.site.latitude_deg = 45;
+  r.dut = *sim::GyroPreset(preset);
+  r.dut.sample_rate_hz = rate_hz;
+  auto acq = hardware::DdsAcquisition::Create(c.id);
+  EXPECT_TRUE(acq.ok()) << acq.status();
+  r.acq = *std::move(acq);
+  auto st = sim::SimStation::Start(c, *sim::MakeSingleAxisGyroDut(r.dut, {}, 2, 17));
+  EXPECT_TRUE(st.ok()) << st.status();
+  r.sim = *std::move(st);
+  hardware::ModbusTurntableOptions mo;
+  mo.port = r.sim->modbus_port();
+  auto t = hardware::ModbusTurntable::Connect(mo);
+  EXPECT_TRUE(t.ok()) << t.status();
+  r.table = *std::move(t);
+  r.station.station_id = c.id;
+  r.station.capabilities = caps;
+  r.station.latitude_deg = 45;
+  return r;
+}
+
+Result<ProcedureOutput> RunAll(Procedure& p, ProcedureContext& ctx) {
+  std::vector<StepData> steps;
+  for (int i = 0; i < static_cast<int>(p.steps().size()); ++i) {
+    GYROCAL_ASSIGN_OR_RETURN(StepData d, p.RunStep(i, ctx));
+    steps.push_back(std::move(d));
+  }
+  return p.Analyze(steps);
+}
+
+const MetricValue* Find(const ProcedureOutput& o, std::string_view key) {
+  for (const MetricValue& m : o.metrics) {
+    if (m.metric == key) return &m;
+  }
+  return nullptr;
+}
+
+TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
+  Rig r = Start("proc_rate", "fog-analog", 200, 400);
+  auto p = MakeProcedure(
+      "rate_scale_factor",
+      {{"rates_dps", {10, 20, 50, 100, 200, 450}}, {"min_dwell_s", 36}, {"polynomial", true}},
+      r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  ASSERT_EQ((*p)->steps().size(), 12u);  // ± each rate
+  SimContext ctx(*r.table, *r.acq);
+  Result<ProcedureOutput> out = RunAll(**p, ctx);
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_EQ(ctx.activities.size(), 12u);
+  const MetricValue* k = Find(*out, "rate.scale_factor");
+  ASSERT_NE(k, nullptr);
+  EXPECT_EQ(k->unit, "mV/(deg/s)");
+  // The polynomial model's k1 is the gyro's own K(1 + ε₀) (see
+  // tests/sim_lab_integration_test.cc for the derivation of the 5σ bound).
+  const auto& terms = out->analysis.at("polynomial").at("terms");
+  double k1 = 0, u1 = 0;
+  for (const auto& t : terms) {
+    if (t.at("name") == "k1") {
+      k1 = t.at("value").get<double>();
+      u1 = t.at("uncertainty").get<double>();
+    }
+  }
+  EXPECT_NEAR(k1, r.dut.scale_factor * (1 + r.dut.scale_factor_error_ppm * 1e-6), 5 * u1);
+  ASSERT_NE(Find(*out, "rate.asymmetry_ppm"), nullptr);
+}
+
+TEST(ProcedureTest, AllanVarianceRecoversTheAngleRandomWalk) {
+  Rig r = Start("proc_allan", "tactical", 200, 5000);
+  auto p = MakeProcedure("allan_variance", {{"duration_s", 3600}}, r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  SimContext ctx(*r.table, *r.acq);
+  Result<ProcedureOutput> out = RunAll(**p, ctx);
+  ASSERT_TRUE(out.ok()) << out.status();
+  const MetricValue* n = Find(*out, "allan.arw_deg_per_sqrt_h");
+  ASSERT_NE(n, nullptr);
+  EXPECT_EQ(n->unit, "deg/sqrt(h)");
+  // Pull bound calibrated in tests/allan_recovery_test.cc (|mean| + 3 SD = 5.0), plus the
+  // 1e-3 model tolerance of the target under the Gauss–Markov sum.
+  EXPECT_NEAR(n->value, r.dut.arw_deg_per_sqrt_h,
+              5.0 * n->standard_uncertainty + 1e-3 * r.dut.arw_deg_per_sqrt_h);
+  EXPECT_EQ(out->analysis.at("kind"), "allan");
+}
+
+TEST(ProcedureTest, ParametersAndStationsAreValidated) {
+  StationContext st;
+  st.station_id = "s1";
+  st.capabilities.mode_support = hardware::kSupportsRate;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 100;
+  a.max_accel_dps2 = 100;
+  st.capabilities.axes = {a};
+  auto bad = MakeProcedure("rate_scale_factor", {{"rates_dps", {10, 200}}}, st);
+  EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("rates_dps"), std::string::npos) << bad.status();
+  EXPECT_NE(MakeProcedure("rate_scale_factor", {{"rates_dps", {10}}, {"ratez", 1}}, st)
+                .status()
+                .message()
+                .find("unknown parameter 'ratez'"),
+            std::string::npos);
+  EXPECT_EQ(MakeProcedure("allan_variance", nlohmann::json::object(), st).status().code(),
+            StatusCode::kInvalidArgument);  // duration_s is required
+  EXPECT_EQ(
+      MakeProcedure("allan_variance", {{"duration_s", 10}, {"taus", "log:x"}}, st).status().code(),
+      StatusCode::kInvalidArgument);
+  st.capabilities.axes[0].continuous = false;
+  EXPECT_EQ(MakeProcedure("rate_scale_factor", {{"rates_dps", {10}}}, st).status().code(),
+            StatusCode::kFailedPrecondition);
+  EXPECT_EQ(MakeProcedure("warp_drive", {}, st).status().code(), StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace gyrocal::server

@@ -1,0 +1,127 @@
+// rate_scale_factor: steps at ±each rate, each averaged over whole revolutions (DESIGN.md
+// §3.2), then the rate-table analysis.
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "gyrocal/analysis/rate_scale_factor.h"
+#include "gyrocal/analysis/result_json.h"
+#include "procedure_internal.h"
+#include "procedure_params.h"
+
+namespace gyrocal::server {
+
+namespace {
+
+constexpr std::string_view kType = "rate_scale_factor";
+
+struct RateStepSpec {
+  double rate_dps = 0;
+  int revolutions = 0;
+};
+
+class RateScaleFactorProcedure final : public Procedure {
+ public:
+  RateScaleFactorProcedure(std::vector<RateStepSpec> specs, std::string channel, bool polynomial,
+                           double max_accel)
+      : specs_(std::move(specs)), channel_(std::move(channel)), polynomial_(polynomial) {
+    for (const RateStepSpec& s : specs_) {
+      const double dwell = 360.0 * s.revolutions / std::abs(s.rate_dps);
+      plan_.push_back(
+          {fmt::format("hold {:+g} deg/s for {} revolution(s)", s.rate_dps, s.revolutions),
+           dwell + 2 * std::abs(s.rate_dps) / max_accel + 1.0});
+    }
+  }
+  std::string_view type() const override { return kType; }
+  const std::vector<StepPlan>& steps() const override { return plan_; }
+
+  Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
+    const RateStepSpec& s = specs_.at(static_cast<std::size_t>(index));
+    hardware::WindowRequest req;
+    // Whole revolutions: the Earth-rate components normal to the axis and the table's
+    // once-per-rev errors average out (research/multiposition.md §4.2).
+    req.duration_s = 360.0 * s.revolutions / std::abs(s.rate_dps);
+    req.channels = {"table.axis0.rate", "dut." + channel_};
+    req.command = [&]() {
+      return CommandAndAcknowledge(ctx.table(), [&] {
+        return ctx.table().HoldRate({0, s.rate_dps, 0});
+      });
+    };
+    ctx.Activity(plan_[static_cast<std::size_t>(index)].description);
+    GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
+                             hardware::AcquireWindow(ctx.acquisition(), req, ctx.stop_token()));
+    StepData d;
+    d.index = index;
+    d.window = std::move(w);
+    d.meta = {{"rate_dps", s.rate_dps}, {"revolutions", s.revolutions}};
+    return d;
+  }
+
+  Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {
+    std::vector<analysis::RateStep> means;
+    std::string unit_out;
+    for (const StepData& d : steps) {
+      GYROCAL_ASSIGN_OR_RETURN(std::size_t c, d.window.Find("dut." + channel_));
+      const SampleView v = d.window.column(c);
+      unit_out = d.window.channels[c].unit;
+      double sum = 0;
+      for (std::size_t i = 0; i < v.size(); ++i) sum += v[i];
+      means.push_back({d.meta.at("rate_dps").get<double>(), sum / static_cast<double>(v.size())});
+    }
+    analysis::RateScaleFactorOptions opt;
+    opt.fit_polynomial = polynomial_;
+    GYROCAL_ASSIGN_OR_RETURN(analysis::RateScaleFactorResult r,
+                             analysis::AnalyzeRateScaleFactor(means, opt));
+    ProcedureOutput out;
+    out.analysis = analysis::RateScaleFactorResultToJson(r);
+    out.metrics.push_back(
+        {"rate.scale_factor", r.scale_factor, unit_out + "/(deg/s)", r.scale_factor_uncertainty});
+    out.metrics.push_back({"rate.bias", r.bias, unit_out, r.bias_uncertainty});
+    out.metrics.push_back({"rate.nonlinearity_ppm", r.nonlinearity_ppm, "ppm", std::nan("")});
+    if (r.asymmetry_ppm) {
+      out.metrics.push_back({"rate.asymmetry_ppm", *r.asymmetry_ppm, "ppm", std::nan("")});
+    }
+    return out;
+  }
+
+ private:
+  std::vector<RateStepSpec> specs_;
+  std::string channel_;
+  bool polynomial_;
+  std::vector<StepPlan> plan_;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Procedure>> MakeRateScaleFactor(const nlohmann::json& p,
+                                                       const StationContext& st) {
+  GYROCAL_RETURN_IF_ERROR(params::OnlyKeys(
+      p, kType, {"rates_dps", "min_revolutions", "min_dwell_s", "polynomial", "channel"}));
+  if (!st.capabilities.Supports(hardware::kSupportsRate) || st.capabilities.axes.empty() ||
+      !st.capabilities.axes[0].continuous) {
+    return FailedPreconditionError(
+        fmt::format("station {} cannot run {}: it needs a continuous axis with rate mode",
+                    st.station_id, kType));
+  }
+  const hardware::AxisLimits& ax = st.capabilities.axes[0];
+  GYROCAL_ASSIGN_OR_RETURN(std::vector<double> rates,
+                           params::Numbers(p, kType, "rates_dps", 0, ax.max_rate_dps));
+  GYROCAL_ASSIGN_OR_RETURN(double min_revs,
+                           params::Number(p, kType, "min_revolutions", 1, 1, 1000));
+  GYROCAL_ASSIGN_OR_RETURN(double min_dwell, params::Number(p, kType, "min_dwell_s", 0, 0, 86400));
+  GYROCAL_ASSIGN_OR_RETURN(bool poly, params::Bool(p, kType, "polynomial", false));
+  GYROCAL_ASSIGN_OR_RETURN(std::string channel, params::String(p, kType, "channel", "out"));
+  std::vector<RateStepSpec> specs;
+  for (double r : rates) {
+    // Enough whole revolutions for the minimum dwell; +r then −r so slow drift does not
+    // alias into asymmetry (research/multiposition.md §4.2).
+    const int revs =
+        static_cast<int>(std::max(std::ceil(min_revs), std::ceil(min_dwell * r / 360)));
+    specs.push_back({r, revs});
+    specs.push_back({-r, revs});
+  }
+  return std::unique_ptr<Procedure>(
+      new RateScaleFactorProcedure(std::move(specs), channel, poly, ax.max_accel_dps2));
+}
+
+}  // namespace gyrocal::server
