@@ -14,7 +14,6 @@ namespace gyrocal::analysis {
 namespace {
 
 using sine_internal::LinearSolution;
-using sine_internal::QrAccumulator;
 using sine_internal::TimeAxis;
 
 constexpr double kTwoPi = 6.283185307179586476925286766559;
@@ -92,39 +91,72 @@ struct Pass {
 // One pass over the record at ω: the QR of [cos, −sin, 1, (τ), (∂u/∂ω) | u]. With
 // `current` (free frequency) the ∂u/∂ω column τ·(−a sin − b cos) is added and the true
 // residual of `current` at ω is summed. Columns are scaled to O(1) by 1/max|τ| and
-// 1/(R·max|τ|).
+// 1/(R·max|τ|). N = p + 1 columns, a compile-time constant so that the block QR unrolls;
+// rows are generated a block at a time straight into the QR's column buffers.
+template <int N>
+Pass RunPassN(const TimeAxis& ax, SampleView u, double omega, bool drift, const Linear* current,
+              const Eigen::VectorXd& scale) {
+  using Qr = sine_internal::BlockQr<N>;
+  constexpr std::size_t kRows = Qr::kRows;
+  constexpr int p = N - 1;
+  Qr acc;
+  const sine_internal::PhasorGenerator phasors(ax, omega);
+  alignas(64) double tau[kRows];
+  double true_ssr = 0;
+  u.Visit([&](const auto* base, std::ptrdiff_t stride) {
+    for (std::size_t k0 = 0; k0 < ax.n; k0 += kRows) {
+      const std::size_t m = std::min(kRows, ax.n - k0);
+      double* c = acc.col(0);
+      double* ms = acc.col(1);  // −sin
+      phasors.Fill(k0, m, tau, c, ms);
+      double* one = acc.col(2);
+      for (std::size_t i = 0; i < m; ++i) one[i] = 1;
+      double* y = acc.col(p);
+      const auto* src = base + static_cast<std::ptrdiff_t>(k0) * stride;
+      for (std::size_t i = 0; i < m; ++i) {
+        y[i] = static_cast<double>(src[static_cast<std::ptrdiff_t>(i) * stride]);
+      }
+      int j = 3;
+      if (drift) {
+        double* d = acc.col(j++);
+        const double sd = scale(3);
+        for (std::size_t i = 0; i < m; ++i) d[i] = tau[i] * sd;
+      }
+      if (current) {
+        double* g = acc.col(j++);
+        const double a = current->a, b = current->b, c0 = current->c, d0 = current->d;
+        const double sg = scale(p - 1);
+        double part[4] = {};  // fixed-order partial sums of the true residual
+        for (std::size_t i = 0; i < m; ++i) {
+          g[i] = tau[i] * (a * ms[i] - b * c[i]) * sg;
+          const double r = y[i] - (a * c[i] + b * ms[i] + c0 + d0 * tau[i]);
+          part[i % 4] += r * r;
+        }
+        true_ssr += (part[0] + part[1]) + (part[2] + part[3]);
+      }
+      acc.Fold(m);
+    }
+  });
+  return {sine_internal::Solve(acc.R(), scale), true_ssr};
+}
+
 Pass RunPass(const TimeAxis& ax, SampleView u, double omega, bool drift, const Linear* current) {
   const int p = 3 + (drift ? 1 : 0) + (current ? 1 : 0);
   Eigen::VectorXd scale = Eigen::VectorXd::Ones(p);
   const double h = ax.half_span_s > 0 ? ax.half_span_s : 1.0;
   if (drift) scale(3) = 1 / h;
-  double amp = 1;
   if (current) {
-    amp = std::hypot(current->a, current->b);
+    const double amp = std::hypot(current->a, current->b);
     scale(p - 1) = 1 / (h * (amp > 0 ? amp : 1.0));
   }
-  QrAccumulator acc(p + 1);
-  double row[7];
-  double true_ssr = 0;
-  u.Visit([&](const auto* base, std::ptrdiff_t stride) {
-    sine_internal::ForEachPhasor(ax, omega, [&](std::size_t k, double tau, double c, double s) {
-      const double y = static_cast<double>(base[static_cast<std::ptrdiff_t>(k) * stride]);
-      row[0] = c;
-      row[1] = -s;
-      row[2] = 1;
-      int j = 3;
-      if (drift) row[j++] = tau * scale(3);
-      if (current) {
-        row[j++] = tau * (-current->a * s - current->b * c) * scale(p - 1);
-        const double r = y - (current->a * c - current->b * s + current->c + current->d * tau);
-        true_ssr += r * r;
-      }
-      row[j] = y;
-      acc.AddRow(row);
-    });
-  });
-  acc.Flush();
-  return {sine_internal::Solve(acc.R(), scale), true_ssr};
+  switch (p) {
+    case 3:
+      return RunPassN<4>(ax, u, omega, drift, current, scale);
+    case 4:
+      return RunPassN<5>(ax, u, omega, drift, current, scale);
+    default:
+      return RunPassN<6>(ax, u, omega, drift, current, scale);
+  }
 }
 
 Linear LinearOf(const Eigen::VectorXd& beta, bool drift) {
