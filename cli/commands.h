@@ -147,4 +147,10 @@ struct RecordArgs {
 };
 int RunRecord(const GlobalArgs& g, const RecordArgs& a);
 
+// gyrocal verify: audit chain, blobs, results and database integrity (docs/storage.md).
+struct VerifyArgs {
+  std::string data_dir;  // empty: $GYROCAL_DATA_DIR, else ./gyrocal-data
+};
+int RunVerify(const GlobalArgs& g, const VerifyArgs& a);
+
 }  // namespace gyrocal::cli

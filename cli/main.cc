@@ -194,6 +194,15 @@ void AddRecord(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>&
   r->callback([&] { run = [&] { return gyrocal::cli::RunRecord(g, rec); }; });
 }
 
+void AddVerify(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
+  static gyrocal::cli::VerifyArgs verify;
+  CLI::App* v = app.add_subcommand(
+      "verify", "Check the store: database integrity, audit chain, blob hashes, results");
+  v->add_option("--data-dir", verify.data_dir,
+                "Data directory (default: $GYROCAL_DATA_DIR, else ./gyrocal-data)");
+  v->callback([&] { run = [&] { return gyrocal::cli::RunVerify(g, verify); }; });
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -213,6 +222,7 @@ int main(int argc, char** argv) {
   AddSynth(app, g, run);
   AddSim(app, g, run);
   AddRecord(app, g, run);
+  AddVerify(app, g, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -10,7 +10,7 @@ PKGS=(
   cyclonedds-dev cyclonedds-tools
   libmodbus-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
-  libsqlite3-dev libpq-dev postgresql
+  libsqlite3-dev libssl-dev libpq-dev postgresql
   libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev
   libtomlplusplus-dev libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev

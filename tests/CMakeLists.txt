@@ -6,7 +6,8 @@ gyrocal_add_test(NAME cli_test
           cli_bad_input_test.cc cli_bad_args_test.cc cli_parity_test.cc cli_json_test.cc
           cli_table_test.cc cli_synth_test.cc run_process_test.cc
           cli_sine_test.cc cli_shock_test.cc cli_multiposition_test.cc cli_sim_test.cc
-  LIBS gyrocal::io nlohmann_json::nlohmann_json)
+          cli_verify_test.cc
+  LIBS gyrocal::io gyrocal::storage nlohmann_json::nlohmann_json)
 if(TARGET cli_test)
   target_include_directories(cli_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(cli_test PRIVATE GYROCAL_BINARY="$<TARGET_FILE:gyrocal>")

@@ -1,0 +1,33 @@
+// Private to gyrocal::storage: content-addressed blob files under a directory,
+// "<root>/ab/cd/<hash>" for a lowercase hex SHA-256 hash "abcd...".
+//
+// Thread-safety: distinct hashes may be written concurrently; the same hash must not be
+// written by two threads at once (SqliteStore writes under its writer mutex).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "gyrocal/common/status.h"
+
+namespace gyrocal::storage::internal {
+
+bool IsHexHash(std::string_view hash);  // 64 lowercase hex digits
+std::string BlobPath(const std::string& root, std::string_view hash);
+
+// Writes `bytes` to BlobPath atomically: temporary file, fsync, rename, fsync of the
+// directory (and of every directory it had to create). Errors name the file.
+Status WriteBlobFile(const std::string& root, std::string_view hash, std::string_view bytes);
+
+// The whole file. NOT_FOUND when it does not exist.
+Result<std::string> ReadBlobFile(const std::string& root, std::string_view hash);
+
+struct FileDigest {
+  std::string sha256_hex;
+  std::int64_t size_bytes = 0;
+};
+// Streams the file through SHA-256. NOT_FOUND when it does not exist.
+Result<FileDigest> DigestFile(const std::string& path);
+
+}  // namespace gyrocal::storage::internal

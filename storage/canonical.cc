@@ -1,0 +1,98 @@
+#include "gyrocal/storage/canonical.h"
+
+#include <openssl/evp.h>
+
+#include <array>
+#include <charconv>
+#include <memory>
+
+#include "gyrocal/common/check.h"
+
+namespace gyrocal::storage {
+
+std::string Sha256Hex(std::string_view bytes) {
+  std::array<unsigned char, EVP_MAX_MD_SIZE> md{};
+  unsigned int len = 0;
+  // One-shot EVP_Digest: no context to leak; failure means OpenSSL itself is broken.
+  const int ok = EVP_Digest(bytes.data(), bytes.size(), md.data(), &len, EVP_sha256(), nullptr);
+  GYROCAL_CHECK(ok == 1 && len == 32, "EVP_Digest(SHA-256) failed");
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out(64, '0');
+  for (unsigned int i = 0; i < len; ++i) {
+    out[2 * i] = kHex[md[i] >> 4];
+    out[2 * i + 1] = kHex[md[i] & 0xf];
+  }
+  return out;
+}
+
+void AppendField(std::string& out, std::string_view field) {
+  out += std::to_string(field.size());
+  out += ':';
+  out += field;
+  out += ',';
+}
+
+std::string FormatDouble(double v) {
+  std::array<char, 64> buf{};
+  const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  return std::string(buf.data(), r.ptr);
+}
+
+namespace {
+std::string Opt(const std::optional<double>& v) { return v ? FormatDouble(*v) : std::string(); }
+}  // namespace
+
+std::string AuditCanonical(const AuditEntry& e) {
+  std::string out = "gyrocal-audit-v1";
+  AppendField(out, std::to_string(e.id));
+  AppendField(out, std::to_string(e.at_us));
+  AppendField(out, e.actor);
+  AppendField(out, e.action);
+  AppendField(out, e.entity_type);
+  AppendField(out, e.entity_id);
+  AppendField(out, e.reason);
+  AppendField(out, e.details_json);
+  return out;
+}
+
+std::string AuditEntryHash(const AuditEntry& e) {
+  return Sha256Hex(e.prev_hash + AuditCanonical(e));
+}
+
+std::string ResultCanonical(const StoredResult& s) {
+  const NewResult& r = s.r;
+  std::string out = "gyrocal-result-v1";
+  AppendField(out, std::to_string(s.id));
+  AppendField(out, std::to_string(r.job_id));
+  AppendField(out, std::to_string(r.dut_id));
+  AppendField(out, std::to_string(s.created_at_us));
+  AppendField(out, r.summary_json);
+  AppendField(out, r.software_version);
+  AppendField(out, r.reference_certificate);
+  AppendField(out, r.pass ? "1" : "0");
+  AppendField(out, r.supersedes ? std::to_string(*r.supersedes) : std::string());
+  AppendField(out, std::to_string(r.raw_blob_hashes.size()));
+  for (const std::string& h : r.raw_blob_hashes) AppendField(out, h);
+  AppendField(out, std::to_string(r.verdicts.size()));
+  for (const Verdict& v : r.verdicts) {
+    AppendField(out, v.metric);
+    AppendField(out, FormatDouble(v.value));
+    AppendField(out, v.unit);
+    AppendField(out, Opt(v.lower));
+    AppendField(out, Opt(v.upper));
+    AppendField(out, v.pass ? "1" : "0");
+  }
+  AppendField(out, std::to_string(r.metrics.size()));
+  for (const Metric& m : r.metrics) {
+    AppendField(out, m.metric);
+    AppendField(out, FormatDouble(m.value));
+    AppendField(out, m.unit);
+    AppendField(out, FormatDouble(m.uncertainty));
+    AppendField(out, std::to_string(m.measured_at_us));
+  }
+  return out;
+}
+
+std::string ResultContentHash(const StoredResult& r) { return Sha256Hex(ResultCanonical(r)); }
+
+}  // namespace gyrocal::storage

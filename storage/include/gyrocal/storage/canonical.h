@@ -1,0 +1,44 @@
+// The hashing rules of stored records, so that an external tool can recompute them
+// (docs/storage.md "Canonical forms").
+//
+// Field encoding: each field is written as a netstring "<decimal byte length>:<bytes>,".
+// Integers are decimal ASCII with a leading '-' when negative; absent optionals are the
+// empty string; doubles are the shortest decimal that reads back to the same value
+// (std::to_chars), "nan"/"inf"/"-inf" never occur (rejected on input).
+//
+// Thread-safety: pure functions.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "gyrocal/storage/types.h"
+
+namespace gyrocal::storage {
+
+inline constexpr std::string_view kGenesisHash =
+    "0000000000000000000000000000000000000000000000000000000000000000";
+
+// Lowercase hex SHA-256 of `bytes`.
+std::string Sha256Hex(std::string_view bytes);
+
+// "<len>:<bytes>,".
+void AppendField(std::string& out, std::string_view field);
+std::string FormatDouble(double v);
+
+// "gyrocal-audit-v1" then the fields id, at_us, actor, action, entity_type, entity_id,
+// reason, details_json, each as a netstring.
+std::string AuditCanonical(const AuditEntry& e);
+// SHA-256 hex over prev_hash (64 ASCII hex characters) followed by AuditCanonical(e).
+std::string AuditEntryHash(const AuditEntry& e);
+
+// "gyrocal-result-v1" then id, job_id, dut_id, created_at_us, summary_json,
+// software_version, reference_certificate, pass ("1"/"0"), supersedes, the count of raw
+// hashes and each hash, the count of verdicts and each verdict (metric, value, unit,
+// lower, upper, pass), the count of metrics and each metric (metric, value, unit,
+// uncertainty, measured_at_us), in the order given.
+std::string ResultCanonical(const StoredResult& r);
+std::string ResultContentHash(const StoredResult& r);
+
+}  // namespace gyrocal::storage

@@ -1,0 +1,26 @@
+// SqliteStore: the embedded Store (docs/storage.md). One database file
+// "<data_dir>/gyrocal.db" (WAL, synchronous=FULL, foreign keys on, busy timeout 5 s) and
+// blob files under "<data_dir>/blobs/". Migrations run at Open.
+//
+// Thread-safety: all methods are safe from any thread; one connection is shared and
+// every call is serialised by a mutex (a single writer; write transactions use BEGIN
+// IMMEDIATE). Only one SqliteStore per data directory per process; other processes may
+// read (gyrocal verify).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "gyrocal/common/status.h"
+#include "gyrocal/storage/store.h"
+
+namespace gyrocal::storage {
+
+// Creates `data_dir` (one level) when missing, opens or creates the database, and applies
+// pending migrations. FAILED_PRECONDITION when the database is newer than this binary.
+Result<std::unique_ptr<Store>> OpenSqliteStore(const std::string& data_dir);
+
+// The database file inside a data directory.
+std::string SqliteDbPath(const std::string& data_dir);
+
+}  // namespace gyrocal::storage

@@ -1,0 +1,229 @@
+// Domain records of the store: plain structs, no SQL. Every field states its unit.
+//
+// Time is an integer count of microseconds since 1970-01-01T00:00:00Z (UTC), `TimeUs`.
+// The store never reads a clock: every mutating call carries the time in `Context`.
+// Ids are assigned by the store (positive, increasing), except station ids (chosen by
+// the caller) and blob hashes (content addresses).
+//
+// Thread-safety: value types.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace gyrocal::storage {
+
+// Microseconds since the Unix epoch, UTC.
+using TimeUs = std::int64_t;
+
+// Who does a mutating call, why, and when: recorded in the audit entry of the call.
+struct Context {
+  std::string actor;   // user or component, e.g. "operator:alice", "server"
+  std::string reason;  // free text; may be empty
+  TimeUs now_us = 0;   // the call's time
+};
+
+// A limit a metric of a DUT model must meet; either bound may be absent.
+struct SpecLimit {
+  std::string metric;                  // e.g. "scale_factor_ppm"
+  std::string unit;                    // unit of the limits and of the metric's values, e.g. "ppm"
+  std::optional<double> lower, upper;  // inclusive bounds, in `unit`
+};
+
+struct DutModel {
+  std::int64_t id = 0;
+  std::string name;                    // unique
+  std::string kind;                    // e.g. "fog", "mems_imu"
+  int channels = 0;                    // number of sensing axes, >= 1
+  std::vector<SpecLimit> spec_limits;  // at most one per metric
+  TimeUs created_at_us = 0;
+};
+
+struct Dut {
+  std::int64_t id = 0;
+  std::int64_t model_id = 0;
+  std::string serial;  // unique within the model
+  TimeUs created_at_us = 0;
+};
+
+struct Station {
+  std::string id;                        // caller-chosen, unique, e.g. "rt1"
+  std::string kind;                      // e.g. "rate_table"
+  std::string endpoint;                  // e.g. "127.0.0.1:1502"
+  std::vector<std::string> job_types;    // job types the station can run (claim matching)
+  std::string capabilities_json = "{}";  // further capabilities (JSON object), free-form
+  TimeUs created_at_us = 0;
+};
+
+// A reference standard's calibration certificate. A station may have several over time;
+// its current one at time t is the one with the latest calibrated_on_us among those valid
+// at t (calibrated_on_us <= t < due_on_us). A station without one takes no jobs.
+struct ReferenceStandard {
+  std::int64_t id = 0;
+  std::string station_id;
+  std::string certificate_number;  // unique
+  std::string issuer;
+  TimeUs calibrated_on_us = 0;
+  TimeUs due_on_us = 0;                 // the certificate expires at this instant
+  std::string uncertainty_json = "{}";  // the certificate's uncertainty statement (JSON)
+  TimeUs created_at_us = 0;
+};
+
+// Stored values are add-only: never renumber.
+enum class JobState : int {
+  kQueued = 1,
+  kRunning = 2,
+  kAnalyzing = 3,
+  kCompleted = 4,
+  kFailed = 5,
+  kCancelled = 6,
+  kInterrupted = 7,
+};
+std::string_view JobStateName(JobState s);  // "queued", "running", ...
+std::optional<JobState> ParseJobState(std::string_view name);
+bool IsTerminal(JobState s);  // completed, failed, cancelled
+
+struct NewJob {
+  std::string request_id;  // client idempotency key, unique across all jobs
+  std::string job_type;    // e.g. "multiposition"
+  std::int64_t dut_id = 0;
+  std::string parameters_json = "{}";  // JSON object
+  int priority = 0;                    // higher runs first
+  std::string plan_id;                 // empty: not part of a plan
+};
+
+struct Job {
+  std::int64_t id = 0;
+  std::string request_id;
+  std::string job_type;
+  std::int64_t dut_id = 0;
+  std::string parameters_json;
+  int priority = 0;
+  std::string plan_id;
+  JobState state = JobState::kQueued;
+  std::string station_id;   // empty until first claimed; kept for resumption
+  int attempts = 0;         // number of claims
+  std::string lease_owner;  // empty when not leased
+  TimeUs lease_expires_at_us = 0;
+  std::int64_t epoch = 0;  // fencing epoch: +1 on every claim
+  std::string submitted_by;
+  TimeUs submitted_at_us = 0;
+  TimeUs updated_at_us = 0;
+  std::optional<TimeUs> cancel_requested_at_us;
+  std::string message;  // last state message (why it failed, was interrupted, ...)
+};
+
+// The proof that a writer holds a job's lease.
+struct JobFence {
+  std::string owner;
+  std::int64_t epoch = 0;
+};
+
+// Stored values are add-only.
+enum class StepState : int { kPending = 1, kRunning = 2, kDone = 3, kFailed = 4 };
+std::string_view StepStateName(StepState s);
+std::optional<StepState> ParseStepState(std::string_view name);
+
+struct JobStep {
+  std::int64_t job_id = 0;
+  int index = 0;  // 0-based position in the job's plan of steps
+  StepState state = StepState::kPending;
+  std::string raw_blob_hash;  // empty: no raw data yet
+  std::string message;
+  TimeUs updated_at_us = 0;
+};
+
+struct BlobInfo {
+  std::string hash;  // lowercase hex SHA-256 of the content
+  std::int64_t size_bytes = 0;
+  TimeUs created_at_us = 0;
+};
+
+// Outcome of one spec limit for a result.
+struct Verdict {
+  std::string metric;
+  double value = 0;
+  std::string unit;
+  std::optional<double> lower, upper;
+  bool pass = false;
+};
+
+// One reported number (indexed for trends by model, metric and time).
+struct Metric {
+  std::string metric;  // name
+  double value = 0;
+  std::string unit;
+  double uncertainty = 0;  // standard uncertainty, in `unit`; 0 when not reported
+  TimeUs measured_at_us = 0;
+};
+
+struct NewResult {
+  std::int64_t job_id = 0;  // 0: a correction not tied to a running job
+  std::int64_t dut_id = 0;
+  std::string summary_json = "{}";  // analysis summary incl. effective options (JSON)
+  std::string software_version;
+  std::string reference_certificate;         // certificate number of the reference used
+  std::vector<std::string> raw_blob_hashes;  // every blob must exist
+  std::vector<Verdict> verdicts;
+  bool pass = false;                       // overall verdict
+  std::optional<std::int64_t> supersedes;  // result this one corrects
+  std::vector<Metric> metrics;
+};
+
+// Immutable once stored. `content_hash` covers every field (docs/storage.md).
+struct StoredResult {
+  std::int64_t id = 0;
+  NewResult r;
+  TimeUs created_at_us = 0;
+  std::string content_hash;
+};
+
+struct MetricPoint {
+  std::int64_t result_id = 0;
+  std::int64_t dut_id = 0;
+  double value = 0;
+  std::string unit;
+  double uncertainty = 0;
+  TimeUs measured_at_us = 0;
+};
+
+// One hash-chained audit entry (docs/storage.md gives the canonical form).
+struct AuditEntry {
+  std::int64_t id = 0;
+  TimeUs at_us = 0;
+  std::string actor, action, entity_type, entity_id, reason;
+  std::string details_json;  // stored verbatim; hashed as stored
+  std::string prev_hash;     // 64 '0' for the first entry
+  std::string entry_hash;
+};
+
+// Why a station can or cannot take a job at a given time.
+struct StationReadiness {
+  std::string station_id;
+  bool free = false;       // no running, analyzing or interrupted job
+  bool certified = false;  // a reference certificate is valid
+  std::string reason;      // empty when free and certified
+};
+
+// One line of a verification report.
+struct VerifyCheck {
+  std::string name;                   // e.g. "audit chain"
+  std::vector<std::string> problems;  // empty: the check passed
+  std::string summary;                // e.g. "1234 entries"
+  bool ok() const { return problems.empty(); }
+};
+
+struct VerifyReport {
+  std::vector<VerifyCheck> checks;
+  bool ok() const {
+    for (const VerifyCheck& c : checks) {
+      if (!c.ok()) return false;
+    }
+    return true;
+  }
+};
+
+}  // namespace gyrocal::storage

@@ -1,0 +1,303 @@
+// SqliteStore: blobs, results (immutable, with metrics) and trend queries.
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "blob_files.h"
+#include "gyrocal/storage/canonical.h"
+#include "sqlite_store_impl.h"
+
+namespace gyrocal::storage::internal {
+
+using nlohmann::json;
+
+namespace {
+
+json OptJson(const std::optional<double>& v) { return v ? json(*v) : json(); }
+std::optional<double> OptFromJson(const json& j) {
+  return j.is_number() ? std::optional<double>(j.get<double>()) : std::nullopt;
+}
+
+json VerdictsJson(const std::vector<Verdict>& vs) {
+  json a = json::array();
+  for (const Verdict& v : vs) {
+    a.push_back({{"metric", v.metric},
+                 {"value", v.value},
+                 {"unit", v.unit},
+                 {"lower", OptJson(v.lower)},
+                 {"upper", OptJson(v.upper)},
+                 {"pass", v.pass}});
+  }
+  return a;
+}
+
+}  // namespace
+
+Result<BlobInfo> SqliteStore::PutBlob(std::string_view bytes, const Context& ctx) {
+  const std::string hash = Sha256Hex(bytes);
+  return Write([&]() -> Result<BlobInfo> {
+    {
+      GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT size_bytes, created_at_us FROM blobs "
+                                                    "WHERE hash = ?"));
+      q->Bind(1, hash);
+      GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+      if (row) {
+        BlobInfo info{hash, q->Int(0), q->Int(1)};
+        // The row promises the file; rewrite it if it went missing (same content).
+        if (!DigestFile(BlobPath(blob_root(), hash)).ok()) {
+          GYROCAL_RETURN_IF_ERROR(WriteBlobFile(blob_root(), hash, bytes));
+        }
+        return info;
+      }
+    }
+    // The file is durable before the row commits: a crash in between leaves an orphan
+    // file (harmless, rewritten by the next PutBlob), never a row without its file.
+    GYROCAL_RETURN_IF_ERROR(WriteBlobFile(blob_root(), hash, bytes));
+    GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO blobs(hash, size_bytes, "
+                                                    "created_at_us) VALUES (?,?,?)"));
+    const auto size = static_cast<std::int64_t>(bytes.size());
+    GYROCAL_RETURN_IF_ERROR(ins->Bind(1, hash).Bind(2, size).Bind(3, ctx.now_us).Run());
+    GYROCAL_RETURN_IF_ERROR(Audit(
+        "put_blob", "blob", hash,
+        json{{"size_bytes", size}}.dump(-1, ' ', false, json::error_handler_t::replace), ctx));
+    return BlobInfo{hash, size, ctx.now_us};
+  });
+}
+
+Result<BlobInfo> SqliteStore::GetBlobInfo(const std::string& hash) {
+  std::lock_guard<std::mutex> lock(mu_);
+  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT size_bytes, created_at_us FROM blobs "
+                                                "WHERE hash = ?"));
+  q->Bind(1, hash);
+  GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+  if (!row) return NotFoundError("blob " + hash + " not found");
+  return BlobInfo{hash, q->Int(0), q->Int(1)};
+}
+
+Result<std::string> SqliteStore::GetBlob(const std::string& hash) {
+  GYROCAL_RETURN_IF_ERROR(GetBlobInfo(hash).status());
+  Result<std::string> bytes = ReadBlobFile(blob_root(), hash);
+  if (!bytes.ok()) {
+    return DataLossError("blob " + hash + ": " + bytes.status().message());
+  }
+  if (Sha256Hex(*bytes) != hash) {
+    return DataLossError("blob " + hash + ": file content does not match its hash");
+  }
+  return bytes;
+}
+
+Result<StoredResult> SqliteStore::AddResult(const NewResult& r,
+                                            const std::optional<JobFence>& fence,
+                                            const Context& ctx) {
+  for (const json& j : {json::parse(r.summary_json, nullptr, false)}) {
+    if (j.is_discarded() || !j.is_object()) {
+      return InvalidArgumentError("summary_json: must be a JSON object");
+    }
+  }
+  for (const Metric& m : r.metrics) {
+    if (!std::isfinite(m.value) || !std::isfinite(m.uncertainty)) {
+      return InvalidArgumentError("metrics[" + m.metric +
+                                  "]: value and uncertainty must be finite");
+    }
+  }
+  for (const Verdict& v : r.verdicts) {
+    if (!std::isfinite(v.value)) {
+      return InvalidArgumentError("verdicts[" + v.metric + "]: value must be finite");
+    }
+  }
+  // Strict UTF-8: the stored JSON must read back to exactly the hashed strings.
+  std::string verdicts_text;
+  try {
+    verdicts_text = VerdictsJson(r.verdicts).dump();
+  } catch (const json::exception&) {
+    return InvalidArgumentError("verdicts: metric names and units must be UTF-8");
+  }
+  return Write([&]() -> Result<StoredResult> {
+    std::int64_t model_id = 0;
+    {
+      GYROCAL_ASSIGN_OR_RETURN(auto d, db_->Prepare("SELECT model_id FROM duts WHERE id = ?"));
+      d->Bind(1, r.dut_id);
+      GYROCAL_ASSIGN_OR_RETURN(const bool row, d->Step());
+      if (!row) return NotFoundError("DUT " + std::to_string(r.dut_id) + " not found");
+      model_id = d->Int(0);
+    }
+    if (r.supersedes) {
+      GYROCAL_RETURN_IF_ERROR(LoadResult(*r.supersedes).status());
+    }
+    if (r.job_id != 0) {
+      GYROCAL_ASSIGN_OR_RETURN(Job j, LoadJob(r.job_id));
+      if (!r.supersedes) {
+        if (!fence) {
+          return FailedPreconditionError("a result for job " + std::to_string(r.job_id) +
+                                         " needs the job's fence");
+        }
+        GYROCAL_RETURN_IF_ERROR(CheckFence(j, *fence, ctx.now_us));
+      }
+    }
+    StoredResult s;
+    s.r = r;
+    s.created_at_us = ctx.now_us;
+    {
+      GYROCAL_ASSIGN_OR_RETURN(auto last, db_->Prepare("SELECT coalesce(max(id), 0) FROM "
+                                                       "results"));
+      GYROCAL_ASSIGN_OR_RETURN(const bool row, last->Step());
+      // Dense ids (rows are immutable), so the hash can cover the id.
+      s.id = (row ? last->Int(0) : 0) + 1;
+    }
+    s.content_hash = ResultContentHash(s);
+    GYROCAL_ASSIGN_OR_RETURN(
+        auto ins, db_->Prepare("INSERT INTO results(id, job_id, dut_id, summary_json, "
+                               "software_version, reference_certificate, verdicts_json, pass, "
+                               "supersedes, created_at_us, content_hash) VALUES "
+                               "(?,?,?,?,?,?,?,?,?,?,?)"));
+    ins->Bind(1, s.id);
+    if (r.job_id != 0) {
+      ins->Bind(2, r.job_id);
+    } else {
+      ins->BindNull(2);
+    }
+    GYROCAL_RETURN_IF_ERROR(ins->Bind(3, r.dut_id)
+                                .Bind(4, r.summary_json)
+                                .Bind(5, r.software_version)
+                                .Bind(6, r.reference_certificate)
+                                .Bind(7, verdicts_text)
+                                .Bind(8, r.pass ? 1 : 0)
+                                .Bind(9, r.supersedes)
+                                .Bind(10, ctx.now_us)
+                                .Bind(11, s.content_hash)
+                                .Run());
+    for (std::size_t i = 0; i < r.raw_blob_hashes.size(); ++i) {
+      GYROCAL_ASSIGN_OR_RETURN(auto b, db_->Prepare("INSERT INTO result_blobs(result_id, "
+                                                    "position, blob_hash) VALUES (?,?,?)"));
+      Status bs = b->Bind(1, s.id)
+                      .Bind(2, static_cast<std::int64_t>(i))
+                      .Bind(3, r.raw_blob_hashes[i])
+                      .Run();
+      if (bs.code() == StatusCode::kNotFound) {
+        return NotFoundError("blob " + r.raw_blob_hashes[i] + " not found");
+      }
+      GYROCAL_RETURN_IF_ERROR(bs);
+    }
+    for (const Metric& m : r.metrics) {
+      GYROCAL_ASSIGN_OR_RETURN(
+          auto mi, db_->Prepare("INSERT INTO metrics(result_id, dut_id, model_id, metric, value, "
+                                "unit, uncertainty, measured_at_us) VALUES (?,?,?,?,?,?,?,?)"));
+      GYROCAL_RETURN_IF_ERROR(mi->Bind(1, s.id)
+                                  .Bind(2, r.dut_id)
+                                  .Bind(3, model_id)
+                                  .Bind(4, m.metric)
+                                  .Bind(5, m.value)
+                                  .Bind(6, m.unit)
+                                  .Bind(7, m.uncertainty)
+                                  .Bind(8, m.measured_at_us)
+                                  .Run());
+    }
+    json details{{"content_hash", s.content_hash},
+                 {"job_id", r.job_id},
+                 {"dut_id", r.dut_id},
+                 {"pass", r.pass}};
+    if (r.supersedes) details["supersedes"] = *r.supersedes;
+    if (fence) details["epoch"] = fence->epoch;
+    GYROCAL_RETURN_IF_ERROR(Audit("add_result", "result", std::to_string(s.id),
+                                  details.dump(-1, ' ', false, json::error_handler_t::replace),
+                                  ctx));
+    return s;
+  });
+}
+
+Result<StoredResult> SqliteStore::LoadResult(std::int64_t id) {
+  StoredResult s;
+  {
+    GYROCAL_ASSIGN_OR_RETURN(
+        auto q, db_->Prepare("SELECT id, coalesce(job_id, 0), dut_id, summary_json, "
+                             "software_version, reference_certificate, verdicts_json, pass, "
+                             "supersedes, created_at_us, content_hash FROM results WHERE id = ?"));
+    q->Bind(1, id);
+    GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+    if (!row) return NotFoundError("result " + std::to_string(id) + " not found");
+    s.id = q->Int(0);
+    s.r.job_id = q->Int(1);
+    s.r.dut_id = q->Int(2);
+    s.r.summary_json = q->Text(3);
+    s.r.software_version = q->Text(4);
+    s.r.reference_certificate = q->Text(5);
+    const json vs = json::parse(q->Text(6), nullptr, false);
+    if (vs.is_array()) {
+      for (const json& v : vs) {
+        s.r.verdicts.push_back({v.value("metric", ""), v.value("value", 0.0), v.value("unit", ""),
+                                OptFromJson(v.value("lower", json())),
+                                OptFromJson(v.value("upper", json())), v.value("pass", false)});
+      }
+    }
+    s.r.pass = q->Int(7) != 0;
+    s.r.supersedes = q->OptInt(8);
+    s.created_at_us = q->Int(9);
+    s.content_hash = q->Text(10);
+  }
+  {
+    GYROCAL_ASSIGN_OR_RETURN(auto b, db_->Prepare("SELECT blob_hash FROM result_blobs WHERE "
+                                                  "result_id = ? ORDER BY position"));
+    b->Bind(1, id);
+    while (true) {
+      GYROCAL_ASSIGN_OR_RETURN(const bool row, b->Step());
+      if (!row) break;
+      s.r.raw_blob_hashes.push_back(b->Text(0));
+    }
+  }
+  GYROCAL_ASSIGN_OR_RETURN(auto m, db_->Prepare("SELECT metric, value, unit, uncertainty, "
+                                                "measured_at_us FROM metrics WHERE result_id = ? "
+                                                "ORDER BY id"));
+  m->Bind(1, id);
+  while (true) {
+    GYROCAL_ASSIGN_OR_RETURN(const bool row, m->Step());
+    if (!row) break;
+    s.r.metrics.push_back({m->Text(0), m->Double(1), m->Text(2), m->Double(3), m->Int(4)});
+  }
+  return s;
+}
+
+Result<StoredResult> SqliteStore::GetResult(std::int64_t id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  return LoadResult(id);
+}
+
+Result<std::vector<StoredResult>> SqliteStore::ListResultsForJob(std::int64_t job_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  std::vector<std::int64_t> ids;
+  {
+    GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT id FROM results WHERE job_id = ? "
+                                                  "ORDER BY id"));
+    q->Bind(1, job_id);
+    while (true) {
+      GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+      if (!row) break;
+      ids.push_back(q->Int(0));
+    }
+  }
+  std::vector<StoredResult> out;
+  for (std::int64_t id : ids) {
+    GYROCAL_ASSIGN_OR_RETURN(StoredResult r, LoadResult(id));
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+Result<std::vector<MetricPoint>> SqliteStore::QueryTrend(std::int64_t model_id,
+                                                         const std::string& metric, TimeUs from_us,
+                                                         TimeUs to_us, int limit) {
+  if (limit < 1) return InvalidArgumentError("limit: must be >= 1");
+  std::lock_guard<std::mutex> lock(mu_);
+  GYROCAL_ASSIGN_OR_RETURN(
+      auto q, db_->Prepare("SELECT result_id, dut_id, value, unit, uncertainty, measured_at_us "
+                           "FROM metrics WHERE model_id = ? AND metric = ? AND measured_at_us "
+                           ">= ? AND measured_at_us < ? ORDER BY measured_at_us, id LIMIT ?"));
+  q->Bind(1, model_id).Bind(2, metric).Bind(3, from_us).Bind(4, to_us).Bind(5, limit);
+  std::vector<MetricPoint> out;
+  while (true) {
+    GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+    if (!row) break;
+    out.push_back({q->Int(0), q->Int(1), q->Double(2), q->Text(3), q->Double(4), q->Int(5)});
+  }
+  return out;
+}
+
+}  // namespace gyrocal::storage::internal

@@ -1,0 +1,165 @@
+// The SQLite schema as versioned migrations (docs/storage.md). Add-only: a released
+// migration is never edited; a change is a new entry at the end of kMigrations.
+#include "sqlite_schema.h"
+
+namespace gyrocal::storage::internal {
+
+namespace {
+
+constexpr const char* kMigration1 = R"sql(
+CREATE TABLE dut_models (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  name TEXT NOT NULL UNIQUE,
+  kind TEXT NOT NULL,
+  channels INTEGER NOT NULL CHECK (channels >= 1),
+  created_at_us INTEGER NOT NULL
+);
+CREATE TABLE spec_limits (
+  model_id INTEGER NOT NULL REFERENCES dut_models(id),
+  metric TEXT NOT NULL,
+  unit TEXT NOT NULL,
+  lower_limit REAL,
+  upper_limit REAL,
+  PRIMARY KEY (model_id, metric)
+);
+CREATE TABLE duts (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  model_id INTEGER NOT NULL REFERENCES dut_models(id),
+  serial TEXT NOT NULL,
+  created_at_us INTEGER NOT NULL,
+  UNIQUE (model_id, serial)
+);
+CREATE TABLE stations (
+  id TEXT PRIMARY KEY,
+  kind TEXT NOT NULL,
+  endpoint TEXT NOT NULL,
+  capabilities_json TEXT NOT NULL CHECK (json_valid(capabilities_json)),
+  created_at_us INTEGER NOT NULL
+);
+CREATE TABLE station_job_types (
+  station_id TEXT NOT NULL REFERENCES stations(id),
+  job_type TEXT NOT NULL,
+  PRIMARY KEY (station_id, job_type)
+);
+CREATE INDEX station_job_types_by_type ON station_job_types(job_type, station_id);
+CREATE TABLE reference_standards (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  station_id TEXT NOT NULL REFERENCES stations(id),
+  certificate_number TEXT NOT NULL UNIQUE,
+  issuer TEXT NOT NULL,
+  calibrated_on_us INTEGER NOT NULL,
+  due_on_us INTEGER NOT NULL,
+  uncertainty_json TEXT NOT NULL CHECK (json_valid(uncertainty_json)),
+  created_at_us INTEGER NOT NULL,
+  CHECK (due_on_us > calibrated_on_us)
+);
+CREATE INDEX reference_standards_by_station
+  ON reference_standards(station_id, calibrated_on_us);
+CREATE TABLE blobs (
+  hash TEXT PRIMARY KEY CHECK (length(hash) = 64),
+  size_bytes INTEGER NOT NULL CHECK (size_bytes >= 0),
+  created_at_us INTEGER NOT NULL
+);
+CREATE TABLE jobs (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  request_id TEXT NOT NULL UNIQUE,
+  job_type TEXT NOT NULL,
+  dut_id INTEGER NOT NULL REFERENCES duts(id),
+  parameters_json TEXT NOT NULL CHECK (json_valid(parameters_json)),
+  priority INTEGER NOT NULL,
+  plan_id TEXT,
+  state TEXT NOT NULL CHECK (state IN ('queued', 'running', 'analyzing', 'completed',
+                                       'failed', 'cancelled', 'interrupted')),
+  station_id TEXT REFERENCES stations(id),
+  attempts INTEGER NOT NULL DEFAULT 0,
+  lease_owner TEXT,
+  lease_expires_at_us INTEGER,
+  epoch INTEGER NOT NULL DEFAULT 0,
+  submitted_by TEXT NOT NULL,
+  submitted_at_us INTEGER NOT NULL,
+  updated_at_us INTEGER NOT NULL,
+  cancel_requested_at_us INTEGER,
+  message TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX jobs_claim_order ON jobs(state, priority DESC, submitted_at_us, id);
+CREATE INDEX jobs_by_station ON jobs(station_id, state);
+CREATE INDEX jobs_by_plan ON jobs(plan_id);
+CREATE TABLE job_steps (
+  job_id INTEGER NOT NULL REFERENCES jobs(id),
+  step_index INTEGER NOT NULL CHECK (step_index >= 0),
+  state TEXT NOT NULL CHECK (state IN ('pending', 'running', 'done', 'failed')),
+  raw_blob_hash TEXT REFERENCES blobs(hash),
+  message TEXT NOT NULL DEFAULT '',
+  updated_at_us INTEGER NOT NULL,
+  PRIMARY KEY (job_id, step_index)
+);
+CREATE TABLE results (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  job_id INTEGER REFERENCES jobs(id),
+  dut_id INTEGER NOT NULL REFERENCES duts(id),
+  summary_json TEXT NOT NULL CHECK (json_valid(summary_json)),
+  software_version TEXT NOT NULL,
+  reference_certificate TEXT NOT NULL,
+  verdicts_json TEXT NOT NULL CHECK (json_valid(verdicts_json)),
+  pass INTEGER NOT NULL CHECK (pass IN (0, 1)),
+  supersedes INTEGER REFERENCES results(id),
+  created_at_us INTEGER NOT NULL,
+  content_hash TEXT NOT NULL
+);
+CREATE INDEX results_by_job ON results(job_id);
+CREATE INDEX results_by_dut ON results(dut_id, created_at_us);
+CREATE TABLE result_blobs (
+  result_id INTEGER NOT NULL REFERENCES results(id),
+  position INTEGER NOT NULL,
+  blob_hash TEXT NOT NULL REFERENCES blobs(hash),
+  PRIMARY KEY (result_id, position)
+);
+CREATE TABLE metrics (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  result_id INTEGER NOT NULL REFERENCES results(id),
+  dut_id INTEGER NOT NULL REFERENCES duts(id),
+  model_id INTEGER NOT NULL REFERENCES dut_models(id),
+  metric TEXT NOT NULL,
+  value REAL NOT NULL,
+  unit TEXT NOT NULL,
+  uncertainty REAL NOT NULL,
+  measured_at_us INTEGER NOT NULL
+);
+CREATE INDEX metrics_trend ON metrics(model_id, metric, measured_at_us);
+CREATE INDEX metrics_by_result ON metrics(result_id);
+CREATE TABLE audit_log (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  at_us INTEGER NOT NULL,
+  actor TEXT NOT NULL,
+  action TEXT NOT NULL,
+  entity_type TEXT NOT NULL,
+  entity_id TEXT NOT NULL,
+  reason TEXT NOT NULL,
+  details_json TEXT NOT NULL,
+  prev_hash TEXT NOT NULL,
+  entry_hash TEXT NOT NULL UNIQUE
+);
+CREATE INDEX audit_by_entity ON audit_log(entity_type, entity_id);
+)sql";
+
+}  // namespace
+
+const std::vector<Migration>& Migrations() {
+  static const std::vector<Migration> kMigrations = [] {
+    std::vector<Migration> m;
+    std::string one = kMigration1;
+    // The immutability triggers: the same pair for each append-only table.
+    for (const char* table : {"results", "result_blobs", "metrics", "blobs", "audit_log"}) {
+      for (const char* op : {"UPDATE", "DELETE"}) {
+        one += std::string("CREATE TRIGGER ") + table + "_no_" +
+               (op[0] == 'U' ? "update" : "delete") + " BEFORE " + op + " ON " + table +
+               " BEGIN SELECT RAISE(ABORT, '" + table + " rows are immutable'); END;\n";
+      }
+    }
+    m.push_back({1, "initial schema", std::move(one)});
+    return m;
+  }();
+  return kMigrations;
+}
+
+}  // namespace gyrocal::storage::internal

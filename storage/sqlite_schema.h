@@ -1,0 +1,18 @@
+// Private to gyrocal::storage: the SQLite migrations, applied in order at open.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace gyrocal::storage::internal {
+
+struct Migration {
+  int version;       // 1, 2, ... contiguous
+  std::string name;  // recorded in schema_migrations
+  std::string sql;   // a script of DDL statements
+};
+
+// All migrations, oldest first. Add-only: never edit a released entry.
+const std::vector<Migration>& Migrations();
+
+}  // namespace gyrocal::storage::internal

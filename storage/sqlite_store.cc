@@ -1,0 +1,257 @@
+// SqliteStore: open and migrate, the audit append, models, DUTs, stations and reference
+// standards.
+#include "sqlite_store_impl.h"
+
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "gyrocal/storage/canonical.h"
+#include "gyrocal/storage/sqlite_store.h"
+#include "sqlite_schema.h"
+
+namespace gyrocal::storage {
+
+std::string SqliteDbPath(const std::string& data_dir) { return data_dir + "/gyrocal.db"; }
+
+Result<std::unique_ptr<Store>> OpenSqliteStore(const std::string& data_dir) {
+  if (data_dir.empty()) return InvalidArgumentError("data directory: empty path");
+  if (::mkdir(data_dir.c_str(), 0755) != 0 && errno != EEXIST) {
+    return NotFoundError("cannot create data directory '" + data_dir +
+                         "': " + std::strerror(errno));
+  }
+  GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<internal::Db> db,
+                           internal::Db::Open(SqliteDbPath(data_dir)));
+  auto store = std::make_unique<internal::SqliteStore>(data_dir, std::move(db));
+  GYROCAL_RETURN_IF_ERROR(store->Migrate());
+  return std::unique_ptr<Store>(std::move(store));
+}
+
+namespace internal {
+
+using nlohmann::json;
+
+Status SqliteStore::Migrate() {
+  std::lock_guard<std::mutex> lock(mu_);
+  GYROCAL_RETURN_IF_ERROR(
+      db_->Exec("CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, "
+                "name TEXT NOT NULL)"));
+  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT coalesce(max(version), 0) FROM "
+                                                "schema_migrations"));
+  GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+  const std::int64_t current = row ? q->Int(0) : 0;
+  q.reset();
+  const auto& all = Migrations();
+  if (current > static_cast<std::int64_t>(all.size())) {
+    return FailedPreconditionError("database schema version " + std::to_string(current) +
+                                   " is newer than this gyrocal (" + std::to_string(all.size()) +
+                                   ")");
+  }
+  for (const Migration& m : all) {
+    if (m.version <= current) continue;
+    GYROCAL_RETURN_IF_ERROR(db_->Exec("BEGIN IMMEDIATE"));
+    Status s = db_->ExecScript(m.sql);
+    if (s.ok()) {
+      GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO schema_migrations(version, "
+                                                      "name) VALUES (?, ?)"));
+      s = ins->Bind(1, m.version).Bind(2, m.name).Run();
+    }
+    if (s.ok()) s = db_->Exec("COMMIT");
+    if (!s.ok()) {
+      (void)db_->Exec("ROLLBACK");
+      return s.WithContext("migration " + std::to_string(m.version));
+    }
+  }
+  return Status::Ok();
+}
+
+Status SqliteStore::Audit(std::string_view action, std::string_view entity_type,
+                          std::string_view entity_id, std::string details_json,
+                          const Context& ctx) {
+  AuditEntry e;
+  e.at_us = ctx.now_us;
+  e.actor = ctx.actor;
+  e.action = action;
+  e.entity_type = entity_type;
+  e.entity_id = entity_id;
+  e.reason = ctx.reason;
+  e.details_json = std::move(details_json);
+  {
+    GYROCAL_ASSIGN_OR_RETURN(auto last, db_->Prepare("SELECT id, entry_hash FROM audit_log "
+                                                     "ORDER BY id DESC LIMIT 1"));
+    GYROCAL_ASSIGN_OR_RETURN(const bool row, last->Step());
+    // Ids are dense (rows are never deleted; a rolled-back insert takes its id with it),
+    // so the id is known before the insert and can be part of the hash.
+    e.id = row ? last->Int(0) + 1 : 1;
+    e.prev_hash = row ? last->Text(1) : std::string(kGenesisHash);
+  }
+  e.entry_hash = AuditEntryHash(e);
+  GYROCAL_ASSIGN_OR_RETURN(
+      auto ins, db_->Prepare("INSERT INTO audit_log(id, at_us, actor, action, entity_type, "
+                             "entity_id, reason, details_json, prev_hash, entry_hash) VALUES "
+                             "(?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"));
+  return ins->Bind(1, e.id)
+      .Bind(2, e.at_us)
+      .Bind(3, e.actor)
+      .Bind(4, e.action)
+      .Bind(5, e.entity_type)
+      .Bind(6, e.entity_id)
+      .Bind(7, e.reason)
+      .Bind(8, e.details_json)
+      .Bind(9, e.prev_hash)
+      .Bind(10, e.entry_hash)
+      .Run();
+}
+
+// --- DUT models and DUTs ---
+
+Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Context& ctx) {
+  if (model.name.empty()) return InvalidArgumentError("model.name: must not be empty");
+  if (model.kind.empty()) return InvalidArgumentError("model.kind: must not be empty");
+  if (model.channels < 1) return InvalidArgumentError("model.channels: must be >= 1");
+  json limits = json::array();
+  for (const SpecLimit& l : model.spec_limits) {
+    if (l.metric.empty()) return InvalidArgumentError("spec_limits.metric: must not be empty");
+    if ((l.lower && !std::isfinite(*l.lower)) || (l.upper && !std::isfinite(*l.upper))) {
+      return InvalidArgumentError("spec_limits[" + l.metric + "]: limits must be finite");
+    }
+    if (l.lower && l.upper && *l.lower > *l.upper) {
+      return InvalidArgumentError("spec_limits[" + l.metric + "]: lower > upper");
+    }
+    limits.push_back({{"metric", l.metric},
+                      {"unit", l.unit},
+                      {"lower", l.lower ? json(*l.lower) : json()},
+                      {"upper", l.upper ? json(*l.upper) : json()}});
+  }
+  return Write([&]() -> Result<DutModel> {
+    GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO dut_models(name, kind, "
+                                                    "channels, created_at_us) VALUES (?,?,?,?)"));
+    Status s = ins->Bind(1, model.name)
+                   .Bind(2, model.kind)
+                   .Bind(3, model.channels)
+                   .Bind(4, ctx.now_us)
+                   .Run();
+    if (s.code() == StatusCode::kAlreadyExists) {
+      return AlreadyExistsError("DUT model '" + model.name + "' already exists");
+    }
+    GYROCAL_RETURN_IF_ERROR(s);
+    const std::int64_t id = db_->LastInsertId();
+    for (const SpecLimit& l : model.spec_limits) {
+      GYROCAL_ASSIGN_OR_RETURN(auto li, db_->Prepare("INSERT INTO spec_limits(model_id, metric, "
+                                                     "unit, lower_limit, upper_limit) VALUES "
+                                                     "(?,?,?,?,?)"));
+      Status ls =
+          li->Bind(1, id).Bind(2, l.metric).Bind(3, l.unit).Bind(4, l.lower).Bind(5, l.upper).Run();
+      if (ls.code() == StatusCode::kAlreadyExists) {
+        return InvalidArgumentError("spec_limits: metric '" + l.metric + "' given twice");
+      }
+      GYROCAL_RETURN_IF_ERROR(ls);
+    }
+    GYROCAL_RETURN_IF_ERROR(Audit("create_dut_model", "dut_model", std::to_string(id),
+                                  json{{"name", model.name},
+                                       {"kind", model.kind},
+                                       {"channels", model.channels},
+                                       {"spec_limits", limits}}
+                                      .dump(-1, ' ', false, json::error_handler_t::replace),
+                                  ctx));
+    return LoadModel(id);
+  });
+}
+
+Result<DutModel> SqliteStore::LoadModel(std::int64_t id) {
+  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT id, name, kind, channels, created_at_us "
+                                                "FROM dut_models WHERE id = ?"));
+  q->Bind(1, id);
+  GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+  if (!row) return NotFoundError("DUT model " + std::to_string(id) + " not found");
+  DutModel m{q->Int(0), q->Text(1), q->Text(2), static_cast<int>(q->Int(3)), {}, q->Int(4)};
+  q.reset();
+  GYROCAL_ASSIGN_OR_RETURN(auto l, db_->Prepare("SELECT metric, unit, lower_limit, upper_limit "
+                                                "FROM spec_limits WHERE model_id = ? ORDER BY "
+                                                "metric"));
+  l->Bind(1, id);
+  while (true) {
+    GYROCAL_ASSIGN_OR_RETURN(const bool more, l->Step());
+    if (!more) break;
+    m.spec_limits.push_back({l->Text(0), l->Text(1), l->OptDouble(2), l->OptDouble(3)});
+  }
+  return m;
+}
+
+Result<DutModel> SqliteStore::GetDutModel(std::int64_t id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  return LoadModel(id);
+}
+
+Result<std::vector<DutModel>> SqliteStore::ListDutModels() {
+  std::lock_guard<std::mutex> lock(mu_);
+  std::vector<std::int64_t> ids;
+  {
+    GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT id FROM dut_models ORDER BY id"));
+    while (true) {
+      GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+      if (!row) break;
+      ids.push_back(q->Int(0));
+    }
+  }
+  std::vector<DutModel> out;
+  for (std::int64_t id : ids) {
+    GYROCAL_ASSIGN_OR_RETURN(DutModel m, LoadModel(id));
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+Result<Dut> SqliteStore::CreateDut(std::int64_t model_id, const std::string& serial,
+                                   const Context& ctx) {
+  if (serial.empty()) return InvalidArgumentError("serial: must not be empty");
+  return Write([&]() -> Result<Dut> {
+    {
+      GYROCAL_ASSIGN_OR_RETURN(DutModel unused, LoadModel(model_id));
+      (void)unused;
+    }
+    GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO duts(model_id, serial, "
+                                                    "created_at_us) VALUES (?,?,?)"));
+    Status s = ins->Bind(1, model_id).Bind(2, serial).Bind(3, ctx.now_us).Run();
+    if (s.code() == StatusCode::kAlreadyExists) {
+      return AlreadyExistsError("DUT serial '" + serial + "' already exists for model " +
+                                std::to_string(model_id));
+    }
+    GYROCAL_RETURN_IF_ERROR(s);
+    Dut d{db_->LastInsertId(), model_id, serial, ctx.now_us};
+    GYROCAL_RETURN_IF_ERROR(Audit("create_dut", "dut", std::to_string(d.id),
+                                  json{{"model_id", model_id}, {"serial", serial}}.dump(
+                                      -1, ' ', false, json::error_handler_t::replace),
+                                  ctx));
+    return d;
+  });
+}
+
+Result<Dut> SqliteStore::GetDut(std::int64_t id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT id, model_id, serial, created_at_us "
+                                                "FROM duts WHERE id = ?"));
+  q->Bind(1, id);
+  GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+  if (!row) return NotFoundError("DUT " + std::to_string(id) + " not found");
+  return Dut{q->Int(0), q->Int(1), q->Text(2), q->Int(3)};
+}
+
+Result<Dut> SqliteStore::FindDut(std::int64_t model_id, const std::string& serial) {
+  std::lock_guard<std::mutex> lock(mu_);
+  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT id, model_id, serial, created_at_us "
+                                                "FROM duts WHERE model_id = ? AND serial = ?"));
+  q->Bind(1, model_id).Bind(2, serial);
+  GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+  if (!row) {
+    return NotFoundError("no DUT with serial '" + serial + "' for model " +
+                         std::to_string(model_id));
+  }
+  return Dut{q->Int(0), q->Int(1), q->Text(2), q->Int(3)};
+}
+
+}  // namespace internal
+}  // namespace gyrocal::storage

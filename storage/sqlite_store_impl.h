@@ -1,0 +1,111 @@
+// Private to gyrocal::storage: the SqliteStore class; the methods are spread over
+// sqlite_store.cc (open, models, DUTs), sqlite_stations.cc, sqlite_jobs.cc, sqlite_steps.cc,
+// sqlite_results.cc (blobs, results, trends) and sqlite_verify.cc (audit reads, Verify).
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "gyrocal/storage/store.h"
+#include "sqlite_db.h"
+
+namespace gyrocal::storage::internal {
+
+class SqliteStore final : public Store {
+ public:
+  SqliteStore(std::string data_dir, std::unique_ptr<Db> db)
+      : data_dir_(std::move(data_dir)), db_(std::move(db)) {}
+  Status Migrate();
+
+  Result<DutModel> CreateDutModel(const DutModel& model, const Context& ctx) override;
+  Result<DutModel> GetDutModel(std::int64_t id) override;
+  Result<std::vector<DutModel>> ListDutModels() override;
+  Result<Dut> CreateDut(std::int64_t model_id, const std::string& serial,
+                        const Context& ctx) override;
+  Result<Dut> GetDut(std::int64_t id) override;
+  Result<Dut> FindDut(std::int64_t model_id, const std::string& serial) override;
+  Result<Station> CreateStation(const Station& station, const Context& ctx) override;
+  Result<Station> GetStation(const std::string& id) override;
+  Result<std::vector<Station>> ListStations() override;
+  Result<ReferenceStandard> AddReferenceStandard(const ReferenceStandard& ref,
+                                                 const Context& ctx) override;
+  Result<std::vector<ReferenceStandard>> ListReferenceStandards(
+      const std::string& station_id) override;
+  Result<ReferenceStandard> CurrentReference(const std::string& station_id, TimeUs now_us) override;
+  Result<std::vector<StationReadiness>> Readiness(TimeUs now_us) override;
+
+  Result<SubmitOutcome> SubmitJob(const NewJob& job, const Context& ctx) override;
+  Result<Job> GetJob(std::int64_t id) override;
+  Result<std::vector<Job>> ListJobs(const JobFilter& filter) override;
+  Result<std::optional<ClaimedJob>> ClaimNextJob(const std::string& owner,
+                                                 std::int64_t lease_duration_us,
+                                                 const Context& ctx) override;
+  Result<Job> RenewLease(std::int64_t job_id, const JobFence& fence, std::int64_t lease_duration_us,
+                         const Context& ctx) override;
+  Result<std::vector<Job>> ExpiredLeases(TimeUs now_us) override;
+  Result<Job> TransitionJob(std::int64_t job_id, const std::optional<JobFence>& fence, JobState to,
+                            const std::string& message, const Context& ctx) override;
+  Result<Job> InterruptExpired(std::int64_t job_id, std::int64_t epoch,
+                               const Context& ctx) override;
+  Result<Job> RequestCancel(std::int64_t job_id, const Context& ctx) override;
+  Status PutJobStep(const JobStep& step, const JobFence& fence, const Context& ctx) override;
+  Result<std::vector<JobStep>> ListJobSteps(std::int64_t job_id) override;
+
+  Result<BlobInfo> PutBlob(std::string_view bytes, const Context& ctx) override;
+  Result<std::string> GetBlob(const std::string& hash) override;
+  Result<BlobInfo> GetBlobInfo(const std::string& hash) override;
+  Result<StoredResult> AddResult(const NewResult& result, const std::optional<JobFence>& fence,
+                                 const Context& ctx) override;
+  Result<StoredResult> GetResult(std::int64_t id) override;
+  Result<std::vector<StoredResult>> ListResultsForJob(std::int64_t job_id) override;
+  Result<std::vector<MetricPoint>> QueryTrend(std::int64_t model_id, const std::string& metric,
+                                              TimeUs from_us, TimeUs to_us, int limit) override;
+
+  Result<std::vector<AuditEntry>> ListAudit(std::int64_t after_id, int limit) override;
+  Result<VerifyReport> Verify() override;
+
+ private:
+  // Runs `body` inside BEGIN IMMEDIATE ... COMMIT under the mutex; rolls back when it
+  // returns an error. `body` returns Status or Result<T>.
+  template <typename F>
+  auto Write(F&& body) -> decltype(body()) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (Status s = db_->Exec("BEGIN IMMEDIATE"); !s.ok()) return s;
+    auto r = body();
+    if (!r.ok()) {
+      (void)db_->Exec("ROLLBACK");
+      return r;
+    }
+    if (Status s = db_->Exec("COMMIT"); !s.ok()) {
+      (void)db_->Exec("ROLLBACK");
+      return s;
+    }
+    return r;
+  }
+
+  // Appends an audit entry (inside the caller's write transaction).
+  Status Audit(std::string_view action, std::string_view entity_type, std::string_view entity_id,
+               std::string details_json, const Context& ctx);
+
+  // Row loaders; the caller holds mu_.
+  Result<DutModel> LoadModel(std::int64_t id);
+  Result<Station> LoadStation(const std::string& id);
+  Result<Job> LoadJob(std::int64_t id);
+  Result<std::vector<Job>> LoadJobs(Stmt& s);
+  Result<StoredResult> LoadResult(std::int64_t id);
+  Result<std::optional<ReferenceStandard>> LoadCurrentReference(const std::string& station_id,
+                                                                TimeUs now_us, std::string* why);
+  // ABORTED unless `job` is running/analyzing under `fence` with an unexpired lease.
+  static Status CheckFence(const Job& job, const JobFence& fence, TimeUs now_us);
+  Result<Job> SetJobState(const Job& job, JobState to, const std::string& message,
+                          const Context& ctx, std::string_view action);
+
+  std::string blob_root() const { return data_dir_ + "/blobs"; }
+
+  std::string data_dir_;
+  std::mutex mu_;
+  std::unique_ptr<Db> db_;
+};
+
+}  // namespace gyrocal::storage::internal

@@ -1,0 +1,193 @@
+// The Store suite on SQLite, and what only SQLite tests can do: reach under the store
+// with raw SQL (immutability triggers, tampering) and check the connection settings.
+#include <gmock/gmock.h>
+#include <sqlite3.h>
+#include <sys/stat.h>
+
+#include <fstream>
+
+#include "gyrocal/storage/canonical.h"
+#include "gyrocal/storage/sqlite_store.h"
+#include "store_test_suite.h"
+
+namespace gyrocal::storage::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+INSTANTIATE_TEST_SUITE_P(Sqlite, StoreTest,
+                         ::testing::Values(StoreFactory{
+                             "sqlite",
+                             [](const std::string& dir) { return OpenSqliteStore(dir); }}),
+                         [](const auto& info) { return info.param.name; });
+
+// A second, raw connection to the store's file.
+class RawDb {
+ public:
+  explicit RawDb(const std::string& dir) {
+    EXPECT_EQ(sqlite3_open(SqliteDbPath(dir).c_str(), &db_), SQLITE_OK);
+  }
+  ~RawDb() { sqlite3_close(db_); }
+  // The sqlite3_exec result code; the error text in `err`.
+  int Exec(const std::string& sql, std::string* err = nullptr) {
+    char* msg = nullptr;
+    const int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &msg);
+    if (err) *err = msg ? msg : "";
+    sqlite3_free(msg);
+    return rc;
+  }
+  std::string Scalar(const std::string& sql) {
+    sqlite3_stmt* s = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db_, sql.c_str(), -1, &s, nullptr), SQLITE_OK) << sql;
+    std::string out;
+    if (sqlite3_step(s) == SQLITE_ROW) {
+      const unsigned char* t = sqlite3_column_text(s, 0);
+      out = t ? reinterpret_cast<const char*>(t) : "";
+    }
+    sqlite3_finalize(s);
+    return out;
+  }
+
+ private:
+  sqlite3* db_ = nullptr;
+};
+
+class SqliteStoreTest : public StoreTest {
+ protected:
+  // A completed result with one raw blob and one metric.
+  std::int64_t MakeResult() {
+    const std::int64_t dut = MakeDut();
+    auto blob = store().PutBlob("raw data of step 0", Ctx(kT0));
+    EXPECT_TRUE(blob.ok());
+    blob_hash_ = blob->hash;
+    NewResult r{0,
+                dut,
+                R"({"effective_options":{"positions":8}})",
+                "0.1.0",
+                "CERT-1",
+                {blob->hash},
+                {{"bias_dph", 0.1, "deg/h", std::nullopt, 1.0, true}},
+                true,
+                std::nullopt,
+                {{"bias_dph", 0.1, "deg/h", 0.01, kT0}}};
+    auto s = store().AddResult(r, std::nullopt, Ctx(kT0));
+    EXPECT_TRUE(s.ok()) << s.status();
+    return s.ok() ? s->id : 0;
+  }
+  std::vector<std::string> Problems(const std::string& check) {
+    auto report = store().Verify();
+    EXPECT_TRUE(report.ok()) << report.status();
+    for (const VerifyCheck& c : report->checks) {
+      if (c.name == check) return c.problems;
+    }
+    ADD_FAILURE() << "no check " << check;
+    return {};
+  }
+  std::string blob_hash_;
+};
+
+INSTANTIATE_TEST_SUITE_P(Sqlite, SqliteStoreTest,
+                         ::testing::Values(StoreFactory{
+                             "sqlite",
+                             [](const std::string& dir) { return OpenSqliteStore(dir); }}),
+                         [](const auto& info) { return info.param.name; });
+
+TEST_P(SqliteStoreTest, ConnectionSettingsAndMigrations) {
+  RawDb raw(dir());
+  EXPECT_EQ(raw.Scalar("PRAGMA journal_mode"), "wal");
+  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"), "1");
+  Reopen();  // migrations are not re-applied
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), "1");
+}
+
+TEST_P(SqliteStoreTest, ImmutableTablesRejectUpdateAndDeleteInTheDatabase) {
+  MakeResult();
+  RawDb raw(dir());
+  for (const std::string table : {"results", "blobs", "audit_log", "metrics", "result_blobs"}) {
+    std::string err;
+    EXPECT_EQ(raw.Exec("UPDATE " + table + " SET rowid = rowid", &err), SQLITE_CONSTRAINT) << table;
+    EXPECT_THAT(err, HasSubstr("immutable")) << table;
+    EXPECT_EQ(raw.Exec("DELETE FROM " + table, &err), SQLITE_CONSTRAINT) << table;
+    EXPECT_THAT(err, HasSubstr("immutable")) << table;
+  }
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM results"), "1");
+}
+
+TEST_P(SqliteStoreTest, CleanStoreVerifies) {
+  MakeResult();
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  for (const VerifyCheck& c : report->checks) {
+    EXPECT_TRUE(c.ok()) << c.name << ": " << ::testing::PrintToString(c.problems);
+  }
+}
+
+TEST_P(SqliteStoreTest, EditedAuditRowIsDetected) {
+  MakeResult();
+  RawDb raw(dir());
+  ASSERT_EQ(raw.Exec("DROP TRIGGER audit_log_no_update"), SQLITE_OK);
+  ASSERT_EQ(raw.Exec("UPDATE audit_log SET actor = 'mallory' WHERE id = 2"), SQLITE_OK);
+  const std::string stored = raw.Scalar("SELECT entry_hash FROM audit_log WHERE id = 2");
+  const auto problems = Problems("audit chain");
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_THAT(problems[0], HasSubstr("audit entry 2: stored hash " + stored + ", expected "));
+}
+
+TEST_P(SqliteStoreTest, RewrittenAuditHashBreaksTheNextLink) {
+  MakeResult();
+  RawDb raw(dir());
+  ASSERT_EQ(raw.Exec("DROP TRIGGER audit_log_no_update"), SQLITE_OK);
+  // An attacker who also recomputes the edited entry's own hash breaks entry 3's link.
+  auto entries = store().ListAudit(0, 10);
+  ASSERT_TRUE(entries.ok());
+  AuditEntry e = (*entries)[1];
+  e.reason = "edited";
+  const std::string forged = AuditEntryHash(e);
+  ASSERT_EQ(raw.Exec("UPDATE audit_log SET reason = 'edited', entry_hash = '" + forged +
+                     "' WHERE id = 2"),
+            SQLITE_OK);
+  const auto problems = Problems("audit chain");
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_THAT(problems[0], HasSubstr("audit entry 3: prev_hash"));
+}
+
+TEST_P(SqliteStoreTest, EditedResultIsDetected) {
+  const std::int64_t id = MakeResult();
+  RawDb raw(dir());
+  ASSERT_EQ(raw.Exec("DROP TRIGGER metrics_no_update"), SQLITE_OK);
+  ASSERT_EQ(raw.Exec("UPDATE metrics SET value = 0.05"), SQLITE_OK);
+  const auto problems = Problems("results");
+  ASSERT_FALSE(problems.empty());
+  EXPECT_THAT(problems[0], HasSubstr("result " + std::to_string(id) + ": stored content hash"));
+  // Recomputing the stored hash too still disagrees with the audit log.
+  ASSERT_EQ(raw.Exec("DROP TRIGGER results_no_update"), SQLITE_OK);
+  auto r = store().GetResult(id);
+  ASSERT_TRUE(r.ok());
+  ASSERT_EQ(raw.Exec("UPDATE results SET content_hash = '" + ResultContentHash(*r) + "'"),
+            SQLITE_OK);
+  const auto again = Problems("results");
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_THAT(again[0], HasSubstr("differs from the audit log"));
+}
+
+TEST_P(SqliteStoreTest, EditedOrMissingBlobFileIsDetected) {
+  MakeResult();
+  const std::string path = dir() + "/blobs/" + blob_hash_.substr(0, 2) + "/" +
+                           blob_hash_.substr(2, 2) + "/" + blob_hash_;
+  ::chmod(path.c_str(), 0644);
+  std::ofstream(path, std::ios::trunc) << "raw data of step 1";  // same size, other bytes
+  auto problems = Problems("blobs");
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_THAT(problems[0], HasSubstr("blob " + blob_hash_ + ": content hash is "));
+  EXPECT_EQ(store().GetBlob(blob_hash_).status().code(), StatusCode::kDataLoss);
+  ASSERT_EQ(std::remove(path.c_str()), 0);
+  problems = Problems("blobs");
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_THAT(problems[0], HasSubstr("blob " + blob_hash_ + ": cannot open"));
+  const auto results = Problems("results");
+  ASSERT_EQ(results.size(), 1u);
+  EXPECT_THAT(results[0], HasSubstr("raw data blob " + blob_hash_ + " is missing"));
+}
+
+}  // namespace
+}  // namespace gyrocal::storage::testing

@@ -1,0 +1,223 @@
+// Store conformance: entities, uniqueness, blobs, results, audit chain, reopen.
+#include "store_test_suite.h"
+
+#include <gmock/gmock.h>
+
+#include "gyrocal/storage/canonical.h"
+
+namespace gyrocal::storage::testing {
+
+using ::testing::HasSubstr;
+
+std::int64_t StoreTest::MakeDut(const std::string& serial) {
+  Result<std::vector<DutModel>> models = store().ListDutModels();
+  std::int64_t model_id = 0;
+  if (models.ok() && !models->empty()) {
+    model_id = models->front().id;
+  } else {
+    DutModel m{0, "FOG-100", "fog", 3, {{"scale_factor_ppm", "ppm", -50.0, 50.0}}, 0};
+    auto created = store().CreateDutModel(m, Ctx(kT0));
+    EXPECT_TRUE(created.ok()) << created.status();
+    model_id = created.ok() ? created->id : 0;
+  }
+  auto dut = store().CreateDut(model_id, serial, Ctx(kT0));
+  EXPECT_TRUE(dut.ok()) << dut.status();
+  return dut.ok() ? dut->id : 0;
+}
+
+void StoreTest::MakeStation(const std::string& id, std::vector<std::string> types,
+                            TimeUs cert_due) {
+  Station st{id, "rate_table", "127.0.0.1:1502", std::move(types), R"({"axes":1})", 0};
+  ASSERT_TRUE(store().CreateStation(st, Ctx(kT0)).ok());
+  ReferenceStandard ref{
+      0, id, "CERT-" + id, "NMI", kT0 - 100 * kDay, cert_due, R"({"k":2,"angle_arcsec":0.5})", 0};
+  ASSERT_TRUE(store().AddReferenceStandard(ref, Ctx(kT0)).ok());
+}
+
+std::int64_t StoreTest::Submit(std::int64_t dut, const std::string& request,
+                               const std::string& type, int priority, TimeUs at) {
+  auto r = store().SubmitJob({request, type, dut, R"({"positions":8})", priority, ""}, Ctx(at));
+  EXPECT_TRUE(r.ok()) << r.status();
+  return r.ok() ? r->job.id : 0;
+}
+
+namespace {
+
+TEST_P(StoreTest, ModelsRoundTripAndNamesAreUnique) {
+  DutModel m{
+      0,
+      "MEMS-6",
+      "mems_imu",
+      6,
+      {{"bias_dph", "deg/h", std::nullopt, 10.0}, {"scale_factor_ppm", "ppm", -500.0, 500.0}},
+      0};
+  auto created = store().CreateDutModel(m, Ctx(kT0));
+  ASSERT_TRUE(created.ok()) << created.status();
+  auto got = store().GetDutModel(created->id);
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(got->name, "MEMS-6");
+  EXPECT_EQ(got->channels, 6);
+  ASSERT_EQ(got->spec_limits.size(), 2u);
+  EXPECT_EQ(got->spec_limits[0].metric, "bias_dph");
+  EXPECT_FALSE(got->spec_limits[0].lower.has_value());
+  EXPECT_EQ(got->spec_limits[0].upper, 10.0);
+  EXPECT_EQ(got->created_at_us, kT0);
+  EXPECT_EQ(store().CreateDutModel(m, Ctx(kT0)).status().code(), StatusCode::kAlreadyExists);
+  EXPECT_EQ(store().GetDutModel(created->id + 100).status().code(), StatusCode::kNotFound);
+  DutModel bad = m;
+  bad.name = "other";
+  bad.spec_limits.push_back(bad.spec_limits[0]);
+  EXPECT_EQ(store().CreateDutModel(bad, Ctx(kT0)).status().code(), StatusCode::kInvalidArgument);
+  bad.spec_limits = {{"x", "u", 2.0, 1.0}};
+  EXPECT_EQ(store().CreateDutModel(bad, Ctx(kT0)).status().code(), StatusCode::kInvalidArgument);
+  // The failed creations left nothing behind (their transactions rolled back).
+  EXPECT_EQ(store().ListDutModels()->size(), 1u);
+}
+
+TEST_P(StoreTest, DutSerialIsUniquePerModel) {
+  const std::int64_t dut = MakeDut("SN1");
+  auto d = store().GetDut(dut);
+  ASSERT_TRUE(d.ok());
+  const std::size_t audited = store().ListAudit(0, 1000)->size();
+  EXPECT_EQ(store().CreateDut(d->model_id, "SN1", Ctx(kT0)).status().code(),
+            StatusCode::kAlreadyExists);
+  EXPECT_EQ(store().ListAudit(0, 1000)->size(), audited);  // a failed call audits nothing
+  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0}, Ctx(kT0));
+  ASSERT_TRUE(other.ok());
+  EXPECT_TRUE(store().CreateDut(other->id, "SN1", Ctx(kT0)).ok());
+  EXPECT_EQ(store().CreateDut(9999, "SN2", Ctx(kT0)).status().code(), StatusCode::kNotFound);
+  auto found = store().FindDut(d->model_id, "SN1");
+  ASSERT_TRUE(found.ok());
+  EXPECT_EQ(found->id, dut);
+  EXPECT_EQ(store().FindDut(d->model_id, "nope").status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(store().GetDut(9999).status().code(), StatusCode::kNotFound);
+}
+
+TEST_P(StoreTest, StationsAndTheCurrentCertificate) {
+  MakeStation("rt1", {"rate_scale_factor", "allan_variance"}, kT0 + 10 * kDay);
+  auto st = store().GetStation("rt1");
+  ASSERT_TRUE(st.ok());
+  EXPECT_EQ(st->job_types, (std::vector<std::string>{"allan_variance", "rate_scale_factor"}));
+  EXPECT_EQ(st->capabilities_json, R"({"axes":1})");
+  EXPECT_EQ(store().CreateStation(*st, Ctx(kT0)).status().code(), StatusCode::kAlreadyExists);
+  EXPECT_EQ(store().GetStation("nope").status().code(), StatusCode::kNotFound);
+  Station bad{"rt2", "rate_table", "", {}, "[not json", 0};
+  EXPECT_EQ(store().CreateStation(bad, Ctx(kT0)).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(store().ListStations()->size(), 1u);
+  // A newer certificate becomes current once valid; the old one stays on record.
+  ReferenceStandard newer{0, "rt1", "CERT-2", "NMI", kT0 + 5 * kDay, kT0 + 400 * kDay, "{}", 0};
+  ASSERT_TRUE(store().AddReferenceStandard(newer, Ctx(kT0)).ok());
+  EXPECT_EQ(store().CurrentReference("rt1", kT0)->certificate_number, "CERT-rt1");
+  EXPECT_EQ(store().CurrentReference("rt1", kT0 + 6 * kDay)->certificate_number, "CERT-2");
+  EXPECT_EQ(store().ListReferenceStandards("rt1")->size(), 2u);
+  const Status expired = store().CurrentReference("rt1", kT0 + 500 * kDay).status();
+  EXPECT_EQ(expired.code(), StatusCode::kFailedPrecondition);
+  EXPECT_THAT(expired.message(), HasSubstr("CERT-2 expired"));
+  EXPECT_EQ(store().AddReferenceStandard(newer, Ctx(kT0)).status().code(),
+            StatusCode::kAlreadyExists);
+  newer.certificate_number = "CERT-3";
+  newer.station_id = "nope";
+  EXPECT_EQ(store().AddReferenceStandard(newer, Ctx(kT0)).status().code(), StatusCode::kNotFound);
+  newer.station_id = "rt1";
+  newer.due_on_us = newer.calibrated_on_us;
+  EXPECT_EQ(store().AddReferenceStandard(newer, Ctx(kT0)).status().code(),
+            StatusCode::kInvalidArgument);
+}
+
+TEST_P(StoreTest, BlobsAreContentAddressedAndIdempotent) {
+  auto a = store().PutBlob("raw samples", Ctx(kT0));
+  ASSERT_TRUE(a.ok()) << a.status();
+  EXPECT_EQ(a->hash, Sha256Hex("raw samples"));
+  EXPECT_EQ(a->size_bytes, 11);
+  auto again = store().PutBlob("raw samples", Ctx(kT0 + 1));
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->created_at_us, kT0);  // the original record
+  EXPECT_EQ(*store().GetBlob(a->hash), "raw samples");
+  EXPECT_EQ(store().GetBlob(Sha256Hex("other")).status().code(), StatusCode::kNotFound);
+  auto empty = store().PutBlob("", Ctx(kT0));
+  ASSERT_TRUE(empty.ok());
+  EXPECT_EQ(*store().GetBlob(empty->hash), "");
+}
+
+TEST_P(StoreTest, CorrectionsAreNewResultsAndTrendsAreOrdered) {
+  const std::int64_t dut = MakeDut();
+  auto blob = store().PutBlob("data", Ctx(kT0));
+  ASSERT_TRUE(blob.ok());
+  NewResult r;
+  r.dut_id = dut;
+  r.summary_json = R"({"options":{"dwell_s":10}})";
+  r.software_version = "0.1.0";
+  r.reference_certificate = "CERT-X";
+  r.raw_blob_hashes = {blob->hash};
+  r.verdicts = {{"scale_factor_ppm", 12.5, "ppm", -50.0, 50.0, true}};
+  r.pass = true;
+  r.metrics = {{"scale_factor_ppm", 12.5, "ppm", 0.7, kT0 + 20}};
+  auto first = store().AddResult(r, std::nullopt, Ctx(kT0));
+  ASSERT_TRUE(first.ok()) << first.status();
+  r.supersedes = first->id;
+  r.metrics = {{"scale_factor_ppm", 11.0, "ppm", 0.7, kT0 + 10}};
+  auto second = store().AddResult(r, std::nullopt, Ctx(kT0 + 1));
+  ASSERT_TRUE(second.ok()) << second.status();
+  auto got = store().GetResult(second->id);
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(got->r.supersedes, first->id);
+  EXPECT_EQ(got->r.verdicts.at(0).upper, 50.0);
+  EXPECT_EQ(got->content_hash, ResultContentHash(*got));
+  EXPECT_EQ(store().GetResult(first->id)->r.metrics.at(0).value, 12.5);  // untouched
+  const std::int64_t model = store().GetDut(dut)->model_id;
+  auto trend = store().QueryTrend(model, "scale_factor_ppm", kT0, kT0 + 100, 10);
+  ASSERT_TRUE(trend.ok());
+  ASSERT_EQ(trend->size(), 2u);
+  EXPECT_EQ((*trend)[0].value, 11.0);  // measured first
+  EXPECT_EQ((*trend)[1].value, 12.5);
+  EXPECT_EQ(store().QueryTrend(model, "scale_factor_ppm", kT0 + 15, kT0 + 100, 10)->size(), 1u);
+  r.supersedes = 999;
+  EXPECT_EQ(store().AddResult(r, std::nullopt, Ctx(kT0)).status().code(), StatusCode::kNotFound);
+  r.supersedes.reset();
+  r.raw_blob_hashes = {Sha256Hex("never stored")};
+  EXPECT_EQ(store().AddResult(r, std::nullopt, Ctx(kT0)).status().code(), StatusCode::kNotFound);
+}
+
+TEST_P(StoreTest, AuditChainRecordsEveryMutationAndVerifies) {
+  const std::int64_t dut = MakeDut();      // model + DUT: 2 entries
+  MakeStation("rt1", {"allan_variance"});  // station + certificate: 2 entries
+  Submit(dut, "req-1", "allan_variance", 0, kT0);
+  auto entries = store().ListAudit(0, 100);
+  ASSERT_TRUE(entries.ok());
+  ASSERT_EQ(entries->size(), 5u);
+  std::string prev(kGenesisHash);
+  for (const AuditEntry& e : *entries) {
+    EXPECT_EQ(e.prev_hash, prev);
+    EXPECT_EQ(e.entry_hash, AuditEntryHash(e));
+    EXPECT_EQ(e.actor, "test");
+    EXPECT_EQ(e.reason, "unit test");
+    prev = e.entry_hash;
+  }
+  EXPECT_EQ((*entries)[4].action, "submit_job");
+  EXPECT_THAT((*entries)[4].details_json, HasSubstr("\"request_id\":\"req-1\""));
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_TRUE(report->ok());
+  EXPECT_EQ(report->checks.size(), 4u);
+}
+
+TEST_P(StoreTest, ReopenKeepsEverything) {
+  const std::int64_t dut = MakeDut();
+  MakeStation("rt1", {"allan_variance"});
+  const std::int64_t job = Submit(dut, "req-1", "allan_variance", 3, kT0);
+  auto blob = store().PutBlob("bytes", Ctx(kT0));
+  ASSERT_TRUE(blob.ok());
+  Reopen();
+  EXPECT_EQ(store().GetDut(dut)->serial, "SN1");
+  EXPECT_EQ(store().GetJob(job)->priority, 3);
+  EXPECT_EQ(*store().GetBlob(blob->hash), "bytes");
+  EXPECT_EQ(store().ListAudit(0, 100)->size(), 6u);
+  // The chain continues across the reopen.
+  Submit(dut, "req-2", "allan_variance", 0, kT0 + 1);
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
+}
+
+}  // namespace
+}  // namespace gyrocal::storage::testing
