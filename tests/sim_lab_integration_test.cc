@@ -15,6 +15,7 @@
 #include "gyrocal/analysis/rate_scale_factor.h"
 #include "gyrocal/analysis/shock.h"
 #include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/hardware/window.h"
 #include "gyrocal/sim/imu_model.h"
 #include "gyrocal/sim/kinematics.h"
 #include "gyrocal/sim/presets.h"
@@ -210,31 +211,22 @@ TEST(SimLabIntegrationTest, RateSweepRecoversScaleFactorNonlinearityAndAsymmetry
   const double sigma_n_dps = gp.arw_deg_per_sqrt_h / 60;  // white noise density, deg/√s
   for (double mag : {10.0, 20.0, 50.0, 100.0, 200.0, 450.0}) {
     for (double rate : {mag, -mag}) {
-      ASSERT_TRUE((*table)->HoldRate({0, rate, 0}).ok());
-      // Select the window from the stream itself: settled in rate mode at this rate, then
+      // The window from the stream itself (AcquireWindow): settled after the command, then
       // kDwellS of samples = mag/10 whole revolutions at every rate. Equal dwells give every
       // step the same noise, so the unweighted fits' residual-based uncertainties hold.
-      const auto rev = static_cast<std::size_t>(std::llround(kDwellS * c.sample_rate_hz));
-      Recording rec;
-      std::size_t first = 0;
-      bool started = false;
-      ASSERT_TRUE(Record(**sub, &rec, [&](const Recording& r) {
-                    if (r.channels.empty()) return false;
-                    const auto& settled = r.columns[r.Column("table.settled")];
-                    const auto& rt = r.columns[r.Column("table.axis0.rate")];
-                    for (std::size_t i = first; !started && i < settled.size(); ++i) {
-                      if (settled[i] == 1 && std::abs(rt[i] - rate) < 0.01) {
-                        started = true;
-                        first = i;
-                      }
-                    }
-                    if (!started) first = settled.size();
-                    return started && settled.size() >= first + rev;
-                  }).ok());
-      const auto& out = rec.columns[rec.Column("dut.out")];
+      hardware::WindowRequest req;
+      req.duration_s = kDwellS;
+      req.channels = {"dut.out"};
+      req.command = [&]() -> Result<double> {
+        GYROCAL_RETURN_IF_ERROR((*table)->HoldRate({0, rate, 0}));
+        GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus ack, (*table)->ReadStatus());
+        return ack.time_s;
+      };
+      Result<hardware::Window> w = hardware::AcquireWindow(**sub, req);
+      ASSERT_TRUE(w.ok()) << w.status();
       double mean = 0;
-      for (std::size_t i = first; i < first + rev; ++i) mean += out[i];
-      mean /= static_cast<double>(rev);
+      for (std::size_t i = 0; i < w->rows; ++i) mean += w->column(0)[i];
+      mean /= static_cast<double>(w->rows);
       measured.push_back({rate, mean});
       ideal.push_back({rate, (*expected)->MeanOutput(rate + kEarthUpDps)});
       // Each step mean within 5σ of the noise-free mean: σ² = K²(N²/T + (0.664·B)²) with
@@ -367,34 +359,24 @@ TEST(SimLabIntegrationTest, SixteenPositionsOnThePositionTableRecoverTheImuModel
     Result<std::vector<double>> angles =
         kin->AnglesFor(analysis::RotationEnuFromBody(pos, c.site.heading_deg));
     ASSERT_TRUE(angles.ok()) << angles.status();
-    for (int k = 0; k < 3; ++k) ASSERT_TRUE((*table)->MoveTo({k, (*angles)[k], 0, 0}).ok());
-    Result<hardware::TableStatus> ack = (*table)->ReadStatus();
-    ASSERT_TRUE(ack.ok());
-    const double t_command = ack->time_s;
-    const auto want = static_cast<std::size_t>(kDwellS * c.sample_rate_hz);
-    Recording rec;
-    std::size_t first = 0;
-    bool started = false;
-    ASSERT_TRUE(Record(**sub, &rec, [&](const Recording& r) {
-                  if (r.channels.empty()) return false;
-                  const auto& settled = r.columns[r.Column("table.settled")];
-                  for (std::size_t i = first; !started && i < settled.size(); ++i) {
-                    if (r.t_s[i] > t_command + 0.005 && settled[i] == 1) {
-                      started = true;
-                      first = i;
-                    }
-                  }
-                  if (!started) first = settled.size();
-                  return started && settled.size() >= first + want;
-                }).ok());
+    hardware::WindowRequest req;
+    req.duration_s = kDwellS;
+    req.channels = {"dut.ax", "dut.ay", "dut.az", "dut.gx", "dut.gy", "dut.gz"};
+    req.command = [&]() -> Result<double> {
+      for (int k = 0; k < 3; ++k)
+        GYROCAL_RETURN_IF_ERROR((*table)->MoveTo({k, (*angles)[k], 0, 0}));
+      GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus ack, (*table)->ReadStatus());
+      return ack.time_s;
+    };
+    Result<hardware::Window> w = hardware::AcquireWindow(**sub, req);
+    ASSERT_TRUE(w.ok()) << w.status();
     analysis::PositionMeans m;
     m.position = pos;
-    const char* names[6] = {"dut.ax", "dut.ay", "dut.az", "dut.gx", "dut.gy", "dut.gz"};
     for (int j = 0; j < 6; ++j) {
-      const auto& col = rec.columns[rec.Column(names[j])];
+      const SampleView col = w->column(static_cast<std::size_t>(j));
       double sum = 0;
-      for (std::size_t i = first; i < first + want; ++i) sum += col[i];
-      const double mean = sum / static_cast<double>(want);
+      for (std::size_t i = 0; i < w->rows; ++i) sum += col[i];
+      const double mean = sum / static_cast<double>(w->rows);
       if (j < 3) {
         m.f_mps2[static_cast<std::size_t>(j)] = mean;
       } else {
