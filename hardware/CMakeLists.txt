@@ -1,7 +1,7 @@
 # hardware/: turntables (interface, register map, Modbus TCP client) and acquisition
 # (interface, DDS transport); sim/ is the simulated lab.
 add_library(gyrocal_hardware STATIC turntable.cc modbus_registers.cc modbus_turntable.cc
-            acquisition.cc dds_samples.cc file_replay.cc window.cc)
+            acquisition.cc dds_samples.cc file_replay.cc window.cc orientation.cc)
 add_library(gyrocal::hardware ALIAS gyrocal_hardware)
 target_include_directories(gyrocal_hardware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gyrocal_hardware PUBLIC gyrocal::common PRIVATE fmt::fmt PkgConfig::MODBUS

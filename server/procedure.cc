@@ -18,9 +18,12 @@ Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
                                                  const StationContext& station) {
   if (type == "rate_scale_factor") return MakeRateScaleFactor(params, station);
   if (type == "allan_variance") return MakeAllanVariance(params, station);
+  if (type == "multiposition") return MakeMultiposition(params, station);
+  if (type == "frequency_response") return MakeFrequencyResponse(params, station);
+  if (type == "shock_delay") return MakeShockDelay(params, station);
   return InvalidArgumentError(
-      fmt::format("unknown or not yet available job type '{}' (available: rate_scale_factor, "
-                  "allan_variance)",
+      fmt::format("unknown job type '{}' (available: multiposition, rate_scale_factor, "
+                  "allan_variance, frequency_response, shock_delay)",
                   type));
 }
 

@@ -12,5 +12,11 @@ Result<std::unique_ptr<Procedure>> MakeRateScaleFactor(const nlohmann::json& par
                                                        const StationContext& station);
 Result<std::unique_ptr<Procedure>> MakeAllanVariance(const nlohmann::json& params,
                                                      const StationContext& station);
+Result<std::unique_ptr<Procedure>> MakeMultiposition(const nlohmann::json& params,
+                                                     const StationContext& station);
+Result<std::unique_ptr<Procedure>> MakeFrequencyResponse(const nlohmann::json& params,
+                                                         const StationContext& station);
+Result<std::unique_ptr<Procedure>> MakeShockDelay(const nlohmann::json& params,
+                                                  const StationContext& station);
 
 }  // namespace gyrocal::server

@@ -88,7 +88,8 @@ class Procedure {
 // Builds the procedure of a job type from its parameters (the JSON form of the API's
 // params message, docs/api.md), validated against the station: INVALID_ARGUMENT naming the
 // field and the rule, FAILED_PRECONDITION when the station cannot run it (and why).
-// Types: "rate_scale_factor", "allan_variance" (the others follow).
+// Types: "multiposition", "rate_scale_factor", "allan_variance", "frequency_response",
+// "shock_delay".
 Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
                                                  const nlohmann::json& params,
                                                  const StationContext& station);

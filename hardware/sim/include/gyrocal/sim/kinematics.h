@@ -21,18 +21,18 @@
 #include <vector>
 
 #include "gyrocal/common/status.h"
+#include "gyrocal/hardware/orientation.h"
 
 namespace gyrocal::sim {
 
-using Vec3d = std::array<double, 3>;
-using Mat3d = std::array<Vec3d, 3>;  // row-major
+// The rotation helpers live in gyrocal/hardware/orientation.h (the server plans with them).
+using Vec3d = hardware::Vec3;
+using Mat3d = hardware::Mat3;  // row-major
 
-Mat3d Identity3();
-Mat3d Multiply(const Mat3d& a, const Mat3d& b);
-Vec3d Multiply(const Mat3d& a, const Vec3d& v);
-Mat3d Transpose(const Mat3d& a);
-// Right-handed rotation by angle_deg about the unit vector `axis`.
-Mat3d AxisAngle(const Vec3d& axis, double angle_deg);
+using hardware::AxisAngle;  // right-handed rotation by angle_deg about a unit vector
+using hardware::Identity3;
+using hardware::Multiply;
+using hardware::Transpose;
 
 struct Site {
   double latitude_deg = 45;
@@ -72,9 +72,9 @@ class TableKinematics {
 
   // Table angles (deg, k = 0 innermost) that put the body at R_enu_from_body, for the
   // position table's chain (inner z, middle x, outer z; mount = identity): the z-x-z Euler
-  // decomposition of R_up(A)·R_enu_from_body. In the gimbal-lock poses (middle axis at 0 or
-  // 180°) the inner angle is 0. FAILED_PRECONDITION for any other chain; INVALID_ARGUMENT
-  // when R is not a rotation (to 1e-9).
+  // decomposition of R_up(A)·R_enu_from_body (hardware::ZxzTableAngles). In the gimbal-lock poses
+  // (middle axis at 0 or 180°) the inner angle is 0. FAILED_PRECONDITION for any other chain;
+  // INVALID_ARGUMENT when R is not a rotation (to 1e-9).
   Result<std::vector<double>> AnglesFor(const Mat3d& R_enu_from_body) const;
 
  private:

@@ -1,0 +1,173 @@
+// frequency_response: one sine step per (frequency, amplitude) point on the vibration
+// exciter, the sine-approximation response of the DUT against the table angle at each,
+// then the response model over the points (DESIGN.md §3.4, docs/methods.md §7).
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "gyrocal/analysis/frequency_response.h"
+#include "gyrocal/analysis/response_model.h"
+#include "gyrocal/analysis/result_json.h"
+#include "procedure_internal.h"
+#include "procedure_params.h"
+
+namespace gyrocal::server {
+
+namespace {
+
+constexpr std::string_view kType = "frequency_response";
+
+struct SinePoint {
+  double frequency_hz = 0;
+  double amplitude_deg = 0;
+};
+
+// The reference unit of the DUT's quantity, for the sensitivity unit.
+const char* QuantityUnit(analysis::MotionQuantity q) {
+  switch (q) {
+    case analysis::MotionQuantity::kAngle:
+      return "deg";
+    case analysis::MotionQuantity::kRate:
+      return "(deg/s)";
+    case analysis::MotionQuantity::kAcceleration:
+      return "(deg/s^2)";
+  }
+  return "?";
+}
+
+class FrequencyResponseProcedure final : public Procedure {
+ public:
+  FrequencyResponseProcedure(std::vector<SinePoint> points, double periods, std::string channel,
+                             analysis::MotionQuantity quantity, double reference_rel_u)
+      : points_(std::move(points)),
+        periods_(periods),
+        channel_(std::move(channel)),
+        quantity_(quantity),
+        reference_rel_u_(reference_rel_u) {
+    for (const SinePoint& p : points_) {
+      // Start-up to steady state is a few periods on the exciter (its own settled flag).
+      plan_.push_back({fmt::format("sine {:g} Hz, {:g} deg, {:g} periods", p.frequency_hz,
+                                   p.amplitude_deg, periods_),
+                       (periods_ + 5) / p.frequency_hz + 1});
+    }
+  }
+  std::string_view type() const override { return kType; }
+  const std::vector<StepPlan>& steps() const override { return plan_; }
+
+  Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
+    const SinePoint& p = points_.at(static_cast<std::size_t>(index));
+    hardware::WindowRequest req;
+    req.duration_s = periods_ / p.frequency_hz;
+    req.channels = {"table.axis0.angle", "dut." + channel_};
+    req.command = [&]() {
+      return CommandAndAcknowledge(ctx.table(), [&] {
+        return ctx.table().Sine({0, p.frequency_hz, p.amplitude_deg});
+      });
+    };
+    ctx.Activity(plan_[static_cast<std::size_t>(index)].description);
+    GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
+                             hardware::AcquireWindow(ctx.acquisition(), req, ctx.stop_token()));
+    StepData d;
+    d.index = index;
+    d.window = std::move(w);
+    d.meta = {{"frequency_hz", p.frequency_hz},
+              {"amplitude_deg", p.amplitude_deg},
+              {"periods", periods_}};
+    return d;
+  }
+
+  Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {
+    analysis::SineResponseOptions o;
+    o.reference_quantity = analysis::MotionQuantity::kAngle;
+    o.dut_quantity = quantity_;
+    o.reference_amplitude_rel_uncertainty = reference_rel_u_;
+    nlohmann::json per_point = nlohmann::json::array();
+    std::vector<analysis::ResponsePoint> points;
+    std::string unit_out;
+    for (const StepData& d : steps) {
+      const hardware::Window& w = d.window;
+      GYROCAL_ASSIGN_OR_RETURN(std::size_t ref, w.Find("table.axis0.angle"));
+      GYROCAL_ASSIGN_OR_RETURN(std::size_t out, w.Find("dut." + channel_));
+      unit_out = w.channels[out].unit;
+      // Both channels are rows of one stream (one clock): t = 0 at the window's first row.
+      std::vector<double> t(w.rows);
+      for (std::size_t i = 0; i < w.rows; ++i) t[i] = static_cast<double>(i) * w.dt_s;
+      const double f = d.meta.at("frequency_hz").get<double>();
+      Result<analysis::SineResponseResult> r =
+          analysis::AnalyzeSineResponse(SampleView(t), w.column(ref), w.column(out), f, o);
+      if (!r.ok()) return r.status().WithContext(fmt::format("frequency_response: {:g} Hz", f));
+      per_point.push_back(analysis::SineResponseResultToJson(*r));
+      points.push_back({f, r->sensitivity, r->phase_lag_deg, r->sensitivity_uncertainty,
+                        r->phase_lag_uncertainty_deg});
+    }
+    analysis::ResponseModelOptions mo;
+    mo.reference_sensitivity_rel_uncertainty = reference_rel_u_;
+    GYROCAL_ASSIGN_OR_RETURN(analysis::ResponseModelResult m,
+                             analysis::FitResponseModel(points, mo));
+    ProcedureOutput out;
+    out.analysis = {{"kind", "frequency_response"},
+                    {"json_version", 1},
+                    {"points", std::move(per_point)},
+                    {"model", analysis::ResponseModelResultToJson(m)}};
+    out.metrics.push_back({"response.dc_sensitivity", m.dc_sensitivity,
+                           unit_out + "/" + QuantityUnit(quantity_), m.dc_sensitivity_uncertainty});
+    out.metrics.push_back({"response.delay_s", m.delay_s, "s", m.delay_uncertainty_s});
+    if (m.bandwidth_3db_hz) {
+      out.metrics.push_back(
+          {"response.bandwidth_3db_hz", *m.bandwidth_3db_hz, "Hz", m.bandwidth_3db_uncertainty_hz});
+    }
+    return out;
+  }
+
+ private:
+  std::vector<SinePoint> points_;
+  double periods_;
+  std::string channel_;
+  analysis::MotionQuantity quantity_;
+  double reference_rel_u_;
+  std::vector<StepPlan> plan_;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Procedure>> MakeFrequencyResponse(const nlohmann::json& p,
+                                                         const StationContext& st) {
+  GYROCAL_RETURN_IF_ERROR(
+      params::OnlyKeys(p, kType, {"points", "periods", "channel", "dut_quantity"}));
+  if (!st.capabilities.Supports(hardware::kSupportsSine) || st.capabilities.axes.empty() ||
+      !(st.capabilities.axes[0].sine_max_hz > 0)) {
+    return FailedPreconditionError(fmt::format(
+        "station {} cannot run {}: it needs an axis with sine mode", st.station_id, kType));
+  }
+  if (!p.contains("points") || !p.at("points").is_array() || p.at("points").size() < 2) {
+    return InvalidArgumentError(
+        "frequency_response: points must be an array of at least 2 {frequency_hz, "
+        "amplitude_deg} (the model needs 2 frequencies)");
+  }
+  std::vector<SinePoint> points;
+  for (std::size_t i = 0; i < p.at("points").size(); ++i) {
+    const nlohmann::json& e = p.at("points")[i];
+    const std::string where = fmt::format("{}: points[{}]", kType, i);
+    GYROCAL_RETURN_IF_ERROR(params::OnlyKeys(e, where, {"frequency_hz", "amplitude_deg"}));
+    GYROCAL_ASSIGN_OR_RETURN(double f, params::Number(e, where, "frequency_hz", 0, 0, 1e6));
+    GYROCAL_ASSIGN_OR_RETURN(double a, params::Number(e, where, "amplitude_deg", 0, 0, 360));
+    if (!(f > 0) || !(a > 0)) {
+      return InvalidArgumentError(
+          fmt::format("{}: frequency_hz and amplitude_deg are required and > 0", where));
+    }
+    const Status ok = hardware::CheckCommand(st.capabilities, hardware::SineCommand{0, f, a});
+    if (!ok.ok()) {
+      return InvalidArgumentError(fmt::format("{}: {}", where, ok.message()));
+    }
+    points.push_back({f, a});
+  }
+  GYROCAL_ASSIGN_OR_RETURN(double periods, params::Number(p, kType, "periods", 20, 1, 1e6));
+  GYROCAL_ASSIGN_OR_RETURN(std::string channel, params::String(p, kType, "channel", "out"));
+  GYROCAL_ASSIGN_OR_RETURN(std::string q, params::String(p, kType, "dut_quantity", "rate"));
+  Result<analysis::MotionQuantity> quantity = analysis::ParseMotionQuantity(q);
+  if (!quantity.ok()) return quantity.status().WithContext("frequency_response: dut_quantity");
+  return std::unique_ptr<Procedure>(new FrequencyResponseProcedure(
+      std::move(points), periods, channel, *quantity, st.reference_relative_uncertainty));
+}
+
+}  // namespace gyrocal::server

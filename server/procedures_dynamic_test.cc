@@ -1,0 +1,364 @@
+// The multiposition, frequency_response and shock_delay procedures run step by step on
+// simulated stations (loopback Modbus + DDS), as the job engine will run them, against the
+// simulator's truth; plus their parameter validation.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <complex>
+
+#include "gyrocal/analysis/response_model.h"
+#include "gyrocal/hardware/dds_samples.h"
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/server/procedure.h"
+#include "gyrocal/sim/imu_model.h"
+#include "gyrocal/sim/presets.h"
+#include "gyrocal/sim/sim_station.h"
+
+namespace gyrocal::server {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+class SimContext final : public ProcedureContext {
+ public:
+  SimContext(hardware::Turntable& t, hardware::Acquisition& a) : table_(t), acq_(a) {}
+  hardware::Turntable& table() override { return table_; }
+  hardware::Acquisition& acquisition() override { return acq_; }
+  std::stop_token stop_token() const override { return stop_.get_token(); }
+  void Activity(std::string) override {}
+
+ private:
+  hardware::Turntable& table_;
+  hardware::Acquisition& acq_;
+  std::stop_source stop_;
+};
+
+struct Rig {
+  StationContext station;
+  std::unique_ptr<hardware::DdsAcquisition> acq;
+  std::unique_ptr<sim::SimStation> sim;
+  std::unique_ptr<hardware::ModbusTurntable> table;
+};
+
+Rig Start(sim::SimStationConfig c, Result<std::unique_ptr<sim::SimDut>> dut) {
+  Rig r;
+  EXPECT_TRUE(dut.ok()) << dut.status();
+  auto acq = hardware::DdsAcquisition::Create(c.id);
+  EXPECT_TRUE(acq.ok()) << acq.status();
+  r.acq = *std::move(acq);
+  r.station.station_id = c.id;
+  r.station.capabilities = c.table.table.capabilities;
+  r.station.latitude_deg = c.site.latitude_deg;
+  r.station.height_m = c.site.height_m;
+  r.station.heading_deg = c.site.heading_deg;
+  auto st = sim::SimStation::Start(std::move(c), *std::move(dut));
+  EXPECT_TRUE(st.ok()) << st.status();
+  r.sim = *std::move(st);
+  hardware::ModbusTurntableOptions mo;
+  mo.port = r.sim->modbus_port();
+  auto t = hardware::ModbusTurntable::Connect(mo);
+  EXPECT_TRUE(t.ok()) << t.status();
+  r.table = *std::move(t);
+  return r;
+}
+
+std::string Id(const char* tag) { return std::string(tag) + "_" + std::to_string(::getpid()); }
+
+Result<ProcedureOutput> RunAll(Procedure& p, ProcedureContext& ctx) {
+  std::vector<StepData> steps;
+  for (int i = 0; i < static_cast<int>(p.steps().size()); ++i) {
+    GYROCAL_ASSIGN_OR_RETURN(StepData d, p.RunStep(i, ctx));
+    steps.push_back(std::move(d));
+  }
+  return p.Analyze(steps);
+}
+
+const MetricValue& Get(const ProcedureOutput& o, std::string_view key) {
+  for (const MetricValue& m : o.metrics) {
+    if (m.metric == key) return m;
+  }
+  ADD_FAILURE() << "no metric " << key;
+  static const MetricValue kNone{};
+  return kNone;
+}
+
+// A gyro whose only errors are a scale-factor error and white noise, so that the sensitivity
+// truth is K(1 + ε₀) at every rate and frequency.
+sim::GyroErrorParams CleanGyro(double rate_hz) {
+  sim::GyroErrorParams g = *sim::GyroPreset("tactical");
+  g.asymmetry_ppm = g.nonlinearity_square_ppm_fs = g.nonlinearity_cube_ppm_fs = 0;
+  g.nonlinearity_abs_square_ppm_fs = 0;
+  g.bias_instability_deg_per_h = g.rrw_deg_per_h_per_sqrt_h = g.rate_ramp_deg_per_h2 = 0;
+  g.sample_rate_hz = rate_hz;
+  return g;
+}
+
+// 16 positions with a table heading of 30° (the angle solver and the references turn with
+// it): every estimate within 7.5σ of the IMU's truth — k = 5 (a seeded draw beyond 5σ is a
+// bias) times 1.5 for the Gauss–Markov instability that makes the stop-independent fit
+// 1.3–1.5× optimistic (tests/sim_lab_integration_test.cc, analysis/multiposition_mc_test.cc).
+TEST(DynamicProceduresTest, SixteenPositionsRecoverTheImuModel) {
+  sim::SimStationConfig c;
+  c.id = Id("proc_mp");
+  hardware::Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 300;
+  a.max_accel_dps2 = 200;
+  caps.axes = {a, a, a};
+  c.axes = {{0, 0, 1}, {1, 0, 0}, {0, 0, 1}};
+  c.sample_rate_hz = 100;
+  c.table.physics_step_s = 1e-3;
+  c.table.speed = 200;
+  c.block_samples = 50;
+  c.site.latitude_deg = 48;
+  c.site.height_m = 100;
+  c.site.heading_deg = 30;
+  sim::ImuErrorParams truth = sim::DrawImu(sim::ImuGrade::kTactical, 21);
+  truth.sample_rate_hz = 100;
+  Rig r = Start(c, sim::MakeImuDut(truth, {}, 5));
+  auto p = MakeProcedure("multiposition", {{"positions", 16}, {"dwell_s", 30}, {"settle_s", 2}},
+                         r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  ASSERT_EQ((*p)->steps().size(), 16u);
+  SimContext ctx(*r.table, *r.acq);
+  Result<ProcedureOutput> out = RunAll(**p, ctx);
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_EQ(out->analysis.at("kind"), "multiposition");
+  constexpr double kK = 5 * 1.5;
+  constexpr const char* kXyz[] = {"x", "y", "z"};
+  double worst = 0;
+  const auto check = [&](const std::string& key, double want) {
+    const MetricValue& m = Get(*out, key);
+    ASSERT_GT(m.standard_uncertainty, 0) << key;
+    EXPECT_NEAR(m.value, want, kK * m.standard_uncertainty) << key;
+    worst = std::max(worst, std::abs(m.value - want) / m.standard_uncertainty);
+  };
+  for (std::size_t i = 0; i < 3; ++i) {
+    const std::string x = kXyz[i];
+    check("accel.bias_" + x + "_mps2", truth.accel_bias_mps2[i]);
+    check("accel.k2_" + x + "_per_mps2", truth.accel_k2_per_mps2[i]);
+    check("gyro.bias_" + x + "_dph", truth.gyro_bias_dph[i]);
+    for (std::size_t j = 0; j < 3; ++j) {
+      const std::string xy = x + kXyz[j];
+      check("accel.scale_misalignment_" + xy, truth.accel_scale_misalignment[i][j]);
+      check("gyro.g_sensitivity_" + xy + "_dph_per_g", truth.gyro_g_sensitivity_dph_per_g[i][j]);
+      check("gyro.scale_misalignment_" + xy, truth.gyro_scale_misalignment[i][j]);  // 16-pos.
+    }
+  }
+  EXPECT_EQ(Get(*out, "gyro.bias_x_dph").unit, "deg/h");
+  RecordProperty("worst_normalised_error", std::to_string(worst));
+  std::printf("multiposition: worst |error|/sigma = %.2f\n", worst);
+}
+
+// The DUT's 2nd-order low-pass as the simulator realises it: bilinear transform prewarped
+// at ω_n (hardware/sim/dut.h), i.e. the analog response at ω' = ω_n·tan(ωT/2)/tan(ω_nT/2);
+// times the pure delay.
+std::complex<double> DiscretisedResponse(const sim::DutDynamics& d, double f, double rate_hz) {
+  const double wn = 2 * kPi * d.bandwidth_hz, T = 1 / rate_hz;
+  const double w = wn * std::tan(2 * kPi * f * T / 2) / std::tan(wn * T / 2);
+  const std::complex<double> h =
+      wn * wn / std::complex<double>(wn * wn - w * w, 2 * d.damping * wn * w);
+  return h * std::polar(1.0, -2 * kPi * f * d.delay_s);
+}
+
+// Vibration exciter (lab_config.cc vibration_exciter defaults: ±20° travel, 10 kHz, physics
+// 2e-5 s), a gyro with 1 ms delay and a 120 Hz, ζ = 0.7 low-pass. Expected metrics: the
+// response model fitted to the exact discretised response at the same frequencies. The
+// bilinear warping shortens the phase delay at 5–50 Hz by 0.88 µs (3e-4 relative of
+// τ + 2ζ/ω_n = 2.857 ms), about 1.1σ of the measured delay (σ ≈ 0.8 µs), so the analog value
+// is only checked to 1 %. Bound 5σ of the reported uncertainty (a seeded draw beyond 5σ is a
+// bias; the DUT noise is white, so the sine fits' σ is the right scale).
+TEST(DynamicProceduresTest, FrequencyResponseRecoversDelayAndDcSensitivity) {
+  constexpr double kRate = 10000;
+  sim::SimStationConfig c;
+  c.id = Id("proc_fr");
+  hardware::Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = hardware::kSupportsSine | hardware::kSupportsPosition;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 600;
+  a.max_accel_dps2 = 2e6;
+  a.continuous = false;
+  a.min_angle_deg = -20;
+  a.max_angle_deg = 20;
+  a.sine_min_hz = 0.5;
+  a.sine_max_hz = 500;
+  a.sine_max_amplitude_deg = 5;
+  caps.axes = {a};
+  c.sample_rate_hz = kRate;
+  c.table.physics_step_s = 2e-5;
+  c.table.speed = 1;
+  c.block_samples = 500;
+  const sim::GyroErrorParams g = CleanGyro(kRate);
+  const sim::DutDynamics dyn{.delay_s = 1e-3, .bandwidth_hz = 120, .damping = 0.7};
+  Rig r = Start(c, sim::MakeSingleAxisGyroDut(g, dyn, 2, 23));
+  const std::vector<std::pair<double, double>> fa = {{5, 1}, {20, 0.4}, {50, 0.15}, {100, 0.08}};
+  nlohmann::json points = nlohmann::json::array();
+  for (const auto& [f, amp] : fa) points.push_back({{"frequency_hz", f}, {"amplitude_deg", amp}});
+  auto p = MakeProcedure("frequency_response", {{"points", points}, {"periods", 10}}, r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  SimContext ctx(*r.table, *r.acq);
+  Result<ProcedureOutput> out = RunAll(**p, ctx);
+  ASSERT_TRUE(out.ok()) << out.status();
+  ASSERT_EQ(out->analysis.at("points").size(), fa.size());
+  const double k = g.scale_factor * (1 + 1e-6 * g.scale_factor_error_ppm);
+  std::vector<analysis::ResponsePoint> exact;
+  for (const auto& [f, amp] : fa) {
+    const std::complex<double> h = k * DiscretisedResponse(dyn, f, kRate);
+    exact.push_back({f, std::abs(h), -std::arg(h) * 180 / kPi, 0, 0});
+  }
+  analysis::ResponseModelOptions mo;
+  mo.model = analysis::ResponseModelKind::kLowPass2Delay;
+  Result<analysis::ResponseModelResult> want = analysis::FitResponseModel(exact, mo);
+  ASSERT_TRUE(want.ok()) << want.status();
+  const double analog_delay = dyn.delay_s + 2 * dyn.damping / (2 * kPi * dyn.bandwidth_hz);
+  EXPECT_NEAR(want->delay_s, analog_delay, 0.01 * analog_delay);
+  const MetricValue& s0 = Get(*out, "response.dc_sensitivity");
+  const MetricValue& tau = Get(*out, "response.delay_s");
+  EXPECT_EQ(s0.unit, "deg/s/(deg/s)");
+  EXPECT_EQ(out->analysis.at("model").at("model"), "lowpass2_delay");
+  EXPECT_NEAR(s0.value, want->dc_sensitivity, 5 * s0.standard_uncertainty);
+  EXPECT_NEAR(tau.value, want->delay_s, 5 * tau.standard_uncertainty);
+  std::printf("frequency_response: dc %.2f sigma, delay %.2f sigma (u = %.3g s)\n",
+              (s0.value - want->dc_sensitivity) / s0.standard_uncertainty,
+              (tau.value - want->delay_s) / tau.standard_uncertainty, tau.standard_uncertainty);
+}
+
+// Shock table (lab_config.cc shock_table defaults: quadrature encoder, pitch 0.1°, 20 kHz,
+// physics 5e-5 s, 0.2 s plateau), a gyro with a pure 0.5 ms delay (no low-pass, so the delay
+// truth is exact at every frequency): per width and overall, sensitivity K(1 + ε₀) and
+// delay within 5σ of the reported (per-pulse RMS) uncertainty.
+TEST(DynamicProceduresTest, ShockDelayRecoversSensitivityAndDelay) {
+  constexpr double kRate = 20000;
+  sim::SimStationConfig c;
+  c.id = Id("proc_shock");
+  hardware::Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = hardware::kSupportsShock | hardware::kSupportsPosition;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 1000;
+  a.max_accel_dps2 = 1e5;
+  a.continuous = false;
+  a.min_angle_deg = -180;
+  a.max_angle_deg = 180;
+  a.shock_max_peak_dps2 = 20000;
+  a.shock_min_width_s = 0.005;
+  a.shock_max_width_s = 0.150;
+  caps.axes = {a};
+  caps.has_quadrature_output = true;
+  c.sample_rate_hz = kRate;
+  c.table.physics_step_s = 5e-5;
+  c.table.speed = 1;
+  c.table.table.shock_plateau_s = 0.2;
+  c.block_samples = 500;
+  c.encoder.quadrature = true;
+  c.encoder.pitch_deg = 0.1;
+  const sim::GyroErrorParams g = CleanGyro(kRate);
+  const sim::DutDynamics dyn{.delay_s = 5e-4, .bandwidth_hz = 0, .damping = 0.7};
+  Rig r = Start(c, sim::MakeSingleAxisGyroDut(g, dyn, 2, 29));
+  auto p = MakeProcedure(
+      "shock_delay",
+      {{"pulses",
+        {{{"width_s", 0.01}, {"peak_dps2", 10000}}, {{"width_s", 0.02}, {"peak_dps2", 5000}}}},
+       {"repeats", 2},
+       {"grating_pitch_deg", 0.1}},
+      r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  ASSERT_EQ((*p)->steps().size(), 4u);
+  SimContext ctx(*r.table, *r.acq);
+  Result<ProcedureOutput> out = RunAll(**p, ctx);
+  ASSERT_TRUE(out.ok()) << out.status();
+  const double k = g.scale_factor * (1 + 1e-6 * g.scale_factor_error_ppm);
+  for (const char* w : {"", "_w10ms", "_w20ms"}) {
+    const MetricValue& s = Get(*out, std::string("shock.sensitivity") + w);
+    const MetricValue& d = Get(*out, std::string("shock.delay_s") + w);
+    EXPECT_NEAR(s.value, k, 5 * s.standard_uncertainty) << w;
+    EXPECT_NEAR(d.value, dyn.delay_s, 5 * d.standard_uncertainty) << w;
+    std::printf("shock%s: sensitivity %.2f sigma, delay %.2f sigma (u = %.3g s)\n", w,
+                (s.value - k) / s.standard_uncertainty,
+                (d.value - dyn.delay_s) / d.standard_uncertainty, d.standard_uncertainty);
+  }
+  EXPECT_EQ(Get(*out, "shock.sensitivity").unit, "deg/s/(deg/s)");
+}
+
+TEST(DynamicProceduresTest, ParametersAndStationsAreValidated) {
+  StationContext pos;
+  pos.station_id = "p3";
+  pos.capabilities.mode_support = hardware::kSupportsPosition;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 100;
+  a.max_accel_dps2 = 100;
+  pos.capabilities.axes = {a, a, a};
+  pos.latitude_deg = 45;
+  auto eight = MakeProcedure("multiposition", {{"positions", 8}, {"dwell_s", 10}}, pos);
+  ASSERT_TRUE(eight.ok()) << eight.status();
+  EXPECT_EQ((*eight)->steps().size(), 8u);
+  EXPECT_EQ(
+      MakeProcedure("multiposition", {{"positions", 12}, {"dwell_s", 10}}, pos).status().code(),
+      StatusCode::kInvalidArgument);
+  EXPECT_EQ(MakeProcedure("multiposition", {{"positions", 8}}, pos).status().code(),
+            StatusCode::kInvalidArgument);  // dwell_s is required
+  EXPECT_EQ(
+      MakeProcedure("multiposition", {{"dwell_s", 10}, {"channels", {"ax"}}}, pos).status().code(),
+      StatusCode::kInvalidArgument);
+  StationContext one = pos;
+  one.capabilities.axes = {a};
+  EXPECT_EQ(MakeProcedure("multiposition", {{"dwell_s", 10}}, one).status().code(),
+            StatusCode::kFailedPrecondition);
+
+  StationContext ex;
+  ex.station_id = "ex";
+  ex.capabilities.mode_support = hardware::kSupportsSine;
+  a.max_rate_dps = 600;
+  a.max_accel_dps2 = 2e6;
+  a.sine_min_hz = 0.5;
+  a.sine_max_hz = 500;
+  a.sine_max_amplitude_deg = 5;
+  ex.capabilities.axes = {a};
+  const nlohmann::json ok_points = {{{"frequency_hz", 5}, {"amplitude_deg", 1}},
+                                    {{"frequency_hz", 50}, {"amplitude_deg", 0.1}}};
+  EXPECT_TRUE(MakeProcedure("frequency_response", {{"points", ok_points}}, ex).ok());
+  const auto fr = MakeProcedure("frequency_response",
+                                {{"points",
+                                  {{{"frequency_hz", 5}, {"amplitude_deg", 1}},
+                                   {{"frequency_hz", 5}, {"amplitude_deg", 8}}}}},
+                                ex);
+  EXPECT_EQ(fr.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(fr.status().message().find("points[1]"), std::string::npos) << fr.status();
+  EXPECT_EQ(
+      MakeProcedure("frequency_response", {{"points", ok_points}, {"dut_quantity", "jerk"}}, ex)
+          .status()
+          .code(),
+      StatusCode::kInvalidArgument);
+  EXPECT_EQ(MakeProcedure("frequency_response", {{"points", ok_points}}, pos).status().code(),
+            StatusCode::kFailedPrecondition);
+
+  StationContext sh;
+  sh.station_id = "sh";
+  sh.capabilities.mode_support = hardware::kSupportsShock;
+  sh.capabilities.has_quadrature_output = true;
+  a.shock_max_peak_dps2 = 20000;
+  a.shock_min_width_s = 0.005;
+  a.shock_max_width_s = 0.15;
+  sh.capabilities.axes = {a};
+  const nlohmann::json pulse = {{{"width_s", 0.01}, {"peak_dps2", 1000}}};
+  EXPECT_TRUE(
+      MakeProcedure("shock_delay", {{"pulses", pulse}, {"grating_pitch_deg", 0.1}}, sh).ok());
+  const auto no_pitch = MakeProcedure("shock_delay", {{"pulses", pulse}}, sh);
+  EXPECT_EQ(no_pitch.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(no_pitch.status().message().find("grating_pitch_deg"), std::string::npos);
+  EXPECT_EQ(
+      MakeProcedure(
+          "shock_delay",
+          {{"pulses", {{{"width_s", 0.01}, {"peak_dps2", 50000}}}}, {"grating_pitch_deg", 0.1}}, sh)
+          .status()
+          .code(),
+      StatusCode::kInvalidArgument);
+  EXPECT_EQ(MakeProcedure("shock_delay", {{"pulses", pulse}, {"repeats", 1.5}}, sh).status().code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(MakeProcedure("shock_delay", {{"pulses", pulse}}, ex).status().code(),
+            StatusCode::kFailedPrecondition);
+}
+
+}  // namespace
+}  // namespace gyrocal::server

@@ -1,0 +1,228 @@
+// shock_delay: half-sine angular shocks on the shock table, each recorded from rest through
+// the end-rate plateau, then the peak-ratio sensitivity and the delay of every pulse
+// (DESIGN.md §3.5, docs/methods.md §8).
+//
+// The window of a step (wait_settled = false: the shock clears "settled" on purpose):
+//   before the command  pre_s = max(0.05 s, 5·T) — the analysis' before-plateau window ends
+//                       T before the pulse and is up to 2T long (ShockOptions defaults);
+//   after it            T + 0.15 s — the pulse, then 0.15 s of the end-rate plateau. The
+//                       table holds the plateau for 0.2 s (the simulated table's
+//                       shock_plateau_s; a real table states its own) and then brakes, so the
+//                       record stops 0.05 s of station time before the brake even when the
+//                       acknowledgement comes that much after the pulse started.
+// Repeats alternate the pulse sign so the angle of a limited-travel axis stays bounded.
+#include <fmt/format.h>
+
+#include <array>
+#include <cmath>
+#include <map>
+
+#include "gyrocal/analysis/result_json.h"
+#include "gyrocal/analysis/shock.h"
+#include "procedure_internal.h"
+#include "procedure_params.h"
+
+namespace gyrocal::server {
+
+namespace {
+
+constexpr std::string_view kType = "shock_delay";
+constexpr double kPlateauRecordS = 0.15;
+
+struct PulseSpec {
+  double width_s = 0;
+  double peak_dps2 = 0;  // signed
+};
+
+class ShockDelayProcedure final : public Procedure {
+ public:
+  ShockDelayProcedure(std::vector<PulseSpec> specs, std::string channel,
+                      analysis::ShockQuantity quantity, bool quadrature, double pitch_deg,
+                      double reference_rel_u)
+      : specs_(std::move(specs)),
+        channel_(std::move(channel)),
+        quantity_(quantity),
+        quadrature_(quadrature),
+        pitch_deg_(pitch_deg),
+        reference_rel_u_(reference_rel_u) {
+    for (const PulseSpec& s : specs_) {
+      plan_.push_back({fmt::format("shock {:+g} deg/s^2, {:g} ms", s.peak_dps2, s.width_s * 1e3),
+                       PreS(s) + s.width_s + 0.2 + 1});
+    }
+  }
+  std::string_view type() const override { return kType; }
+  const std::vector<StepPlan>& steps() const override { return plan_; }
+
+  Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
+    const PulseSpec& s = specs_.at(static_cast<std::size_t>(index));
+    hardware::WindowRequest req;
+    req.wait_settled = false;
+    req.pre_s = PreS(s);
+    req.duration_s = s.width_s + kPlateauRecordS;
+    if (quadrature_) {
+      req.channels = {"encoder.ux", "encoder.uy", "dut." + channel_};
+    } else {
+      req.channels = {"table.axis0.angle", "dut." + channel_};
+    }
+    req.command = [&]() {
+      return CommandAndAcknowledge(ctx.table(), [&] {
+        return ctx.table().Shock({0, s.peak_dps2, s.width_s});
+      });
+    };
+    ctx.Activity(plan_[static_cast<std::size_t>(index)].description);
+    GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
+                             hardware::AcquireWindow(ctx.acquisition(), req, ctx.stop_token()));
+    StepData d;
+    d.index = index;
+    d.window = std::move(w);
+    d.meta = {{"width_s", s.width_s}, {"peak_dps2", s.peak_dps2}};
+    return d;
+  }
+
+  Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {
+    analysis::ShockOptions o;
+    o.dut_quantity = quantity_;
+    o.reference_scale_relative_uncertainty = reference_rel_u_;
+    nlohmann::json per_step = nlohmann::json::array();
+    // Per commanded width: (sensitivity, its u, delay, its u) of every pulse.
+    std::map<double, std::vector<std::array<double, 4>>> by_width;
+    std::string unit_out;
+    for (const StepData& d : steps) {
+      const hardware::Window& w = d.window;
+      GYROCAL_ASSIGN_OR_RETURN(std::size_t out, w.Find("dut." + channel_));
+      unit_out = w.channels[out].unit;
+      std::vector<double> t(w.rows), y(w.rows);
+      for (std::size_t i = 0; i < w.rows; ++i) {
+        t[i] = static_cast<double>(i) * w.dt_s;
+        y[i] = w.column(out)[i];
+      }
+      const auto column = [&](std::string_view name) -> Result<std::vector<double>> {
+        GYROCAL_ASSIGN_OR_RETURN(std::size_t c, w.Find(name));
+        std::vector<double> v(w.rows);
+        for (std::size_t i = 0; i < w.rows; ++i) v[i] = w.column(c)[i];
+        return v;
+      };
+      Result<analysis::ShockResult> r = InvalidArgumentError("unreachable");
+      if (quadrature_) {
+        GYROCAL_ASSIGN_OR_RETURN(std::vector<double> ux, column("encoder.ux"));
+        GYROCAL_ASSIGN_OR_RETURN(std::vector<double> uy, column("encoder.uy"));
+        r = analysis::AnalyzeShockQuadrature(t, ux, uy, y, pitch_deg_, o);
+      } else {
+        GYROCAL_ASSIGN_OR_RETURN(std::vector<double> angle, column("table.axis0.angle"));
+        r = analysis::AnalyzeShock(t, angle, y, o);
+      }
+      if (!r.ok()) return r.status().WithContext(fmt::format("shock_delay: step {}", d.index));
+      if (r->pulses.size() != 1) {
+        return InvalidArgumentError(fmt::format("shock_delay: step {} shows {} pulses, expected 1",
+                                                d.index, r->pulses.size()));
+      }
+      const analysis::ShockPulse& p = r->pulses[0];
+      by_width[d.meta.at("width_s").get<double>()].push_back(
+          {p.sensitivity, p.sensitivity_uncertainty, p.delay_s, p.delay_s_uncertainty});
+      per_step.push_back(analysis::ShockResultToJson(*r));
+    }
+    ProcedureOutput out;
+    out.analysis = {{"kind", "shock_delay"}, {"json_version", 1}, {"steps", std::move(per_step)}};
+    const std::string s_unit = unit_out + "/(" + analysis::ShockQuantityUnit(quantity_) + ")";
+    std::vector<std::array<double, 4>> all;
+    for (const auto& [width, pulses] : by_width) {
+      const std::string w = fmt::format("{:g}", width * 1e3);
+      const std::array<double, 4> m = Mean(pulses);
+      out.metrics.push_back({"shock.sensitivity_w" + w + "ms", m[0], s_unit, m[1]});
+      out.metrics.push_back({"shock.delay_s_w" + w + "ms", m[2], "s", m[3]});
+      all.insert(all.end(), pulses.begin(), pulses.end());
+    }
+    const std::array<double, 4> m = Mean(all);
+    out.metrics.insert(out.metrics.begin(), {{"shock.sensitivity", m[0], s_unit, m[1]},
+                                             {"shock.delay_s", m[2], "s", m[3]}});
+    return out;
+  }
+
+ private:
+  static double PreS(const PulseSpec& s) { return std::max(0.05, 5 * s.width_s); }
+
+  // Means of the values; their uncertainty is the RMS of the per-pulse standard
+  // uncertainties — not divided by √n: the per-pulse budgets hold type B components
+  // (reference scale, timing) that are common to every pulse and do not average out.
+  static std::array<double, 4> Mean(const std::vector<std::array<double, 4>>& v) {
+    std::array<double, 4> m{};
+    for (const auto& e : v) {
+      m[0] += e[0];
+      m[1] += e[1] * e[1];
+      m[2] += e[2];
+      m[3] += e[3] * e[3];
+    }
+    const auto n = static_cast<double>(v.size());
+    return {m[0] / n, std::sqrt(m[1] / n), m[2] / n, std::sqrt(m[3] / n)};
+  }
+
+  std::vector<PulseSpec> specs_;
+  std::string channel_;
+  analysis::ShockQuantity quantity_;
+  bool quadrature_;
+  double pitch_deg_;
+  double reference_rel_u_;
+  std::vector<StepPlan> plan_;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Procedure>> MakeShockDelay(const nlohmann::json& p,
+                                                  const StationContext& st) {
+  GYROCAL_RETURN_IF_ERROR(params::OnlyKeys(
+      p, kType, {"pulses", "repeats", "channel", "dut_quantity", "grating_pitch_deg"}));
+  if (!st.capabilities.Supports(hardware::kSupportsShock) || st.capabilities.axes.empty() ||
+      !(st.capabilities.axes[0].shock_max_peak_dps2 > 0)) {
+    return FailedPreconditionError(fmt::format(
+        "station {} cannot run {}: it needs an axis with shock mode", st.station_id, kType));
+  }
+  if (!p.contains("pulses") || !p.at("pulses").is_array() || p.at("pulses").empty()) {
+    return InvalidArgumentError(
+        "shock_delay: pulses must be a non-empty array of {width_s, peak_dps2}");
+  }
+  GYROCAL_ASSIGN_OR_RETURN(double repeats, params::Number(p, kType, "repeats", 3, 1, 1000));
+  if (repeats != std::floor(repeats)) {
+    return InvalidArgumentError("shock_delay: repeats must be a whole number");
+  }
+  std::vector<PulseSpec> specs;
+  for (std::size_t i = 0; i < p.at("pulses").size(); ++i) {
+    const nlohmann::json& e = p.at("pulses")[i];
+    const std::string where = fmt::format("{}: pulses[{}]", kType, i);
+    GYROCAL_RETURN_IF_ERROR(params::OnlyKeys(e, where, {"width_s", "peak_dps2"}));
+    GYROCAL_ASSIGN_OR_RETURN(double width, params::Number(e, where, "width_s", 0, 0, 10));
+    GYROCAL_ASSIGN_OR_RETURN(double peak, params::Number(e, where, "peak_dps2", 0, 0, 1e9));
+    if (!(width > 0) || !(peak > 0)) {
+      return InvalidArgumentError(
+          fmt::format("{}: width_s and peak_dps2 are required and > 0", where));
+    }
+    const Status ok =
+        hardware::CheckCommand(st.capabilities, hardware::ShockCommand{0, peak, width});
+    if (!ok.ok()) return InvalidArgumentError(fmt::format("{}: {}", where, ok.message()));
+    for (int r = 0; r < static_cast<int>(repeats); ++r) {
+      specs.push_back({width, r % 2 == 0 ? peak : -peak});
+    }
+  }
+  GYROCAL_ASSIGN_OR_RETURN(std::string channel, params::String(p, kType, "channel", "out"));
+  GYROCAL_ASSIGN_OR_RETURN(std::string q, params::String(p, kType, "dut_quantity", "rate"));
+  analysis::ShockQuantity quantity = analysis::ShockQuantity::kRate;
+  if (q == "angle") {
+    quantity = analysis::ShockQuantity::kAngle;
+  } else if (q == "acceleration") {
+    quantity = analysis::ShockQuantity::kAcceleration;
+  } else if (q != "rate") {
+    return InvalidArgumentError(
+        fmt::format("shock_delay: dut_quantity must be angle, rate or acceleration, got '{}'", q));
+  }
+  const bool quadrature = st.capabilities.has_quadrature_output;
+  GYROCAL_ASSIGN_OR_RETURN(double pitch,
+                           params::Number(p, kType, "grating_pitch_deg", 0, 1e-6, 360));
+  if (quadrature && !(pitch > 0)) {
+    return InvalidArgumentError(
+        fmt::format("shock_delay: grating_pitch_deg is required (station {} has quadrature output)",
+                    st.station_id));
+  }
+  return std::unique_ptr<Procedure>(new ShockDelayProcedure(
+      std::move(specs), channel, quantity, quadrature, pitch, st.reference_relative_uncertainty));
+}
+
+}  // namespace gyrocal::server
