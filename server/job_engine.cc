@@ -1,0 +1,189 @@
+// JobEngine: claiming, recovery, workers and progress (job_engine.h). Running one claimed
+// job is in job_run.cc.
+#include "gyrocal/server/job_engine.h"
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+
+#include "job_engine_internal.h"
+
+#ifndef GYROCAL_SERVER_VERSION
+#define GYROCAL_SERVER_VERSION "unknown"
+#endif
+
+namespace gyrocal::server {
+
+std::int64_t SystemClock::NowUs() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+bool SystemClock::SleepFor(std::chrono::microseconds d, std::stop_token stop) {
+  std::mutex m;
+  std::condition_variable_any cv;
+  std::unique_lock l(m);
+  return !cv.wait_for(l, stop, d, [] { return false; }) && !stop.stop_requested();
+}
+
+void WaitReal(std::stop_token stop, std::chrono::milliseconds d) {
+  std::mutex m;
+  std::condition_variable_any cv;
+  std::unique_lock l(m);
+  cv.wait_for(l, stop, d, [] { return false; });
+}
+
+std::chrono::microseconds BackoffDelay(const RetryPolicy& policy, int attempt,
+                                       std::mt19937_64& rng) {
+  const double cap = static_cast<double>(policy.max_backoff.count());
+  double ceiling = static_cast<double>(policy.initial_backoff.count()) *
+                   std::pow(policy.multiplier, std::max(0, attempt - 1));
+  if (!(ceiling < cap)) ceiling = cap;  // also catches overflow to inf
+  if (ceiling <= 0) return std::chrono::microseconds(0);
+  std::uniform_real_distribution<double> u(0, ceiling);
+  return std::chrono::microseconds(std::llround(u(rng)));
+}
+
+Status JobEngine::Slot::EnsureHardware() {
+  if (!table) {
+    if (!entry.make_table) return FailedPreconditionError("station has no table factory");
+    auto t = entry.make_table();
+    if (!t.ok()) return t.status().WithContext("connecting to the table");
+    table = *std::move(t);
+  }
+  if (!acquisition) {
+    if (!entry.make_acquisition) {
+      return FailedPreconditionError("station has no acquisition factory");
+    }
+    auto a = entry.make_acquisition();
+    if (!a.ok()) return a.status().WithContext("opening the data stream");
+    acquisition = *std::move(a);
+  }
+  return Status::Ok();
+}
+
+JobEngine::JobEngine(storage::Store& store, Clock& clock,
+                     std::map<std::string, StationEntry> stations, JobEngineOptions options)
+    : store_(store), clock_(clock), options_(std::move(options)) {
+  if (options_.software_version.empty()) options_.software_version = GYROCAL_SERVER_VERSION;
+  if (!options_.make_procedure) options_.make_procedure = MakeProcedure;
+  std::uint64_t seed = options_.retry.seed;
+  if (seed == 0)
+    seed = (static_cast<std::uint64_t>(std::random_device{}()) << 32) | std::random_device{}();
+  rng_.seed(seed);
+  for (auto& [id, entry] : stations) {
+    auto slot = std::make_unique<Slot>();
+    slot->entry = std::move(entry);
+    slots_.emplace(id, std::move(slot));
+  }
+}
+
+JobEngine::~JobEngine() { Stop(); }
+
+storage::Context JobEngine::Ctx(std::string reason) {
+  return {"engine:" + options_.owner, std::move(reason), clock_.NowUs()};
+}
+
+Result<std::vector<std::int64_t>> JobEngine::Recover() {
+  GYROCAL_ASSIGN_OR_RETURN(std::vector<storage::Job> expired, store_.ExpiredLeases(clock_.NowUs()));
+  std::vector<std::int64_t> handled;
+  for (const storage::Job& j : expired) {
+    auto in = store_.InterruptExpired(j.id, j.epoch,
+                                      Ctx("lease of owner '" + j.lease_owner + "' expired at " +
+                                          std::to_string(j.lease_expires_at_us) + " us"));
+    if (!in.ok()) {
+      const StatusCode c = in.status().code();
+      if (c == StatusCode::kAborted || c == StatusCode::kFailedPrecondition) continue;
+      return in.status();
+    }
+    std::string safe = "table stopped";
+    auto it = slots_.find(j.station_id);
+    if (it == slots_.end()) {
+      safe = "station not served by this engine: its table was not stopped";
+    } else {
+      Slot& s = *it->second;
+      std::lock_guard l(s.mu);
+      Status st = s.EnsureHardware();
+      if (st.ok()) st = s.table->Stop();
+      if (!st.ok()) safe = "stopping the table failed (" + st.ToString() + ")";
+    }
+    GYROCAL_RETURN_IF_ERROR(store_.TransitionJob(j.id, std::nullopt, storage::JobState::kQueued,
+                                                 "interrupted: the lease expired (" + safe +
+                                                     "); queued to resume at its next "
+                                                     "unfinished step",
+                                                 Ctx("recovery")));
+    handled.push_back(j.id);
+  }
+  return handled;
+}
+
+Result<std::optional<std::int64_t>> JobEngine::RunOnce() { return RunOnce(std::stop_token{}); }
+
+Result<std::optional<std::int64_t>> JobEngine::RunOnce(std::stop_token stop) {
+  GYROCAL_ASSIGN_OR_RETURN(
+      std::optional<storage::ClaimedJob> claimed,
+      store_.ClaimNextJob(options_.owner, options_.lease_duration.count(), Ctx("claim")));
+  if (!claimed) return std::optional<std::int64_t>();
+  const std::int64_t id = claimed->job.id;
+  auto it = slots_.find(claimed->station.id);
+  if (it == slots_.end()) {
+    // Not ours to run: hand it back to the sweeper/operator (see the header).
+    (void)store_.TransitionJob(
+        id, claimed->fence(), storage::JobState::kInterrupted,
+        "station '" + claimed->station.id + "' is not served by engine '" + options_.owner + "'",
+        Ctx("unknown station"));
+    return std::optional<std::int64_t>(id);
+  }
+  {
+    std::lock_guard l(it->second->mu);
+    Run run(*this, *std::move(claimed), *it->second, stop);
+    run.Execute();
+  }
+  ClearProgress(id);
+  return std::optional<std::int64_t>(id);
+}
+
+void JobEngine::Start() {
+  if (!workers_.empty()) return;
+  const std::size_t n = std::max<std::size_t>(1, slots_.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    workers_.emplace_back([this](std::stop_token st) {
+      while (!st.stop_requested()) {
+        Result<std::optional<std::int64_t>> r = RunOnce(st);
+        if (!r.ok() || !r->has_value()) WaitReal(st, options_.poll_period);
+      }
+    });
+  }
+}
+
+void JobEngine::Stop() {
+  for (std::jthread& w : workers_) w.request_stop();
+  workers_.clear();  // joins
+}
+
+void JobEngine::SetProgress(const JobProgress& p) {
+  std::lock_guard l(progress_mu_);
+  progress_[p.job_id] = p;
+}
+
+void JobEngine::ClearProgress(std::int64_t job_id) {
+  std::lock_guard l(progress_mu_);
+  progress_.erase(job_id);
+}
+
+std::vector<JobProgress> JobEngine::Progress() const {
+  std::lock_guard l(progress_mu_);
+  std::vector<JobProgress> out;
+  for (const auto& [id, p] : progress_) out.push_back(p);
+  return out;
+}
+
+std::optional<JobProgress> JobEngine::Progress(std::int64_t job_id) const {
+  std::lock_guard l(progress_mu_);
+  auto it = progress_.find(job_id);
+  if (it == progress_.end()) return std::nullopt;
+  return it->second;
+}
+
+}  // namespace gyrocal::server

@@ -1,0 +1,387 @@
+// The job engine against a real SQLite store and a simulated station over loopback Modbus
+// and DDS. Time is a ManualClock; the table's own clock runs at `speed` × real time.
+#include "gyrocal/server/job_engine.h"
+
+#include <gtest/gtest.h>
+#include <stdlib.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <thread>
+
+#include "gyrocal/hardware/dds_samples.h"
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/server/step_codec.h"
+#include "gyrocal/sim/presets.h"
+#include "gyrocal/sim/sim_station.h"
+#include "gyrocal/storage/sqlite_store.h"
+
+namespace gyrocal::server {
+namespace {
+
+using storage::JobState;
+constexpr std::int64_t kStartUs = 1'800'000'000'000'000;  // 2027-01-15
+constexpr std::int64_t kDayUs = 86'400'000'000;
+
+// Non-owning adapters so the engine's factories can hand out the rig's hardware.
+class BorrowedTable final : public hardware::Turntable {
+ public:
+  explicit BorrowedTable(hardware::Turntable& t) : t_(t) {}
+  Result<hardware::Capabilities> GetCapabilities() override { return t_.GetCapabilities(); }
+  Result<hardware::TableStatus> ReadStatus() override { return t_.ReadStatus(); }
+  Status MoveTo(const hardware::MoveToCommand& c) override { return t_.MoveTo(c); }
+  Status HoldRate(const hardware::HoldRateCommand& c) override { return t_.HoldRate(c); }
+  Status Sine(const hardware::SineCommand& c) override { return t_.Sine(c); }
+  Status Shock(const hardware::ShockCommand& c) override { return t_.Shock(c); }
+  Status Stop() override { return t_.Stop(); }
+  Status EmergencyStop() override { return t_.EmergencyStop(); }
+  Status ResetFault() override { return t_.ResetFault(); }
+
+ private:
+  hardware::Turntable& t_;
+};
+
+class BorrowedAcquisition final : public hardware::Acquisition {
+ public:
+  BorrowedAcquisition(hardware::Acquisition& a, bool fail) : a_(a), fail_(fail) {}
+  Result<hardware::SampleBlock> Next(std::chrono::milliseconds timeout) override {
+    if (fail_) return DataLossError("injected: 200 samples lost");
+    return a_.Next(timeout);
+  }
+
+ private:
+  hardware::Acquisition& a_;
+  bool fail_;
+};
+
+// Counts RunStep calls of the real procedure.
+class CountingProcedure final : public Procedure {
+ public:
+  CountingProcedure(std::unique_ptr<Procedure> p, std::atomic<int>& n) : p_(std::move(p)), n_(n) {}
+  std::string_view type() const override { return p_->type(); }
+  const std::vector<StepPlan>& steps() const override { return p_->steps(); }
+  Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
+    ++n_;
+    return p_->RunStep(index, ctx);
+  }
+  Result<ProcedureOutput> Analyze(const std::vector<StepData>& s) const override {
+    return p_->Analyze(s);
+  }
+
+ private:
+  std::unique_ptr<Procedure> p_;
+  std::atomic<int>& n_;
+};
+
+class JobEngineTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char tmpl[] = "/tmp/gyrocal_engine_XXXXXX";
+    ASSERT_NE(::mkdtemp(tmpl), nullptr);
+    dir_ = tmpl;
+    auto s = storage::OpenSqliteStore(dir_);
+    ASSERT_TRUE(s.ok()) << s.status();
+    store_ = *std::move(s);
+
+    sim::SimStationConfig c;
+    c.id = std::string("engine_") + std::to_string(::getpid()) + "_" + std::to_string(++seq_);
+    hardware::Capabilities& caps = c.table.table.capabilities;
+    caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+    hardware::AxisLimits a;
+    a.max_rate_dps = 500;
+    a.max_accel_dps2 = 500;
+    caps.axes = {a};
+    c.sample_rate_hz = 200;
+    c.table.physics_step_s = 1.0 / 200;
+    c.table.speed = 400;
+    c.block_samples = 200;
+    c.site.latitude_deg = 45;
+    auto acq = hardware::DdsAcquisition::Create(c.id);
+    ASSERT_TRUE(acq.ok()) << acq.status();
+    acq_ = *std::move(acq);
+    sim::GyroErrorParams dut = *sim::GyroPreset("fog-analog");
+    dut.sample_rate_hz = 200;
+    auto st = sim::SimStation::Start(c, *sim::MakeSingleAxisGyroDut(dut, {}, 2, 17));
+    ASSERT_TRUE(st.ok()) << st.status();
+    sim_ = *std::move(st);
+    hardware::ModbusTurntableOptions mo;
+    mo.port = sim_->modbus_port();
+    auto t = hardware::ModbusTurntable::Connect(mo);
+    ASSERT_TRUE(t.ok()) << t.status();
+    table_ = *std::move(t);
+    station_.station_id = c.id;
+    station_.capabilities = caps;
+    station_.latitude_deg = 45;
+
+    storage::Context ctx{"test", "", kStartUs - kDayUs};
+    storage::Station row;
+    row.id = c.id;
+    row.kind = "rate_table";
+    row.job_types = {"rate_scale_factor"};
+    ASSERT_TRUE(store_->CreateStation(row, ctx).ok());
+    storage::ReferenceStandard ref;
+    ref.station_id = c.id;
+    ref.certificate_number = "CERT-" + c.id;
+    ref.issuer = "lab";
+    ref.calibrated_on_us = kStartUs - kDayUs;
+    ref.due_on_us = kStartUs + 365 * kDayUs;
+    ASSERT_TRUE(store_->AddReferenceStandard(ref, ctx).ok());
+  }
+  void TearDown() override {
+    table_.reset();
+    sim_.reset();
+    acq_.reset();
+    store_.reset();
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+
+  // A DUT of a model with the given limit on rate.scale_factor; returns the job id.
+  std::int64_t Submit(std::optional<double> upper, nlohmann::json params = {}) {
+    storage::Context ctx{"operator:test", "", kStartUs};
+    storage::DutModel m;
+    m.name = "fog-" + std::to_string(++seq_);
+    m.kind = "fog";
+    m.channels = 1;
+    m.spec_limits = {{"rate.scale_factor", "mV/(deg/s)", std::nullopt, upper}};
+    auto model = store_->CreateDutModel(m, ctx);
+    EXPECT_TRUE(model.ok()) << model.status();
+    auto dut = store_->CreateDut(model->id, "SN" + std::to_string(seq_), ctx);
+    EXPECT_TRUE(dut.ok()) << dut.status();
+    if (params.is_null()) params = {{"rates_dps", {100, 200}}};
+    storage::NewJob j;
+    j.request_id = "req-" + std::to_string(seq_);
+    j.job_type = "rate_scale_factor";
+    j.dut_id = dut->id;
+    j.parameters_json = params.dump();
+    auto sub = store_->SubmitJob(j, ctx);
+    EXPECT_TRUE(sub.ok()) << sub.status();
+    return sub->job.id;
+  }
+
+  std::unique_ptr<JobEngine> Engine(JobEngineOptions o = {}, bool failing_acq = false) {
+    if (o.retry.seed == 0) o.retry.seed = 7;
+    o.poll_period = std::chrono::milliseconds(20);
+    o.make_procedure = [this](std::string_view t, const nlohmann::json& p,
+                              const StationContext& s) -> Result<std::unique_ptr<Procedure>> {
+      GYROCAL_ASSIGN_OR_RETURN(auto inner, MakeProcedure(t, p, s));
+      return std::unique_ptr<Procedure>(new CountingProcedure(std::move(inner), run_steps_));
+    };
+    StationEntry e;
+    e.context = station_;
+    e.make_table = [this]() -> Result<std::unique_ptr<hardware::Turntable>> {
+      return std::unique_ptr<hardware::Turntable>(new BorrowedTable(*table_));
+    };
+    e.make_acquisition = [this, failing_acq]() -> Result<std::unique_ptr<hardware::Acquisition>> {
+      return std::unique_ptr<hardware::Acquisition>(new BorrowedAcquisition(*acq_, failing_acq));
+    };
+    std::map<std::string, StationEntry> m;
+    m.emplace(station_.station_id, std::move(e));
+    return std::make_unique<JobEngine>(*store_, clock_, std::move(m), std::move(o));
+  }
+
+  storage::Job Job(std::int64_t id) { return *store_->GetJob(id); }
+  bool TableStopped() {
+    auto s = table_->ReadStatus();
+    return s.ok() &&
+           (s->mode == hardware::TableMode::kIdle || s->mode == hardware::TableMode::kStopping);
+  }
+
+  static inline int seq_ = 0;
+  std::string dir_;
+  std::unique_ptr<storage::Store> store_;
+  std::unique_ptr<hardware::DdsAcquisition> acq_;
+  std::unique_ptr<sim::SimStation> sim_;
+  std::unique_ptr<hardware::ModbusTurntable> table_;
+  StationContext station_;
+  ManualClock clock_{kStartUs};
+  std::atomic<int> run_steps_{0};
+};
+
+TEST_F(JobEngineTest, CompletesWithResultMetricsBlobsAndAudit) {
+  const std::int64_t id = Submit(1e9);
+  auto e = Engine();
+  auto ran = e->RunOnce();
+  ASSERT_TRUE(ran.ok()) << ran.status();
+  ASSERT_EQ(*ran, id);
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_EQ(j.message, "PASS");
+  EXPECT_EQ(run_steps_.load(), 4);
+  auto steps = store_->ListJobSteps(id);
+  ASSERT_EQ(steps->size(), 4u);
+  auto results = store_->ListResultsForJob(id);
+  ASSERT_EQ(results->size(), 1u);
+  const storage::NewResult& r = (*results)[0].r;
+  EXPECT_TRUE(r.pass);
+  ASSERT_EQ(r.raw_blob_hashes.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(r.raw_blob_hashes[i], (*steps)[i].raw_blob_hash);
+    EXPECT_TRUE(DecodeStepData(*store_->GetBlob(r.raw_blob_hashes[i])).ok());
+  }
+  EXPECT_EQ(r.reference_certificate, "CERT-" + station_.station_id);
+  EXPECT_FALSE(r.software_version.empty());
+  EXPECT_FALSE(r.metrics.empty());
+  ASSERT_EQ(r.verdicts.size(), 1u);
+  EXPECT_TRUE(nlohmann::json::parse(r.summary_json).is_object());
+  auto audit = store_->ListAudit(0, 1000);
+  std::size_t mine = 0;
+  for (const storage::AuditEntry& a : *audit) mine += a.actor == "engine:server";
+  EXPECT_GE(mine, 4u + 4u + 3u);  // blobs, checkpoints, claim/analyze/result/complete
+  auto v = store_->Verify();
+  ASSERT_TRUE(v.ok());
+  EXPECT_TRUE(v->ok());
+  EXPECT_FALSE(e->Progress(id).has_value());  // only running jobs have progress
+}
+
+TEST_F(JobEngineTest, OutOfSpecDutCompletesWithFailVerdict) {
+  const std::int64_t id = Submit(1e-9);  // no gyro has a scale factor this small
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_NE(j.message.find("FAIL"), std::string::npos);
+  auto results = store_->ListResultsForJob(id);
+  ASSERT_EQ(results->size(), 1u);
+  EXPECT_FALSE((*results)[0].r.pass);
+  ASSERT_EQ((*results)[0].r.verdicts.size(), 1u);
+  EXPECT_FALSE((*results)[0].r.verdicts[0].pass);
+}
+
+TEST_F(JobEngineTest, ResumesAfterACrashReusingCheckpointedSteps) {
+  const std::int64_t id = Submit(1e9);
+  std::vector<std::string> first_hashes;
+  {
+    JobEngineOptions o;
+    o.owner = "dead";
+    o.after_checkpoint = [](std::int64_t, int index) { return index < 1; };  // dies after step 2
+    auto e = Engine(o);
+    ASSERT_TRUE(e->RunOnce().ok());
+  }
+  EXPECT_EQ(run_steps_.load(), 2);
+  ASSERT_EQ(Job(id).state, JobState::kRunning);
+  const auto first_steps = store_->ListJobSteps(id);
+  for (const auto& s : *first_steps) first_hashes.push_back(s.raw_blob_hash);
+  ASSERT_EQ(first_hashes.size(), 2u);
+
+  clock_.Advance(std::chrono::seconds(61));  // past the 60 s lease
+  run_steps_ = 0;
+  auto e = Engine();
+  auto rec = e->Recover();
+  ASSERT_TRUE(rec.ok()) << rec.status();
+  ASSERT_EQ(*rec, std::vector<std::int64_t>{id});
+  EXPECT_EQ(Job(id).state, JobState::kQueued);
+  EXPECT_TRUE(TableStopped());
+  ASSERT_EQ(*e->RunOnce(), id);
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_EQ(j.attempts, 2);
+  EXPECT_EQ(run_steps_.load(), 2);  // steps 1 and 2 were not measured again
+  auto results = store_->ListResultsForJob(id);
+  ASSERT_EQ(results->size(), 1u);
+  const storage::NewResult& r = (*results)[0].r;
+  ASSERT_EQ(r.raw_blob_hashes.size(), 4u);
+  EXPECT_EQ(r.raw_blob_hashes[0], first_hashes[0]);
+  EXPECT_EQ(r.raw_blob_hashes[1], first_hashes[1]);
+  EXPECT_EQ(r.verdicts.size(), 1u);
+  EXPECT_TRUE(store_->Verify()->ok());
+}
+
+TEST_F(JobEngineTest, DataLossIsRetriedAndTheJobCompletes) {
+  const std::int64_t id = Submit(1e9);
+  sim_->DropBlocks(2);
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_GE(run_steps_.load(), 5);  // one step ran twice
+  EXPECT_GT(clock_.slept_us(), 0);  // after a backoff
+}
+
+TEST_F(JobEngineTest, ExhaustedRetryBudgetFailsNamingTheStep) {
+  const std::int64_t id = Submit(1e9);
+  JobEngineOptions o;
+  o.retry.max_attempts_per_step = 3;
+  auto e = Engine(o, /*failing_acq=*/true);
+  ASSERT_TRUE(e->RunOnce().ok());
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kFailed);
+  EXPECT_NE(j.message.find("step 1 of 4"), std::string::npos) << j.message;
+  EXPECT_NE(j.message.find("after 3 attempt(s)"), std::string::npos) << j.message;
+  EXPECT_NE(j.message.find("DATA_LOSS"), std::string::npos) << j.message;
+  EXPECT_EQ(run_steps_.load(), 3);
+  EXPECT_LE(clock_.slept_us(), 1'000'000 + 2'000'000);  // full jitter under 1 s, 2 s
+  auto steps = store_->ListJobSteps(id);
+  ASSERT_EQ(steps->size(), 1u);
+  EXPECT_EQ((*steps)[0].state, storage::StepState::kFailed);
+  EXPECT_TRUE(TableStopped());
+}
+
+TEST_F(JobEngineTest, CancelBetweenStepsEndsCancelledWithTheTableStopped) {
+  const std::int64_t id = Submit(1e9);
+  JobEngineOptions o;
+  o.after_checkpoint = [this](std::int64_t job, int) {
+    EXPECT_TRUE(store_->RequestCancel(job, {"operator:test", "", clock_.NowUs()}).ok());
+    return true;
+  };
+  auto e = Engine(o);
+  ASSERT_TRUE(e->RunOnce().ok());
+  EXPECT_EQ(Job(id).state, JobState::kCancelled);
+  EXPECT_EQ(run_steps_.load(), 1);
+  EXPECT_TRUE(TableStopped());
+}
+
+TEST_F(JobEngineTest, CancelDuringAStepIsSeenWithinASecond) {
+  const std::int64_t id = Submit(1e9, {{"rates_dps", {100}}, {"min_dwell_s", 2000}});
+  auto e = Engine();
+  std::thread t([&] { ASSERT_TRUE(e->RunOnce().ok()); });
+  for (int i = 0; i < 500 && !e->Progress(id); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // inside the 5 s window
+  const auto asked = std::chrono::steady_clock::now();
+  ASSERT_TRUE(store_->RequestCancel(id, {"operator:test", "", clock_.NowUs()}).ok());
+  t.join();
+  EXPECT_LT(std::chrono::steady_clock::now() - asked, std::chrono::seconds(1));
+  EXPECT_EQ(Job(id).state, JobState::kCancelled);
+  EXPECT_TRUE(TableStopped());
+}
+
+TEST_F(JobEngineTest, AStaleFenceStopsTheFirstEngine) {
+  const std::int64_t id = Submit(1e9);
+  JobEngineOptions o;
+  o.after_checkpoint = [this](std::int64_t job, int index) {
+    if (index == 0) {  // another server takes the job over
+      clock_.Advance(std::chrono::seconds(61));
+      storage::Context c{"engine:other", "", clock_.NowUs()};
+      EXPECT_TRUE(store_->InterruptExpired(job, 1, c).ok());
+      EXPECT_TRUE(store_->TransitionJob(job, std::nullopt, JobState::kQueued, "", c).ok());
+      auto claimed = store_->ClaimNextJob("other", 60'000'000, c);
+      EXPECT_TRUE(claimed.ok() && claimed->has_value());
+    }
+    return true;
+  };
+  auto e = Engine(o);
+  ASSERT_TRUE(e->RunOnce().ok());
+  const storage::Job j = Job(id);
+  EXPECT_EQ(j.state, JobState::kRunning);
+  EXPECT_EQ(j.lease_owner, "other");
+  EXPECT_EQ(j.epoch, 2);
+  EXPECT_EQ(store_->ListJobSteps(id)->size(), 1u);  // nothing written after the takeover
+  EXPECT_TRUE(store_->ListResultsForJob(id)->empty());
+}
+
+TEST_F(JobEngineTest, WorkersRunSubmittedJobsUntilStopped) {
+  const std::int64_t id = Submit(1e9);
+  auto e = Engine();
+  e->Start();
+  for (int i = 0; i < 1000 && Job(id).state != JobState::kCompleted; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  e->Stop();
+  EXPECT_EQ(Job(id).state, JobState::kCompleted) << Job(id).message;
+}
+
+}  // namespace
+}  // namespace gyrocal::server

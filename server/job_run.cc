@@ -1,0 +1,332 @@
+// Running one claimed job: steps with checkpoints and retries, analysis, result (job_engine.h).
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "gyrocal/server/step_codec.h"
+#include "job_engine_internal.h"
+
+namespace gyrocal::server {
+
+namespace {
+
+using storage::JobState;
+
+bool Retryable(StatusCode c) {
+  return c == StatusCode::kUnavailable || c == StatusCode::kDeadlineExceeded ||
+         c == StatusCode::kDataLoss || c == StatusCode::kAborted;
+}
+
+}  // namespace
+
+JobEngine::Run::Run(JobEngine& engine, storage::ClaimedJob claimed, Slot& slot,
+                    std::stop_token engine_stop)
+    : engine_(engine),
+      claimed_(std::move(claimed)),
+      fence_(claimed_.fence()),
+      slot_(slot),
+      engine_stop_(std::move(engine_stop)) {
+  last_renew_us_ = engine_.clock_.NowUs();
+  progress_.job_id = claimed_.job.id;
+  progress_.station_id = claimed_.station.id;
+}
+
+void JobEngine::Run::Publish() { engine_.SetProgress(progress_); }
+
+void JobEngine::Run::Activity(std::string text) {
+  std::lock_guard l(progress_mu_);
+  progress_.activity = std::move(text);
+  Publish();
+}
+
+std::string JobEngine::Run::StepName(int index) const {
+  return fmt::format("step {} of {} ('{}')", index + 1, proc_->steps().size(),
+                     proc_->steps()[static_cast<std::size_t>(index)].description);
+}
+
+bool JobEngine::Run::Abort(const Status& s) {
+  if (s.code() != StatusCode::kAborted) return false;
+  lost_ = true;
+  stop_.request_stop();
+  return true;
+}
+
+bool JobEngine::Run::Renew() {
+  if (lost_) return false;
+  auto r = engine_.store_.RenewLease(claimed_.job.id, fence_,
+                                     engine_.options_.lease_duration.count(), Ctx("heartbeat"));
+  if (r.ok()) {
+    last_renew_us_ = engine_.clock_.NowUs();
+    return true;
+  }
+  // Only ABORTED proves someone else has the job; a storage hiccup is retried next beat.
+  return !Abort(r.status());
+}
+
+void JobEngine::Run::StopTable() {
+  if (lost_ || !slot_.table) return;
+  (void)slot_.table->Stop();
+}
+
+bool JobEngine::Run::CancelRequested() {
+  if (cancel_) return true;
+  auto j = engine_.store_.GetJob(claimed_.job.id);
+  if (j.ok() && j->cancel_requested_at_us.has_value()) cancel_ = true;
+  return cancel_;
+}
+
+void JobEngine::Run::Monitor(std::stop_token st) {
+  const auto heartbeat = engine_.options_.heartbeat_period.count();
+  while (!st.stop_requested()) {
+    WaitReal(st, engine_.options_.poll_period);
+    if (st.stop_requested()) return;
+    if (CancelRequested()) stop_.request_stop();
+    if (engine_.clock_.NowUs() - last_renew_us_ >= heartbeat) Renew();
+  }
+}
+
+void JobEngine::Run::Execute() {
+  std::stop_callback on_engine_stop(engine_stop_, [this] { stop_.request_stop(); });
+  nlohmann::json params;
+  try {
+    params = nlohmann::json::parse(claimed_.job.parameters_json);
+  } catch (const nlohmann::json::exception& e) {
+    Fail(std::string("the job's parameters are not valid JSON: ") + e.what());
+    return;
+  }
+  StationContext station = slot_.entry.context;
+  station.certificate = claimed_.reference.certificate_number;
+  auto proc = engine_.options_.make_procedure(claimed_.job.job_type, params, station);
+  if (!proc.ok()) {
+    Fail("the job cannot run on station '" + claimed_.station.id +
+         "': " + proc.status().ToString());
+    return;
+  }
+  proc_ = *std::move(proc);
+  const int n = static_cast<int>(proc_->steps().size());
+  data_.resize(static_cast<std::size_t>(n));
+  hashes_.resize(static_cast<std::size_t>(n));
+  progress_.steps = n;
+  std::jthread monitor([this](std::stop_token st) { Monitor(st); });
+  if (RunSteps() == Next::kEnded) return;
+  Finish();
+}
+
+JobEngine::Run::Next JobEngine::Run::RunSteps() {
+  const int n = static_cast<int>(proc_->steps().size());
+  std::map<int, storage::JobStep> done;
+  if (auto steps = engine_.store_.ListJobSteps(claimed_.job.id); steps.ok()) {
+    for (const storage::JobStep& s : *steps) {
+      if (s.state == storage::StepState::kDone && !s.raw_blob_hash.empty()) done[s.index] = s;
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    if (auto it = done.find(i); it != done.end()) {
+      auto bytes = engine_.store_.GetBlob(it->second.raw_blob_hash);
+      if (bytes.ok()) {
+        auto d = DecodeStepData(*bytes);
+        if (d.ok() && d->index == i) {
+          data_[idx] = *std::move(d);
+          hashes_[idx] = it->second.raw_blob_hash;
+          continue;  // checkpointed by an earlier attempt of the job: reused
+        }
+      }
+      // An unreadable checkpoint is measured again (the step is repeatable).
+    }
+    if (stop_.stop_requested() || CancelRequested()) return OnStop();
+    {
+      std::lock_guard l(progress_mu_);
+      progress_.step = i + 1;
+      progress_.attempt = 1;
+      progress_.activity = proc_->steps()[idx].description;
+      progress_.eta_s = 0;
+      for (int k = i; k < n; ++k)
+        progress_.eta_s += proc_->steps()[static_cast<std::size_t>(k)].estimated_s;
+      Publish();
+    }
+    Next next = Next::kContinue;
+    Result<StepData> d = RunStepWithRetry(i, next);
+    if (next == Next::kEnded) return next;
+    if (Checkpoint(*d) == Next::kEnded) return Next::kEnded;
+  }
+  return Next::kContinue;
+}
+
+Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
+  const RetryPolicy& policy = engine_.options_.retry;
+  const int max_attempts = std::max(1, policy.max_attempts_per_step);
+  for (int attempt = 1;; ++attempt) {
+    {
+      std::lock_guard l(progress_mu_);
+      progress_.attempt = attempt;
+      Publish();
+    }
+    Status hw = slot_.EnsureHardware();
+    Result<StepData> r = hw.ok() ? proc_->RunStep(index, *this) : Result<StepData>(hw);
+    if (r.ok()) {
+      r->index = index;
+      return r;
+    }
+    StopTable();
+    if (stop_.stop_requested() || CancelRequested()) {
+      next = OnStop();
+      return r.status();
+    }
+    const Status& s = r.status();
+    if (!Retryable(s.code())) {
+      next = Fail(fmt::format("{} failed: {} (not retried: fix the parameters or the station's "
+                              "state and resubmit)",
+                              StepName(index), s.ToString()),
+                  index);
+      return s;
+    }
+    if (attempt >= max_attempts) {
+      next = Fail(fmt::format("{} failed after {} attempt(s); last error: {} (check the "
+                              "station's connection and data stream, then resubmit)",
+                              StepName(index), attempt, s.ToString()),
+                  index);
+      return s;
+    }
+    if (s.code() == StatusCode::kUnavailable) slot_.table.reset();  // reconnect next attempt
+    std::chrono::microseconds delay;
+    {
+      std::lock_guard l(engine_.rng_mu_);
+      delay = BackoffDelay(policy, attempt, engine_.rng_);
+    }
+    if (!engine_.clock_.SleepFor(delay, stop_.get_token()) || !Renew()) {
+      next = OnStop();
+      return s;
+    }
+  }
+}
+
+JobEngine::Run::Next JobEngine::Run::Checkpoint(const StepData& d) {
+  const std::string bytes = EncodeStepData(d);
+  auto blob = engine_.store_.PutBlob(bytes, Ctx(fmt::format("step {} raw data", d.index)));
+  if (!blob.ok())
+    return Fail(
+        "storing the raw data of " + StepName(d.index) + " failed: " + blob.status().ToString(),
+        d.index);
+  storage::JobStep row;
+  row.job_id = claimed_.job.id;
+  row.index = d.index;
+  row.state = storage::StepState::kDone;
+  row.raw_blob_hash = blob->hash;
+  row.message = proc_->steps()[static_cast<std::size_t>(d.index)].description;
+  row.updated_at_us = engine_.clock_.NowUs();
+  Status st = engine_.store_.PutJobStep(row, fence_, Ctx("checkpoint"));
+  if (Abort(st)) return Next::kEnded;
+  if (!st.ok()) return Fail("checkpointing " + StepName(d.index) + " failed: " + st.ToString());
+  data_[static_cast<std::size_t>(d.index)] = d;
+  hashes_[static_cast<std::size_t>(d.index)] = blob->hash;
+  if (!Renew()) return Next::kEnded;
+  if (engine_.options_.after_checkpoint &&
+      !engine_.options_.after_checkpoint(claimed_.job.id, d.index)) {
+    lost_ = true;  // simulated death: write nothing more
+    stop_.request_stop();
+    return Next::kEnded;
+  }
+  return Next::kContinue;
+}
+
+JobEngine::Run::Next JobEngine::Run::OnStop() {
+  if (lost_) return Next::kEnded;
+  StopTable();
+  if (CancelRequested()) {
+    (void)engine_.store_.TransitionJob(claimed_.job.id, fence_, JobState::kCancelled,
+                                       "cancelled on request; the table was stopped",
+                                       Ctx("cancel"));
+    return Next::kEnded;
+  }
+  // The engine is stopping: hand the job back so it resumes at its next unfinished step.
+  auto r = engine_.store_.TransitionJob(claimed_.job.id, fence_, JobState::kInterrupted,
+                                        "the server stopped while the job ran; the table was "
+                                        "stopped",
+                                        Ctx("shutdown"));
+  if (r.ok()) {
+    (void)engine_.store_.TransitionJob(claimed_.job.id, std::nullopt, JobState::kQueued,
+                                       "queued to resume at its next unfinished step",
+                                       Ctx("shutdown"));
+  }
+  return Next::kEnded;
+}
+
+JobEngine::Run::Next JobEngine::Run::Fail(const std::string& message, int failed_step) {
+  if (lost_) return Next::kEnded;
+  StopTable();
+  if (failed_step >= 0) {
+    storage::JobStep row;
+    row.job_id = claimed_.job.id;
+    row.index = failed_step;
+    row.state = storage::StepState::kFailed;
+    row.message = message;
+    row.updated_at_us = engine_.clock_.NowUs();
+    if (Abort(engine_.store_.PutJobStep(row, fence_, Ctx("step failed")))) return Next::kEnded;
+  }
+  (void)engine_.store_.TransitionJob(claimed_.job.id, fence_, JobState::kFailed, message,
+                                     Ctx("job failed"));
+  return Next::kEnded;
+}
+
+JobEngine::Run::Next JobEngine::Run::Finish() {
+  storage::Store& store = engine_.store_;
+  const std::int64_t id = claimed_.job.id;
+  auto an = store.TransitionJob(id, fence_, JobState::kAnalyzing, "", Ctx("analyze"));
+  if (!an.ok())
+    return Abort(an.status()) ? Next::kEnded : Fail("analysis: " + an.status().ToString());
+  {
+    std::lock_guard l(progress_mu_);
+    progress_.state = JobState::kAnalyzing;
+    progress_.step = progress_.steps;
+    progress_.activity = "analysing";
+    progress_.eta_s = 0;
+    Publish();
+  }
+  auto out = proc_->Analyze(data_);
+  if (!out.ok()) return Fail("the analysis of the steps' data failed: " + out.status().ToString());
+  auto dut = store.GetDut(claimed_.job.dut_id);
+  if (!dut.ok()) return Fail("reading the DUT failed: " + dut.status().ToString());
+  auto model = store.GetDutModel(dut->model_id);
+  if (!model.ok()) return Fail("reading the DUT model failed: " + model.status().ToString());
+
+  storage::NewResult res;
+  res.job_id = id;
+  res.dut_id = claimed_.job.dut_id;
+  res.summary_json = out->analysis.dump();
+  res.software_version = engine_.options_.software_version;
+  res.reference_certificate = claimed_.reference.certificate_number;
+  res.raw_blob_hashes = hashes_;
+  const std::int64_t now = engine_.clock_.NowUs();
+  for (const MetricValue& m : out->metrics) {
+    if (!std::isfinite(m.value)) continue;  // not reportable
+    const double u = std::isfinite(m.standard_uncertainty) ? m.standard_uncertainty : 0;
+    res.metrics.push_back({m.metric, m.value, m.unit, u, now});
+  }
+  res.pass = true;
+  std::string failed;
+  for (const storage::SpecLimit& lim : model->spec_limits) {
+    const storage::Metric* m = nullptr;
+    for (const storage::Metric& x : res.metrics) {
+      if (x.metric == lim.metric) m = &x;
+    }
+    if (m == nullptr) continue;  // this job type does not measure it
+    storage::Verdict v{lim.metric, m->value, lim.unit, lim.lower, lim.upper, true};
+    v.pass = (!lim.lower || m->value >= *lim.lower) && (!lim.upper || m->value <= *lim.upper);
+    if (!v.pass) failed += (failed.empty() ? "" : ", ") + lim.metric;
+    res.pass = res.pass && v.pass;
+    res.verdicts.push_back(v);
+  }
+  auto stored = store.AddResult(res, fence_, Ctx("result"));
+  if (!stored.ok()) {
+    return Abort(stored.status())
+               ? Next::kEnded
+               : Fail("storing the result failed: " + stored.status().ToString());
+  }
+  const std::string msg = res.pass ? "PASS" : "FAIL: outside the spec limits: " + failed;
+  auto done = store.TransitionJob(id, fence_, JobState::kCompleted, msg, Ctx("completed"));
+  if (!done.ok()) Abort(done.status());
+  return Next::kEnded;
+}
+
+}  // namespace gyrocal::server
