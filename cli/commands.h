@@ -153,4 +153,11 @@ struct VerifyArgs {
 };
 int RunVerify(const GlobalArgs& g, const VerifyArgs& a);
 
+// gyrocal serve: the gRPC server (docs/server.md).
+struct ServeArgs {
+  std::string config;    // server TOML file
+  std::string data_dir;  // overrides server.data_dir
+};
+int RunServe(const GlobalArgs& g, const ServeArgs& a);
+
 }  // namespace gyrocal::cli

@@ -203,6 +203,16 @@ void AddVerify(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>&
   v->callback([&] { run = [&] { return gyrocal::cli::RunVerify(g, verify); }; });
 }
 
+void AddServe(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
+  static gyrocal::cli::ServeArgs serve;
+  CLI::App* v =
+      app.add_subcommand("serve", "Run the gRPC server (docs/server.md) until SIGINT/SIGTERM");
+  v->add_option("--config", serve.config, "Server file (TOML), e.g. deploy/gyrocal-server.toml")
+      ->required();
+  v->add_option("--data-dir", serve.data_dir, "Data directory (overrides server.data_dir)");
+  v->callback([&] { run = [&] { return gyrocal::cli::RunServe(g, serve); }; });
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -223,6 +233,7 @@ int main(int argc, char** argv) {
   AddSim(app, g, run);
   AddRecord(app, g, run);
   AddVerify(app, g, run);
+  AddServe(app, g, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

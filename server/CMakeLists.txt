@@ -1,5 +1,5 @@
 # gyrocal::server — the service's core: procedures (one per job type) and the job engine;
-# the gRPC adapter follows (issue 5).
+# the gRPC adapter is in grpc/ (issue 5).
 add_library(gyrocal_server STATIC procedure.cc rate_procedure.cc allan_procedure.cc
             multiposition_procedure.cc frequency_response_procedure.cc shock_procedure.cc)
 add_library(gyrocal::server ALIAS gyrocal_server)
@@ -17,3 +17,6 @@ gyrocal_add_test(NAME server_procedure_test SOURCES procedure_test.cc procedures
 # The job engine against a real SQLite store and a simulated station.
 gyrocal_add_test(NAME server_job_engine_test SOURCES job_engine_test.cc step_codec_test.cc
                  LIBS gyrocal::server gyrocal::storage gyrocal::sim_lab)
+
+# The gRPC API adapter and the server config (issue 5 §3–§4).
+add_subdirectory(grpc)

@@ -31,3 +31,9 @@ gyrocal_add_test(NAME sim_lab_integration_test SOURCES sim_lab_integration_test.
 # The .proto files as a third-party contract: Python stubs from Debian's protoc + grpcio.
 add_test(NAME api_python_stubs
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/api/python_stubs.sh ${PROJECT_SOURCE_DIR}/api)
+
+# gyrocal serve driven by an independent Python client (stubs from Debian's protoc).
+add_test(NAME api_python_client
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/python_client_test.py
+                 $<TARGET_FILE:gyrocal> ${PROJECT_SOURCE_DIR}/api)
+set_tests_properties(api_python_client PROPERTIES TIMEOUT 60)

@@ -1,0 +1,76 @@
+// gyrocal serve: the gRPC server (docs/server.md) until SIGINT/SIGTERM.
+#include <signal.h>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <ctime>
+#include <memory>
+
+#include "cli/commands.h"
+#include "gyrocal/server/grpc_server.h"
+#include "gyrocal/server/serve_config.h"
+#include "gyrocal/storage/sqlite_store.h"
+
+namespace gyrocal::cli {
+namespace {
+
+Status Run(const ServeArgs& a) {
+  GYROCAL_ASSIGN_OR_RETURN(server::ServeConfig cfg, server::LoadServeConfig(a.config));
+  if (!a.data_dir.empty()) cfg.data_dir = a.data_dir;
+  if (cfg.data_dir.empty()) {
+    return InvalidArgumentError(a.config + ": server.data_dir is required (or --data-dir)");
+  }
+  if (cfg.tokens.empty()) spdlog::warn("serve: no [[token]] configured; every call is refused");
+  // Block the stop signals before any thread starts (see sim.cc).
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+
+  GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<storage::Store> store,
+                           storage::OpenSqliteStore(cfg.data_dir));
+  server::SystemClock clock;
+  GYROCAL_RETURN_IF_ERROR(server::ProvisionStations(*store, cfg, clock));
+  server::ServeStations stations = server::ConnectStations(cfg);
+  server::JobEngineOptions eo;
+  eo.retry = cfg.retry;
+  auto engine = std::make_unique<server::JobEngine>(*store, clock, std::move(stations.entries), eo);
+  GYROCAL_ASSIGN_OR_RETURN(std::vector<std::int64_t> recovered, engine->Recover());
+  if (!recovered.empty()) spdlog::info("serve: {} interrupted jobs queued again", recovered.size());
+  engine->Start();
+
+  server::GrpcServerOptions so;
+  so.address = cfg.address;
+  so.tokens = cfg.tokens;
+  const std::vector<server::ApiStation> api = stations.api;
+  Result<std::unique_ptr<server::GrpcServer>> srv = server::GrpcServer::Start(
+      *store, engine.get(), clock, [api] { return api; }, so);
+  if (!srv.ok()) {
+    engine->Stop();
+    return srv.status();
+  }
+  std::printf("gyrocal serve: listening on %s (data %s, %zu stations)\n", (*srv)->address().c_str(),
+              cfg.data_dir.c_str(), api.size());
+  std::fflush(stdout);
+  while (true) {
+    timespec tick{0, 200'000'000};
+    const int sig = sigtimedwait(&stop_signals, nullptr, &tick);
+    if (sig == SIGINT || sig == SIGTERM) {
+      spdlog::info("serve: signal {}, stopping", sig);
+      break;
+    }
+  }
+  (*srv)->Shutdown();
+  engine->Stop();  // tables stopped, running jobs interrupted and queued again
+  srv->reset();
+  engine.reset();
+  std::printf("gyrocal serve: stopped\n");
+  return Status();
+}
+
+}  // namespace
+
+int RunServe(const GlobalArgs&, const ServeArgs& a) { return ExitCode(Run(a)); }
+
+}  // namespace gyrocal::cli

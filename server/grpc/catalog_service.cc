@@ -1,0 +1,278 @@
+// CatalogService: DUT models, DUTs, stations and their reference standards.
+#include <fmt/format.h>
+
+#include <algorithm>
+
+#include "adapter.h"
+#include "gyrocal/v1/catalog.grpc.pb.h"
+
+namespace gyrocal::server::api {
+namespace {
+
+using grpc::ServerContext;
+
+constexpr std::string_view kDutKinds[] = {"", "single_axis_gyro", "imu", "angular_accelerometer"};
+constexpr std::string_view kStationKinds[] = {"", "rate_table", "position_table",
+                                              "vibration_exciter", "shock_table"};
+
+Status CheckModelId(const std::string& id) {
+  const bool ok = !id.empty() && id.size() <= 64 && std::all_of(id.begin(), id.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
+  });
+  if (ok) return Status();
+  return InvalidArgumentError(
+      fmt::format("model.model_id must match [a-z0-9_-]{{1,64}}, got '{}'", id));
+}
+
+void ModelToProto(const storage::DutModel& m, v1::DutModel* out) {
+  out->set_model_id(m.name);
+  out->set_name("models/" + m.name);
+  for (int k = 1; k < 4; ++k) {
+    if (kDutKinds[k] == m.kind) out->set_kind(static_cast<v1::DutKind>(k));
+  }
+  for (int i = 0; i < m.channels; ++i) out->add_channels()->set_name(fmt::format("ch{}", i));
+  for (const storage::SpecLimit& l : m.spec_limits) {
+    v1::SpecLimit* s = out->add_spec_limits();
+    s->set_metric(l.metric);
+    s->set_unit(l.unit);
+    if (l.lower) s->set_lower(*l.lower);
+    if (l.upper) s->set_upper(*l.upper);
+  }
+  SetTime(out->mutable_create_time(), m.created_at_us);
+}
+
+Status DutToProto(State& st, const storage::Dut& d, v1::Dut* out) {
+  out->set_dut_id(std::to_string(d.id));
+  out->set_name("duts/" + out->dut_id());
+  GYROCAL_ASSIGN_OR_RETURN(std::string model, ModelName(st, d.model_id));
+  out->set_model_id(model);
+  out->set_serial(d.serial);
+  SetTime(out->mutable_create_time(), d.created_at_us);
+  return Status();
+}
+
+void RefToProto(const storage::ReferenceStandard& r, v1::ReferenceStandard* out) {
+  out->set_certificate_number(r.certificate_number);
+  out->set_issuer(r.issuer);
+  SetTime(out->mutable_calibrated_on(), r.calibrated_on_us);
+  SetTime(out->mutable_due_on(), r.due_on_us);
+  const nlohmann::json u = nlohmann::json::parse(r.uncertainty_json, nullptr, false);
+  if (u.is_object() && u.contains("statement") && u.at("statement").is_string()) {
+    out->set_uncertainty(u.at("statement").get<std::string>());
+  } else {
+    out->set_uncertainty(r.uncertainty_json);
+  }
+}
+
+Status StationToProto(State& st, const storage::Station& s, v1::Station* out) {
+  out->set_station_id(s.id);
+  out->set_name("stations/" + s.id);
+  for (int k = 1; k < 5; ++k) {
+    if (kStationKinds[k] == s.kind) out->set_kind(static_cast<v1::StationKind>(k));
+  }
+  out->set_modbus_endpoint(s.endpoint);
+  const nlohmann::json caps = nlohmann::json::parse(s.capabilities_json, nullptr, false);
+  out->set_acquisition_topic(caps.is_object() ? caps.value("acquisition_topic", "") : "");
+  for (const std::string& t : s.job_types) out->add_job_types(t);
+  const storage::TimeUs now = st.clock.NowUs();
+  if (auto cur = st.store.CurrentReference(s.id, now); cur.ok()) {
+    RefToProto(*cur, out->mutable_reference());
+  } else {
+    GYROCAL_ASSIGN_OR_RETURN(auto refs, st.store.ListReferenceStandards(s.id));
+    if (!refs.empty()) RefToProto(refs.front(), out->mutable_reference());
+  }
+  GYROCAL_ASSIGN_OR_RETURN(auto ready, st.store.Readiness(now));
+  for (const storage::StationReadiness& r : ready) {
+    if (r.station_id != s.id) continue;
+    out->set_certified(r.certified);
+    out->set_busy(!r.free);
+    if (!r.certified) out->set_not_certified_reason(r.reason);
+  }
+  return Status();
+}
+
+class Catalog final : public v1::CatalogService::Service {
+ public:
+  explicit Catalog(State& st) : st_(st) {}
+
+  grpc::Status CreateDutModel(ServerContext* c, const v1::CreateDutModelRequest* req,
+                              v1::DutModel* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_ASSIGN_OR_RETURN(std::string user, Authorize(st_, c, {"admin"}));
+      const v1::DutModel& m = req->model();
+      GYROCAL_RETURN_IF_ERROR(CheckModelId(m.model_id()));
+      if (m.kind() <= v1::DUT_KIND_UNSPECIFIED || m.kind() > v1::DUT_KIND_ANGULAR_ACCELEROMETER) {
+        return InvalidArgumentError("model.kind is required");
+      }
+      if (m.channels_size() < 1) return InvalidArgumentError("model.channels: at least one");
+      storage::DutModel row;
+      row.name = m.model_id();
+      row.kind = std::string(kDutKinds[m.kind()]);
+      row.channels = m.channels_size();
+      for (int i = 0; i < m.spec_limits_size(); ++i) {
+        const v1::SpecLimit& l = m.spec_limits(i);
+        if (l.metric().empty()) {
+          return InvalidArgumentError(fmt::format("model.spec_limits[{}].metric is required", i));
+        }
+        if (l.has_lower() && l.has_upper() && l.lower() > l.upper()) {
+          return InvalidArgumentError(
+              fmt::format("model.spec_limits[{}]: lower must be <= upper", i));
+        }
+        storage::SpecLimit s{l.metric(), l.unit(), std::nullopt, std::nullopt};
+        if (l.has_lower()) s.lower = l.lower();
+        if (l.has_upper()) s.upper = l.upper();
+        row.spec_limits.push_back(s);
+      }
+      GYROCAL_ASSIGN_OR_RETURN(storage::DutModel saved,
+                               st_.store.CreateDutModel(row, Ctx(st_, user, "CreateDutModel")));
+      ModelToProto(saved, out);
+      return Status();
+    });
+  }
+
+  grpc::Status GetDutModel(ServerContext* c, const v1::GetDutModelRequest* req,
+                           v1::DutModel* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"operator", "qa", "admin"}).status());
+      GYROCAL_ASSIGN_OR_RETURN(storage::DutModel m, FindModel(st_, req->model_id()));
+      ModelToProto(m, out);
+      return Status();
+    });
+  }
+
+  grpc::Status ListDutModels(ServerContext* c, const v1::ListDutModelsRequest* req,
+                             v1::ListDutModelsResponse* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"operator", "qa", "admin"}).status());
+      GYROCAL_ASSIGN_OR_RETURN(int size, PageSize(req->page_size()));
+      GYROCAL_ASSIGN_OR_RETURN(std::int64_t after, DecodePageToken(req->page_token(), "models"));
+      GYROCAL_ASSIGN_OR_RETURN(auto all, st_.store.ListDutModels());
+      std::sort(all.begin(), all.end(), [](auto& a, auto& b) { return a.id < b.id; });
+      for (const storage::DutModel& m : all) {
+        if (m.id <= after) continue;
+        if (out->models_size() == size) {
+          out->set_next_page_token(EncodePageToken(after, "models"));
+          break;
+        }
+        ModelToProto(m, out->add_models());
+        after = m.id;
+      }
+      return Status();
+    });
+  }
+
+  grpc::Status CreateDut(ServerContext* c, const v1::CreateDutRequest* req, v1::Dut* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_ASSIGN_OR_RETURN(std::string user, Authorize(st_, c, {"operator", "admin"}));
+      if (req->serial().empty() || req->serial().size() > 128) {
+        return InvalidArgumentError("serial is required (1 to 128 characters)");
+      }
+      GYROCAL_ASSIGN_OR_RETURN(storage::DutModel m, FindModel(st_, req->model_id()));
+      GYROCAL_ASSIGN_OR_RETURN(
+          storage::Dut d, st_.store.CreateDut(m.id, req->serial(), Ctx(st_, user, "CreateDut")));
+      return DutToProto(st_, d, out);
+    });
+  }
+
+  grpc::Status GetDut(ServerContext* c, const v1::GetDutRequest* req, v1::Dut* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"operator", "qa", "admin"}).status());
+      GYROCAL_ASSIGN_OR_RETURN(std::int64_t id, ParseId("dut_id", req->dut_id()));
+      GYROCAL_ASSIGN_OR_RETURN(storage::Dut d, st_.store.GetDut(id));
+      return DutToProto(st_, d, out);
+    });
+  }
+
+  // The store has no DUT listing: ids are dense and increasing, so a page probes GetDut
+  // from the token's id on until NOT_FOUND.
+  grpc::Status ListDuts(ServerContext* c, const v1::ListDutsRequest* req,
+                        v1::ListDutsResponse* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"operator", "qa", "admin"}).status());
+      GYROCAL_ASSIGN_OR_RETURN(int size, PageSize(req->page_size()));
+      const std::string filters = "duts|" + req->model_id();
+      GYROCAL_ASSIGN_OR_RETURN(std::int64_t after, DecodePageToken(req->page_token(), filters));
+      std::int64_t model = 0;
+      if (!req->model_id().empty()) {
+        GYROCAL_ASSIGN_OR_RETURN(storage::DutModel m, FindModel(st_, req->model_id()));
+        model = m.id;
+      }
+      for (std::int64_t id = after + 1;; ++id) {
+        Result<storage::Dut> d = st_.store.GetDut(id);
+        if (!d.ok()) {
+          if (d.status().code() == StatusCode::kNotFound) break;
+          return d.status();
+        }
+        if (model != 0 && d->model_id != model) continue;
+        if (out->duts_size() == size) {
+          out->set_next_page_token(EncodePageToken(id - 1, filters));
+          break;
+        }
+        GYROCAL_RETURN_IF_ERROR(DutToProto(st_, *d, out->add_duts()));
+      }
+      return Status();
+    });
+  }
+
+  grpc::Status GetStation(ServerContext* c, const v1::GetStationRequest* req,
+                          v1::Station* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"operator", "qa", "admin"}).status());
+      if (req->station_id().empty()) return InvalidArgumentError("station_id is required");
+      GYROCAL_ASSIGN_OR_RETURN(storage::Station s, st_.store.GetStation(req->station_id()));
+      return StationToProto(st_, s, out);
+    });
+  }
+
+  grpc::Status ListStations(ServerContext* c, const v1::ListStationsRequest*,
+                            v1::ListStationsResponse* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"operator", "qa", "admin"}).status());
+      GYROCAL_ASSIGN_OR_RETURN(auto all, st_.store.ListStations());
+      for (const storage::Station& s : all) {
+        GYROCAL_RETURN_IF_ERROR(StationToProto(st_, s, out->add_stations()));
+      }
+      return Status();
+    });
+  }
+
+  grpc::Status AddReferenceStandard(ServerContext* c, const v1::AddReferenceStandardRequest* req,
+                                    v1::Station* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_ASSIGN_OR_RETURN(std::string user, Authorize(st_, c, {"admin"}));
+      if (req->station_id().empty()) return InvalidArgumentError("station_id is required");
+      const v1::ReferenceStandard& r = req->reference();
+      if (r.certificate_number().empty()) {
+        return InvalidArgumentError("reference.certificate_number is required");
+      }
+      if (!r.has_calibrated_on() || !r.has_due_on()) {
+        return InvalidArgumentError("reference.calibrated_on and reference.due_on are required");
+      }
+      if (FromTime(r.due_on()) <= FromTime(r.calibrated_on())) {
+        return InvalidArgumentError("reference.due_on must be after reference.calibrated_on");
+      }
+      storage::ReferenceStandard row;
+      row.station_id = req->station_id();
+      row.certificate_number = r.certificate_number();
+      row.issuer = r.issuer();
+      row.calibrated_on_us = FromTime(r.calibrated_on());
+      row.due_on_us = FromTime(r.due_on());
+      row.uncertainty_json = nlohmann::json{{"statement", r.uncertainty()}}.dump();
+      GYROCAL_RETURN_IF_ERROR(
+          st_.store.AddReferenceStandard(row, Ctx(st_, user, req->reason())).status());
+      GYROCAL_ASSIGN_OR_RETURN(storage::Station s, st_.store.GetStation(req->station_id()));
+      return StationToProto(st_, s, out);
+    });
+  }
+
+ private:
+  State& st_;
+};
+
+}  // namespace
+
+std::unique_ptr<grpc::Service> MakeCatalogService(State& st) {
+  return std::make_unique<Catalog>(st);
+}
+
+}  // namespace gyrocal::server::api

@@ -1,0 +1,398 @@
+// The gRPC server in-process on 127.0.0.1:0 over a temp SQLite store and one simulated
+// rate table (Modbus + DDS on loopback), called through the generated C++ stubs.
+#include "gyrocal/server/grpc_server.h"
+
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+#include <stdlib.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <thread>
+
+#include "gyrocal/hardware/dds_samples.h"
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/server/serve_config.h"
+#include "gyrocal/sim/presets.h"
+#include "gyrocal/sim/sim_station.h"
+#include "gyrocal/storage/sqlite_store.h"
+#include "gyrocal/v1/catalog.grpc.pb.h"
+#include "gyrocal/v1/jobs.grpc.pb.h"
+#include "gyrocal/v1/results.grpc.pb.h"
+
+namespace gyrocal::server {
+namespace {
+
+namespace v1 = ::gyrocal::v1;
+constexpr std::int64_t kDayUs = 86'400'000'000;
+
+class GrpcServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char tmpl[] = "/tmp/gyrocal_grpc_XXXXXX";
+    ASSERT_NE(::mkdtemp(tmpl), nullptr);
+    dir_ = tmpl;
+    auto s = storage::OpenSqliteStore(dir_);
+    ASSERT_TRUE(s.ok()) << s.status();
+    store_ = *std::move(s);
+
+    sim::SimStationConfig c;
+    c.id = "grpc_" + std::to_string(::getpid());
+    hardware::Capabilities& caps = c.table.table.capabilities;
+    caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+    hardware::AxisLimits a;
+    a.max_rate_dps = 500;
+    a.max_accel_dps2 = 500;
+    caps.axes = {a};
+    c.sample_rate_hz = 200;
+    c.table.physics_step_s = 1.0 / 200;
+    c.table.speed = 400;
+    c.block_samples = 200;
+    sim::GyroErrorParams dut = *sim::GyroPreset("fog-analog");
+    dut.sample_rate_hz = 200;
+    auto st = sim::SimStation::Start(c, *sim::MakeSingleAxisGyroDut(dut, {}, 2, 17));
+    ASSERT_TRUE(st.ok()) << st.status();
+    sim_ = *std::move(st);
+
+    ServeConfig cfg;
+    cfg.retry.seed = 7;
+    ServeStation ss;
+    ss.id = c.id;
+    ss.kind = "rate_table";
+    ss.modbus_port = sim_->modbus_port();
+    ss.topic = "gyrocal_samples_" + c.id;
+    ss.job_types = {"rate_scale_factor"};
+    const std::int64_t now = clock_.NowUs();
+    ss.certificate = ServeCertificate{"CERT-1", "lab", now - kDayUs, now + 365 * kDayUs, 1e-5};
+    cfg.stations = {ss};
+    ASSERT_TRUE(ProvisionStations(*store_, cfg, clock_).ok());
+    ASSERT_TRUE(ProvisionStations(*store_, cfg, clock_).ok());  // idempotent
+    ServeStations stations = ConnectStations(cfg);
+    ASSERT_EQ(stations.api.size(), 1u);
+    ASSERT_TRUE(stations.api[0].reachable);
+    api_stations_ = stations.api;
+    JobEngineOptions eo;
+    eo.poll_period = std::chrono::milliseconds(20);
+    eo.retry = cfg.retry;
+    engine_ = std::make_unique<JobEngine>(*store_, clock_, std::move(stations.entries), eo);
+
+    GrpcServerOptions o;
+    o.address = "127.0.0.1:0";
+    o.tokens = {{"op-token-123", "alice", "operator"},
+                {"qa-token-123", "quinn", "qa"},
+                {"admin-token-123", "root", "admin"}};
+    auto srv = GrpcServer::Start(
+        *store_, engine_.get(), clock_, [this] { return api_stations_; }, o);
+    ASSERT_TRUE(srv.ok()) << srv.status();
+    server_ = *std::move(srv);
+    ASSERT_GT(server_->port(), 0);
+    auto ch = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
+    catalog_ = v1::CatalogService::NewStub(ch);
+    jobs_ = v1::JobService::NewStub(ch);
+    results_ = v1::ResultService::NewStub(ch);
+    audit_ = v1::AuditService::NewStub(ch);
+  }
+  void TearDown() override {
+    if (engine_) engine_->Stop();
+    server_.reset();
+    engine_.reset();
+    sim_.reset();
+    store_.reset();
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+
+  std::unique_ptr<grpc::ClientContext> Ctx(const std::string& token) {
+    auto c = std::make_unique<grpc::ClientContext>();
+    if (!token.empty()) c->AddMetadata("authorization", "Bearer " + token);
+    c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+    return c;
+  }
+
+  // A model with a generous limit on rate.scale_factor and one DUT; returns the dut id.
+  std::string MakeDut(const std::string& model_id, const std::string& serial) {
+    v1::CreateDutModelRequest mr;
+    mr.mutable_model()->set_model_id(model_id);
+    mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
+    mr.mutable_model()->add_channels()->set_name("out");
+    auto* l = mr.mutable_model()->add_spec_limits();
+    l->set_metric("rate.scale_factor");
+    l->set_upper(1e9);
+    v1::DutModel m;
+    EXPECT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m).ok());
+    v1::CreateDutRequest dr;
+    dr.set_model_id(model_id);
+    dr.set_serial(serial);
+    v1::Dut d;
+    const grpc::Status s = catalog_->CreateDut(Ctx(kOp).get(), dr, &d);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    return d.dut_id();
+  }
+
+  v1::SubmitJobRequest RateJob(const std::string& dut, const std::string& request_id) {
+    v1::SubmitJobRequest r;
+    r.set_request_id(request_id);
+    r.mutable_job()->set_type(v1::JOB_TYPE_RATE_SCALE_FACTOR);
+    r.mutable_job()->set_dut_id(dut);
+    r.mutable_job()->mutable_rate_scale_factor()->add_rates_dps(100);
+    r.mutable_job()->mutable_rate_scale_factor()->add_rates_dps(200);
+    return r;
+  }
+
+  static inline const std::string kOp = "op-token-123", kQa = "qa-token-123",
+                                  kAdmin = "admin-token-123";
+  std::string dir_;
+  SystemClock clock_;
+  std::unique_ptr<storage::Store> store_;
+  std::unique_ptr<sim::SimStation> sim_;
+  std::vector<ApiStation> api_stations_;
+  std::unique_ptr<JobEngine> engine_;
+  std::unique_ptr<GrpcServer> server_;
+  std::unique_ptr<v1::CatalogService::Stub> catalog_;
+  std::unique_ptr<v1::JobService::Stub> jobs_;
+  std::unique_ptr<v1::ResultService::Stub> results_;
+  std::unique_ptr<v1::AuditService::Stub> audit_;
+};
+
+TEST_F(GrpcServerTest, AuthMissingUnknownAndWrongRole) {
+  v1::ListDutModelsRequest req;
+  v1::ListDutModelsResponse resp;
+  EXPECT_EQ(catalog_->ListDutModels(Ctx("").get(), req, &resp).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(catalog_->ListDutModels(Ctx("nope-nope-nope").get(), req, &resp).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_TRUE(catalog_->ListDutModels(Ctx(kQa).get(), req, &resp).ok());
+  v1::CreateDutModelRequest mr;
+  v1::DutModel m;
+  const grpc::Status s = catalog_->CreateDutModel(Ctx(kOp).get(), mr, &m);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_NE(s.error_message().find("admin"), std::string::npos) << s.error_message();
+}
+
+TEST_F(GrpcServerTest, ModelAndDutWithDuplicateSerial) {
+  const std::string dut = MakeDut("fog-a", "SN1");
+  v1::GetDutRequest g;
+  g.set_dut_id(dut);
+  v1::Dut d;
+  ASSERT_TRUE(catalog_->GetDut(Ctx(kQa).get(), g, &d).ok());
+  EXPECT_EQ(d.model_id(), "fog-a");
+  EXPECT_EQ(d.serial(), "SN1");
+  EXPECT_EQ(d.name(), "duts/" + dut);
+  v1::CreateDutRequest dr;
+  dr.set_model_id("fog-a");
+  dr.set_serial("SN1");
+  EXPECT_EQ(catalog_->CreateDut(Ctx(kOp).get(), dr, &d).error_code(),
+            grpc::StatusCode::ALREADY_EXISTS);
+  dr.set_model_id("nope");
+  EXPECT_EQ(catalog_->CreateDut(Ctx(kOp).get(), dr, &d).error_code(), grpc::StatusCode::NOT_FOUND);
+  v1::ListStationsResponse ls;
+  ASSERT_TRUE(catalog_->ListStations(Ctx(kOp).get(), {}, &ls).ok());
+  ASSERT_EQ(ls.stations_size(), 1);
+  EXPECT_TRUE(ls.stations(0).certified()) << ls.stations(0).not_certified_reason();
+  EXPECT_EQ(ls.stations(0).reference().certificate_number(), "CERT-1");
+}
+
+TEST_F(GrpcServerTest, BadFieldsAreInvalidArgumentNamingTheField) {
+  v1::CreateDutModelRequest mr;
+  mr.mutable_model()->set_model_id("Bad Id!");
+  v1::DutModel m;
+  grpc::Status s = catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("model.model_id"), std::string::npos) << s.error_message();
+  v1::ListJobsRequest lr;
+  lr.set_page_size(-1);
+  v1::ListJobsResponse lresp;
+  s = jobs_->ListJobs(Ctx(kOp).get(), lr, &lresp);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("page_size"), std::string::npos);
+  const std::string dut = MakeDut("fog-b", "SN2");
+  v1::SubmitJobRequest r = RateJob(dut, "");
+  v1::Job j;
+  s = jobs_->SubmitJob(Ctx(kOp).get(), r, &j);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("request_id"), std::string::npos);
+  r = RateJob(dut, "req-bad");
+  r.mutable_job()->mutable_rate_scale_factor()->add_rates_dps(5000);  // above the table's max
+  s = jobs_->SubmitJob(Ctx(kOp).get(), r, &j);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("rates_dps"), std::string::npos) << s.error_message();
+  r = RateJob("abc", "req-bad2");
+  s = jobs_->SubmitJob(Ctx(kOp).get(), r, &j);
+  EXPECT_NE(s.error_message().find("job.dut_id"), std::string::npos) << s.error_message();
+  // No station runs multiposition: FAILED_PRECONDITION saying why.
+  r = RateJob(dut, "req-mp");
+  r.mutable_job()->set_type(v1::JOB_TYPE_MULTIPOSITION);
+  r.mutable_job()->mutable_multiposition()->set_dwell_s(10);
+  s = jobs_->SubmitJob(Ctx(kOp).get(), r, &j);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << s.error_message();
+  EXPECT_NE(s.error_message().find("multiposition"), std::string::npos) << s.error_message();
+}
+
+TEST_F(GrpcServerTest, IdempotentSubmitRunsToCompletedWithResultAndWatch) {
+  const std::string dut = MakeDut("fog-c", "SN3");
+  v1::Job a, b;
+  ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), RateJob(dut, "req-1"), &a).ok());
+  ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), RateJob(dut, "req-1"), &b).ok());
+  EXPECT_EQ(a.job_id(), b.job_id());
+  EXPECT_EQ(a.submitted_by(), "alice");
+  EXPECT_EQ(a.state(), v1::JOB_STATE_QUEUED);
+  EXPECT_EQ(a.spec().rate_scale_factor().rates_dps_size(), 2);
+  engine_->Start();
+  v1::WatchJobRequest w;
+  w.set_job_id(a.job_id());
+  auto ctx = Ctx(kQa);
+  auto reader = jobs_->WatchJob(ctx.get(), w);
+  v1::JobEvent ev;
+  int events = 0;
+  v1::JobState last = v1::JOB_STATE_UNSPECIFIED;
+  while (reader->Read(&ev)) {
+    ++events;
+    last = ev.job().state();
+  }
+  const grpc::Status s = reader->Finish();
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_GE(events, 2);
+  ASSERT_EQ(last, v1::JOB_STATE_COMPLETED) << ev.job().message();
+  EXPECT_EQ(ev.job().verdict(), v1::VERDICT_PASS);
+  v1::GetResultRequest gr;
+  gr.set_result_id(ev.job().result_id());
+  v1::Result r;
+  ASSERT_TRUE(results_->GetResult(Ctx(kQa).get(), gr, &r).ok());
+  EXPECT_EQ(r.verdict(), v1::VERDICT_PASS);
+  EXPECT_EQ(r.type(), v1::JOB_TYPE_RATE_SCALE_FACTOR);
+  EXPECT_EQ(r.reference_certificate(), "CERT-1");
+  EXPECT_EQ(r.model_id(), "fog-c");
+  bool sf = false;
+  for (const v1::Metric& m : r.metrics()) {
+    if (m.metric() == "rate.scale_factor") {
+      sf = true;
+      EXPECT_EQ(m.verdict(), v1::VERDICT_PASS);
+      EXPECT_GT(m.quantity().value(), 0);
+    }
+  }
+  EXPECT_TRUE(sf);
+  EXPECT_EQ(r.raw_data_sha256_size(), 4);
+  v1::ListResultsRequest lr;
+  lr.set_model_id("fog-c");
+  v1::ListResultsResponse lresp;
+  ASSERT_TRUE(results_->ListResults(Ctx(kOp).get(), lr, &lresp).ok());
+  EXPECT_EQ(lresp.results_size(), 1);
+  v1::QueryTrendRequest tr;
+  tr.set_model_id("fog-c");
+  tr.set_metric("rate.scale_factor");
+  v1::QueryTrendResponse tresp;
+  ASSERT_TRUE(results_->QueryTrend(Ctx(kQa).get(), tr, &tresp).ok());
+  ASSERT_EQ(tresp.points_size(), 1);
+  EXPECT_EQ(tresp.points(0).serial(), "SN3");
+  EXPECT_EQ(results_->QueryTrend(Ctx(kOp).get(), tr, &tresp).error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+  v1::VerifyRecordsResponse vr;
+  ASSERT_TRUE(audit_->VerifyRecords(Ctx(kQa).get(), {}, &vr).ok());
+  EXPECT_TRUE(vr.ok());
+  EXPECT_GE(vr.checks_size(), 1);
+}
+
+TEST_F(GrpcServerTest, ListJobsPaginationAndCancel) {
+  const std::string dut = MakeDut("fog-d", "SN4");
+  std::vector<std::string> ids;
+  for (int i = 0; i < 5; ++i) {
+    v1::Job j;
+    ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), RateJob(dut, "p-" + std::to_string(i)), &j).ok());
+    ids.push_back(j.job_id());
+  }
+  std::vector<std::string> seen;
+  v1::ListJobsRequest lr;
+  lr.set_page_size(2);
+  lr.set_dut_id(dut);
+  int pages = 0;
+  do {
+    v1::ListJobsResponse resp;
+    ASSERT_TRUE(jobs_->ListJobs(Ctx(kQa).get(), lr, &resp).ok());
+    for (const v1::Job& j : resp.jobs()) seen.push_back(j.job_id());
+    lr.set_page_token(resp.next_page_token());
+    ++pages;
+  } while (!lr.page_token().empty() && pages < 10);
+  EXPECT_EQ(seen, ids);
+  EXPECT_EQ(pages, 3);
+  lr.set_page_token("zz");
+  v1::ListJobsResponse resp;
+  EXPECT_EQ(jobs_->ListJobs(Ctx(kQa).get(), lr, &resp).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  v1::CancelJobRequest cr;
+  cr.set_job_id(ids[0]);
+  cr.set_reason("wrong DUT");
+  v1::Job j;
+  ASSERT_TRUE(jobs_->CancelJob(Ctx(kOp).get(), cr, &j).ok());
+  EXPECT_EQ(j.state(), v1::JOB_STATE_CANCELLED);
+  EXPECT_EQ(jobs_->CancelJob(Ctx(kOp).get(), cr, &j).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+  cr.set_job_id("999999");
+  EXPECT_EQ(jobs_->CancelJob(Ctx(kOp).get(), cr, &j).error_code(), grpc::StatusCode::NOT_FOUND);
+  lr.clear_page_token();
+  lr.add_states(v1::JOB_STATE_CANCELLED);
+  lr.set_page_size(0);
+  ASSERT_TRUE(jobs_->ListJobs(Ctx(kQa).get(), lr, &resp).ok());
+  ASSERT_EQ(resp.jobs_size(), 1);
+  EXPECT_TRUE(resp.next_page_token().empty());
+  // A plan: two jobs, idempotent, listed by plan id.
+  v1::SubmitPlanRequest pr;
+  pr.set_dut_id(dut);
+  pr.set_request_id("plan-1");
+  *pr.add_jobs() = RateJob("", "").job();
+  *pr.add_jobs() = RateJob(dut, "").job();
+  v1::Plan plan, again;
+  ASSERT_TRUE(jobs_->SubmitPlan(Ctx(kOp).get(), pr, &plan).ok());
+  ASSERT_TRUE(jobs_->SubmitPlan(Ctx(kOp).get(), pr, &again).ok());
+  ASSERT_EQ(plan.jobs_size(), 2);
+  EXPECT_EQ(again.jobs(1).job_id(), plan.jobs(1).job_id());
+  v1::ListJobsRequest byplan;
+  byplan.set_plan_id(plan.plan_id());
+  ASSERT_TRUE(jobs_->ListJobs(Ctx(kQa).get(), byplan, &resp).ok());
+  EXPECT_EQ(resp.jobs_size(), 2);
+}
+
+TEST_F(GrpcServerTest, CancelRunningJobAndWatchClientCancel) {
+  const std::string dut = MakeDut("fog-e", "SN5");
+  v1::SubmitJobRequest r = RateJob(dut, "long-1");
+  r.mutable_job()->mutable_rate_scale_factor()->set_min_revolutions(200);
+  v1::Job j;
+  ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), r, &j).ok());
+  // A watch the client cancels ends CANCELLED.
+  {
+    v1::WatchJobRequest w;
+    w.set_job_id(j.job_id());
+    auto ctx = Ctx(kOp);
+    auto reader = jobs_->WatchJob(ctx.get(), w);
+    v1::JobEvent ev;
+    ASSERT_TRUE(reader->Read(&ev));
+    EXPECT_EQ(ev.job().state(), v1::JOB_STATE_QUEUED);
+    ctx->TryCancel();
+    while (reader->Read(&ev)) {
+    }
+    EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::CANCELLED);
+  }
+  engine_->Start();
+  v1::GetJobRequest g;
+  g.set_job_id(j.job_id());
+  for (int i = 0; i < 200 && j.state() != v1::JOB_STATE_RUNNING; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    ASSERT_TRUE(jobs_->GetJob(Ctx(kOp).get(), g, &j).ok());
+  }
+  ASSERT_EQ(j.state(), v1::JOB_STATE_RUNNING);
+  v1::CancelJobRequest cr;
+  cr.set_job_id(j.job_id());
+  cr.set_reason("operator stop");
+  ASSERT_TRUE(jobs_->CancelJob(Ctx(kOp).get(), cr, &j).ok());
+  v1::WatchJobRequest w;
+  w.set_job_id(j.job_id());
+  auto ctx = Ctx(kOp);
+  auto reader = jobs_->WatchJob(ctx.get(), w);
+  v1::JobEvent ev;
+  while (reader->Read(&ev)) {
+  }
+  ASSERT_TRUE(reader->Finish().ok());
+  EXPECT_EQ(ev.job().state(), v1::JOB_STATE_CANCELLED) << ev.job().message();
+}
+
+}  // namespace
+}  // namespace gyrocal::server

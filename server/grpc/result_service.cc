@@ -1,0 +1,180 @@
+// ResultService (results, trends) and AuditService (record verification).
+#include <fmt/format.h>
+
+#include <limits>
+
+#include "adapter.h"
+#include "gyrocal/v1/results.grpc.pb.h"
+
+namespace gyrocal::server::api {
+namespace {
+
+using grpc::ServerContext;
+
+void QuantityToProto(double value, const std::string& unit, double u, v1::Quantity* q) {
+  q->set_value(value);
+  q->set_unit(unit);
+  q->set_standard_uncertainty(u);
+  q->set_coverage_factor(2);
+  q->set_expanded_uncertainty(2 * u);
+}
+
+Status ResultToProto(State& st, const storage::StoredResult& s, v1::Result* out) {
+  const storage::NewResult& r = s.r;
+  out->set_result_id(std::to_string(s.id));
+  out->set_name("results/" + out->result_id());
+  out->set_job_id(r.job_id ? std::to_string(r.job_id) : "");
+  out->set_dut_id(std::to_string(r.dut_id));
+  GYROCAL_ASSIGN_OR_RETURN(storage::Dut dut, st.store.GetDut(r.dut_id));
+  GYROCAL_ASSIGN_OR_RETURN(std::string model, ModelName(st, dut.model_id));
+  out->set_model_id(model);
+  if (r.job_id) {
+    GYROCAL_ASSIGN_OR_RETURN(storage::Job j, st.store.GetJob(r.job_id));
+    out->set_type(JobTypeFromName(j.job_type));
+    out->set_station_id(j.station_id);
+  }
+  for (const storage::Metric& m : r.metrics) {
+    v1::Metric* pm = out->add_metrics();
+    pm->set_metric(m.metric);
+    QuantityToProto(m.value, m.unit, m.uncertainty, pm->mutable_quantity());
+    pm->set_verdict(v1::VERDICT_NOT_EVALUATED);
+    for (const storage::Verdict& v : r.verdicts) {
+      if (v.metric != m.metric) continue;
+      pm->set_verdict(v.pass ? v1::VERDICT_PASS : v1::VERDICT_FAIL);
+      v1::SpecLimit* l = pm->mutable_limit();
+      l->set_metric(v.metric);
+      l->set_unit(v.unit);
+      if (v.lower) l->set_lower(*v.lower);
+      if (v.upper) l->set_upper(*v.upper);
+    }
+  }
+  out->set_verdict(r.pass ? v1::VERDICT_PASS : v1::VERDICT_FAIL);
+  out->set_analysis_json(r.summary_json);
+  out->set_software_version(r.software_version);
+  out->set_reference_certificate(r.reference_certificate);
+  for (const std::string& h : r.raw_blob_hashes) out->add_raw_data_sha256(h);
+  if (r.supersedes) out->set_supersedes_result_id(std::to_string(*r.supersedes));
+  SetTime(out->mutable_create_time(), s.created_at_us);
+  return Status();
+}
+
+class Results final : public v1::ResultService::Service {
+ public:
+  explicit Results(State& st) : st_(st) {}
+
+  grpc::Status GetResult(ServerContext* c, const v1::GetResultRequest* req,
+                         v1::Result* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"operator", "qa"}).status());
+      GYROCAL_ASSIGN_OR_RETURN(std::int64_t id, ParseId("result_id", req->result_id()));
+      GYROCAL_ASSIGN_OR_RETURN(storage::StoredResult r, st_.store.GetResult(id));
+      return ResultToProto(st_, r, out);
+    });
+  }
+
+  // The store has no result listing: ids are dense and increasing, so a page probes
+  // GetResult from the token's id on until NOT_FOUND.
+  grpc::Status ListResults(ServerContext* c, const v1::ListResultsRequest* req,
+                           v1::ListResultsResponse* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"operator", "qa"}).status());
+      GYROCAL_ASSIGN_OR_RETURN(int size, PageSize(req->page_size()));
+      const std::string filters =
+          fmt::format("results|{}|{}|{}", req->dut_id(), req->model_id(), int(req->type()));
+      GYROCAL_ASSIGN_OR_RETURN(std::int64_t after, DecodePageToken(req->page_token(), filters));
+      if (!req->dut_id().empty())
+        GYROCAL_RETURN_IF_ERROR(ParseId("dut_id", req->dut_id()).status());
+      if (!req->model_id().empty())
+        GYROCAL_RETURN_IF_ERROR(FindModel(st_, req->model_id()).status());
+      for (std::int64_t id = after + 1;; ++id) {
+        Result<storage::StoredResult> r = st_.store.GetResult(id);
+        if (!r.ok()) {
+          if (r.status().code() == StatusCode::kNotFound) break;
+          return r.status();
+        }
+        v1::Result p;
+        GYROCAL_RETURN_IF_ERROR(ResultToProto(st_, *r, &p));
+        if (!req->dut_id().empty() && p.dut_id() != req->dut_id()) continue;
+        if (!req->model_id().empty() && p.model_id() != req->model_id()) continue;
+        if (req->type() != v1::JOB_TYPE_UNSPECIFIED && p.type() != req->type()) continue;
+        if (out->results_size() == size) {
+          out->set_next_page_token(EncodePageToken(id - 1, filters));
+          break;
+        }
+        *out->add_results() = std::move(p);
+      }
+      return Status();
+    });
+  }
+
+  grpc::Status QueryTrend(ServerContext* c, const v1::QueryTrendRequest* req,
+                          v1::QueryTrendResponse* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"qa"}).status());
+      if (req->metric().empty()) return InvalidArgumentError("metric is required");
+      if (req->max_points() < 0) return InvalidArgumentError("max_points must be >= 0");
+      const int limit = req->max_points() == 0 ? 10000 : std::min(req->max_points(), 100000);
+      GYROCAL_ASSIGN_OR_RETURN(storage::DutModel m, FindModel(st_, req->model_id()));
+      const storage::TimeUs from = req->has_start_time() ? FromTime(req->start_time())
+                                                         : std::numeric_limits<std::int64_t>::min();
+      const storage::TimeUs to = req->has_end_time() ? FromTime(req->end_time())
+                                                     : std::numeric_limits<std::int64_t>::max();
+      if (from >= to) return InvalidArgumentError("start_time must be before end_time");
+      GYROCAL_ASSIGN_OR_RETURN(auto pts,
+                               st_.store.QueryTrend(m.id, req->metric(), from, to, limit));
+      for (const storage::MetricPoint& p : pts) {
+        v1::TrendPoint* t = out->add_points();
+        SetTime(t->mutable_time(), p.measured_at_us);
+        t->set_dut_id(std::to_string(p.dut_id));
+        if (auto d = st_.store.GetDut(p.dut_id); d.ok()) t->set_serial(d->serial);
+        t->set_result_id(std::to_string(p.result_id));
+        QuantityToProto(p.value, p.unit, p.uncertainty, t->mutable_quantity());
+        t->set_verdict(v1::VERDICT_NOT_EVALUATED);
+        if (auto r = st_.store.GetResult(p.result_id); r.ok()) {
+          for (const storage::Verdict& v : r->r.verdicts) {
+            if (v.metric == req->metric())
+              t->set_verdict(v.pass ? v1::VERDICT_PASS : v1::VERDICT_FAIL);
+          }
+        }
+      }
+      return Status();
+    });
+  }
+
+ private:
+  State& st_;
+};
+
+class Audit final : public v1::AuditService::Service {
+ public:
+  explicit Audit(State& st) : st_(st) {}
+  grpc::Status VerifyRecords(ServerContext* c, const v1::VerifyRecordsRequest*,
+                             v1::VerifyRecordsResponse* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"qa", "admin"}).status());
+      GYROCAL_ASSIGN_OR_RETURN(storage::VerifyReport rep, st_.store.Verify());
+      out->set_ok(rep.ok());
+      for (const storage::VerifyCheck& k : rep.checks) {
+        v1::VerifyCheck* p = out->add_checks();
+        p->set_check(k.name);
+        p->set_ok(k.ok());
+        std::string detail = k.summary;
+        for (const std::string& pr : k.problems) detail += (detail.empty() ? "" : "; ") + pr;
+        p->set_detail(detail);
+      }
+      return Status();
+    });
+  }
+
+ private:
+  State& st_;
+};
+
+}  // namespace
+
+std::unique_ptr<grpc::Service> MakeResultService(State& st) {
+  return std::make_unique<Results>(st);
+}
+std::unique_ptr<grpc::Service> MakeAuditService(State& st) { return std::make_unique<Audit>(st); }
+
+}  // namespace gyrocal::server::api

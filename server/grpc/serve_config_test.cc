@@ -1,0 +1,79 @@
+// The server TOML (serve_config.h): defaults, dates, and errors naming file:line and key.
+#include "gyrocal/server/serve_config.h"
+
+#include <gtest/gtest.h>
+
+namespace gyrocal::server {
+namespace {
+
+constexpr const char* kGood = R"(
+[server]
+address = "127.0.0.1:0"
+data_dir = "/tmp/x"
+[[token]]
+token = "example-operator"
+user = "alice"
+role = "operator"
+[retry]
+max_attempts = 5
+initial_backoff_s = 0.5
+max_backoff_s = 10
+[site]
+latitude_deg = 52.3
+[[station]]
+id = "shock_table"
+kind = "shock_table"
+modbus = "127.0.0.1:15023"
+grating_pitch_deg = 0.1
+[station.certificate]
+number = "C-1"
+calibrated_on = 2026-01-15
+due_on = "2027-01-15"
+relative_uncertainty = 1e-3
+[[station]]
+id = "position_table"
+kind = "position_table"
+modbus = "127.0.0.1:15021"
+)";
+
+TEST(ServeConfigTest, ParsesWithDefaults) {
+  auto c = ParseServeConfig(kGood, "s.toml");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->address, "127.0.0.1:0");
+  ASSERT_EQ(c->tokens.size(), 1u);
+  EXPECT_EQ(c->tokens[0].role, "operator");
+  EXPECT_EQ(c->retry.max_attempts_per_step, 5);
+  EXPECT_EQ(c->retry.initial_backoff.count(), 500000);
+  ASSERT_EQ(c->stations.size(), 2u);
+  const ServeStation& s = c->stations[0];
+  EXPECT_EQ(s.modbus_port, 15023);
+  EXPECT_EQ(s.topic, "gyrocal_samples_shock_table");
+  EXPECT_EQ(s.job_types, std::vector<std::string>{"shock_delay"});
+  EXPECT_DOUBLE_EQ(s.grating_pitch_deg, 0.1);
+  ASSERT_TRUE(s.certificate.has_value());
+  EXPECT_EQ(s.certificate->calibrated_on_us, 1768435200LL * 1'000'000);  // 2026-01-15Z
+  EXPECT_EQ(s.certificate->due_on_us - s.certificate->calibrated_on_us, 365LL * 86'400'000'000);
+  EXPECT_EQ(c->stations[1].job_types,
+            (std::vector<std::string>{"multiposition", "allan_variance", "rate_scale_factor"}));
+}
+
+TEST(ServeConfigTest, ErrorsNameFileLineAndKey) {
+  auto e = ParseServeConfig("[server]\nadress = \"x\"\n", "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("s.toml:2"), std::string::npos) << e.status();
+  EXPECT_NE(e.status().message().find("server.adress"), std::string::npos) << e.status();
+  e = ParseServeConfig("[[token]]\ntoken = \"long-enough\"\nuser = \"u\"\nrole = \"root\"\n",
+                       "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("token[0].role"), std::string::npos) << e.status();
+  e = ParseServeConfig("[[station]]\nid = \"a\"\nkind = \"rate_table\"\nmodbus = \"nope\"\n",
+                       "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("station[0].modbus"), std::string::npos) << e.status();
+  e = ParseServeConfig("[[station]]\nid = \"a\"\nkind = \"lathe\"\n", "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("station[0].kind"), std::string::npos) << e.status();
+}
+
+}  // namespace
+}  // namespace gyrocal::server

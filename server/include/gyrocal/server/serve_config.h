@@ -1,0 +1,68 @@
+// The server config of `gyrocal serve` (docs/server.md): a TOML file with [server],
+// [[token]], [retry], [site] and [[station]] (+ [station.certificate]) tables. Errors name
+// file:line:column and the key.
+//
+// Thread-safety: value types and free functions.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "gyrocal/common/status.h"
+#include "gyrocal/server/clock.h"
+#include "gyrocal/server/grpc_server.h"
+#include "gyrocal/server/job_engine.h"
+#include "gyrocal/storage/store.h"
+
+namespace gyrocal::server {
+
+struct ServeCertificate {
+  std::string number;
+  std::string issuer;
+  storage::TimeUs calibrated_on_us = 0;  // ISO date, 00:00 UTC
+  storage::TimeUs due_on_us = 0;
+  double relative_uncertainty = 0;  // k = 1, of the reference rate/angle scale
+};
+
+struct ServeStation {
+  std::string id;
+  std::string kind;  // rate_table | position_table | vibration_exciter | shock_table
+  std::string modbus_host = "127.0.0.1";
+  int modbus_port = 0;
+  std::string topic;                   // default gyrocal_samples_<id>
+  std::vector<std::string> job_types;  // default from kind
+  double grating_pitch_deg = 0;
+  std::optional<ServeCertificate> certificate;
+};
+
+struct ServeConfig {
+  std::string address = "127.0.0.1:50051";
+  std::string data_dir;
+  std::vector<ApiToken> tokens;
+  RetryPolicy retry;
+  double latitude_deg = 0, height_m = 0, heading_deg = 0, gravity_mps2 = 0;
+  std::vector<ServeStation> stations;
+};
+
+Result<ServeConfig> LoadServeConfig(const std::string& path);
+Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string& source);
+
+// Default job types of a station kind (empty for an unknown kind).
+std::vector<std::string> DefaultJobTypes(const std::string& kind);
+
+// Creates the configured stations and adds their certificates when missing (idempotent;
+// an existing station whose row differs from the config is logged, not changed).
+Status ProvisionStations(storage::Store& store, const ServeConfig& config, Clock& clock);
+
+// The engine's stations: each table is connected once to read its capabilities; a station
+// that cannot be reached is logged and left out of `api` (SubmitJob will not route to it).
+struct ServeStations {
+  std::map<std::string, StationEntry> entries;
+  std::vector<ApiStation> api;
+};
+ServeStations ConnectStations(const ServeConfig& config);
+
+}  // namespace gyrocal::server

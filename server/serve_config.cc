@@ -1,0 +1,267 @@
+// Parsing of the `gyrocal serve` TOML config (serve_config.h), in the style of
+// hardware/sim/lab_config.cc: typed readers that refuse unknown keys and name file:line.
+#include "gyrocal/server/serve_config.h"
+
+#include <fmt/format.h>
+#include <time.h>
+
+#include <toml++/toml.h>
+#include <cstdio>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace gyrocal::server {
+namespace {
+
+std::string Where(const toml::node& n, std::string_view src) {
+  return fmt::format("{}:{}:{}", src, n.source().begin.line, n.source().begin.column);
+}
+
+storage::TimeUs DayUs(int y, int m, int d) {
+  std::tm t{};
+  t.tm_year = y - 1900;
+  t.tm_mon = m - 1;
+  t.tm_mday = d;
+  return static_cast<storage::TimeUs>(timegm(&t)) * 1'000'000;
+}
+
+class Reader {
+ public:
+  Reader(const toml::table& t, std::string_view src, std::string ctx)
+      : t_(t), src_(src), ctx_(std::move(ctx)) {}
+  Status Number(std::string_view key, double* out) {
+    return Get<double>(key, out, "a number", [](const toml::node& n) { return n.value<double>(); });
+  }
+  Status Integer(std::string_view key, std::int64_t* out) {
+    return Get<std::int64_t>(key, out, "an integer",
+                             [](const toml::node& n) { return n.value_exact<std::int64_t>(); });
+  }
+  Status String(std::string_view key, std::string* out) {
+    return Get<std::string>(key, out, "a string",
+                            [](const toml::node& n) { return n.value_exact<std::string>(); });
+  }
+  Status Strings(std::string_view key, std::vector<std::string>* out) {
+    used_.insert(std::string(key));
+    const toml::node* n = t_.get(key);
+    if (!n) return Status();
+    const toml::array* a = n->as_array();
+    std::vector<std::string> v;
+    for (std::size_t i = 0; a && i < a->size(); ++i) {
+      auto s = (*a)[i].value_exact<std::string>();
+      if (!s) break;
+      v.push_back(*s);
+    }
+    if (!a || v.size() != a->size()) return Bad(*n, key, "an array of strings");
+    *out = std::move(v);
+    return Status();
+  }
+  // An ISO date: a TOML date (2027-01-15) or a string "2027-01-15".
+  Status Date(std::string_view key, storage::TimeUs* out, bool required) {
+    used_.insert(std::string(key));
+    const toml::node* n = t_.get(key);
+    if (!n) {
+      if (!required) return Status();
+      return InvalidArgumentError(fmt::format("{}: {}.{} is required", src_, ctx_, key));
+    }
+    if (auto d = n->value<toml::date>()) {
+      *out = DayUs(d->year, d->month, d->day);
+      return Status();
+    }
+    int y = 0, m = 0, d = 0;
+    char tail = 0;
+    if (auto s = n->value_exact<std::string>();
+        s && std::sscanf(s->c_str(), "%4d-%2d-%2d%c", &y, &m, &d, &tail) == 3 && m >= 1 &&
+        m <= 12 && d >= 1 && d <= 31) {
+      *out = DayUs(y, m, d);
+      return Status();
+    }
+    return Bad(*n, key, "an ISO date (YYYY-MM-DD)");
+  }
+  const toml::table* Table(std::string_view key) {
+    used_.insert(std::string(key));
+    return t_.get_as<toml::table>(key);
+  }
+  const toml::array* Array(std::string_view key) {
+    used_.insert(std::string(key));
+    return t_.get_as<toml::array>(key);
+  }
+  Status Finish() const {
+    for (const auto& [k, v] : t_) {
+      if (!used_.count(std::string(k.str()))) {
+        return InvalidArgumentError(fmt::format("{}: unknown key {}{}{}", Where(v, src_), ctx_,
+                                                ctx_.empty() ? "" : ".", k.str()));
+      }
+    }
+    return Status();
+  }
+  Status Bad(const toml::node& n, std::string_view key, std::string_view what) const {
+    return InvalidArgumentError(
+        fmt::format("{}: {}.{} must be {}", Where(n, src_), ctx_, key, what));
+  }
+  Status Require(bool ok, std::string_view key, std::string_view rule) const {
+    if (ok) return Status();
+    const toml::node* n = t_.get(key);
+    return InvalidArgumentError(
+        fmt::format("{}: {}.{} {}", n ? Where(*n, src_) : std::string(src_), ctx_, key, rule));
+  }
+
+ private:
+  template <class T, class F>
+  Status Get(std::string_view key, T* out, std::string_view what, F f) {
+    used_.insert(std::string(key));
+    const toml::node* n = t_.get(key);
+    if (!n) return Status();
+    if (auto v = f(*n)) {
+      *out = *v;
+      return Status();
+    }
+    return Bad(*n, key, what);
+  }
+  const toml::table& t_;
+  std::string_view src_;
+  std::string ctx_;
+  std::set<std::string> used_;
+};
+
+Status ReadStation(const toml::table& t, std::string_view src, int i, ServeStation* s) {
+  Reader r(t, src, fmt::format("station[{}]", i));
+  GYROCAL_RETURN_IF_ERROR(r.String("id", &s->id));
+  GYROCAL_RETURN_IF_ERROR(r.Require(!s->id.empty(), "id", "is required"));
+  GYROCAL_RETURN_IF_ERROR(r.String("kind", &s->kind));
+  GYROCAL_RETURN_IF_ERROR(r.Require(!DefaultJobTypes(s->kind).empty(), "kind",
+                                    "must be rate_table, position_table, vibration_exciter or "
+                                    "shock_table"));
+  std::string modbus;
+  GYROCAL_RETURN_IF_ERROR(r.String("modbus", &modbus));
+  const std::size_t colon = modbus.rfind(':');
+  int port = 0;
+  const bool ok_ep = colon != std::string::npos && colon > 0 &&
+                     std::sscanf(modbus.c_str() + colon + 1, "%d", &port) == 1 && port > 0 &&
+                     port < 65536;
+  GYROCAL_RETURN_IF_ERROR(r.Require(ok_ep, "modbus", "must be \"host:port\""));
+  s->modbus_host = modbus.substr(0, colon);
+  s->modbus_port = port;
+  s->topic = "gyrocal_samples_" + s->id;
+  GYROCAL_RETURN_IF_ERROR(r.String("topic", &s->topic));
+  s->job_types = DefaultJobTypes(s->kind);
+  GYROCAL_RETURN_IF_ERROR(r.Strings("job_types", &s->job_types));
+  GYROCAL_RETURN_IF_ERROR(r.Number("grating_pitch_deg", &s->grating_pitch_deg));
+  GYROCAL_RETURN_IF_ERROR(
+      r.Require(s->grating_pitch_deg >= 0, "grating_pitch_deg", "must be >= 0"));
+  if (const toml::table* c = r.Table("certificate")) {
+    Reader cr(*c, src, fmt::format("station[{}].certificate", i));
+    ServeCertificate cert;
+    GYROCAL_RETURN_IF_ERROR(cr.String("number", &cert.number));
+    GYROCAL_RETURN_IF_ERROR(cr.Require(!cert.number.empty(), "number", "is required"));
+    GYROCAL_RETURN_IF_ERROR(cr.String("issuer", &cert.issuer));
+    GYROCAL_RETURN_IF_ERROR(cr.Date("calibrated_on", &cert.calibrated_on_us, true));
+    GYROCAL_RETURN_IF_ERROR(cr.Date("due_on", &cert.due_on_us, true));
+    GYROCAL_RETURN_IF_ERROR(cr.Require(cert.due_on_us > cert.calibrated_on_us, "due_on",
+                                       "must be after calibrated_on"));
+    GYROCAL_RETURN_IF_ERROR(cr.Number("relative_uncertainty", &cert.relative_uncertainty));
+    GYROCAL_RETURN_IF_ERROR(
+        cr.Require(cert.relative_uncertainty >= 0, "relative_uncertainty", "must be >= 0"));
+    GYROCAL_RETURN_IF_ERROR(cr.Finish());
+    s->certificate = cert;
+  }
+  return r.Finish();
+}
+
+}  // namespace
+
+std::vector<std::string> DefaultJobTypes(const std::string& kind) {
+  if (kind == "rate_table") return {"rate_scale_factor", "allan_variance"};
+  if (kind == "position_table") return {"multiposition", "allan_variance", "rate_scale_factor"};
+  if (kind == "vibration_exciter") return {"frequency_response"};
+  if (kind == "shock_table") return {"shock_delay"};
+  return {};
+}
+
+Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string& src) {
+  toml::table root;
+  try {
+    root = toml::parse(text, src);
+  } catch (const toml::parse_error& e) {
+    return InvalidArgumentError(fmt::format("{}:{}:{}: {}", src, e.source().begin.line,
+                                            e.source().begin.column, e.description()));
+  }
+  ServeConfig c;
+  Reader top(root, src, "");
+  if (const toml::table* s = top.Table("server")) {
+    Reader r(*s, src, "server");
+    GYROCAL_RETURN_IF_ERROR(r.String("address", &c.address));
+    GYROCAL_RETURN_IF_ERROR(r.String("data_dir", &c.data_dir));
+    GYROCAL_RETURN_IF_ERROR(r.Finish());
+  }
+  if (const toml::array* a = top.Array("token")) {
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const toml::table* t = (*a)[i].as_table();
+      if (!t) return InvalidArgumentError(fmt::format("{}: token[{}] must be a table", src, i));
+      Reader r(*t, src, fmt::format("token[{}]", i));
+      ApiToken tok;
+      GYROCAL_RETURN_IF_ERROR(r.String("token", &tok.token));
+      GYROCAL_RETURN_IF_ERROR(r.Require(tok.token.size() >= 8, "token", "needs 8+ characters"));
+      GYROCAL_RETURN_IF_ERROR(r.String("user", &tok.user));
+      GYROCAL_RETURN_IF_ERROR(r.Require(!tok.user.empty(), "user", "is required"));
+      GYROCAL_RETURN_IF_ERROR(r.String("role", &tok.role));
+      GYROCAL_RETURN_IF_ERROR(
+          r.Require(tok.role == "operator" || tok.role == "qa" || tok.role == "admin", "role",
+                    "must be operator, qa or admin"));
+      GYROCAL_RETURN_IF_ERROR(r.Finish());
+      c.tokens.push_back(tok);
+    }
+  }
+  if (const toml::table* t = top.Table("retry")) {
+    Reader r(*t, src, "retry");
+    std::int64_t n = c.retry.max_attempts_per_step;
+    double init = 1, max = 60;
+    GYROCAL_RETURN_IF_ERROR(r.Integer("max_attempts", &n));
+    GYROCAL_RETURN_IF_ERROR(r.Require(n >= 1 && n <= 100, "max_attempts", "must be 1..100"));
+    GYROCAL_RETURN_IF_ERROR(r.Number("initial_backoff_s", &init));
+    GYROCAL_RETURN_IF_ERROR(r.Require(init >= 0, "initial_backoff_s", "must be >= 0"));
+    GYROCAL_RETURN_IF_ERROR(r.Number("max_backoff_s", &max));
+    GYROCAL_RETURN_IF_ERROR(
+        r.Require(max >= init, "max_backoff_s", "must be >= initial_backoff_s"));
+    GYROCAL_RETURN_IF_ERROR(r.Finish());
+    c.retry.max_attempts_per_step = static_cast<int>(n);
+    c.retry.initial_backoff = std::chrono::microseconds(static_cast<std::int64_t>(init * 1e6));
+    c.retry.max_backoff = std::chrono::microseconds(static_cast<std::int64_t>(max * 1e6));
+  }
+  if (const toml::table* t = top.Table("site")) {
+    Reader r(*t, src, "site");
+    GYROCAL_RETURN_IF_ERROR(r.Number("latitude_deg", &c.latitude_deg));
+    GYROCAL_RETURN_IF_ERROR(r.Require(c.latitude_deg >= -90 && c.latitude_deg <= 90, "latitude_deg",
+                                      "must be in [-90, 90]"));
+    GYROCAL_RETURN_IF_ERROR(r.Number("height_m", &c.height_m));
+    GYROCAL_RETURN_IF_ERROR(r.Number("heading_deg", &c.heading_deg));
+    GYROCAL_RETURN_IF_ERROR(r.Number("gravity_mps2", &c.gravity_mps2));
+    GYROCAL_RETURN_IF_ERROR(r.Finish());
+  }
+  if (const toml::array* a = top.Array("station")) {
+    std::set<std::string> ids;
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const toml::table* t = (*a)[i].as_table();
+      if (!t) return InvalidArgumentError(fmt::format("{}: station[{}] must be a table", src, i));
+      ServeStation s;
+      GYROCAL_RETURN_IF_ERROR(ReadStation(*t, src, static_cast<int>(i), &s));
+      if (!ids.insert(s.id).second) {
+        return InvalidArgumentError(
+            fmt::format("{}: station[{}].id {} is used twice", src, i, s.id));
+      }
+      c.stations.push_back(std::move(s));
+    }
+  }
+  GYROCAL_RETURN_IF_ERROR(top.Finish());
+  return c;
+}
+
+Result<ServeConfig> LoadServeConfig(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return InvalidArgumentError(fmt::format("--config {}: cannot read the file", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ParseServeConfig(ss.str(), path);
+}
+
+}  // namespace gyrocal::server

@@ -1,0 +1,110 @@
+// Startup of the configured stations (serve_config.h): store rows, certificates, and the
+// engine's hardware factories (Modbus table + DDS acquisition).
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <nlohmann/json.hpp>
+
+#include "gyrocal/hardware/dds_samples.h"
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/server/serve_config.h"
+
+namespace gyrocal::server {
+
+Status ProvisionStations(storage::Store& store, const ServeConfig& config, Clock& clock) {
+  for (const ServeStation& s : config.stations) {
+    storage::Context ctx{"server", "configured in the server config", clock.NowUs()};
+    storage::Station row;
+    row.id = s.id;
+    row.kind = s.kind;
+    row.endpoint = fmt::format("{}:{}", s.modbus_host, s.modbus_port);
+    row.job_types = s.job_types;
+    row.capabilities_json = nlohmann::json{
+        {"acquisition_topic", s.topic},
+        {"grating_pitch_deg",
+         s.grating_pitch_deg}}.dump();
+    Result<storage::Station> have = store.GetStation(s.id);
+    if (have.ok()) {
+      if (have->kind != row.kind || have->endpoint != row.endpoint ||
+          have->job_types != row.job_types) {
+        spdlog::warn("station {}: the stored row differs from the config (kept as stored)", s.id);
+      }
+    } else if (have.status().code() == StatusCode::kNotFound) {
+      GYROCAL_RETURN_IF_ERROR(
+          store.CreateStation(row, ctx).status().WithContext("station " + s.id));
+    } else {
+      return have.status();
+    }
+    if (!s.certificate) continue;
+    GYROCAL_ASSIGN_OR_RETURN(auto refs, store.ListReferenceStandards(s.id));
+    bool known = false;
+    for (const storage::ReferenceStandard& r : refs)
+      known |= r.certificate_number == s.certificate->number;
+    if (known) continue;
+    storage::ReferenceStandard ref;
+    ref.station_id = s.id;
+    ref.certificate_number = s.certificate->number;
+    ref.issuer = s.certificate->issuer;
+    ref.calibrated_on_us = s.certificate->calibrated_on_us;
+    ref.due_on_us = s.certificate->due_on_us;
+    ref.uncertainty_json =
+        nlohmann::json{
+            {"statement", fmt::format("relative {:g} (k=1)", s.certificate->relative_uncertainty)},
+            {"relative_uncertainty", s.certificate->relative_uncertainty}}
+            .dump();
+    GYROCAL_RETURN_IF_ERROR(
+        store.AddReferenceStandard(ref, ctx).status().WithContext("station " + s.id));
+  }
+  return Status();
+}
+
+ServeStations ConnectStations(const ServeConfig& config) {
+  ServeStations out;
+  for (const ServeStation& s : config.stations) {
+    hardware::ModbusTurntableOptions mo;
+    mo.host = s.modbus_host;
+    mo.port = s.modbus_port;
+    StationContext ctx;
+    ctx.station_id = s.id;
+    ctx.latitude_deg = config.latitude_deg;
+    ctx.height_m = config.height_m;
+    ctx.heading_deg = config.heading_deg;
+    ctx.gravity_mps2 = config.gravity_mps2;
+    if (s.certificate) {
+      ctx.certificate = s.certificate->number;
+      ctx.reference_relative_uncertainty = s.certificate->relative_uncertainty;
+    }
+    ApiStation api;
+    api.grating_pitch_deg = s.grating_pitch_deg;
+    Result<std::unique_ptr<hardware::ModbusTurntable>> t = hardware::ModbusTurntable::Connect(mo);
+    Result<hardware::Capabilities> caps =
+        t.ok() ? (*t)->GetCapabilities() : Result<hardware::Capabilities>(t.status());
+    if (caps.ok()) {
+      ctx.capabilities = *caps;
+      api.reachable = true;
+      spdlog::info("station {}: {} at {}:{}", s.id, caps->model, s.modbus_host, s.modbus_port);
+    } else {
+      spdlog::warn("station {}: cannot read capabilities from {}:{} ({}); it takes no jobs", s.id,
+                   s.modbus_host, s.modbus_port, caps.status().ToString());
+    }
+    api.context = ctx;
+    out.api.push_back(api);
+    std::string dds_station = s.topic;
+    constexpr std::string_view kPrefix = "gyrocal_samples_";
+    if (dds_station.rfind(kPrefix, 0) == 0) dds_station = dds_station.substr(kPrefix.size());
+    StationEntry e;
+    e.context = ctx;
+    e.make_table = [mo]() -> Result<std::unique_ptr<hardware::Turntable>> {
+      GYROCAL_ASSIGN_OR_RETURN(auto t, hardware::ModbusTurntable::Connect(mo));
+      return std::unique_ptr<hardware::Turntable>(std::move(t));
+    };
+    e.make_acquisition = [dds_station]() -> Result<std::unique_ptr<hardware::Acquisition>> {
+      GYROCAL_ASSIGN_OR_RETURN(auto a, hardware::DdsAcquisition::Create(dds_station));
+      return std::unique_ptr<hardware::Acquisition>(std::move(a));
+    };
+    out.entries.emplace(s.id, std::move(e));
+  }
+  return out;
+}
+
+}  // namespace gyrocal::server

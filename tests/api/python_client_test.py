@@ -1,0 +1,133 @@
+#!/usr/bin/env python3
+"""gyrocal serve driven by an independent Python client (Debian protoc + python3-grpcio).
+
+Usage: python_client_test.py GYROCAL_BINARY API_DIR
+Starts `gyrocal sim` with a one-station lab and `gyrocal serve` pointing at it (temp dirs,
+loopback only), then checks auth, CreateDutModel, CreateDut, SubmitJob (idempotent) and
+GetJob until the job completes.
+"""
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+binary, api_dir = sys.argv[1], sys.argv[2]
+tmp = tempfile.mkdtemp(prefix="gyrocal_pyapi_")
+subprocess.run(["protoc", "-I", api_dir, f"--python_out={tmp}", f"--grpc_out={tmp}",
+                "--plugin=protoc-gen-grpc=/usr/bin/grpc_python_plugin"]
+               + [os.path.join(api_dir, "gyrocal/v1", f) for f in
+                  ("common.proto", "catalog.proto", "jobs.proto", "results.proto")], check=True)
+sys.path.insert(0, tmp)
+import grpc  # noqa: E402
+from gyrocal.v1 import catalog_pb2, catalog_pb2_grpc, jobs_pb2, jobs_pb2_grpc  # noqa: E402
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+station = f"py_{os.getpid()}"
+modbus = free_port()
+with open(os.path.join(tmp, "lab.toml"), "w") as f:
+    f.write(f'[lab]\nname = "py"\n\n[[station]]\nid = "{station}"\nkind = "rate_table"\n'
+            f'port = {modbus}\nsample_rate_hz = 200\nblock_samples = 50\n'
+            '[station.dut]\nmodel = "gyro"\npreset = "fog-analog"\n')
+with open(os.path.join(tmp, "server.toml"), "w") as f:
+    f.write(f'[server]\naddress = "127.0.0.1:0"\ndata_dir = "{tmp}/data"\n\n'
+            '[[token]]\ntoken = "py-operator-token"\nuser = "operator:py"\nrole = "operator"\n'
+            '[[token]]\ntoken = "py-admin-token"\nuser = "admin:py"\nrole = "admin"\n\n'
+            f'[[station]]\nid = "{station}"\nkind = "rate_table"\nmodbus = "127.0.0.1:{modbus}"\n'
+            'job_types = ["rate_scale_factor"]\n[station.certificate]\nnumber = "PY-1"\n'
+            'issuer = "lab"\ncalibrated_on = 2020-01-01\ndue_on = 2100-01-01\n')
+
+procs = []
+
+
+def start(args, pattern):
+    p = subprocess.Popen([binary] + args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         text=True)
+    procs.append(p)
+    deadline = time.time() + 10
+    while time.time() < deadline:
+        line = p.stdout.readline()
+        if not line:
+            break
+        m = re.search(pattern, line)
+        if m:
+            return m
+    raise SystemExit(f"{args[0]} did not start (exit {p.poll()})")
+
+
+try:
+    start(["sim", "--config", os.path.join(tmp, "lab.toml"), "--speed", "50"], r"ready")
+    m = start(["serve", "--config", os.path.join(tmp, "server.toml")],
+              r"listening on (\S+)")
+    channel = grpc.insecure_channel(m.group(1))
+    grpc.channel_ready_future(channel).result(timeout=5)
+    # Health (SERVING = b"\x08\x01") and reflection listing the services, as raw bytes.
+    health = channel.unary_unary("/grpc.health.v1.Health/Check")(b"", timeout=5)
+    assert health == b"\x08\x01", health
+    refl = channel.stream_stream("/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo")
+    listing = next(iter(refl(iter([b"\x3a\x00"]), timeout=5)))
+    assert b"gyrocal.v1.JobService" in listing, listing
+    catalog = catalog_pb2_grpc.CatalogServiceStub(channel)
+    jobs = jobs_pb2_grpc.JobServiceStub(channel)
+    op = [("authorization", "Bearer py-operator-token")]
+    admin = [("authorization", "Bearer py-admin-token")]
+
+    def code(fn, req, md):
+        try:
+            fn(req, metadata=md, timeout=5)
+            return grpc.StatusCode.OK
+        except grpc.RpcError as e:
+            return e.code()
+
+    assert code(catalog.ListDutModels, catalog_pb2.ListDutModelsRequest(), []) == \
+        grpc.StatusCode.UNAUTHENTICATED
+    model = catalog_pb2.DutModel(model_id="py-fog", kind=catalog_pb2.DUT_KIND_SINGLE_AXIS_GYRO,
+                                 channels=[catalog_pb2.Channel(name="out", unit="mV")])
+    req = catalog_pb2.CreateDutModelRequest(model=model)
+    assert code(catalog.CreateDutModel, req, op) == grpc.StatusCode.PERMISSION_DENIED
+    got = catalog.CreateDutModel(req, metadata=admin, timeout=5)
+    assert got.name == "models/py-fog", got
+    dut = catalog.CreateDut(catalog_pb2.CreateDutRequest(model_id="py-fog", serial="PY1"),
+                            metadata=op, timeout=5)
+    assert code(catalog.CreateDut, catalog_pb2.CreateDutRequest(model_id="py-fog", serial="PY1"),
+                op) == grpc.StatusCode.ALREADY_EXISTS
+    spec = jobs_pb2.JobSpec(type=jobs_pb2.JOB_TYPE_RATE_SCALE_FACTOR, dut_id=dut.dut_id,
+                            rate_scale_factor=jobs_pb2.RateScaleFactorParams(rates_dps=[100]))
+    sub = jobs_pb2.SubmitJobRequest(job=spec, request_id="7b1d3c4e-py")
+    a = jobs.SubmitJob(sub, metadata=op, timeout=5)
+    b = jobs.SubmitJob(sub, metadata=op, timeout=5)
+    assert a.job_id == b.job_id and a.submitted_by == "operator:py", (a, b)
+    bad = jobs_pb2.SubmitJobRequest(job=spec, request_id="")
+    try:
+        jobs.SubmitJob(bad, metadata=op, timeout=5)
+        raise SystemExit("empty request_id accepted")
+    except grpc.RpcError as e:
+        assert e.code() == grpc.StatusCode.INVALID_ARGUMENT and "request_id" in e.details()
+    deadline = time.time() + 20
+    while True:
+        j = jobs.GetJob(jobs_pb2.GetJobRequest(job_id=a.job_id), metadata=op, timeout=5)
+        if j.state in (jobs_pb2.JOB_STATE_COMPLETED, jobs_pb2.JOB_STATE_FAILED,
+                       jobs_pb2.JOB_STATE_CANCELLED) or time.time() > deadline:
+            break
+        time.sleep(0.2)
+    assert j.state == jobs_pb2.JOB_STATE_COMPLETED, j
+    assert j.result_id, j
+    print("python client: ok, job", j.job_id, "verdict", j.verdict)
+finally:
+    for p in reversed(procs):
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    subprocess.run(["rm", "-rf", tmp])
