@@ -34,17 +34,8 @@ class AllanVarianceProcedure final : public Procedure {
     req.duration_s = duration_s_;
     req.channels = {"dut." + channel_};
     // Stop brings the table to rest; the window starts once it reports settled.
-    req.command = [&]() {
-      return CommandAndAcknowledge(ctx.table(), [&] { return ctx.table().Stop(); });
-    };
-    ctx.Activity(plan_[0].description);
-    GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
-                             hardware::AcquireWindow(ctx.acquisition(), req, ctx.stop_token()));
-    StepData d;
-    d.index = index;
-    d.window = std::move(w);
-    d.meta = {{"duration_s", duration_s_}};
-    return d;
+    return RunCommandedStep(ctx, index, plan_[0].description, std::move(req),
+                            [&] { return ctx.table().Stop(); }, {{"duration_s", duration_s_}});
   }
 
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {

@@ -59,21 +59,14 @@ class FrequencyResponseProcedure final : public Procedure {
     hardware::WindowRequest req;
     req.duration_s = periods_ / p.frequency_hz;
     req.channels = {"table.axis0.angle", "dut." + channel_};
-    req.command = [&]() {
-      return CommandAndAcknowledge(ctx.table(), [&] {
-        return ctx.table().Sine({0, p.frequency_hz, p.amplitude_deg});
-      });
-    };
-    ctx.Activity(plan_[static_cast<std::size_t>(index)].description);
-    GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
-                             hardware::AcquireWindow(ctx.acquisition(), req, ctx.stop_token()));
-    StepData d;
-    d.index = index;
-    d.window = std::move(w);
-    d.meta = {{"frequency_hz", p.frequency_hz},
-              {"amplitude_deg", p.amplitude_deg},
-              {"periods", periods_}};
-    return d;
+    return RunCommandedStep(ctx, index, plan_[static_cast<std::size_t>(index)].description,
+                            std::move(req),
+                            [&] {
+                              return ctx.table().Sine({0, p.frequency_hz, p.amplitude_deg});
+                            },
+                            {{"frequency_hz", p.frequency_hz},
+                             {"amplitude_deg", p.amplitude_deg},
+                             {"periods", periods_}});
   }
 
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {

@@ -60,26 +60,19 @@ class MultipositionProcedure final : public Procedure {
     // (Analyze drops it): the DUT's thermal and mechanical transients of the move.
     req.duration_s = settle_s_ + dwell_s_;
     for (const std::string& c : channels_) req.channels.push_back("dut." + c);
-    req.command = [&]() {
-      return CommandAndAcknowledge(ctx.table(), [&]() -> Status {
-        for (int k = 0; k < 3; ++k) {
-          GYROCAL_RETURN_IF_ERROR(
-              ctx.table().MoveTo({k, s.angles_deg[static_cast<std::size_t>(k)], 0, 0}));
-        }
-        return Status();
-      });
-    };
-    ctx.Activity(plan_[static_cast<std::size_t>(index)].description);
-    GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
-                             hardware::AcquireWindow(ctx.acquisition(), req, ctx.stop_token()));
-    StepData d;
-    d.index = index;
-    d.window = std::move(w);
-    d.meta = {{"position", s.position},
-              {"angles_deg", s.angles_deg},
-              {"settle_s", settle_s_},
-              {"dwell_s", dwell_s_}};
-    return d;
+    return RunCommandedStep(
+        ctx, index, plan_[static_cast<std::size_t>(index)].description, std::move(req),
+        [&]() -> Status {
+          for (int k = 0; k < 3; ++k) {
+            GYROCAL_RETURN_IF_ERROR(
+                ctx.table().MoveTo({k, s.angles_deg[static_cast<std::size_t>(k)], 0, 0}));
+          }
+          return Status();
+        },
+        {{"position", s.position},
+         {"angles_deg", s.angles_deg},
+         {"settle_s", settle_s_},
+         {"dwell_s", dwell_s_}});
   }
 
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {

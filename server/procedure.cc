@@ -13,6 +13,20 @@ Result<double> CommandAndAcknowledge(hardware::Turntable& table,
   return st.time_s;
 }
 
+Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::string& activity,
+                                  hardware::WindowRequest request,
+                                  const std::function<Status()>& command, nlohmann::json meta) {
+  request.command = [&]() { return CommandAndAcknowledge(ctx.table(), command); };
+  ctx.Activity(activity);
+  GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
+                           hardware::AcquireWindow(ctx.acquisition(), request, ctx.stop_token()));
+  StepData d;
+  d.index = index;
+  d.window = std::move(w);
+  d.meta = std::move(meta);
+  return d;
+}
+
 Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
                                                  const nlohmann::json& params,
                                                  const StationContext& station) {

@@ -42,19 +42,12 @@ class RateScaleFactorProcedure final : public Procedure {
     // once-per-rev errors average out (research/multiposition.md §4.2).
     req.duration_s = 360.0 * s.revolutions / std::abs(s.rate_dps);
     req.channels = {"table.axis0.rate", "dut." + channel_};
-    req.command = [&]() {
-      return CommandAndAcknowledge(ctx.table(), [&] {
-        return ctx.table().HoldRate({0, s.rate_dps, 0});
-      });
-    };
-    ctx.Activity(plan_[static_cast<std::size_t>(index)].description);
-    GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
-                             hardware::AcquireWindow(ctx.acquisition(), req, ctx.stop_token()));
-    StepData d;
-    d.index = index;
-    d.window = std::move(w);
-    d.meta = {{"rate_dps", s.rate_dps}, {"revolutions", s.revolutions}};
-    return d;
+    return RunCommandedStep(ctx, index, plan_[static_cast<std::size_t>(index)].description,
+                            std::move(req),
+                            [&] {
+                              return ctx.table().HoldRate({0, s.rate_dps, 0});
+                            },
+                            {{"rate_dps", s.rate_dps}, {"revolutions", s.revolutions}});
   }
 
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {

@@ -64,19 +64,12 @@ class ShockDelayProcedure final : public Procedure {
     } else {
       req.channels = {"table.axis0.angle", "dut." + channel_};
     }
-    req.command = [&]() {
-      return CommandAndAcknowledge(ctx.table(), [&] {
-        return ctx.table().Shock({0, s.peak_dps2, s.width_s});
-      });
-    };
-    ctx.Activity(plan_[static_cast<std::size_t>(index)].description);
-    GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
-                             hardware::AcquireWindow(ctx.acquisition(), req, ctx.stop_token()));
-    StepData d;
-    d.index = index;
-    d.window = std::move(w);
-    d.meta = {{"width_s", s.width_s}, {"peak_dps2", s.peak_dps2}};
-    return d;
+    return RunCommandedStep(ctx, index, plan_[static_cast<std::size_t>(index)].description,
+                            std::move(req),
+                            [&] {
+                              return ctx.table().Shock({0, s.peak_dps2, s.width_s});
+                            },
+                            {{"width_s", s.width_s}, {"peak_dps2", s.peak_dps2}});
   }
 
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {

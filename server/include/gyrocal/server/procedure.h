@@ -99,4 +99,11 @@ Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
 Result<double> CommandAndAcknowledge(hardware::Turntable& table,
                                      const std::function<Status()>& command);
 
+// The common shape of a step: reports `activity`, sends `command` to the table, acquires
+// the window `request` describes after the acknowledgement (request.command is set here),
+// and wraps it as step `index` with `meta`.
+Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::string& activity,
+                                  hardware::WindowRequest request,
+                                  const std::function<Status()>& command, nlohmann::json meta);
+
 }  // namespace gyrocal::server
