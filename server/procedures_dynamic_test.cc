@@ -12,6 +12,7 @@
 #include "gyrocal/hardware/modbus_turntable.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/sim/imu_model.h"
+#include "gyrocal/sim/lab_config.h"
 #include "gyrocal/sim/presets.h"
 #include "gyrocal/sim/sim_station.h"
 
@@ -99,17 +100,10 @@ sim::GyroErrorParams CleanGyro(double rate_hz) {
 // bias) times 1.5 for the Gauss–Markov instability that makes the stop-independent fit
 // 1.3–1.5× optimistic (tests/sim_lab_integration_test.cc, analysis/multiposition_mc_test.cc).
 TEST(DynamicProceduresTest, SixteenPositionsRecoverTheImuModel) {
-  sim::SimStationConfig c;
+  // lab_config.cc position_table defaults: 3 axes (inner z, middle x, outer z), 300 deg/s,
+  // 200 deg/s², 100 Hz, physics 1 ms.
+  sim::SimStationConfig c = *sim::StationKindDefaults("position_table");
   c.id = Id("proc_mp");
-  hardware::Capabilities& caps = c.table.table.capabilities;
-  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 300;
-  a.max_accel_dps2 = 200;
-  caps.axes = {a, a, a};
-  c.axes = {{0, 0, 1}, {1, 0, 0}, {0, 0, 1}};
-  c.sample_rate_hz = 100;
-  c.table.physics_step_s = 1e-3;
   c.table.speed = 200;
   c.block_samples = 50;
   c.site.latitude_deg = 48;
@@ -172,22 +166,9 @@ std::complex<double> DiscretisedResponse(const sim::DutDynamics& d, double f, do
 // bias; the DUT noise is white, so the sine fits' σ is the right scale).
 TEST(DynamicProceduresTest, FrequencyResponseRecoversDelayAndDcSensitivity) {
   constexpr double kRate = 10000;
-  sim::SimStationConfig c;
+  sim::SimStationConfig c = *sim::StationKindDefaults("vibration_exciter");
   c.id = Id("proc_fr");
-  hardware::Capabilities& caps = c.table.table.capabilities;
-  caps.mode_support = hardware::kSupportsSine | hardware::kSupportsPosition;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 600;
-  a.max_accel_dps2 = 2e6;
-  a.continuous = false;
-  a.min_angle_deg = -20;
-  a.max_angle_deg = 20;
-  a.sine_min_hz = 0.5;
-  a.sine_max_hz = 500;
-  a.sine_max_amplitude_deg = 5;
-  caps.axes = {a};
-  c.sample_rate_hz = kRate;
-  c.table.physics_step_s = 2e-5;
+  ASSERT_EQ(c.sample_rate_hz, kRate);
   c.table.speed = 1;
   c.block_samples = 500;
   const sim::GyroErrorParams g = CleanGyro(kRate);
@@ -231,28 +212,11 @@ TEST(DynamicProceduresTest, FrequencyResponseRecoversDelayAndDcSensitivity) {
 // delay within 5σ of the reported (per-pulse RMS) uncertainty.
 TEST(DynamicProceduresTest, ShockDelayRecoversSensitivityAndDelay) {
   constexpr double kRate = 20000;
-  sim::SimStationConfig c;
+  sim::SimStationConfig c = *sim::StationKindDefaults("shock_table");
   c.id = Id("proc_shock");
-  hardware::Capabilities& caps = c.table.table.capabilities;
-  caps.mode_support = hardware::kSupportsShock | hardware::kSupportsPosition;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 1000;
-  a.max_accel_dps2 = 1e5;
-  a.continuous = false;
-  a.min_angle_deg = -180;
-  a.max_angle_deg = 180;
-  a.shock_max_peak_dps2 = 20000;
-  a.shock_min_width_s = 0.005;
-  a.shock_max_width_s = 0.150;
-  caps.axes = {a};
-  caps.has_quadrature_output = true;
-  c.sample_rate_hz = kRate;
-  c.table.physics_step_s = 5e-5;
+  ASSERT_EQ(c.sample_rate_hz, kRate);
   c.table.speed = 1;
-  c.table.table.shock_plateau_s = 0.2;
   c.block_samples = 500;
-  c.encoder.quadrature = true;
-  c.encoder.pitch_deg = 0.1;
   const sim::GyroErrorParams g = CleanGyro(kRate);
   const sim::DutDynamics dyn{.delay_s = 5e-4, .bandwidth_hz = 0, .damping = 0.7};
   Rig r = Start(c, sim::MakeSingleAxisGyroDut(g, dyn, 2, 29));

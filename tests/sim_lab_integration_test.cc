@@ -18,6 +18,7 @@
 #include "gyrocal/hardware/window.h"
 #include "gyrocal/sim/imu_model.h"
 #include "gyrocal/sim/kinematics.h"
+#include "gyrocal/sim/lab_config.h"
 #include "gyrocal/sim/presets.h"
 #include "gyrocal/sim/sim_station.h"
 
@@ -81,25 +82,12 @@ sim::GyroErrorParams Noiseless(sim::GyroErrorParams p) {
 // Shock table: the quadrature signals decode (analysis library) to the table angle, and the
 // shock analysis of the streamed record finds the commanded pulse and the DUT's delay.
 TEST(SimLabIntegrationTest, ShockTableQuadratureDecodesAndThePulseIsRecovered) {
-  sim::SimStationConfig c;
+  // lab_config.cc shock_table defaults: ±180°, 20 kHz, physics 50 µs, quadrature encoder
+  // with pitch 0.1°.
+  sim::SimStationConfig c = *sim::StationKindDefaults("shock_table");
   c.id = Id("shock");
-  hardware::Capabilities& caps = c.table.table.capabilities;
-  caps.mode_support = hardware::kSupportsShock | hardware::kSupportsPosition;
-  caps.has_quadrature_output = true;
-  hardware::AxisLimits a = Axis(1000, 1e5);
-  a.continuous = false;
-  a.min_angle_deg = -180;
-  a.max_angle_deg = 180;
-  a.shock_max_peak_dps2 = 20000;
-  a.shock_min_width_s = 0.005;
-  a.shock_max_width_s = 0.15;
-  caps.axes = {a};
-  c.sample_rate_hz = 20000;
-  c.table.physics_step_s = 5e-5;
   c.table.speed = 5;
   c.block_samples = 1000;
-  c.encoder.quadrature = true;
-  c.encoder.pitch_deg = 0.1;
   c.site.latitude_deg = kLatitudeDeg;
   Result<sim::GyroErrorParams> p = sim::GyroPreset("tactical");
   ASSERT_TRUE(p.ok());
@@ -323,14 +311,9 @@ TEST(SimLabIntegrationTest, StaticRecordAllanRecoversArwAndBiasInstability) {
 // the table's inverse kinematics), static dwells recorded over DDS, the multi-position fit
 // of the means recovers the simulated IMU's accelerometer and gyro error terms.
 TEST(SimLabIntegrationTest, SixteenPositionsOnThePositionTableRecoverTheImuModel) {
-  sim::SimStationConfig c;
+  // lab_config.cc position_table defaults: inner z, middle x, outer z; 100 Hz, physics 1 ms.
+  sim::SimStationConfig c = *sim::StationKindDefaults("position_table");
   c.id = Id("mp");
-  hardware::Capabilities& caps = c.table.table.capabilities;
-  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  caps.axes = {Axis(300, 200), Axis(300, 200), Axis(300, 200)};
-  c.axes = {{0, 0, 1}, {1, 0, 0}, {0, 0, 1}};
-  c.sample_rate_hz = 100;
-  c.table.physics_step_s = 1e-3;
   c.table.speed = 200;
   c.block_samples = 50;
   c.site.latitude_deg = kLatitudeDeg;

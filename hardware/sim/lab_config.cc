@@ -311,6 +311,12 @@ Result<LabConfig> ParseLabConfig(std::string_view text, std::string_view src) {
   return lab;
 }
 
+Result<SimStationConfig> StationKindDefaults(std::string_view kind) {
+  StationSpec spec;
+  GYROCAL_RETURN_IF_ERROR(ApplyKind(std::string(kind), &spec, "StationKindDefaults"));
+  return spec.config;
+}
+
 Result<LabConfig> LoadLabConfig(const std::string& path) {
   std::ifstream in(path);
   if (!in) return NotFoundError(fmt::format("cannot read lab config {}", path));

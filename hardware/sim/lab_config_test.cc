@@ -67,6 +67,21 @@ TEST(LabConfigTest, ParsesStationsWithKindDefaultsAndOverrides) {
   }
 }
 
+TEST(LabConfigTest, KindDefaultsAreWhatAFileWithoutOverridesGets) {
+  Result<SimStationConfig> d = StationKindDefaults("shock_table");
+  ASSERT_TRUE(d.ok()) << d.status();
+  Result<LabConfig> lab =
+      ParseLabConfig("[[station]]\nid = \"s\"\nkind = \"shock_table\"\n", "x.toml");
+  ASSERT_TRUE(lab.ok()) << lab.status();
+  const SimStationConfig& f = lab->stations[0].config;
+  EXPECT_EQ(d->sample_rate_hz, f.sample_rate_hz);
+  EXPECT_EQ(d->table.physics_step_s, f.table.physics_step_s);
+  EXPECT_EQ(d->encoder.pitch_deg, f.encoder.pitch_deg);
+  EXPECT_EQ(d->table.table.capabilities.axes[0].shock_max_peak_dps2,
+            f.table.table.capabilities.axes[0].shock_max_peak_dps2);
+  EXPECT_EQ(StationKindDefaults("merry_go_round").status().code(), StatusCode::kInvalidArgument);
+}
+
 TEST(LabConfigTest, ErrorsNameTheFileLineAndKey) {
   Status s =
       ParseLabConfig("[[station]]\nid = \"a\"\nkind = \"rate_table\"\nspeeed = 3\n", "x.toml")

@@ -51,6 +51,11 @@ struct LabConfig {
 Result<LabConfig> LoadLabConfig(const std::string& path);
 Result<LabConfig> ParseLabConfig(std::string_view toml_text, std::string_view source_name);
 
+// The configuration a station of `kind` gets before the file's overrides (the table above):
+// capabilities and limits, kinematic axes, sample rate, physics step, encoder.
+// INVALID_ARGUMENT for an unknown kind. Tests build their stations from it.
+Result<SimStationConfig> StationKindDefaults(std::string_view kind);
+
 // Builds the DUT of a station; `lab_seed` and `index` give the seed when spec.seed is 0.
 Result<std::unique_ptr<SimDut>> MakeDut(const StationSpec& spec, double sample_rate_hz,
                                         std::uint64_t lab_seed, std::size_t index);
