@@ -17,6 +17,14 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(GYROCAL_BUILD_TESTS "Build the test suite" ON)
 option(GYROCAL_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
 
+# ccache, when installed, makes rebuilds in fresh clones and extra build directories cheap;
+# paths are rewritten relative to the source tree so every clone shares one cache.
+find_program(GYROCAL_CCACHE ccache)
+if(GYROCAL_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_C_COMPILER_LAUNCHER env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} CCACHE_NOHASHDIR=1 ${GYROCAL_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} CCACHE_NOHASHDIR=1 ${GYROCAL_CCACHE})
+endif()
+
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-psabi)
 # -Wpedantic flags GNU vector extensions only when used through the [] subscript on
 # older compilers; the kernel uses documented builtins only.

@@ -178,9 +178,15 @@ Result<StoredResult> SqliteStore::AddResult(const NewResult& r,
       GYROCAL_RETURN_IF_ERROR(bs);
     }
     for (const Metric& m : r.metrics) {
+      // The metric's own verdict, denormalised for trend queries (Verify checks it).
+      std::optional<std::int64_t> pass;
+      for (const Verdict& v : r.verdicts) {
+        if (v.metric == m.metric) pass = v.pass ? 1 : 0;
+      }
       GYROCAL_ASSIGN_OR_RETURN(
           auto mi, db_->Prepare("INSERT INTO metrics(result_id, dut_id, model_id, metric, value, "
-                                "unit, uncertainty, measured_at_us) VALUES (?,?,?,?,?,?,?,?)"));
+                                "unit, uncertainty, measured_at_us, pass) VALUES "
+                                "(?,?,?,?,?,?,?,?,?)"));
       GYROCAL_RETURN_IF_ERROR(mi->Bind(1, s.id)
                                   .Bind(2, r.dut_id)
                                   .Bind(3, model_id)
@@ -189,6 +195,7 @@ Result<StoredResult> SqliteStore::AddResult(const NewResult& r,
                                   .Bind(6, m.unit)
                                   .Bind(7, m.uncertainty)
                                   .Bind(8, m.measured_at_us)
+                                  .Bind(9, pass)
                                   .Run());
     }
     json details{{"content_hash", s.content_hash},
@@ -281,21 +288,59 @@ Result<std::vector<StoredResult>> SqliteStore::ListResultsForJob(std::int64_t jo
   return out;
 }
 
+Result<std::vector<StoredResult>> SqliteStore::ListResults(const ResultFilter& f) {
+  if (f.limit < 1 || f.limit > 1000) return InvalidArgumentError("limit: must be 1..1000");
+  std::lock_guard<std::mutex> lock(mu_);
+  std::vector<std::int64_t> ids;
+  {
+    GYROCAL_ASSIGN_OR_RETURN(
+        auto q, db_->Prepare("SELECT r.id FROM results r JOIN duts d ON d.id = r.dut_id "
+                             "LEFT JOIN jobs j ON j.id = r.job_id WHERE r.id > ? "
+                             "AND (? = 0 OR r.dut_id = ?) AND (? = 0 OR d.model_id = ?) "
+                             "AND (? = '' OR j.job_type = ?) ORDER BY r.id LIMIT ?"));
+    q->Bind(1, f.after_id)
+        .Bind(2, f.dut_id)
+        .Bind(3, f.dut_id)
+        .Bind(4, f.model_id)
+        .Bind(5, f.model_id)
+        .Bind(6, f.job_type)
+        .Bind(7, f.job_type)
+        .Bind(8, f.limit);
+    while (true) {
+      GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+      if (!row) break;
+      ids.push_back(q->Int(0));
+    }
+  }
+  std::vector<StoredResult> out;
+  out.reserve(ids.size());
+  for (std::int64_t id : ids) {
+    GYROCAL_ASSIGN_OR_RETURN(StoredResult r, LoadResult(id));
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
 Result<std::vector<MetricPoint>> SqliteStore::QueryTrend(std::int64_t model_id,
                                                          const std::string& metric, TimeUs from_us,
                                                          TimeUs to_us, int limit) {
   if (limit < 1) return InvalidArgumentError("limit: must be >= 1");
   std::lock_guard<std::mutex> lock(mu_);
   GYROCAL_ASSIGN_OR_RETURN(
-      auto q, db_->Prepare("SELECT result_id, dut_id, value, unit, uncertainty, measured_at_us "
-                           "FROM metrics WHERE model_id = ? AND metric = ? AND measured_at_us "
-                           ">= ? AND measured_at_us < ? ORDER BY measured_at_us, id LIMIT ?"));
+      auto q, db_->Prepare("SELECT m.result_id, m.dut_id, m.value, m.unit, m.uncertainty, "
+                           "m.measured_at_us, d.serial, m.pass FROM metrics m JOIN duts d ON "
+                           "d.id = m.dut_id WHERE m.model_id = ? AND m.metric = ? AND "
+                           "m.measured_at_us >= ? AND m.measured_at_us < ? "
+                           "ORDER BY m.measured_at_us, m.id LIMIT ?"));
   q->Bind(1, model_id).Bind(2, metric).Bind(3, from_us).Bind(4, to_us).Bind(5, limit);
   std::vector<MetricPoint> out;
   while (true) {
     GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
     if (!row) break;
-    out.push_back({q->Int(0), q->Int(1), q->Double(2), q->Text(3), q->Double(4), q->Int(5)});
+    std::optional<bool> pass;
+    if (const std::optional<std::int64_t> p = q->OptInt(7)) pass = *p != 0;
+    out.push_back({q->Int(0), q->Int(1), q->Double(2), q->Text(3), q->Double(4), q->Int(5),
+                   q->Text(6), pass});
   }
   return out;
 }

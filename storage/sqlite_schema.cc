@@ -142,6 +142,19 @@ CREATE TABLE audit_log (
 CREATE INDEX audit_by_entity ON audit_log(entity_type, entity_id);
 )sql";
 
+// Each metric row carries its verdict (NULL: no limit applied) so a trend query needs no
+// JSON per point. Existing rows are filled from their result's verdicts; the update
+// trigger is lifted only inside this migration's transaction.
+constexpr const char* kMigration2 = R"sql(
+ALTER TABLE metrics ADD COLUMN pass INTEGER CHECK (pass IN (0, 1));
+DROP TRIGGER metrics_no_update;
+UPDATE metrics SET pass = (
+  SELECT json_extract(v.value, '$.pass') FROM results r, json_each(r.verdicts_json) v
+  WHERE r.id = metrics.result_id AND json_extract(v.value, '$.metric') = metrics.metric LIMIT 1);
+CREATE TRIGGER metrics_no_update BEFORE UPDATE ON metrics
+  BEGIN SELECT RAISE(ABORT, 'metrics rows are immutable'); END;
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -157,6 +170,7 @@ const std::vector<Migration>& Migrations() {
       }
     }
     m.push_back({1, "initial schema", std::move(one)});
+    m.push_back({2, "metric verdicts", kMigration2});
     return m;
   }();
   return kMigrations;

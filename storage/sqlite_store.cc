@@ -253,5 +253,21 @@ Result<Dut> SqliteStore::FindDut(std::int64_t model_id, const std::string& seria
   return Dut{q->Int(0), q->Int(1), q->Text(2), q->Int(3)};
 }
 
+Result<std::vector<Dut>> SqliteStore::ListDuts(const DutFilter& f) {
+  if (f.limit < 1 || f.limit > 1000) return InvalidArgumentError("limit: must be 1..1000");
+  std::lock_guard<std::mutex> lock(mu_);
+  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT id, model_id, serial, created_at_us "
+                                                "FROM duts WHERE id > ? AND (? = 0 OR "
+                                                "model_id = ?) ORDER BY id LIMIT ?"));
+  q->Bind(1, f.after_id).Bind(2, f.model_id).Bind(3, f.model_id).Bind(4, f.limit);
+  std::vector<Dut> out;
+  while (true) {
+    GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+    if (!row) break;
+    out.push_back(Dut{q->Int(0), q->Int(1), q->Text(2), q->Int(3)});
+  }
+  return out;
+}
+
 }  // namespace internal
 }  // namespace gyrocal::storage

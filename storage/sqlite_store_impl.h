@@ -25,6 +25,7 @@ class SqliteStore final : public Store {
                         const Context& ctx) override;
   Result<Dut> GetDut(std::int64_t id) override;
   Result<Dut> FindDut(std::int64_t model_id, const std::string& serial) override;
+  Result<std::vector<Dut>> ListDuts(const DutFilter& filter) override;
   Result<Station> CreateStation(const Station& station, const Context& ctx) override;
   Result<Station> GetStation(const std::string& id) override;
   Result<std::vector<Station>> ListStations() override;
@@ -59,6 +60,7 @@ class SqliteStore final : public Store {
                                  const Context& ctx) override;
   Result<StoredResult> GetResult(std::int64_t id) override;
   Result<std::vector<StoredResult>> ListResultsForJob(std::int64_t job_id) override;
+  Result<std::vector<StoredResult>> ListResults(const ResultFilter& filter) override;
   Result<std::vector<MetricPoint>> QueryTrend(std::int64_t model_id, const std::string& metric,
                                               TimeUs from_us, TimeUs to_us, int limit) override;
 

@@ -8,6 +8,7 @@
 
 #include "gyrocal/storage/canonical.h"
 #include "gyrocal/storage/sqlite_store.h"
+#include "sqlite_schema.h"
 #include "store_test_suite.h"
 
 namespace gyrocal::storage::testing {
@@ -95,9 +96,10 @@ INSTANTIATE_TEST_SUITE_P(Sqlite, SqliteStoreTest,
 TEST_P(SqliteStoreTest, ConnectionSettingsAndMigrations) {
   RawDb raw(dir());
   EXPECT_EQ(raw.Scalar("PRAGMA journal_mode"), "wal");
-  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"), "1");
+  const std::string latest = std::to_string(internal::Migrations().size());
+  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"), latest);
   Reopen();  // migrations are not re-applied
-  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), "1");
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), latest);
 }
 
 TEST_P(SqliteStoreTest, ImmutableTablesRejectUpdateAndDeleteInTheDatabase) {
@@ -168,6 +170,42 @@ TEST_P(SqliteStoreTest, EditedResultIsDetected) {
   const auto again = Problems("results");
   ASSERT_EQ(again.size(), 1u);
   EXPECT_THAT(again[0], HasSubstr("differs from the audit log"));
+}
+
+TEST_P(SqliteStoreTest, EditedMetricVerdictIsDetected) {
+  const std::int64_t id = MakeResult();
+  RawDb raw(dir());
+  EXPECT_TRUE(Problems("results").empty());
+  ASSERT_EQ(raw.Exec("DROP TRIGGER metrics_no_update"), SQLITE_OK);
+  ASSERT_EQ(raw.Exec("UPDATE metrics SET pass = 0"), SQLITE_OK);
+  const auto problems = Problems("results");
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_THAT(problems[0], HasSubstr("result " + std::to_string(id) + ": metric bias_dph"));
+}
+
+TEST_P(SqliteStoreTest, MigrationTwoFillsTheVerdictOfExistingMetrics) {
+  const std::int64_t id = MakeResult();
+  {
+    // Back to the version-1 shape: a metrics row without its verdict.
+    RawDb raw(dir());
+    ASSERT_EQ(raw.Exec("DROP TRIGGER metrics_no_update"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("UPDATE metrics SET pass = NULL"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 2"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("ALTER TABLE metrics DROP COLUMN pass"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("CREATE TRIGGER metrics_no_update BEFORE UPDATE ON metrics BEGIN "
+                       "SELECT RAISE(ABORT, 'metrics rows are immutable'); END"),
+              SQLITE_OK);
+  }
+  Reopen();
+  auto model = store().GetDut(store().GetResult(id)->r.dut_id);
+  ASSERT_TRUE(model.ok());
+  auto trend = store().QueryTrend(model->model_id, "bias_dph", kT0 - 1, kT0 + 1, 10);
+  ASSERT_TRUE(trend.ok()) << trend.status();
+  ASSERT_EQ(trend->size(), 1u);
+  EXPECT_EQ((*trend)[0].pass, std::optional<bool>(true));
+  EXPECT_TRUE(Problems("results").empty());
+  RawDb raw(dir());
+  EXPECT_NE(raw.Exec("UPDATE metrics SET pass = 0"), SQLITE_OK);  // immutable again
 }
 
 TEST_P(SqliteStoreTest, EditedOrMissingBlobFileIsDetected) {

@@ -158,6 +158,23 @@ Result<VerifyReport> SqliteStore::Verify() {
         }
       }
     }
+    {
+      // metrics.pass is the result's verdict for that metric, denormalised for trends;
+      // it must agree with the hashed verdicts_json.
+      GYROCAL_ASSIGN_OR_RETURN(
+          auto q, db_->Prepare("SELECT m.id, m.result_id, m.metric FROM metrics m JOIN results r "
+                               "ON r.id = m.result_id WHERE m.pass IS NOT (SELECT "
+                               "json_extract(v.value, '$.pass') FROM json_each(r.verdicts_json) v "
+                               "WHERE json_extract(v.value, '$.metric') = m.metric LIMIT 1) "
+                               "ORDER BY m.id"));
+      while (true) {
+        GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+        if (!row) break;
+        results.problems.push_back("result " + std::to_string(q->Int(1)) + ": metric " +
+                                   q->Text(2) + " (row " + std::to_string(q->Int(0)) +
+                                   ") has a verdict that differs from the result's");
+      }
+    }
     results.summary = std::to_string(ids.size()) + " results";
   }
   report.checks.push_back(std::move(results));

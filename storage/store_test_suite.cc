@@ -3,6 +3,10 @@
 
 #include <gmock/gmock.h>
 
+#include <optional>
+#include <tuple>
+#include <vector>
+
 #include "gyrocal/storage/canonical.h"
 
 namespace gyrocal::storage::testing {
@@ -176,6 +180,93 @@ TEST_P(StoreTest, CorrectionsAreNewResultsAndTrendsAreOrdered) {
   r.supersedes.reset();
   r.raw_blob_hashes = {Sha256Hex("never stored")};
   EXPECT_EQ(store().AddResult(r, std::nullopt, Ctx(kT0)).status().code(), StatusCode::kNotFound);
+}
+
+TEST_P(StoreTest, ListDutsPagesByModel) {
+  const std::int64_t a = MakeDut("SN1");
+  const std::int64_t b = MakeDut("SN2");
+  const std::int64_t model = store().GetDut(a)->model_id;
+  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0}, Ctx(kT0));
+  ASSERT_TRUE(other.ok());
+  ASSERT_TRUE(store().CreateDut(other->id, "SN1", Ctx(kT0)).ok());
+  const std::int64_t c = MakeDut("SN3");
+  auto all = store().ListDuts({0, 0, 100});
+  ASSERT_TRUE(all.ok()) << all.status();
+  EXPECT_EQ(all->size(), 4u);
+  auto page1 = store().ListDuts({model, 0, 2});
+  ASSERT_TRUE(page1.ok());
+  ASSERT_EQ(page1->size(), 2u);
+  EXPECT_EQ((*page1)[0].id, a);
+  EXPECT_EQ((*page1)[1].id, b);
+  auto page2 = store().ListDuts({model, (*page1)[1].id, 2});
+  ASSERT_TRUE(page2.ok());
+  ASSERT_EQ(page2->size(), 1u);  // the other model's DUT is skipped
+  EXPECT_EQ((*page2)[0].id, c);
+  EXPECT_EQ((*page2)[0].serial, "SN3");
+  EXPECT_EQ(store().ListDuts({0, 0, 0}).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST_P(StoreTest, ListResultsFiltersAndTrendPointsCarrySerialAndVerdict) {
+  const std::int64_t d1 = MakeDut("SN1");
+  const std::int64_t d2 = MakeDut("SN2");
+  MakeStation("rt1", {"allan_variance", "rate_scale_factor"});
+  const std::int64_t model = store().GetDut(d1)->model_id;
+  NewResult r;
+  r.software_version = "0.1.0";
+  r.reference_certificate = "CERT-rt1";
+  r.pass = true;
+  std::vector<std::int64_t> ids;
+  // d1: a passing result from an allan job and a failing one without a job; d2: one more.
+  const std::int64_t job = Submit(d1, "req-1", "allan_variance", 0, kT0);
+  auto claimed = store().ClaimNextJob("w1", 60'000'000, Ctx(kT0));
+  ASSERT_TRUE(claimed.ok() && claimed->has_value()) << claimed.status();
+  ASSERT_EQ((*claimed)->job.id, job);
+  for (const auto& [dut, job_id, value] :
+       std::vector<std::tuple<std::int64_t, std::int64_t, double>>{
+           {d1, job, 10.0}, {d1, 0, 60.0}, {d2, 0, 20.0}}) {
+    r.dut_id = dut;
+    r.job_id = job_id;
+    r.verdicts = {{"scale_factor_ppm", value, "ppm", -50.0, 50.0, value <= 50.0}};
+    r.metrics = {{"scale_factor_ppm", value, "ppm", 0.5, kT0 + static_cast<TimeUs>(ids.size())},
+                 {"no_limit", 1.0, "1", 0.0, kT0}};
+    const std::optional<JobFence> fence =
+        job_id != 0 ? std::optional<JobFence>((*claimed)->fence()) : std::nullopt;
+    auto s = store().AddResult(r, fence, Ctx(kT0));
+    ASSERT_TRUE(s.ok()) << s.status();
+    ids.push_back(s->id);
+  }
+  auto all = store().ListResults({});
+  ASSERT_TRUE(all.ok()) << all.status();
+  ASSERT_EQ(all->size(), 3u);
+  EXPECT_EQ((*all)[2].r.metrics.size(), 2u);  // whole results, not summaries
+  auto by_dut = store().ListResults({d1, 0, "", 0, 100});
+  ASSERT_TRUE(by_dut.ok());
+  ASSERT_EQ(by_dut->size(), 2u);
+  EXPECT_EQ((*by_dut)[1].id, ids[1]);
+  auto by_type = store().ListResults({0, model, "allan_variance", 0, 100});
+  ASSERT_TRUE(by_type.ok());
+  ASSERT_EQ(by_type->size(), 1u);
+  EXPECT_EQ((*by_type)[0].id, ids[0]);
+  auto after = store().ListResults({0, model, "", ids[0], 1});
+  ASSERT_TRUE(after.ok());
+  ASSERT_EQ(after->size(), 1u);
+  EXPECT_EQ((*after)[0].id, ids[1]);
+  EXPECT_EQ(store().ListResults({0, 0, "", 0, 1001}).status().code(), StatusCode::kInvalidArgument);
+
+  auto trend = store().QueryTrend(model, "scale_factor_ppm", kT0, kT0 + 100, 10);
+  ASSERT_TRUE(trend.ok()) << trend.status();
+  ASSERT_EQ(trend->size(), 3u);
+  EXPECT_EQ((*trend)[0].serial, "SN1");
+  EXPECT_EQ((*trend)[0].pass, std::optional<bool>(true));
+  EXPECT_EQ((*trend)[1].pass, std::optional<bool>(false));
+  EXPECT_EQ((*trend)[2].serial, "SN2");
+  auto unlimited = store().QueryTrend(model, "no_limit", kT0, kT0 + 100, 10);
+  ASSERT_TRUE(unlimited.ok());
+  ASSERT_EQ(unlimited->size(), 3u);
+  EXPECT_FALSE((*unlimited)[0].pass.has_value());  // no limit applied: no verdict
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
 }
 
 TEST_P(StoreTest, AuditChainRecordsEveryMutationAndVerifies) {

@@ -197,18 +197,16 @@ class Catalog final : public v1::CatalogService::Service {
         GYROCAL_ASSIGN_OR_RETURN(storage::DutModel m, FindModel(st_, req->model_id()));
         model = m.id;
       }
-      for (std::int64_t id = after + 1;; ++id) {
-        Result<storage::Dut> d = st_.store.GetDut(id);
-        if (!d.ok()) {
-          if (d.status().code() == StatusCode::kNotFound) break;
-          return d.status();
-        }
-        if (model != 0 && d->model_id != model) continue;
-        if (out->duts_size() == size) {
-          out->set_next_page_token(EncodePageToken(id - 1, filters));
-          break;
-        }
-        GYROCAL_RETURN_IF_ERROR(DutToProto(st_, *d, out->add_duts()));
+      storage::DutFilter f;
+      f.model_id = model;
+      f.after_id = after;
+      f.limit = size + 1;  // one more than the page: is there a next page?
+      GYROCAL_ASSIGN_OR_RETURN(std::vector<storage::Dut> duts, st_.store.ListDuts(f));
+      for (std::size_t i = 0; i < duts.size() && out->duts_size() < size; ++i) {
+        GYROCAL_RETURN_IF_ERROR(DutToProto(st_, duts[i], out->add_duts()));
+      }
+      if (static_cast<int>(duts.size()) > size) {
+        out->set_next_page_token(EncodePageToken(duts[size - 1].id, filters));
       }
       return Status();
     });

@@ -2,6 +2,7 @@
 // rate table (Modbus + DDS on loopback), called through the generated C++ stubs.
 #include "gyrocal/server/grpc_server.h"
 
+#include <gmock/gmock.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <stdlib.h>
@@ -24,6 +25,7 @@ namespace gyrocal::server {
 namespace {
 
 namespace v1 = ::gyrocal::v1;
+using ::testing::HasSubstr;
 constexpr std::int64_t kDayUs = 86'400'000'000;
 
 class GrpcServerTest : public ::testing::Test {
@@ -349,6 +351,96 @@ TEST_F(GrpcServerTest, ListJobsPaginationAndCancel) {
   byplan.set_plan_id(plan.plan_id());
   ASSERT_TRUE(jobs_->ListJobs(Ctx(kQa).get(), byplan, &resp).ok());
   EXPECT_EQ(resp.jobs_size(), 2);
+}
+
+// GetPlan polled until every job of the plan is final (the engine is running).
+v1::Plan WaitForPlan(v1::JobService::Stub& jobs, const std::string& token,
+                     const std::string& plan_id) {
+  v1::GetPlanRequest req;
+  req.set_plan_id(plan_id);
+  v1::Plan plan;
+  for (int i = 0; i < 1200; ++i) {
+    grpc::ClientContext c;
+    c.AddMetadata("authorization", "Bearer " + token);
+    const grpc::Status s = jobs.GetPlan(&c, req, &plan);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    if (!s.ok() || plan.done()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return plan;
+}
+
+TEST_F(GrpcServerTest, PlanVerdictCombinesItsJobs) {
+  const std::string dut = MakeDut("fog-p", "SN-P");
+  v1::GetPlanRequest gp;
+  gp.set_plan_id("no-such-plan");
+  v1::Plan plan;
+  EXPECT_EQ(jobs_->GetPlan(Ctx(kQa).get(), gp, &plan).error_code(), grpc::StatusCode::NOT_FOUND);
+  // Plan 1: two jobs, the second cancelled before it runs: the DUT is not fully tested.
+  v1::SubmitPlanRequest pr;
+  pr.set_dut_id(dut);
+  pr.set_request_id("plan-v1");
+  *pr.add_jobs() = RateJob("", "").job();
+  *pr.add_jobs() = RateJob("", "").job();
+  ASSERT_TRUE(jobs_->SubmitPlan(Ctx(kOp).get(), pr, &plan).ok());
+  EXPECT_FALSE(plan.done());
+  EXPECT_EQ(plan.verdict(), v1::VERDICT_UNSPECIFIED);
+  EXPECT_THAT(plan.message(), HasSubstr("2 of 2 jobs still to finish"));
+  v1::CancelJobRequest cr;
+  cr.set_job_id(plan.jobs(1).job_id());
+  cr.set_reason("fixture damaged");
+  v1::Job cancelled;
+  ASSERT_TRUE(jobs_->CancelJob(Ctx(kOp).get(), cr, &cancelled).ok());
+  // Plan 2: one job on a model whose scale-factor limit no gyro meets: FAIL.
+  v1::CreateDutModelRequest mr;
+  mr.mutable_model()->set_model_id("fog-tight");
+  mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
+  mr.mutable_model()->add_channels()->set_name("out");
+  auto* l = mr.mutable_model()->add_spec_limits();
+  l->set_metric("rate.scale_factor");
+  l->set_upper(1e-12);
+  v1::DutModel m;
+  ASSERT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m).ok());
+  v1::CreateDutRequest dr;
+  dr.set_model_id("fog-tight");
+  dr.set_serial("SN-T");
+  v1::Dut tight;
+  ASSERT_TRUE(catalog_->CreateDut(Ctx(kOp).get(), dr, &tight).ok());
+  v1::SubmitPlanRequest pr2;
+  pr2.set_dut_id(tight.dut_id());
+  pr2.set_request_id("plan-v2");
+  *pr2.add_jobs() = RateJob("", "").job();
+  v1::Plan plan2;
+  ASSERT_TRUE(jobs_->SubmitPlan(Ctx(kOp).get(), pr2, &plan2).ok());
+  // Plan 3: one job within the generous limit: PASS.
+  v1::SubmitPlanRequest pr3 = pr;
+  pr3.set_request_id("plan-v3");
+  pr3.mutable_jobs()->RemoveLast();
+  v1::Plan plan3;
+  ASSERT_TRUE(jobs_->SubmitPlan(Ctx(kOp).get(), pr3, &plan3).ok());
+  engine_->Start();
+
+  plan = WaitForPlan(*jobs_, kQa, "plan-v1");
+  ASSERT_TRUE(plan.done()) << plan.message();
+  EXPECT_EQ(plan.jobs(0).state(), v1::JOB_STATE_COMPLETED) << plan.jobs(0).message();
+  EXPECT_EQ(plan.jobs_completed(), 1);
+  EXPECT_EQ(plan.jobs_failed(), 1);
+  EXPECT_EQ(plan.verdict(), v1::VERDICT_NOT_EVALUATED);
+  EXPECT_THAT(plan.message(), HasSubstr("job " + plan.jobs(1).job_id() +
+                                        " (rate_scale_factor) was cancelled: fixture damaged"));
+  EXPECT_EQ(plan.dut_id(), dut);
+
+  plan2 = WaitForPlan(*jobs_, kOp, "plan-v2");
+  ASSERT_TRUE(plan2.done());
+  EXPECT_EQ(plan2.jobs(0).state(), v1::JOB_STATE_COMPLETED) << plan2.jobs(0).message();
+  EXPECT_EQ(plan2.verdict(), v1::VERDICT_FAIL);
+  EXPECT_THAT(plan2.message(),
+              HasSubstr("out of spec: job " + plan2.jobs(0).job_id() + " (rate_scale_factor)"));
+
+  plan3 = WaitForPlan(*jobs_, kOp, "plan-v3");
+  ASSERT_TRUE(plan3.done());
+  EXPECT_EQ(plan3.verdict(), v1::VERDICT_PASS) << plan3.message();
+  EXPECT_EQ(plan3.message(), "all 1 jobs passed");
 }
 
 TEST_F(GrpcServerTest, CancelRunningJobAndWatchClientCancel) {

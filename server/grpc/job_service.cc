@@ -1,8 +1,11 @@
 // JobService: submit (idempotent by request_id), read, list, cancel and watch jobs.
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "adapter.h"
 #include "gyrocal/v1/jobs.grpc.pb.h"
@@ -11,6 +14,60 @@ namespace gyrocal::server::api {
 namespace {
 
 using grpc::ServerContext;
+
+bool IsFinal(v1::JobState s) {
+  return s == v1::JOB_STATE_COMPLETED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
+}
+
+std::string JobLabel(const v1::Job& j) {
+  return fmt::format("job {} ({})", j.job_id(), JobTypeName(j.spec().type()));
+}
+
+// The DUT's overall verdict over a plan's jobs (docs/api.md "Plans"): FAIL as soon as one
+// job completed FAIL; otherwise undecided until every job is final; then NOT_EVALUATED when
+// a job failed or was cancelled (the DUT was not fully tested) or no job had a limit to
+// check, else PASS.
+void SetPlanVerdict(v1::Plan* plan) {
+  std::vector<std::string> failed_limits, not_run, pending;
+  int completed = 0, passed = 0;
+  for (const v1::Job& j : plan->jobs()) {
+    if (j.state() == v1::JOB_STATE_COMPLETED) {
+      ++completed;
+      if (j.verdict() == v1::VERDICT_FAIL) failed_limits.push_back(JobLabel(j));
+      if (j.verdict() == v1::VERDICT_PASS) ++passed;
+    } else if (IsFinal(j.state())) {
+      not_run.push_back(JobLabel(j) +
+                        (j.state() == v1::JOB_STATE_FAILED ? " failed" : " was cancelled") +
+                        (j.message().empty() ? "" : ": " + j.message()));
+    } else {
+      pending.push_back(JobLabel(j));
+    }
+  }
+  const int n = plan->jobs_size();
+  plan->set_done(pending.empty());
+  plan->set_jobs_completed(completed);
+  plan->set_jobs_failed(static_cast<int>(not_run.size()));
+  if (!failed_limits.empty()) {
+    plan->set_verdict(v1::VERDICT_FAIL);
+    plan->set_message(fmt::format("out of spec: {}", fmt::join(failed_limits, ", ")));
+  } else if (!pending.empty()) {
+    plan->set_verdict(v1::VERDICT_UNSPECIFIED);
+    plan->set_message(fmt::format("{} of {} jobs still to finish: {}", pending.size(), n,
+                                  fmt::join(pending, ", ")));
+  } else if (!not_run.empty()) {
+    plan->set_verdict(v1::VERDICT_NOT_EVALUATED);
+    plan->set_message(
+        fmt::format("not fully tested (resubmit the job): {}", fmt::join(not_run, "; ")));
+  } else if (passed == 0) {
+    plan->set_verdict(v1::VERDICT_NOT_EVALUATED);
+    plan->set_message("no job had a spec limit to check");
+  } else {
+    plan->set_verdict(v1::VERDICT_PASS);
+    plan->set_message(passed == n ? fmt::format("all {} jobs passed", n)
+                                  : fmt::format("{} jobs passed, {} had no spec limit to check",
+                                                passed, n - passed));
+  }
+}
 
 class Jobs final : public v1::JobService::Service {
  public:
@@ -79,14 +136,26 @@ class Jobs final : public v1::JobService::Service {
                                  st_.store.SubmitJob(j, Ctx(st_, user, "SubmitPlan")));
         GYROCAL_RETURN_IF_ERROR(JobToProto(st_, o.job, out->add_jobs()));
       }
-      bool all_pass = true, any_fail = false;
-      for (const v1::Job& j : out->jobs()) {
-        all_pass &= j.verdict() == v1::VERDICT_PASS;
-        any_fail |= j.verdict() == v1::VERDICT_FAIL;
+      SetPlanVerdict(out);
+      return Status();
+    });
+  }
+
+  grpc::Status GetPlan(ServerContext* c, const v1::GetPlanRequest* req, v1::Plan* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"operator", "qa"}).status());
+      if (req->plan_id().empty()) return InvalidArgumentError("plan_id is required");
+      storage::JobFilter f;
+      f.plan_id = req->plan_id();
+      f.limit = 1000;  // a plan has at most 64 jobs (SubmitPlan)
+      GYROCAL_ASSIGN_OR_RETURN(std::vector<storage::Job> jobs, st_.store.ListJobs(f));
+      if (jobs.empty()) return NotFoundError("plan '" + req->plan_id() + "' not found");
+      out->set_plan_id(req->plan_id());
+      out->set_dut_id(std::to_string(jobs.front().dut_id));
+      for (const storage::Job& j : jobs) {
+        GYROCAL_RETURN_IF_ERROR(JobToProto(st_, j, out->add_jobs()));
       }
-      out->set_verdict(any_fail   ? v1::VERDICT_FAIL
-                       : all_pass ? v1::VERDICT_PASS
-                                  : v1::VERDICT_UNSPECIFIED);
+      SetPlanVerdict(out);
       return Status();
     });
   }

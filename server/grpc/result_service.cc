@@ -82,26 +82,28 @@ class Results final : public v1::ResultService::Service {
       const std::string filters =
           fmt::format("results|{}|{}|{}", req->dut_id(), req->model_id(), int(req->type()));
       GYROCAL_ASSIGN_OR_RETURN(std::int64_t after, DecodePageToken(req->page_token(), filters));
-      if (!req->dut_id().empty())
-        GYROCAL_RETURN_IF_ERROR(ParseId("dut_id", req->dut_id()).status());
-      if (!req->model_id().empty())
-        GYROCAL_RETURN_IF_ERROR(FindModel(st_, req->model_id()).status());
-      for (std::int64_t id = after + 1;; ++id) {
-        Result<storage::StoredResult> r = st_.store.GetResult(id);
-        if (!r.ok()) {
-          if (r.status().code() == StatusCode::kNotFound) break;
-          return r.status();
+      storage::ResultFilter f;
+      if (!req->dut_id().empty()) {
+        GYROCAL_ASSIGN_OR_RETURN(f.dut_id, ParseId("dut_id", req->dut_id()));
+      }
+      if (!req->model_id().empty()) {
+        GYROCAL_ASSIGN_OR_RETURN(storage::DutModel m, FindModel(st_, req->model_id()));
+        f.model_id = m.id;
+      }
+      if (req->type() != v1::JOB_TYPE_UNSPECIFIED) {
+        f.job_type = JobTypeName(req->type());
+        if (f.job_type.empty()) {
+          return InvalidArgumentError(fmt::format("type: {} is not a job type", int(req->type())));
         }
-        v1::Result p;
-        GYROCAL_RETURN_IF_ERROR(ResultToProto(st_, *r, &p));
-        if (!req->dut_id().empty() && p.dut_id() != req->dut_id()) continue;
-        if (!req->model_id().empty() && p.model_id() != req->model_id()) continue;
-        if (req->type() != v1::JOB_TYPE_UNSPECIFIED && p.type() != req->type()) continue;
-        if (out->results_size() == size) {
-          out->set_next_page_token(EncodePageToken(id - 1, filters));
-          break;
-        }
-        *out->add_results() = std::move(p);
+      }
+      f.after_id = after;
+      f.limit = size + 1;  // one more than the page: is there a next page?
+      GYROCAL_ASSIGN_OR_RETURN(std::vector<storage::StoredResult> rs, st_.store.ListResults(f));
+      for (std::size_t i = 0; i < rs.size() && out->results_size() < size; ++i) {
+        GYROCAL_RETURN_IF_ERROR(ResultToProto(st_, rs[i], out->add_results()));
+      }
+      if (static_cast<int>(rs.size()) > size) {
+        out->set_next_page_token(EncodePageToken(rs[size - 1].id, filters));
       }
       return Status();
     });
@@ -126,16 +128,12 @@ class Results final : public v1::ResultService::Service {
         v1::TrendPoint* t = out->add_points();
         SetTime(t->mutable_time(), p.measured_at_us);
         t->set_dut_id(std::to_string(p.dut_id));
-        if (auto d = st_.store.GetDut(p.dut_id); d.ok()) t->set_serial(d->serial);
+        t->set_serial(p.serial);
         t->set_result_id(std::to_string(p.result_id));
         QuantityToProto(p.value, p.unit, p.uncertainty, t->mutable_quantity());
-        t->set_verdict(v1::VERDICT_NOT_EVALUATED);
-        if (auto r = st_.store.GetResult(p.result_id); r.ok()) {
-          for (const storage::Verdict& v : r->r.verdicts) {
-            if (v.metric == req->metric())
-              t->set_verdict(v.pass ? v1::VERDICT_PASS : v1::VERDICT_FAIL);
-          }
-        }
+        t->set_verdict(!p.pass   ? v1::VERDICT_NOT_EVALUATED
+                       : *p.pass ? v1::VERDICT_PASS
+                                 : v1::VERDICT_FAIL);
       }
       return Status();
     });

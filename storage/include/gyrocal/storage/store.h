@@ -50,6 +50,20 @@ struct JobFilter {
   int limit = 100;            // 1..1000
 };
 
+struct DutFilter {
+  std::int64_t model_id = 0;  // 0: any
+  std::int64_t after_id = 0;  // page token: ids greater than this
+  int limit = 100;            // 1..1000
+};
+
+struct ResultFilter {
+  std::int64_t dut_id = 0;    // 0: any
+  std::int64_t model_id = 0;  // 0: any
+  std::string job_type;       // empty: any (a correction without a job has no type)
+  std::int64_t after_id = 0;  // page token: ids greater than this
+  int limit = 100;            // 1..1000
+};
+
 class Store {
  public:
   virtual ~Store() = default;
@@ -65,6 +79,8 @@ class Store {
                                 const Context& ctx) = 0;
   virtual Result<Dut> GetDut(std::int64_t id) = 0;
   virtual Result<Dut> FindDut(std::int64_t model_id, const std::string& serial) = 0;
+  // Ascending id. INVALID_ARGUMENT: limit outside 1..1000.
+  virtual Result<std::vector<Dut>> ListDuts(const DutFilter& filter) = 0;
 
   // --- Stations and reference standards ---
   // ALREADY_EXISTS: id taken. INVALID_ARGUMENT: empty id/kind, capabilities not a JSON
@@ -151,6 +167,8 @@ class Store {
                                          const Context& ctx) = 0;
   virtual Result<StoredResult> GetResult(std::int64_t id) = 0;
   virtual Result<std::vector<StoredResult>> ListResultsForJob(std::int64_t job_id) = 0;
+  // Ascending id. INVALID_ARGUMENT: limit outside 1..1000.
+  virtual Result<std::vector<StoredResult>> ListResults(const ResultFilter& filter) = 0;
   // One metric of one model over [from_us, to_us), oldest first, at most `limit` points.
   virtual Result<std::vector<MetricPoint>> QueryTrend(std::int64_t model_id,
                                                       const std::string& metric, TimeUs from_us,

@@ -188,6 +188,8 @@ struct MetricPoint {
   std::string unit;
   double uncertainty = 0;
   TimeUs measured_at_us = 0;
+  std::string serial;        // the DUT's serial
+  std::optional<bool> pass;  // the metric's verdict; nullopt when no limit applied
 };
 
 // One hash-chained audit entry (docs/storage.md gives the canonical form).
