@@ -96,8 +96,12 @@ Result<std::unique_ptr<Db>> Db::Open(const std::string& path) {
   std::unique_ptr<Db> db(new Db(raw));
   // The store serialises its own writers; the timeout covers other processes (verify).
   sqlite3_busy_timeout(raw, 5000);
+  // Reads: a 64 MiB page cache and the file memory-mapped (256 MiB), so a trend or list
+  // query over a warm database does not copy every page through read(); writes still go
+  // through the WAL with synchronous=FULL.
   for (const char* pragma :
-       {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL", "PRAGMA foreign_keys=ON"}) {
+       {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL", "PRAGMA foreign_keys=ON",
+        "PRAGMA cache_size=-65536", "PRAGMA mmap_size=268435456"}) {
     GYROCAL_RETURN_IF_ERROR(db->Exec(pragma).WithContext(path));
   }
   return db;

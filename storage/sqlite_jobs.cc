@@ -97,65 +97,91 @@ Status SqliteStore::CheckFence(const Job& job, const JobFence& fence, TimeUs now
   return Status::Ok();
 }
 
-Result<SubmitOutcome> SqliteStore::SubmitJob(const NewJob& nj, const Context& ctx) {
+namespace {
+
+Status CheckNewJob(const NewJob& nj) {
   if (nj.request_id.empty()) return InvalidArgumentError("request_id: must not be empty");
   if (nj.job_type.empty()) return InvalidArgumentError("job_type: must not be empty");
+  const json p = json::parse(nj.parameters_json, nullptr, false);
+  if (p.is_discarded() || !p.is_object()) {
+    return InvalidArgumentError("parameters_json: must be a JSON object");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<SubmitOutcome> SqliteStore::SubmitJob(const NewJob& nj, const Context& ctx) {
+  GYROCAL_RETURN_IF_ERROR(CheckNewJob(nj));
+  return Write([&]() -> Result<SubmitOutcome> { return InsertJob(nj, ctx); });
+}
+
+Result<std::vector<SubmitOutcome>> SqliteStore::SubmitJobs(const std::vector<NewJob>& jobs,
+                                                           const Context& ctx) {
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    GYROCAL_RETURN_IF_ERROR(CheckNewJob(jobs[i]).WithContext("jobs[" + std::to_string(i) + "]"));
+  }
+  // One body, one savepoint: an error in any job rolls back every job of the call.
+  return Write([&]() -> Result<std::vector<SubmitOutcome>> {
+    std::vector<SubmitOutcome> out;
+    for (std::size_t i = 0; i < jobs.size(); ++i) {
+      Result<SubmitOutcome> o = InsertJob(jobs[i], ctx);
+      if (!o.ok()) return o.status().WithContext("jobs[" + std::to_string(i) + "]");
+      out.push_back(*std::move(o));
+    }
+    return out;
+  });
+}
+
+Result<SubmitOutcome> SqliteStore::InsertJob(const NewJob& nj, const Context& ctx) {
   {
-    const json p = json::parse(nj.parameters_json, nullptr, false);
-    if (p.is_discarded() || !p.is_object()) {
-      return InvalidArgumentError("parameters_json: must be a JSON object");
+    GYROCAL_ASSIGN_OR_RETURN(auto q,
+                             db_->Prepare(std::string(kJobColumns) + "WHERE request_id = ?"));
+    q->Bind(1, nj.request_id);
+    GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+    if (row) {
+      Job j = ReadJob(*q);
+      if (j.job_type != nj.job_type || j.dut_id != nj.dut_id ||
+          j.parameters_json != nj.parameters_json || j.priority != nj.priority ||
+          j.plan_id != nj.plan_id) {
+        return AlreadyExistsError("request_id '" + nj.request_id +
+                                  "' was used for a different job (" + Id(j.id) + ")");
+      }
+      return SubmitOutcome{std::move(j), false};
     }
   }
-  return Write([&]() -> Result<SubmitOutcome> {
-    {
-      GYROCAL_ASSIGN_OR_RETURN(auto q,
-                               db_->Prepare(std::string(kJobColumns) + "WHERE request_id = ?"));
-      q->Bind(1, nj.request_id);
-      GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
-      if (row) {
-        Job j = ReadJob(*q);
-        if (j.job_type != nj.job_type || j.dut_id != nj.dut_id ||
-            j.parameters_json != nj.parameters_json || j.priority != nj.priority ||
-            j.plan_id != nj.plan_id) {
-          return AlreadyExistsError("request_id '" + nj.request_id +
-                                    "' was used for a different job (" + Id(j.id) + ")");
-        }
-        return SubmitOutcome{std::move(j), false};
-      }
-    }
-    {
-      GYROCAL_ASSIGN_OR_RETURN(auto d, db_->Prepare("SELECT 1 FROM duts WHERE id = ?"));
-      d->Bind(1, nj.dut_id);
-      GYROCAL_ASSIGN_OR_RETURN(const bool row, d->Step());
-      if (!row) return NotFoundError("DUT " + Id(nj.dut_id) + " not found");
-    }
-    GYROCAL_ASSIGN_OR_RETURN(
-        auto ins, db_->Prepare("INSERT INTO jobs(request_id, job_type, dut_id, parameters_json, "
-                               "priority, plan_id, state, submitted_by, submitted_at_us, "
-                               "updated_at_us) VALUES (?,?,?,?,?,?,'queued',?,?,?)"));
-    GYROCAL_RETURN_IF_ERROR(ins->Bind(1, nj.request_id)
-                                .Bind(2, nj.job_type)
-                                .Bind(3, nj.dut_id)
-                                .Bind(4, nj.parameters_json)
-                                .Bind(5, nj.priority)
-                                .BindTextOrNull(6, nj.plan_id)
-                                .Bind(7, ctx.actor)
-                                .Bind(8, ctx.now_us)
-                                .Bind(9, ctx.now_us)
-                                .Run());
-    const std::int64_t id = db_->LastInsertId();
-    GYROCAL_RETURN_IF_ERROR(Audit("submit_job", "job", Id(id),
-                                  json{{"request_id", nj.request_id},
-                                       {"job_type", nj.job_type},
-                                       {"dut_id", nj.dut_id},
-                                       {"priority", nj.priority},
-                                       {"plan_id", nj.plan_id},
-                                       {"parameters", json::parse(nj.parameters_json)}}
-                                      .dump(-1, ' ', false, json::error_handler_t::replace),
-                                  ctx));
-    GYROCAL_ASSIGN_OR_RETURN(Job j, LoadJob(id));
-    return SubmitOutcome{std::move(j), true};
-  });
+  {
+    GYROCAL_ASSIGN_OR_RETURN(auto d, db_->Prepare("SELECT 1 FROM duts WHERE id = ?"));
+    d->Bind(1, nj.dut_id);
+    GYROCAL_ASSIGN_OR_RETURN(const bool row, d->Step());
+    if (!row) return NotFoundError("DUT " + Id(nj.dut_id) + " not found");
+  }
+  GYROCAL_ASSIGN_OR_RETURN(
+      auto ins, db_->Prepare("INSERT INTO jobs(request_id, job_type, dut_id, parameters_json, "
+                             "priority, plan_id, state, submitted_by, submitted_at_us, "
+                             "updated_at_us) VALUES (?,?,?,?,?,?,'queued',?,?,?)"));
+  GYROCAL_RETURN_IF_ERROR(ins->Bind(1, nj.request_id)
+                              .Bind(2, nj.job_type)
+                              .Bind(3, nj.dut_id)
+                              .Bind(4, nj.parameters_json)
+                              .Bind(5, nj.priority)
+                              .BindTextOrNull(6, nj.plan_id)
+                              .Bind(7, ctx.actor)
+                              .Bind(8, ctx.now_us)
+                              .Bind(9, ctx.now_us)
+                              .Run());
+  const std::int64_t id = db_->LastInsertId();
+  GYROCAL_RETURN_IF_ERROR(Audit("submit_job", "job", Id(id),
+                                json{{"request_id", nj.request_id},
+                                     {"job_type", nj.job_type},
+                                     {"dut_id", nj.dut_id},
+                                     {"priority", nj.priority},
+                                     {"plan_id", nj.plan_id},
+                                     {"parameters", json::parse(nj.parameters_json)}}
+                                    .dump(-1, ' ', false, json::error_handler_t::replace),
+                                ctx));
+  GYROCAL_ASSIGN_OR_RETURN(Job j, LoadJob(id));
+  return SubmitOutcome{std::move(j), true};
 }
 
 Result<Job> SqliteStore::GetJob(std::int64_t id) {

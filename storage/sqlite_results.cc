@@ -334,6 +334,7 @@ Result<std::vector<MetricPoint>> SqliteStore::QueryTrend(std::int64_t model_id,
                            "ORDER BY m.measured_at_us, m.id LIMIT ?"));
   q->Bind(1, model_id).Bind(2, metric).Bind(3, from_us).Bind(4, to_us).Bind(5, limit);
   std::vector<MetricPoint> out;
+  out.reserve(static_cast<std::size_t>(std::min(limit, 1 << 16)));
   while (true) {
     GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
     if (!row) break;

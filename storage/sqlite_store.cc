@@ -4,6 +4,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -66,6 +67,69 @@ Status SqliteStore::Migrate() {
     }
   }
   return Status::Ok();
+}
+
+void SqliteStore::RunWrite(PendingWrite* w) {
+  // At most this many bodies share one transaction (bounds the latency of the last one).
+  constexpr std::size_t kMaxBatch = 64;
+  std::unique_lock<std::mutex> q(queue_mu_);
+  queue_.push_back(w);
+  while (!w->done) {
+    if (committing_) {
+      queue_cv_.wait(q);
+      continue;
+    }
+    committing_ = true;
+    const std::size_t n = std::min(queue_.size(), kMaxBatch);
+    std::vector<PendingWrite*> batch(queue_.begin(), queue_.begin() + static_cast<long>(n));
+    queue_.erase(queue_.begin(), queue_.begin() + static_cast<long>(n));
+    q.unlock();
+    CommitBatch(batch);
+    q.lock();
+    for (PendingWrite* p : batch) p->done = true;
+    committing_ = false;
+    queue_cv_.notify_all();
+  }
+}
+
+void SqliteStore::CommitBatch(const std::vector<PendingWrite*>& batch) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (Status s = db_->Exec("BEGIN IMMEDIATE"); !s.ok()) {
+    for (PendingWrite* p : batch) p->status = s;
+    return;
+  }
+  std::vector<PendingWrite*> applied;
+  for (std::size_t i = 0; i < batch.size(); ++i) {
+    PendingWrite* p = batch[i];
+    p->status = db_->Exec("SAVEPOINT store_write");
+    if (p->status.ok()) {
+      try {
+        p->status = p->run();
+      } catch (const std::exception& e) {
+        p->status = InternalError(std::string("store write: ") + e.what());
+      } catch (...) {
+        p->status = InternalError("store write: unknown exception");
+      }
+      if (!p->status.ok()) (void)db_->Exec("ROLLBACK TO store_write");
+      if (Status r = db_->Exec("RELEASE store_write"); !r.ok() && p->status.ok()) p->status = r;
+    }
+    if (sqlite3_get_autocommit(db_->raw()) != 0) {
+      // SQLite rolled the whole transaction back (I/O error, out of memory, ...): nothing
+      // of this batch is stored.
+      const Status lost =
+          UnavailableError("write transaction rolled back: " +
+                           (p->status.ok() ? std::string("unknown reason") : p->status.message()));
+      for (PendingWrite* a : applied) a->status = lost;
+      if (p->status.ok()) p->status = lost;
+      for (std::size_t k = i + 1; k < batch.size(); ++k) batch[k]->status = lost;
+      return;
+    }
+    if (p->status.ok()) applied.push_back(p);
+  }
+  if (Status c = db_->Exec("COMMIT"); !c.ok()) {
+    (void)db_->Exec("ROLLBACK");
+    for (PendingWrite* a : applied) a->status = c;
+  }
 }
 
 Status SqliteStore::Audit(std::string_view action, std::string_view entity_type,

@@ -3,9 +3,13 @@
 // sqlite_results.cc (blobs, results, trends) and sqlite_verify.cc (audit reads, Verify).
 #pragma once
 
+#include <condition_variable>
+#include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "gyrocal/storage/store.h"
 #include "sqlite_db.h"
@@ -37,6 +41,8 @@ class SqliteStore final : public Store {
   Result<std::vector<StationReadiness>> Readiness(TimeUs now_us) override;
 
   Result<SubmitOutcome> SubmitJob(const NewJob& job, const Context& ctx) override;
+  Result<std::vector<SubmitOutcome>> SubmitJobs(const std::vector<NewJob>& jobs,
+                                                const Context& ctx) override;
   Result<Job> GetJob(std::int64_t id) override;
   Result<std::vector<Job>> ListJobs(const JobFilter& filter) override;
   Result<std::optional<ClaimedJob>> ClaimNextJob(const std::string& owner,
@@ -68,23 +74,43 @@ class SqliteStore final : public Store {
   Result<VerifyReport> Verify() override;
 
  private:
-  // Runs `body` inside BEGIN IMMEDIATE ... COMMIT under the mutex; rolls back when it
-  // returns an error. `body` returns Status or Result<T>.
+  // Runs `body` in a write transaction under the mutex and returns once that transaction
+  // has committed (durable: synchronous=FULL) or has been rolled back; a body that returns
+  // an error leaves no trace. `body` returns Status or Result<T>.
+  //
+  // Group commit: calls that arrive while another transaction commits wait in a queue; the
+  // next committer runs each queued body in its own SAVEPOINT inside one BEGIN IMMEDIATE ...
+  // COMMIT, in arrival order, so one fsync makes all of them durable. Every body still sees
+  // the writes of the bodies before it (audit chain, dense ids). A body runs on whichever
+  // thread commits its batch: it must not depend on the calling thread.
   template <typename F>
   auto Write(F&& body) -> decltype(body()) {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (Status s = db_->Exec("BEGIN IMMEDIATE"); !s.ok()) return s;
-    auto r = body();
-    if (!r.ok()) {
-      (void)db_->Exec("ROLLBACK");
-      return r;
-    }
-    if (Status s = db_->Exec("COMMIT"); !s.ok()) {
-      (void)db_->Exec("ROLLBACK");
-      return s;
-    }
-    return r;
+    using R = decltype(body());
+    std::optional<R> out;
+    PendingWrite w;
+    w.run = [&]() -> Status {
+      out.emplace(body());
+      return StatusOf(*out);
+    };
+    RunWrite(&w);
+    if (!out || (out->ok() && !w.status.ok())) return R(w.status);  // the commit failed
+    return std::move(*out);
   }
+
+  struct PendingWrite {
+    std::function<Status()> run;
+    Status status;      // the body's, or the commit's when that failed
+    bool done = false;  // guarded by queue_mu_
+  };
+  static Status StatusOf(const Status& s) { return s; }
+  template <typename T>
+  static Status StatusOf(const Result<T>& r) {
+    return r.status();
+  }
+  // Queues `w` and returns when its batch is done (see Write).
+  void RunWrite(PendingWrite* w);
+  // One transaction for `batch`, under mu_.
+  void CommitBatch(const std::vector<PendingWrite*>& batch);
 
   // Appends an audit entry (inside the caller's write transaction).
   Status Audit(std::string_view action, std::string_view entity_type, std::string_view entity_id,
@@ -96,6 +122,8 @@ class SqliteStore final : public Store {
   Result<Job> LoadJob(std::int64_t id);
   Result<std::vector<Job>> LoadJobs(Stmt& s);
   Result<StoredResult> LoadResult(std::int64_t id);
+  // SubmitJob's body, inside a Write (checked input).
+  Result<SubmitOutcome> InsertJob(const NewJob& job, const Context& ctx);
   Result<std::optional<ReferenceStandard>> LoadCurrentReference(const std::string& station_id,
                                                                 TimeUs now_us, std::string* why);
   // ABORTED unless `job` is running/analyzing under `fence` with an unexpired lease.
@@ -108,6 +136,11 @@ class SqliteStore final : public Store {
   std::string data_dir_;
   std::mutex mu_;
   std::unique_ptr<Db> db_;
+  // Group commit (Write): queued writes and whether a batch is being committed.
+  std::mutex queue_mu_;
+  std::condition_variable queue_cv_;
+  std::vector<PendingWrite*> queue_;
+  bool committing_ = false;
 };
 
 }  // namespace gyrocal::storage::internal

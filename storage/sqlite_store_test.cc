@@ -4,7 +4,10 @@
 #include <sqlite3.h>
 #include <sys/stat.h>
 
+#include <atomic>
 #include <fstream>
+#include <thread>
+#include <vector>
 
 #include "gyrocal/storage/canonical.h"
 #include "gyrocal/storage/sqlite_store.h"
@@ -225,6 +228,53 @@ TEST_P(SqliteStoreTest, EditedOrMissingBlobFileIsDetected) {
   const auto results = Problems("results");
   ASSERT_EQ(results.size(), 1u);
   EXPECT_THAT(results[0], HasSubstr("raw data blob " + blob_hash_ + " is missing"));
+}
+
+// Writes from many threads share transactions (group commit, sqlite_store_impl.h): every
+// successful call is stored with its audit entry, a failing call leaves no trace and does
+// not disturb the calls committed with it, and the audit chain stays intact.
+TEST_P(SqliteStoreTest, ConcurrentWritesCommitTogetherAndStayChained) {
+  const std::int64_t dut = MakeDut();
+  constexpr int kThreads = 16, kPerThread = 20;
+  std::atomic<int> ok{0}, not_found{0};
+  std::vector<std::thread> ts;
+  for (int t = 0; t < kThreads; ++t) {
+    ts.emplace_back([&, t] {
+      for (int i = 0; i < kPerThread; ++i) {
+        if (i % 4 == 3) {  // fails after its first insert: a result with a missing blob
+          NewResult r;
+          r.dut_id = dut;
+          r.raw_blob_hashes = {std::string(64, 'a')};
+          const Status s = store().AddResult(r, std::nullopt, Ctx(kT0 + t * 1000 + i)).status();
+          if (s.code() == StatusCode::kNotFound) not_found++;
+          continue;
+        }
+        NewJob j;
+        j.request_id = "c-" + std::to_string(t) + "-" + std::to_string(i);
+        j.job_type = "allan_variance";
+        j.dut_id = dut;
+        if (store().SubmitJob(j, Ctx(kT0 + t * 1000 + i)).ok()) ok++;
+      }
+    });
+  }
+  for (std::thread& t : ts) t.join();
+  EXPECT_EQ(ok.load(), kThreads * kPerThread * 3 / 4);
+  EXPECT_EQ(not_found.load(), kThreads * kPerThread / 4);
+  JobFilter f;
+  f.limit = 1000;
+  auto jobs = store().ListJobs(f);
+  ASSERT_TRUE(jobs.ok()) << jobs.status();
+  EXPECT_EQ(static_cast<int>(jobs->size()), ok.load());
+  for (const Job& j : *jobs) EXPECT_EQ(j.dut_id, dut);
+  EXPECT_EQ(store().GetResult(1).status().code(), StatusCode::kNotFound);  // rolled back
+  auto audit = store().ListAudit(0, 10000);
+  ASSERT_TRUE(audit.ok()) << audit.status();
+  int submits = 0;
+  for (const AuditEntry& e : *audit) submits += e.action == "submit_job";
+  EXPECT_EQ(submits, ok.load());
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_TRUE(report->ok());
 }
 
 }  // namespace

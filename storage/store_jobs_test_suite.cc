@@ -23,6 +23,33 @@ Result<std::optional<ClaimedJob>> Claim(Store& s, TimeUs now, const std::string&
   return s.ClaimNextJob(owner, kLease, Ctx(now, owner));
 }
 
+TEST_P(StoreTest, SubmitJobsIsAllOrNothing) {
+  const std::int64_t dut = MakeDut();
+  const std::size_t audited = store().ListAudit(0, 1000)->size();
+  std::vector<NewJob> plan = {{"p/0", "allan_variance", dut, "{}", 0, "p"},
+                              {"p/1", "rate_scale_factor", 9999, "{}", 0, "p"}};  // no such DUT
+  auto bad = store().SubmitJobs(plan, Ctx(kT0));
+  EXPECT_EQ(bad.status().code(), StatusCode::kNotFound);
+  EXPECT_THAT(bad.status().message(), HasSubstr("jobs[1]"));
+  EXPECT_TRUE(store().ListJobs(JobFilter())->empty());     // the first was rolled back
+  EXPECT_EQ(store().ListAudit(0, 1000)->size(), audited);  // and so was its audit
+  plan[1].dut_id = dut;
+  auto ok = store().SubmitJobs(plan, Ctx(kT0));
+  ASSERT_TRUE(ok.ok()) << ok.status();
+  ASSERT_EQ(ok->size(), 2u);
+  EXPECT_TRUE((*ok)[0].created && (*ok)[1].created);
+  auto again = store().SubmitJobs(plan, Ctx(kT0 + 1));
+  ASSERT_TRUE(again.ok());
+  EXPECT_FALSE((*again)[1].created);
+  EXPECT_EQ((*again)[1].job.id, (*ok)[1].job.id);
+  EXPECT_EQ(store().ListJobs(JobFilter())->size(), 2u);
+  plan[0].parameters_json = "[]";
+  EXPECT_EQ(store().SubmitJobs(plan, Ctx(kT0)).status().code(), StatusCode::kInvalidArgument);
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
+}
+
 TEST_P(StoreTest, SubmitIsIdempotentByRequestId) {
   const std::int64_t dut = MakeDut();
   NewJob nj{"req-1", "allan_variance", dut, R"({"duration_s":3600})", 1, "plan-7"};

@@ -96,8 +96,9 @@ class Jobs final : public v1::JobService::Service {
     });
   }
 
-  // Every spec is validated before any job is written; the jobs' request ids are
-  // "<request_id>/<index>" and the plan id is the request id, so a retry completes the plan.
+  // Every spec is validated before any job is written, then all jobs are written in one
+  // transaction; the jobs' request ids are "<request_id>/<index>" and the plan id is the
+  // request id, so a retry returns the same plan.
   grpc::Status SubmitPlan(ServerContext* c, const v1::SubmitPlanRequest* req,
                           v1::Plan* out) override {
     return Guard([&]() -> Status {
@@ -131,9 +132,9 @@ class Jobs final : public v1::JobService::Service {
       }
       out->set_plan_id(req->request_id());
       out->set_dut_id(req->dut_id());
-      for (const storage::NewJob& j : todo) {
-        GYROCAL_ASSIGN_OR_RETURN(storage::SubmitOutcome o,
-                                 st_.store.SubmitJob(j, Ctx(st_, user, "SubmitPlan")));
+      GYROCAL_ASSIGN_OR_RETURN(std::vector<storage::SubmitOutcome> done,
+                               st_.store.SubmitJobs(todo, Ctx(st_, user, "SubmitPlan")));
+      for (const storage::SubmitOutcome& o : done) {
         GYROCAL_RETURN_IF_ERROR(JobToProto(st_, o.job, out->add_jobs()));
       }
       SetPlanVerdict(out);
@@ -202,7 +203,9 @@ class Jobs final : public v1::JobService::Service {
       f.station_id = req->station_id();
       f.plan_id = req->plan_id();
       if (states.size() == 1) f.state = static_cast<storage::JobState>(states[0]);
-      f.limit = 500;
+      // When the store applies every filter, one more row than the page tells whether another
+      // page exists; otherwise (DUT or several states, filtered here) scan in larger chunks.
+      f.limit = (dut == 0 && states.size() <= 1) ? size + 1 : 500;
       f.after_id = after;
       std::int64_t last = after;
       while (true) {

@@ -4,8 +4,9 @@
 //
 // Thread-safety: all methods are safe from any thread; one connection is shared and
 // every call is serialised by a mutex (a single writer; write transactions use BEGIN
-// IMMEDIATE). Only one SqliteStore per data directory per process; other processes may
-// read (gyrocal verify).
+// IMMEDIATE). Concurrent writes are group-committed: several calls share one transaction
+// and one fsync, each in its own savepoint, and each returns after that commit. Only one
+// SqliteStore per data directory per process; other processes may read (gyrocal verify).
 #pragma once
 
 #include <memory>

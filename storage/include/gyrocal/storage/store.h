@@ -108,6 +108,10 @@ class Store {
   // NOT_FOUND: unknown DUT. INVALID_ARGUMENT: empty request id/type, parameters not a
   // JSON object.
   virtual Result<SubmitOutcome> SubmitJob(const NewJob& job, const Context& ctx) = 0;
+  // Several SubmitJob in one transaction: all are stored (or found again by request id)
+  // or none is; an error names jobs[i].
+  virtual Result<std::vector<SubmitOutcome>> SubmitJobs(const std::vector<NewJob>& jobs,
+                                                        const Context& ctx) = 0;
   virtual Result<Job> GetJob(std::int64_t id) = 0;
   virtual Result<std::vector<Job>> ListJobs(const JobFilter& filter) = 0;
 
