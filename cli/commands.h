@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "gyrocal/common/status.h"
 
@@ -159,5 +160,112 @@ struct ServeArgs {
   std::string data_dir;  // overrides server.data_dir
 };
 int RunServe(const GlobalArgs& g, const ServeArgs& a);
+
+// ---- Client verbs on the gRPC API (docs/cli.md; code in cli/client_*.cc) ----
+
+inline constexpr int kExitJobsNotCompleted = 3;  // watch: a job FAILED or was CANCELLED
+
+// Connection settings of every client verb.
+struct ClientArgs {
+  std::string server;     // HOST:PORT; empty: $GYROCAL_SERVER, else 127.0.0.1:50051
+  std::string token;      // empty: $GYROCAL_TOKEN; sent as "authorization: Bearer <token>"
+  std::string ca_cert;    // PEM file of the CA for TLS; empty: $GYROCAL_CA_CERT, else plaintext
+  double timeout_s = 10;  // deadline of each unary RPC, s
+  bool json = false;      // print protobuf JSON (one object) instead of text
+};
+
+// gyrocal models [list|get|create].
+struct ModelsArgs {
+  ClientArgs client;
+  std::string model_id;               // get, create
+  std::string file;                   // create: a DutModel in protobuf JSON
+  std::string kind;                   // create: gyro|imu|angular_accelerometer
+  std::vector<std::string> channels;  // create: NAME:UNIT
+  std::string manufacturer, display_name;
+  std::vector<std::string> limits;  // create: METRIC:LOWER:UPPER[:UNIT], empty side unbounded
+};
+int RunModelsList(const GlobalArgs& g, const ModelsArgs& a);
+int RunModelsGet(const GlobalArgs& g, const ModelsArgs& a);
+int RunModelsCreate(const GlobalArgs& g, const ModelsArgs& a);
+
+// gyrocal duts [list|get|create].
+struct DutsArgs {
+  ClientArgs client;
+  std::string dut_id;    // get
+  std::string model_id;  // list filter; create
+  std::string serial;    // create
+};
+int RunDutsList(const GlobalArgs& g, const DutsArgs& a);
+int RunDutsGet(const GlobalArgs& g, const DutsArgs& a);
+int RunDutsCreate(const GlobalArgs& g, const DutsArgs& a);
+
+// gyrocal stations [list|get|add-certificate].
+struct StationsArgs {
+  ClientArgs client;
+  std::string station_id;             // get, add-certificate
+  std::string number, issuer;         // add-certificate
+  std::string calibrated_on, due_on;  // YYYY-MM-DD
+  std::string uncertainty, reason;
+};
+int RunStationsList(const GlobalArgs& g, const StationsArgs& a);
+int RunStationsGet(const GlobalArgs& g, const StationsArgs& a);
+int RunStationsAddCertificate(const GlobalArgs& g, const StationsArgs& a);
+
+// gyrocal submit: one job (--type) or a plan (--plan FILE).
+struct SubmitArgs {
+  ClientArgs client;
+  std::string dut_id;
+  std::string type;       // short name or JOB_TYPE_*
+  std::string params;     // protobuf JSON of the type's params message, or @FILE
+  std::string plan_file;  // {"jobs": [JobSpec, ...]}
+  int priority = 0;
+  std::string request_id;  // empty: a new UUID v4 (printed)
+};
+int RunSubmit(const GlobalArgs& g, const SubmitArgs& a);
+
+// gyrocal jobs [list|get|cancel].
+struct JobsArgs {
+  ClientArgs client;
+  std::string job_id;               // get, cancel
+  std::vector<std::string> states;  // list filter: queued|running|...
+  std::string dut_id, station_id, plan_id;
+  int limit = 50;      // list: at most this many jobs (pages are followed)
+  std::string reason;  // cancel
+};
+int RunJobsList(const GlobalArgs& g, const JobsArgs& a);
+int RunJobsGet(const GlobalArgs& g, const JobsArgs& a);
+int RunJobsCancel(const GlobalArgs& g, const JobsArgs& a);
+
+// gyrocal watch: exit 0 when every job COMPLETED, kExitJobsNotCompleted when any FAILED or
+// was CANCELLED.
+struct WatchArgs {
+  ClientArgs client;
+  std::vector<std::string> job_ids;
+  std::string plan_id;
+  double reconnect_s = 30;  // retry an UNAVAILABLE stream every second for this long
+};
+int RunWatch(const GlobalArgs& g, const WatchArgs& a);
+
+// gyrocal result RESULT_ID | --job JOB_ID | --plan PLAN_ID.
+struct ResultArgs {
+  ClientArgs client;
+  std::string result_id, job_id, plan_id;
+};
+int RunResult(const GlobalArgs& g, const ResultArgs& a);
+
+// gyrocal trend: one metric of one model over time.
+struct TrendArgs {
+  ClientArgs client;
+  std::string model_id, metric;
+  std::string since, until;  // YYYY-MM-DD[THH:MM:SSZ]
+  int max_points = 0;        // 0: the server's default
+  bool csv = false;
+};
+int RunTrend(const GlobalArgs& g, const TrendArgs& a);
+
+// gyrocal verify against a server: true when `client.server` is set, or GYROCAL_SERVER is
+// set and `data_dir` is empty.
+bool VerifyUsesServer(const ClientArgs& client, const std::string& data_dir);
+int RunVerifyServer(const GlobalArgs& g, const ClientArgs& a);
 
 }  // namespace gyrocal::cli

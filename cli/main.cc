@@ -13,6 +13,9 @@ namespace {
 
 using gyrocal::cli::kExitBadInput;
 
+// --server, --token, --ca-cert, --timeout and (when `json`) --json of a client verb.
+void AddConnection(CLI::App* s, gyrocal::cli::ClientArgs& c, bool json = true);
+
 // Registers the analyze subcommands; `run` gets the function to call once parsing is done.
 void AddAnalyze(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
   CLI::App* analyze = app.add_subcommand("analyze", "Analyse a recorded file offline");
@@ -197,10 +200,21 @@ void AddRecord(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>&
 void AddVerify(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
   static gyrocal::cli::VerifyArgs verify;
   CLI::App* v = app.add_subcommand(
-      "verify", "Check the store: database integrity, audit chain, blob hashes, results");
+      "verify",
+      "Check the store: database integrity, audit chain, blob hashes, results (--server: the "
+      "server's store)");
   v->add_option("--data-dir", verify.data_dir,
                 "Data directory (default: $GYROCAL_DATA_DIR, else ./gyrocal-data)");
-  v->callback([&] { run = [&] { return gyrocal::cli::RunVerify(g, verify); }; });
+  // With --server (or $GYROCAL_SERVER and no --data-dir): the server's VerifyRecords.
+  static gyrocal::cli::ClientArgs remote;
+  AddConnection(v, remote, /*json=*/false);
+  v->callback([&] {
+    run = [&] {
+      return gyrocal::cli::VerifyUsesServer(remote, verify.data_dir)
+                 ? gyrocal::cli::RunVerifyServer(g, remote)
+                 : gyrocal::cli::RunVerify(g, verify);
+    };
+  });
 }
 
 void AddServe(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
@@ -211,6 +225,178 @@ void AddServe(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& 
       ->required();
   v->add_option("--data-dir", serve.data_dir, "Data directory (overrides server.data_dir)");
   v->callback([&] { run = [&] { return gyrocal::cli::RunServe(g, serve); }; });
+}
+
+// The client verbs (docs/cli.md): connection options on every verb and verb group.
+void AddConnection(CLI::App* s, gyrocal::cli::ClientArgs& c, bool json) {
+  s->add_option("--server", c.server,
+                "Server HOST:PORT (default: $GYROCAL_SERVER, else 127.0.0.1:50051)");
+  s->add_option("--token", c.token, "Bearer token (default: $GYROCAL_TOKEN)");
+  s->add_option("--ca-cert", c.ca_cert,
+                "CA certificate (PEM) for TLS (default: $GYROCAL_CA_CERT; none: plaintext)");
+  s->add_option("--timeout", c.timeout_s, "Deadline of each call, s (default 10)")
+      ->check(CLI::PositiveNumber);
+  if (json) s->add_flag("--json", c.json, "Print protobuf JSON (one object)");
+}
+
+void AddCatalogVerbs(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
+  using namespace gyrocal::cli;  // NOLINT: the Run* functions
+  static ModelsArgs models;
+  CLI::App* m = app.add_subcommand("models", "DUT models: list (default), get, create");
+  AddConnection(m, models.client);
+  CLI::App* ml = m->add_subcommand("list", "List the DUT models");
+  AddConnection(ml, models.client);
+  ml->callback([&] { run = [&] { return RunModelsList(g, models); }; });
+  CLI::App* mg = m->add_subcommand("get", "Show one DUT model");
+  mg->add_option("MODEL_ID", models.model_id, "Model id")->required();
+  AddConnection(mg, models.client);
+  mg->callback([&] { run = [&] { return RunModelsGet(g, models); }; });
+  CLI::App* mc = m->add_subcommand("create", "Create a DUT model (admin); prints it");
+  mc->add_option("--file", models.file, "A DutModel in protobuf JSON");
+  mc->add_option("--model-id", models.model_id, "Model id, [a-z0-9_-]{1,64}");
+  mc->add_option("--kind", models.kind, "gyro, imu or angular_accelerometer");
+  mc->add_option("--channel", models.channels, "Output channel NAME:UNIT (repeatable)");
+  mc->add_option("--manufacturer", models.manufacturer, "Manufacturer");
+  mc->add_option("--display-name", models.display_name, "Display name");
+  mc->add_option("--limit", models.limits,
+                 "Spec limit METRIC:LOWER:UPPER[:UNIT] (repeatable; empty LOWER/UPPER: unbounded)");
+  AddConnection(mc, models.client);
+  mc->callback([&] { run = [&] { return RunModelsCreate(g, models); }; });
+  m->callback([&, m] {
+    if (m->get_subcommands().empty()) run = [&] { return RunModelsList(g, models); };
+  });
+
+  static DutsArgs duts;
+  CLI::App* d = app.add_subcommand("duts", "Devices under test: list (default), get, create");
+  d->add_option("--model", duts.model_id, "Only the DUTs of this model");
+  AddConnection(d, duts.client);
+  CLI::App* dl = d->add_subcommand("list", "List the DUTs");
+  dl->add_option("--model", duts.model_id, "Only the DUTs of this model");
+  AddConnection(dl, duts.client);
+  dl->callback([&] { run = [&] { return RunDutsList(g, duts); }; });
+  CLI::App* dg = d->add_subcommand("get", "Show one DUT");
+  dg->add_option("DUT_ID", duts.dut_id, "DUT id")->required();
+  AddConnection(dg, duts.client);
+  dg->callback([&] { run = [&] { return RunDutsGet(g, duts); }; });
+  CLI::App* dc = d->add_subcommand("create", "Register a DUT; prints 'dut_id: N'");
+  dc->add_option("--model", duts.model_id, "Model id")->required();
+  dc->add_option("--serial", duts.serial, "Serial number (unique within the model)")->required();
+  AddConnection(dc, duts.client);
+  dc->callback([&] { run = [&] { return RunDutsCreate(g, duts); }; });
+  d->callback([&, d] {
+    if (d->get_subcommands().empty()) run = [&] { return RunDutsList(g, duts); };
+  });
+
+  static StationsArgs st;
+  CLI::App* s = app.add_subcommand("stations", "Stations: list (default), get, add-certificate");
+  AddConnection(s, st.client);
+  CLI::App* sl = s->add_subcommand("list", "List the stations with certificate and state");
+  AddConnection(sl, st.client);
+  sl->callback([&] { run = [&] { return RunStationsList(g, st); }; });
+  CLI::App* sg = s->add_subcommand("get", "Show one station");
+  sg->add_option("STATION_ID", st.station_id, "Station id")->required();
+  AddConnection(sg, st.client);
+  sg->callback([&] { run = [&] { return RunStationsGet(g, st); }; });
+  CLI::App* sc = s->add_subcommand("add-certificate",
+                                   "Add a reference-standard certificate to a station (admin)");
+  sc->add_option("--station", st.station_id, "Station id")->required();
+  sc->add_option("--number", st.number, "Certificate number")->required();
+  sc->add_option("--issuer", st.issuer, "Issuing laboratory")->required();
+  sc->add_option("--calibrated-on", st.calibrated_on, "YYYY-MM-DD")->required();
+  sc->add_option("--due-on", st.due_on, "YYYY-MM-DD")->required();
+  sc->add_option("--uncertainty", st.uncertainty, "What the certificate states");
+  sc->add_option("--reason", st.reason, "Reason, for the audit log");
+  AddConnection(sc, st.client);
+  sc->callback([&] { run = [&] { return RunStationsAddCertificate(g, st); }; });
+  s->callback([&, s] {
+    if (s->get_subcommands().empty()) run = [&] { return RunStationsList(g, st); };
+  });
+}
+
+void AddJobVerbs(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
+  using namespace gyrocal::cli;  // NOLINT: the Run* functions
+  static SubmitArgs sub;
+  CLI::App* s = app.add_subcommand(
+      "submit", "Submit a job (--type) or a plan (--plan FILE) for a DUT; prints job_id: N");
+  s->add_option("--dut", sub.dut_id, "DUT id")->required();
+  s->add_option("--type", sub.type,
+                "multiposition, rate_scale_factor, allan_variance, frequency_response or "
+                "shock_delay");
+  s->add_option("--params", sub.params,
+                "The type's params message in protobuf JSON, or @FILE "
+                "(e.g. {\"rates_dps\":[10,100],\"min_revolutions\":1})");
+  s->add_option("--priority", sub.priority, "Higher runs first (default 0)");
+  s->add_option("--plan", sub.plan_file, "Plan file {\"jobs\": [JobSpec JSON, ...]}");
+  s->add_option("--request-id", sub.request_id,
+                "Idempotency key (default: a new UUID, printed as request_id: ...)");
+  AddConnection(s, sub.client);
+  s->callback([&] { run = [&] { return RunSubmit(g, sub); }; });
+
+  static JobsArgs jobs;
+  CLI::App* j = app.add_subcommand("jobs", "Jobs: list (default), get, cancel");
+  auto list_options = [&](CLI::App* l) {
+    l->add_option("--state", jobs.states,
+                  "queued, running, analyzing, completed, failed, cancelled, interrupted "
+                  "(repeatable)");
+    l->add_option("--dut", jobs.dut_id, "Only this DUT's jobs");
+    l->add_option("--station", jobs.station_id, "Only this station's jobs");
+    l->add_option("--plan", jobs.plan_id, "Only this plan's jobs");
+    l->add_option("--limit", jobs.limit, "At most this many jobs (default 50)");
+    AddConnection(l, jobs.client);
+  };
+  list_options(j);
+  CLI::App* jl = j->add_subcommand("list", "List jobs, oldest first");
+  list_options(jl);
+  jl->callback([&] { run = [&] { return RunJobsList(g, jobs); }; });
+  CLI::App* jg = j->add_subcommand("get", "Show one job");
+  jg->add_option("JOB_ID", jobs.job_id, "Job id")->required();
+  AddConnection(jg, jobs.client);
+  jg->callback([&] { run = [&] { return RunJobsGet(g, jobs); }; });
+  CLI::App* jc = j->add_subcommand("cancel", "Cancel a job");
+  jc->add_option("JOB_ID", jobs.job_id, "Job id")->required();
+  jc->add_option("--reason", jobs.reason, "Reason, for the audit log");
+  AddConnection(jc, jobs.client);
+  jc->callback([&] { run = [&] { return RunJobsCancel(g, jobs); }; });
+  j->callback([&, j] {
+    if (j->get_subcommands().empty()) run = [&] { return RunJobsList(g, jobs); };
+  });
+
+  static WatchArgs watch;
+  CLI::App* w = app.add_subcommand("watch", "Follow jobs live, one line per event");
+  w->add_option("JOB_ID", watch.job_ids, "Job ids");
+  w->add_option("--plan", watch.plan_id, "Watch every job of this plan, then print its verdict");
+  w->add_option("--reconnect-s", watch.reconnect_s,
+                "Reopen a stream lost to a server restart every second for this long (default 30)");
+  AddConnection(w, watch.client, /*json=*/false);
+  w->footer(
+      "Exit status: 0 when every job COMPLETED (whatever its verdict), 3 when any job FAILED "
+      "or was CANCELLED, 2 or 1 on an error.");
+  w->callback([&] { run = [&] { return RunWatch(g, watch); }; });
+}
+
+void AddResultVerbs(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
+  using namespace gyrocal::cli;  // NOLINT: the Run* functions
+  static ResultArgs res;
+  CLI::App* r = app.add_subcommand(
+      "result", "Show a result with its traceability and metrics (RESULT_ID, --job or --plan)");
+  r->add_option("RESULT_ID", res.result_id, "Result id");
+  r->add_option("--job", res.job_id, "The result of this job");
+  r->add_option("--plan", res.plan_id, "Every result of this plan and the plan's verdict");
+  AddConnection(r, res.client);
+  r->callback([&] { run = [&] { return RunResult(g, res); }; });
+
+  static TrendArgs trend;
+  CLI::App* t = app.add_subcommand("trend", "One metric of one model over time, with statistics");
+  t->add_option("--model", trend.model_id, "Model id")->required();
+  t->add_option("--metric", trend.metric, "Metric key, e.g. rate.scale_factor")->required();
+  t->add_option("--since", trend.since, "From YYYY-MM-DD[THH:MM:SSZ] (UTC)");
+  t->add_option("--until", trend.until, "Before YYYY-MM-DD[THH:MM:SSZ] (UTC)");
+  t->add_option("--max-points", trend.max_points, "At most this many points (default 10000)")
+      ->check(CLI::NonNegativeNumber);
+  t->add_flag("--csv", trend.csv,
+              "CSV: time,dut_id,serial,result_id,value,unit,standard_uncertainty,verdict");
+  AddConnection(t, trend.client);
+  t->callback([&] { run = [&] { return RunTrend(g, trend); }; });
 }
 
 }  // namespace
@@ -234,6 +420,9 @@ int main(int argc, char** argv) {
   AddRecord(app, g, run);
   AddVerify(app, g, run);
   AddServe(app, g, run);
+  AddCatalogVerbs(app, g, run);
+  AddJobVerbs(app, g, run);
+  AddResultVerbs(app, g, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -2,18 +2,19 @@
 """gyrocal serve driven by an independent Python client (Debian protoc + python3-grpcio).
 
 Usage: python_client_test.py GYROCAL_BINARY API_DIR
-Starts `gyrocal sim` with a one-station lab and `gyrocal serve` pointing at it (temp dirs,
-loopback only), then checks auth, CreateDutModel, CreateDut, SubmitJob (idempotent) and
-GetJob until the job completes.
+Starts `gyrocal sim` with a one-station lab and `gyrocal serve` pointing at it
+(tests/api/lab_fixture.py: temp dirs, loopback only), then checks health, reflection, auth,
+CreateDutModel, CreateDut, SubmitJob (idempotent) and GetJob until the job completes.
 """
 import os
-import re
-import signal
-import socket
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from lab_fixture import Lab, Station  # noqa: E402
 
 binary, api_dir = sys.argv[1], sys.argv[2]
 tmp = tempfile.mkdtemp(prefix="gyrocal_pyapi_")
@@ -25,50 +26,12 @@ sys.path.insert(0, tmp)
 import grpc  # noqa: E402
 from gyrocal.v1 import catalog_pb2, catalog_pb2_grpc, jobs_pb2, jobs_pb2_grpc  # noqa: E402
 
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-station = f"py_{os.getpid()}"
-modbus = free_port()
-with open(os.path.join(tmp, "lab.toml"), "w") as f:
-    f.write(f'[lab]\nname = "py"\n\n[[station]]\nid = "{station}"\nkind = "rate_table"\n'
-            f'port = {modbus}\nsample_rate_hz = 200\nblock_samples = 50\n'
-            '[station.dut]\nmodel = "gyro"\npreset = "fog-analog"\n')
-with open(os.path.join(tmp, "server.toml"), "w") as f:
-    f.write(f'[server]\naddress = "127.0.0.1:0"\ndata_dir = "{tmp}/data"\n\n'
-            '[[token]]\ntoken = "py-operator-token"\nuser = "operator:py"\nrole = "operator"\n'
-            '[[token]]\ntoken = "py-admin-token"\nuser = "admin:py"\nrole = "admin"\n\n'
-            f'[[station]]\nid = "{station}"\nkind = "rate_table"\nmodbus = "127.0.0.1:{modbus}"\n'
-            'job_types = ["rate_scale_factor"]\n[station.certificate]\nnumber = "PY-1"\n'
-            'issuer = "lab"\ncalibrated_on = 2020-01-01\ndue_on = 2100-01-01\n')
-
-procs = []
-
-
-def start(args, pattern):
-    p = subprocess.Popen([binary] + args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                         text=True)
-    procs.append(p)
-    deadline = time.time() + 10
-    while time.time() < deadline:
-        line = p.stdout.readline()
-        if not line:
-            break
-        m = re.search(pattern, line)
-        if m:
-            return m
-    raise SystemExit(f"{args[0]} did not start (exit {p.poll()})")
-
-
+lab = Lab(binary, stations=[Station(f"py_{os.getpid()}", certificate="PY-1")],
+          tokens={"operator": "py-operator-token", "admin": "py-admin-token"},
+          prefix="gyrocal_pyapi_lab_")
 try:
-    start(["sim", "--config", os.path.join(tmp, "lab.toml"), "--speed", "50"], r"ready")
-    m = start(["serve", "--config", os.path.join(tmp, "server.toml")],
-              r"listening on (\S+)")
-    channel = grpc.insecure_channel(m.group(1))
+    lab.start()
+    channel = grpc.insecure_channel(lab.address)
     grpc.channel_ready_future(channel).result(timeout=5)
     # Health (SERVING = b"\x08\x01") and reflection listing the services, as raw bytes.
     health = channel.unary_unary("/grpc.health.v1.Health/Check")(b"", timeout=5)
@@ -105,7 +68,7 @@ try:
     sub = jobs_pb2.SubmitJobRequest(job=spec, request_id="7b1d3c4e-py")
     a = jobs.SubmitJob(sub, metadata=op, timeout=5)
     b = jobs.SubmitJob(sub, metadata=op, timeout=5)
-    assert a.job_id == b.job_id and a.submitted_by == "operator:py", (a, b)
+    assert a.job_id == b.job_id and a.submitted_by == "operator:test", (a, b)
     bad = jobs_pb2.SubmitJobRequest(job=spec, request_id="")
     try:
         jobs.SubmitJob(bad, metadata=op, timeout=5)
@@ -123,11 +86,5 @@ try:
     assert j.result_id, j
     print("python client: ok, job", j.job_id, "verdict", j.verdict)
 finally:
-    for p in reversed(procs):
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-    subprocess.run(["rm", "-rf", tmp])
+    lab.stop()
+    shutil.rmtree(tmp, ignore_errors=True)

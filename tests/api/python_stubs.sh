@@ -17,7 +17,8 @@ expected = {
     "catalog": ("CatalogService", ["CreateDutModel", "GetDutModel", "ListDutModels", "CreateDut",
                                    "GetDut", "ListDuts", "GetStation", "ListStations",
                                    "AddReferenceStandard"]),
-    "jobs": ("JobService", ["SubmitJob", "SubmitPlan", "CancelJob", "GetJob", "ListJobs", "WatchJob"]),
+    "jobs": ("JobService", ["SubmitJob", "SubmitPlan", "CancelJob", "GetJob", "ListJobs", "GetPlan",
+                         "WatchJob"]),
     "results": ("ResultService", ["GetResult", "ListResults", "QueryTrend"]),
 }
 for mod, (service, methods) in expected.items():

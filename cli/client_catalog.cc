@@ -1,0 +1,323 @@
+// gyrocal models | duts | stations: the CatalogService verbs.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "cli/client_common.h"
+#include "gyrocal/v1/catalog.grpc.pb.h"
+
+namespace gyrocal::cli {
+
+namespace {
+
+std::vector<std::string> Split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t p = s.find(sep, start);
+    out.push_back(s.substr(start, p == std::string::npos ? std::string::npos : p - start));
+    if (p == std::string::npos) return out;
+    start = p + 1;
+  }
+}
+
+Status ParseBound(const std::string& text, const std::string& limit, double* v) {
+  char* end = nullptr;
+  *v = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0' || !std::isfinite(*v)) {
+    return InvalidArgumentError("--limit '" + limit + "': '" + text + "' is not a number");
+  }
+  return Status();
+}
+
+Result<v1::DutModel> ModelFromFlags(const ModelsArgs& a) {
+  v1::DutModel m;
+  m.set_model_id(a.model_id);
+  if (a.kind == "gyro" || a.kind == "single_axis_gyro") {
+    m.set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
+  } else if (a.kind == "imu") {
+    m.set_kind(v1::DUT_KIND_IMU);
+  } else if (a.kind == "angular_accelerometer") {
+    m.set_kind(v1::DUT_KIND_ANGULAR_ACCELEROMETER);
+  } else {
+    return InvalidArgumentError("--kind must be gyro, imu or angular_accelerometer, got '" +
+                                a.kind + "'");
+  }
+  m.set_manufacturer(a.manufacturer);
+  m.set_display_name(a.display_name);
+  for (const std::string& c : a.channels) {
+    const std::vector<std::string> f = Split(c, ':');
+    if (f.size() != 2 || f[0].empty()) {
+      return InvalidArgumentError("--channel must be NAME:UNIT, got '" + c + "'");
+    }
+    v1::Channel* ch = m.add_channels();
+    ch->set_name(f[0]);
+    ch->set_unit(f[1]);
+  }
+  for (const std::string& l : a.limits) {
+    const std::vector<std::string> f = Split(l, ':');
+    if ((f.size() != 3 && f.size() != 4) || f[0].empty()) {
+      return InvalidArgumentError("--limit must be METRIC:LOWER:UPPER[:UNIT], got '" + l + "'");
+    }
+    v1::SpecLimit* s = m.add_spec_limits();
+    s->set_metric(f[0]);
+    double v = 0;
+    if (!f[1].empty()) {
+      GYROCAL_RETURN_IF_ERROR(ParseBound(f[1], l, &v));
+      s->set_lower(v);
+    }
+    if (!f[2].empty()) {
+      GYROCAL_RETURN_IF_ERROR(ParseBound(f[2], l, &v));
+      s->set_upper(v);
+    }
+    if (f.size() == 4) s->set_unit(f[3]);
+  }
+  return m;
+}
+
+void PrintModel(const v1::DutModel& m) {
+  std::printf("model_id: %s\nkind: %s\n", m.model_id().c_str(), DutKindShort(m.kind()).c_str());
+  if (!m.manufacturer().empty()) std::printf("manufacturer: %s\n", m.manufacturer().c_str());
+  if (!m.display_name().empty()) std::printf("display_name: %s\n", m.display_name().c_str());
+  for (const v1::Channel& c : m.channels()) {
+    std::printf("channel: %s%s\n", c.name().c_str(),
+                c.unit().empty() ? "" : (" [" + c.unit() + "]").c_str());
+  }
+  for (const v1::SpecLimit& l : m.spec_limits()) {
+    std::printf("limit: %s %s%s%s\n", l.metric().c_str(), LimitText(l).c_str(),
+                l.unit().empty() ? "" : " ", l.unit().c_str());
+  }
+  std::printf("created: %s\n", FormatTime(m.create_time()).c_str());
+}
+
+void PrintDut(const v1::Dut& d) {
+  std::printf("dut_id: %s\nmodel_id: %s\nserial: %s\ncreated: %s\n", d.dut_id().c_str(),
+              d.model_id().c_str(), d.serial().c_str(), FormatTime(d.create_time()).c_str());
+}
+
+std::string CertText(const v1::Station& s) {
+  if (!s.has_reference()) return "-";
+  return s.reference().certificate_number() + " due " + FormatDate(s.reference().due_on());
+}
+
+std::string Join(const google::protobuf::RepeatedPtrField<std::string>& v) {
+  std::string out;
+  for (const std::string& s : v) out += (out.empty() ? "" : ",") + s;
+  return out.empty() ? "-" : out;
+}
+
+void PrintStation(const v1::Station& s) {
+  std::printf("station_id: %s\nkind: %s\nendpoint: %s\ntopic: %s\njob_types: %s\n",
+              s.station_id().c_str(), StationKindShort(s.kind()).c_str(),
+              s.modbus_endpoint().c_str(), s.acquisition_topic().c_str(),
+              Join(s.job_types()).c_str());
+  if (s.has_reference()) {
+    const v1::ReferenceStandard& r = s.reference();
+    std::printf("certificate: %s\nissuer: %s\ncalibrated_on: %s\ndue_on: %s\nuncertainty: %s\n",
+                r.certificate_number().c_str(), r.issuer().c_str(),
+                FormatDate(r.calibrated_on()).c_str(), FormatDate(r.due_on()).c_str(),
+                r.uncertainty().c_str());
+  }
+  std::printf("certified: %s\n",
+              s.certified() ? "yes" : ("no (" + s.not_certified_reason() + ")").c_str());
+  std::printf("busy: %s\n", s.busy() ? "yes" : "no");
+}
+
+// The connection and a CatalogService stub on it.
+struct Catalog {
+  std::unique_ptr<Connection> conn;
+  std::unique_ptr<v1::CatalogService::Stub> stub;
+};
+Result<Catalog> OpenCatalog(const ClientArgs& a) {
+  GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<Connection> c, Connection::Open(a));
+  Catalog out;
+  out.stub = v1::CatalogService::NewStub(c->channel());
+  out.conn = std::move(c);
+  return out;
+}
+
+}  // namespace
+
+int RunModelsList(const GlobalArgs&, const ModelsArgs& a) {
+  Result<Catalog> cat = OpenCatalog(a.client);
+  if (!cat.ok()) return ReportClientError(cat.status());
+  v1::ListDutModelsRequest req;
+  req.set_page_size(500);
+  v1::ListDutModelsResponse all;
+  do {
+    v1::ListDutModelsResponse resp;
+    auto ctx = cat->conn->NewContext();
+    Status s = cat->conn->Check(cat->stub->ListDutModels(ctx.get(), req, &resp));
+    if (!s.ok()) return ReportClientError(s);
+    for (const v1::DutModel& m : resp.models()) *all.add_models() = m;
+    req.set_page_token(resp.next_page_token());
+  } while (!req.page_token().empty());
+  if (a.client.json) {
+    PrintJson(all);
+    return kExitOk;
+  }
+  std::vector<std::vector<std::string>> rows;
+  for (const v1::DutModel& m : all.models()) {
+    rows.push_back({m.model_id(), DutKindShort(m.kind()), std::to_string(m.channels_size()),
+                    std::to_string(m.spec_limits_size()), FormatTime(m.create_time())});
+  }
+  PrintTable({"model_id", "kind", "channels", "limits", "created"}, rows);
+  return kExitOk;
+}
+
+int RunModelsGet(const GlobalArgs&, const ModelsArgs& a) {
+  Result<Catalog> cat = OpenCatalog(a.client);
+  if (!cat.ok()) return ReportClientError(cat.status());
+  v1::GetDutModelRequest req;
+  req.set_model_id(a.model_id);
+  v1::DutModel m;
+  auto ctx = cat->conn->NewContext();
+  Status s = cat->conn->Check(cat->stub->GetDutModel(ctx.get(), req, &m));
+  if (!s.ok()) return ReportClientError(s);
+  a.client.json ? PrintJson(m) : PrintModel(m);
+  return kExitOk;
+}
+
+int RunModelsCreate(const GlobalArgs&, const ModelsArgs& a) {
+  v1::CreateDutModelRequest req;
+  if (!a.file.empty()) {
+    if (!a.kind.empty() || !a.channels.empty() || !a.limits.empty()) {
+      return ReportClientError(
+          InvalidArgumentError("--file and --kind/--channel/--limit cannot be combined"));
+    }
+    Result<std::string> text = TextOrFile("@" + a.file, "--file");
+    if (!text.ok()) return ReportClientError(text.status());
+    Status s = FromJson(*text, "--file " + a.file, req.mutable_model());
+    if (!s.ok()) return ReportClientError(s);
+    if (!a.model_id.empty()) req.mutable_model()->set_model_id(a.model_id);
+  } else {
+    if (a.model_id.empty() || a.kind.empty()) {
+      return ReportClientError(
+          InvalidArgumentError("models create needs --file, or --model-id, --kind and --channel"));
+    }
+    Result<v1::DutModel> m = ModelFromFlags(a);
+    if (!m.ok()) return ReportClientError(m.status());
+    *req.mutable_model() = std::move(*m);
+  }
+  Result<Catalog> cat = OpenCatalog(a.client);
+  if (!cat.ok()) return ReportClientError(cat.status());
+  v1::DutModel out;
+  auto ctx = cat->conn->NewContext();
+  Status s = cat->conn->Check(cat->stub->CreateDutModel(ctx.get(), req, &out));
+  if (!s.ok()) return ReportClientError(s);
+  a.client.json ? PrintJson(out) : PrintModel(out);
+  return kExitOk;
+}
+
+int RunDutsList(const GlobalArgs&, const DutsArgs& a) {
+  Result<Catalog> cat = OpenCatalog(a.client);
+  if (!cat.ok()) return ReportClientError(cat.status());
+  v1::ListDutsRequest req;
+  req.set_model_id(a.model_id);
+  req.set_page_size(500);
+  v1::ListDutsResponse all;
+  do {
+    v1::ListDutsResponse resp;
+    auto ctx = cat->conn->NewContext();
+    Status s = cat->conn->Check(cat->stub->ListDuts(ctx.get(), req, &resp));
+    if (!s.ok()) return ReportClientError(s);
+    for (const v1::Dut& d : resp.duts()) *all.add_duts() = d;
+    req.set_page_token(resp.next_page_token());
+  } while (!req.page_token().empty());
+  if (a.client.json) {
+    PrintJson(all);
+    return kExitOk;
+  }
+  std::vector<std::vector<std::string>> rows;
+  for (const v1::Dut& d : all.duts()) {
+    rows.push_back({d.dut_id(), d.model_id(), d.serial(), FormatTime(d.create_time())});
+  }
+  PrintTable({"dut_id", "model_id", "serial", "created"}, rows);
+  return kExitOk;
+}
+
+int RunDutsGet(const GlobalArgs&, const DutsArgs& a) {
+  Result<Catalog> cat = OpenCatalog(a.client);
+  if (!cat.ok()) return ReportClientError(cat.status());
+  v1::GetDutRequest req;
+  req.set_dut_id(a.dut_id);
+  v1::Dut d;
+  auto ctx = cat->conn->NewContext();
+  Status s = cat->conn->Check(cat->stub->GetDut(ctx.get(), req, &d));
+  if (!s.ok()) return ReportClientError(s);
+  a.client.json ? PrintJson(d) : PrintDut(d);
+  return kExitOk;
+}
+
+int RunDutsCreate(const GlobalArgs&, const DutsArgs& a) {
+  Result<Catalog> cat = OpenCatalog(a.client);
+  if (!cat.ok()) return ReportClientError(cat.status());
+  v1::CreateDutRequest req;
+  req.set_model_id(a.model_id);
+  req.set_serial(a.serial);
+  v1::Dut d;
+  auto ctx = cat->conn->NewContext();
+  Status s = cat->conn->Check(cat->stub->CreateDut(ctx.get(), req, &d));
+  if (!s.ok()) return ReportClientError(s);
+  a.client.json ? PrintJson(d) : PrintDut(d);
+  return kExitOk;
+}
+
+int RunStationsList(const GlobalArgs&, const StationsArgs& a) {
+  Result<Catalog> cat = OpenCatalog(a.client);
+  if (!cat.ok()) return ReportClientError(cat.status());
+  v1::ListStationsResponse resp;
+  auto ctx = cat->conn->NewContext();
+  Status s = cat->conn->Check(cat->stub->ListStations(ctx.get(), v1::ListStationsRequest(), &resp));
+  if (!s.ok()) return ReportClientError(s);
+  if (a.client.json) {
+    PrintJson(resp);
+    return kExitOk;
+  }
+  std::vector<std::vector<std::string>> rows;
+  for (const v1::Station& st : resp.stations()) {
+    rows.push_back({st.station_id(), StationKindShort(st.kind()), st.modbus_endpoint(),
+                    Join(st.job_types()), CertText(st),
+                    st.certified() ? "yes" : "no: " + st.not_certified_reason(),
+                    st.busy() ? "yes" : "no"});
+  }
+  PrintTable({"station_id", "kind", "endpoint", "job_types", "certificate", "certified", "busy"},
+             rows);
+  return kExitOk;
+}
+
+int RunStationsGet(const GlobalArgs&, const StationsArgs& a) {
+  Result<Catalog> cat = OpenCatalog(a.client);
+  if (!cat.ok()) return ReportClientError(cat.status());
+  v1::GetStationRequest req;
+  req.set_station_id(a.station_id);
+  v1::Station st;
+  auto ctx = cat->conn->NewContext();
+  Status s = cat->conn->Check(cat->stub->GetStation(ctx.get(), req, &st));
+  if (!s.ok()) return ReportClientError(s);
+  a.client.json ? PrintJson(st) : PrintStation(st);
+  return kExitOk;
+}
+
+int RunStationsAddCertificate(const GlobalArgs&, const StationsArgs& a) {
+  v1::AddReferenceStandardRequest req;
+  req.set_station_id(a.station_id);
+  req.set_reason(a.reason);
+  v1::ReferenceStandard* r = req.mutable_reference();
+  r->set_certificate_number(a.number);
+  r->set_issuer(a.issuer);
+  r->set_uncertainty(a.uncertainty);
+  Status s = ParseTime(a.calibrated_on, "--calibrated-on", r->mutable_calibrated_on());
+  if (s.ok()) s = ParseTime(a.due_on, "--due-on", r->mutable_due_on());
+  if (!s.ok()) return ReportClientError(s);
+  Result<Catalog> cat = OpenCatalog(a.client);
+  if (!cat.ok()) return ReportClientError(cat.status());
+  v1::Station st;
+  auto ctx = cat->conn->NewContext();
+  s = cat->conn->Check(cat->stub->AddReferenceStandard(ctx.get(), req, &st));
+  if (!s.ok()) return ReportClientError(s);
+  a.client.json ? PrintJson(st) : PrintStation(st);
+  return kExitOk;
+}
+
+}  // namespace gyrocal::cli

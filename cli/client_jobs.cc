@@ -1,0 +1,229 @@
+// gyrocal submit | jobs: submitting jobs and plans, listing, reading and cancelling jobs.
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "cli/client_common.h"
+#include "gyrocal/v1/jobs.grpc.pb.h"
+
+namespace gyrocal::cli {
+
+namespace {
+
+// The params message of `type` inside `spec` (created empty).
+google::protobuf::Message* ParamsOf(v1::JobType type, v1::JobSpec* spec) {
+  switch (type) {
+    case v1::JOB_TYPE_MULTIPOSITION:
+      return spec->mutable_multiposition();
+    case v1::JOB_TYPE_RATE_SCALE_FACTOR:
+      return spec->mutable_rate_scale_factor();
+    case v1::JOB_TYPE_ALLAN_VARIANCE:
+      return spec->mutable_allan_variance();
+    case v1::JOB_TYPE_FREQUENCY_RESPONSE:
+      return spec->mutable_frequency_response();
+    case v1::JOB_TYPE_SHOCK_DELAY:
+      return spec->mutable_shock_delay();
+    default:
+      return nullptr;
+  }
+}
+
+// The plan file with short type names ("allan_variance") mapped to the enum names.
+Result<std::string> NormalizePlan(const std::string& text, const std::string& path) {
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || !j.contains("jobs") || !j["jobs"].is_array()) {
+    return InvalidArgumentError("--plan " + path + ": must be a JSON object {\"jobs\": [...]}");
+  }
+  for (std::size_t i = 0; i < j["jobs"].size(); ++i) {
+    nlohmann::json& spec = j["jobs"][i];
+    if (!spec.is_object() || !spec.contains("type") || !spec["type"].is_string()) continue;
+    Result<v1::JobType> t = ParseJobType(spec["type"].get<std::string>());
+    if (!t.ok()) {
+      return InvalidArgumentError("--plan " + path + ": jobs[" + std::to_string(i) +
+                                  "].type: " + t.status().message());
+    }
+    spec["type"] = v1::JobType_Name(*t);
+  }
+  return j.dump();
+}
+
+std::string StepText(const v1::Job& j) {
+  if (j.progress().steps() == 0) return "-";
+  return std::to_string(j.progress().step()) + "/" + std::to_string(j.progress().steps());
+}
+
+void PrintJob(const v1::Job& j) {
+  std::printf("job_id: %s\ntype: %s\nstate: %s\ndut_id: %s\n", j.job_id().c_str(),
+              JobTypeShort(j.spec().type()).c_str(), JobStateShort(j.state()).c_str(),
+              j.spec().dut_id().c_str());
+  if (!j.plan_id().empty()) std::printf("plan_id: %s\n", j.plan_id().c_str());
+  std::printf("priority: %d\nstation_id: %s\nattempts: %d\nsubmitted_by: %s\n", j.spec().priority(),
+              j.station_id().c_str(), j.attempts(), j.submitted_by().c_str());
+  std::printf("step: %s\n", StepText(j).c_str());
+  if (!j.progress().activity().empty())
+    std::printf("activity: %s\n", j.progress().activity().c_str());
+  if (!j.result_id().empty()) std::printf("result_id: %s\n", j.result_id().c_str());
+  std::printf("verdict: %s\n", VerdictShort(j.verdict()).c_str());
+  if (!j.message().empty()) std::printf("message: %s\n", j.message().c_str());
+  std::printf("created: %s\nupdated: %s\n", FormatTime(j.create_time()).c_str(),
+              FormatTime(j.update_time()).c_str());
+}
+
+// Without --request-id, the generated id is printed just before the call, so that a retry
+// of a call that may have reached the server can reuse it. With --json stdout holds only
+// the JSON object, so the id goes to stderr.
+void PrintGeneratedId(const SubmitArgs& a, const std::string& request_id) {
+  if (!a.request_id.empty()) return;
+  std::fprintf(a.client.json ? stderr : stdout, "request_id: %s\n", request_id.c_str());
+  std::fflush(a.client.json ? stderr : stdout);
+}
+
+int SubmitOne(const Connection& c, const SubmitArgs& a, const std::string& request_id) {
+  Result<v1::JobType> type = ParseJobType(a.type);
+  if (!type.ok()) return ReportClientError(type.status().WithContext("--type"));
+  v1::SubmitJobRequest req;
+  req.set_request_id(request_id);
+  v1::JobSpec* spec = req.mutable_job();
+  spec->set_type(*type);
+  spec->set_dut_id(a.dut_id);
+  spec->set_priority(a.priority);
+  google::protobuf::Message* params = ParamsOf(*type, spec);
+  if (!a.params.empty()) {
+    Result<std::string> text = TextOrFile(a.params, "--params");
+    if (!text.ok()) return ReportClientError(text.status());
+    Status s = FromJson(*text, "--params", params);
+    if (!s.ok()) return ReportClientError(s);
+  }
+  auto stub = v1::JobService::NewStub(c.channel());
+  v1::Job job;
+  auto ctx = c.NewContext();
+  PrintGeneratedId(a, request_id);
+  Status s = c.Check(stub->SubmitJob(ctx.get(), req, &job));
+  if (!s.ok()) return ReportClientError(s);
+  if (a.client.json) {
+    PrintJson(job);
+  } else {
+    std::printf("job_id: %s\nstate: %s\n", job.job_id().c_str(),
+                JobStateShort(job.state()).c_str());
+  }
+  return kExitOk;
+}
+
+int SubmitPlan(const Connection& c, const SubmitArgs& a, const std::string& request_id) {
+  Result<std::string> text = TextOrFile("@" + a.plan_file, "--plan");
+  if (!text.ok()) return ReportClientError(text.status());
+  Result<std::string> json = NormalizePlan(*text, a.plan_file);
+  if (!json.ok()) return ReportClientError(json.status());
+  v1::SubmitPlanRequest req;
+  Status s = FromJson(*json, "--plan " + a.plan_file, &req);
+  if (!s.ok()) return ReportClientError(s);
+  req.set_dut_id(a.dut_id);
+  req.set_request_id(request_id);
+  auto stub = v1::JobService::NewStub(c.channel());
+  v1::Plan plan;
+  auto ctx = c.NewContext();
+  PrintGeneratedId(a, request_id);
+  s = c.Check(stub->SubmitPlan(ctx.get(), req, &plan));
+  if (!s.ok()) return ReportClientError(s);
+  if (a.client.json) {
+    PrintJson(plan);
+    return kExitOk;
+  }
+  std::printf("plan_id: %s\n", plan.plan_id().c_str());
+  for (const v1::Job& j : plan.jobs()) {
+    std::printf("job_id: %s %s\n", j.job_id().c_str(), JobTypeShort(j.spec().type()).c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+int RunSubmit(const GlobalArgs&, const SubmitArgs& a) {
+  if (a.type.empty() == a.plan_file.empty()) {
+    return ReportClientError(InvalidArgumentError("submit needs exactly one of --type or --plan"));
+  }
+  if (!a.plan_file.empty() && (!a.params.empty() || a.priority != 0)) {
+    return ReportClientError(
+        InvalidArgumentError("--params and --priority go into the plan file's job specs"));
+  }
+  Result<std::unique_ptr<Connection>> c = Connection::Open(a.client);
+  if (!c.ok()) return ReportClientError(c.status());
+  const std::string request_id = a.request_id.empty() ? NewUuid() : a.request_id;
+  return a.plan_file.empty() ? SubmitOne(**c, a, request_id) : SubmitPlan(**c, a, request_id);
+}
+
+int RunJobsList(const GlobalArgs&, const JobsArgs& a) {
+  if (a.limit < 1) return ReportClientError(InvalidArgumentError("--limit must be >= 1"));
+  v1::ListJobsRequest req;
+  for (const std::string& name : a.states) {
+    Result<v1::JobState> s = ParseJobState(name);
+    if (!s.ok()) return ReportClientError(s.status());
+    req.add_states(*s);
+  }
+  req.set_dut_id(a.dut_id);
+  req.set_station_id(a.station_id);
+  req.set_plan_id(a.plan_id);
+  req.set_page_size(std::min(a.limit, 500));
+  Result<std::unique_ptr<Connection>> c = Connection::Open(a.client);
+  if (!c.ok()) return ReportClientError(c.status());
+  auto stub = v1::JobService::NewStub((*c)->channel());
+  v1::ListJobsResponse all;
+  do {
+    v1::ListJobsResponse resp;
+    auto ctx = (*c)->NewContext();
+    Status s = (*c)->Check(stub->ListJobs(ctx.get(), req, &resp));
+    if (!s.ok()) return ReportClientError(s);
+    for (const v1::Job& j : resp.jobs()) {
+      if (all.jobs_size() < a.limit) *all.add_jobs() = j;
+    }
+    req.set_page_token(resp.next_page_token());
+    all.set_next_page_token(resp.next_page_token());
+  } while (!req.page_token().empty() && all.jobs_size() < a.limit);
+  if (a.client.json) {
+    PrintJson(all);
+    return kExitOk;
+  }
+  std::vector<std::vector<std::string>> rows;
+  for (const v1::Job& j : all.jobs()) {
+    rows.push_back({j.job_id(), JobTypeShort(j.spec().type()), JobStateShort(j.state()),
+                    j.station_id().empty() ? "-" : j.station_id(), StepText(j),
+                    VerdictShort(j.verdict()), j.message()});
+  }
+  PrintTable({"job_id", "type", "state", "station", "step", "verdict", "message"}, rows);
+  return kExitOk;
+}
+
+int RunJobsGet(const GlobalArgs&, const JobsArgs& a) {
+  Result<std::unique_ptr<Connection>> c = Connection::Open(a.client);
+  if (!c.ok()) return ReportClientError(c.status());
+  auto stub = v1::JobService::NewStub((*c)->channel());
+  v1::GetJobRequest req;
+  req.set_job_id(a.job_id);
+  v1::Job j;
+  auto ctx = (*c)->NewContext();
+  Status s = (*c)->Check(stub->GetJob(ctx.get(), req, &j));
+  if (!s.ok()) return ReportClientError(s);
+  a.client.json ? PrintJson(j) : PrintJob(j);
+  return kExitOk;
+}
+
+int RunJobsCancel(const GlobalArgs&, const JobsArgs& a) {
+  Result<std::unique_ptr<Connection>> c = Connection::Open(a.client);
+  if (!c.ok()) return ReportClientError(c.status());
+  auto stub = v1::JobService::NewStub((*c)->channel());
+  v1::CancelJobRequest req;
+  req.set_job_id(a.job_id);
+  req.set_reason(a.reason);
+  v1::Job j;
+  auto ctx = (*c)->NewContext();
+  Status s = (*c)->Check(stub->CancelJob(ctx.get(), req, &j));
+  if (!s.ok()) return ReportClientError(s);
+  if (a.client.json) {
+    PrintJson(j);
+  } else {
+    std::printf("job_id: %s\nstate: %s\n", j.job_id().c_str(), JobStateShort(j.state()).c_str());
+    if (!j.message().empty()) std::printf("message: %s\n", j.message().c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace gyrocal::cli
