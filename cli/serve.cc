@@ -35,6 +35,8 @@ Status Run(const ServeArgs& a) {
   server::ServeStations stations = server::ConnectStations(cfg);
   server::JobEngineOptions eo;
   eo.retry = cfg.retry;
+  eo.lease_duration = std::chrono::microseconds(static_cast<std::int64_t>(cfg.lease_s * 1e6));
+  eo.heartbeat_period = eo.lease_duration / 6;
   auto engine = std::make_unique<server::JobEngine>(*store, clock, std::move(stations.entries), eo);
   GYROCAL_ASSIGN_OR_RETURN(std::vector<std::int64_t> recovered, engine->Recover());
   if (!recovered.empty()) spdlog::info("serve: {} interrupted jobs queued again", recovered.size());
@@ -43,6 +45,8 @@ Status Run(const ServeArgs& a) {
   server::GrpcServerOptions so;
   so.address = cfg.address;
   so.tokens = cfg.tokens;
+  so.tls_cert_pem = cfg.tls_cert_pem;
+  so.tls_key_pem = cfg.tls_key_pem;
   const std::vector<server::ApiStation> api = stations.api;
   Result<std::unique_ptr<server::GrpcServer>> srv = server::GrpcServer::Start(
       *store, engine.get(), clock, [api] { return api; }, so);
@@ -50,7 +54,8 @@ Status Run(const ServeArgs& a) {
     engine->Stop();
     return srv.status();
   }
-  std::printf("gyrocal serve: listening on %s (data %s, %zu stations)\n", (*srv)->address().c_str(),
+  std::printf("gyrocal serve: listening on %s (%s, data %s, %zu stations)\n",
+              (*srv)->address().c_str(), cfg.tls_cert_pem.empty() ? "plaintext" : "TLS",
               cfg.data_dir.c_str(), api.size());
   std::fflush(stdout);
   while (true) {

@@ -43,6 +43,7 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
   std::deque<std::pair<double, std::vector<double>>> pre;
   std::size_t pre_rows = 0;
   std::vector<double> row;
+  int reported_tenth = 0;
   while (true) {
     if (stop.stop_requested()) return Status(StatusCode::kCancelled, "acquisition cancelled");
     Result<SampleBlock> b = acq.Next(req.block_timeout);
@@ -112,6 +113,14 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
       for (std::size_t k = 0; k < picks.size(); ++k) w.data.push_back(src[picks[k]]);
       ++w.rows;
       if (--remaining == 0) return w;
+    }
+    if (started && req.on_progress) {
+      const double total_s = static_cast<double>(w.rows + remaining) * w.dt_s;
+      const int tenth = static_cast<int>(10 * w.rows / (w.rows + remaining));
+      if (total_s >= 60 && tenth > reported_tenth) {
+        reported_tenth = tenth;
+        req.on_progress(static_cast<double>(w.rows) * w.dt_s, total_s);
+      }
     }
   }
 }

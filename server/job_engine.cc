@@ -2,6 +2,8 @@
 // job is in job_run.cc.
 #include "gyrocal/server/job_engine.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
@@ -51,6 +53,19 @@ Status JobEngine::Slot::EnsureHardware() {
     auto t = entry.make_table();
     if (!t.ok()) return t.status().WithContext("connecting to the table");
     table = *std::move(t);
+    // A table that lost its heartbeat while no server was connected (a crash, a restart, a
+    // dropped link) latched heartbeat_lost; that cause is gone now that this connection
+    // heartbeats, so the fault is cleared. Any other fault stays for an operator.
+    Result<hardware::TableStatus> st = table->ReadStatus();
+    if (st.ok() && st->mode == hardware::TableMode::kFault &&
+        st->fault == hardware::FaultCode::kHeartbeatLost) {
+      spdlog::warn("station {}: clearing the heartbeat_lost fault latched while disconnected",
+                   entry.context.station_id);
+      if (Status r = table->ResetFault(); !r.ok()) {
+        table.reset();
+        return r.WithContext("clearing the table's heartbeat_lost fault");
+      }
+    }
   }
   if (!acquisition) {
     if (!entry.make_acquisition) {
@@ -155,6 +170,17 @@ void JobEngine::Start() {
       }
     });
   }
+  // Lease sweeper: a job whose owner died inside its lease (kill -9 and a restart before the
+  // lease expired) is handed back once the lease expires, not only at the next start.
+  const auto sweep =
+      std::max(options_.poll_period,
+               std::chrono::duration_cast<std::chrono::milliseconds>(options_.lease_duration / 2));
+  workers_.emplace_back([this, sweep](std::stop_token st) {
+    while (!st.stop_requested()) {
+      WaitReal(st, sweep);
+      if (!st.stop_requested()) (void)Recover();
+    }
+  });
 }
 
 void JobEngine::Stop() {

@@ -38,6 +38,7 @@ class JobEngine::Run final : public ProcedureContext {
   hardware::Acquisition& acquisition() override { return *slot_.acquisition; }
   std::stop_token stop_token() const override { return stop_.get_token(); }
   void Activity(std::string text) override;
+  void StepProgress(double done_s) override;
 
  private:
   enum class Next { kContinue, kEnded };  // kEnded: the job's end is written (or abandoned)
@@ -67,6 +68,7 @@ class JobEngine::Run final : public ProcedureContext {
   std::unique_ptr<Procedure> proc_;
   std::vector<StepData> data_;
   std::vector<std::string> hashes_;
+  std::string retries_;  // the current step's failed attempts, noted in its checkpoint row
   std::mutex progress_mu_;
   JobProgress progress_;
 };

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <thread>
 
 #include "gyrocal/hardware/dds_samples.h"
@@ -55,14 +56,17 @@ class BorrowedAcquisition final : public hardware::Acquisition {
   bool fail_;
 };
 
-// Counts RunStep calls of the real procedure.
+// Counts RunStep calls of the real procedure; `before` (when set) runs first.
 class CountingProcedure final : public Procedure {
  public:
-  CountingProcedure(std::unique_ptr<Procedure> p, std::atomic<int>& n) : p_(std::move(p)), n_(n) {}
+  CountingProcedure(std::unique_ptr<Procedure> p, std::atomic<int>& n,
+                    const std::function<void(int)>& before)
+      : p_(std::move(p)), n_(n), before_(before) {}
   std::string_view type() const override { return p_->type(); }
   const std::vector<StepPlan>& steps() const override { return p_->steps(); }
   Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
     ++n_;
+    if (before_) before_(index);
     return p_->RunStep(index, ctx);
   }
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& s) const override {
@@ -72,6 +76,7 @@ class CountingProcedure final : public Procedure {
  private:
   std::unique_ptr<Procedure> p_;
   std::atomic<int>& n_;
+  const std::function<void(int)>& before_;
 };
 
 class JobEngineTest : public ::testing::Test {
@@ -138,13 +143,14 @@ class JobEngineTest : public ::testing::Test {
   }
 
   // A DUT of a model with the given limit on rate.scale_factor; returns the job id.
-  std::int64_t Submit(std::optional<double> upper, nlohmann::json params = {}) {
+  std::int64_t Submit(std::optional<double> upper, nlohmann::json params = {},
+                      const std::string& limit_unit = "mV/(deg/s)") {
     storage::Context ctx{"operator:test", "", kStartUs};
     storage::DutModel m;
     m.name = "fog-" + std::to_string(++seq_);
     m.kind = "fog";
     m.channels = 1;
-    m.spec_limits = {{"rate.scale_factor", "mV/(deg/s)", std::nullopt, upper}};
+    m.spec_limits = {{"rate.scale_factor", limit_unit, std::nullopt, upper}};
     auto model = store_->CreateDutModel(m, ctx);
     EXPECT_TRUE(model.ok()) << model.status();
     auto dut = store_->CreateDut(model->id, "SN" + std::to_string(seq_), ctx);
@@ -166,7 +172,8 @@ class JobEngineTest : public ::testing::Test {
     o.make_procedure = [this](std::string_view t, const nlohmann::json& p,
                               const StationContext& s) -> Result<std::unique_ptr<Procedure>> {
       GYROCAL_ASSIGN_OR_RETURN(auto inner, MakeProcedure(t, p, s));
-      return std::unique_ptr<Procedure>(new CountingProcedure(std::move(inner), run_steps_));
+      return std::unique_ptr<Procedure>(
+          new CountingProcedure(std::move(inner), run_steps_, before_step_));
     };
     StationEntry e;
     e.context = station_;
@@ -197,6 +204,7 @@ class JobEngineTest : public ::testing::Test {
   StationContext station_;
   ManualClock clock_{kStartUs};
   std::atomic<int> run_steps_{0};
+  std::function<void(int)> before_step_;  // runs before each RunStep (test hooks)
 };
 
 TEST_F(JobEngineTest, CompletesWithResultMetricsBlobsAndAudit) {
@@ -233,6 +241,21 @@ TEST_F(JobEngineTest, CompletesWithResultMetricsBlobsAndAudit) {
   ASSERT_TRUE(v.ok());
   EXPECT_TRUE(v->ok());
   EXPECT_FALSE(e->Progress(id).has_value());  // only running jobs have progress
+}
+
+TEST_F(JobEngineTest, LimitInAnotherUnitFailsSayingWhy) {
+  // The simulated FOG reports mV/(deg/s); a limit in V/(deg/s) cannot be compared.
+  const std::int64_t id = Submit(1e9, {}, "V/(deg/s)");
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_NE(j.message.find("rate.scale_factor (limit in V/(deg/s), measured in mV/(deg/s))"),
+            std::string::npos)
+      << j.message;
+  auto results = store_->ListResultsForJob(id);
+  ASSERT_EQ(results->size(), 1u);
+  EXPECT_FALSE((*results)[0].r.pass);
 }
 
 TEST_F(JobEngineTest, OutOfSpecDutCompletesWithFailVerdict) {
@@ -288,9 +311,44 @@ TEST_F(JobEngineTest, ResumesAfterACrashReusingCheckpointedSteps) {
   EXPECT_TRUE(store_->Verify()->ok());
 }
 
+TEST_F(JobEngineTest, HeartbeatLostLatchedWhileDisconnectedIsClearedOnConnect) {
+  const std::int64_t id = Submit(1e9);
+  sim_->table().WithController([](sim::TableController& c) {
+    c.InjectFault(hardware::FaultCode::kHeartbeatLost, "no heartbeat (the server was down)");
+  });
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  const storage::Job j = Job(id);
+  EXPECT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_EQ(j.attempts, 1);  // no step failed: the fault was cleared before the first command
+}
+
+TEST_F(JobEngineTest, OtherTableFaultsStayForAnOperator) {
+  const std::int64_t id = Submit(1e9);
+  sim_->table().WithController([](sim::TableController& c) {
+    c.InjectFault(hardware::FaultCode::kDriveFault, "amplifier overtemperature");
+  });
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kFailed);
+  EXPECT_NE(j.message.find("drive_fault"), std::string::npos) << j.message;
+  auto s = table_->ReadStatus();
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s->mode, hardware::TableMode::kFault);  // not cleared behind the operator's back
+}
+
 TEST_F(JobEngineTest, DataLossIsRetriedAndTheJobCompletes) {
   const std::int64_t id = Submit(1e9);
-  sim_->DropBlocks(2);
+  // Blocks go missing while step 2 waits for its window (its first attempt only), so the
+  // gap is inside an acquisition whatever the machine's load.
+  bool dropped = false;
+  before_step_ = [&](int index) {
+    if (index == 1 && !dropped) {
+      dropped = true;
+      sim_->DropBlocks(2);
+    }
+  };
   auto e = Engine();
   ASSERT_TRUE(e->RunOnce().ok());
   const storage::Job j = Job(id);

@@ -39,9 +39,22 @@ void JobEngine::Run::Activity(std::string text) {
   Publish();
 }
 
+void JobEngine::Run::StepProgress(double done_s) {
+  std::lock_guard l(progress_mu_);
+  double left = 0;
+  const auto& steps = proc_->steps();
+  for (std::size_t k = static_cast<std::size_t>(std::max(progress_.step - 1, 0)); k < steps.size();
+       ++k) {
+    left += steps[k].estimated_s;
+  }
+  progress_.eta_s = std::max(0.0, left - done_s);
+  Publish();
+}
+
 std::string JobEngine::Run::StepName(int index) const {
-  return fmt::format("step {} of {} ('{}')", index + 1, proc_->steps().size(),
-                     proc_->steps()[static_cast<std::size_t>(index)].description);
+  return fmt::format("step {} of {} ('{}') on station '{}'", index + 1, proc_->steps().size(),
+                     proc_->steps()[static_cast<std::size_t>(index)].description,
+                     claimed_.station.id);
 }
 
 bool JobEngine::Run::Abort(const Status& s) {
@@ -146,6 +159,7 @@ JobEngine::Run::Next JobEngine::Run::RunSteps() {
       Publish();
     }
     Next next = Next::kContinue;
+    retries_.clear();
     Result<StepData> d = RunStepWithRetry(i, next);
     if (next == Next::kEnded) return next;
     if (Checkpoint(*d) == Next::kEnded) return Next::kEnded;
@@ -176,8 +190,9 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
     const Status& s = r.status();
     if (!Retryable(s.code())) {
       next = Fail(fmt::format("{} failed: {} (not retried: fix the parameters or the station's "
-                              "state and resubmit)",
-                              StepName(index), s.ToString()),
+                              "state and resubmit){}",
+                              StepName(index), s.ToString(),
+                              retries_.empty() ? "" : "; earlier: " + retries_),
                   index);
       return s;
     }
@@ -188,6 +203,8 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
                   index);
       return s;
     }
+    retries_ +=
+        fmt::format("{}attempt {} failed: {}", retries_.empty() ? "" : "; ", attempt, s.ToString());
     if (s.code() == StatusCode::kUnavailable) slot_.table.reset();  // reconnect next attempt
     std::chrono::microseconds delay;
     {
@@ -214,6 +231,7 @@ JobEngine::Run::Next JobEngine::Run::Checkpoint(const StepData& d) {
   row.state = storage::StepState::kDone;
   row.raw_blob_hash = blob->hash;
   row.message = proc_->steps()[static_cast<std::size_t>(d.index)].description;
+  if (!retries_.empty()) row.message += " (retried: " + retries_ + ")";  // traceable retries
   row.updated_at_us = engine_.clock_.NowUs();
   Status st = engine_.store_.PutJobStep(row, fence_, Ctx("checkpoint"));
   if (Abort(st)) return Next::kEnded;
@@ -313,7 +331,14 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
     if (m == nullptr) continue;  // this job type does not measure it
     storage::Verdict v{lim.metric, m->value, lim.unit, lim.lower, lim.upper, true};
     v.pass = (!lim.lower || m->value >= *lim.lower) && (!lim.upper || m->value <= *lim.upper);
-    if (!v.pass) failed += (failed.empty() ? "" : ", ") + lim.metric;
+    // A limit stated in another unit than the measurement cannot be checked: FAIL, and say
+    // why, rather than compare numbers of different quantities.
+    const bool unit_mismatch = !lim.unit.empty() && lim.unit != m->unit;
+    if (unit_mismatch) v.pass = false;
+    if (!v.pass) {
+      failed += (failed.empty() ? "" : ", ") + lim.metric;
+      if (unit_mismatch) failed += " (limit in " + lim.unit + ", measured in " + m->unit + ")";
+    }
     res.pass = res.pass && v.pass;
     res.verdicts.push_back(v);
   }

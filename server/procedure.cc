@@ -16,10 +16,38 @@ Result<double> CommandAndAcknowledge(hardware::Turntable& table,
 Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::string& activity,
                                   hardware::WindowRequest request,
                                   const std::function<Status()>& command, nlohmann::json meta) {
-  request.command = [&]() { return CommandAndAcknowledge(ctx.table(), command); };
+  hardware::TableMode commanded = hardware::TableMode::kIdle;
+  request.command = [&]() -> Result<double> {
+    GYROCAL_RETURN_IF_ERROR(command());
+    GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus st, ctx.table().ReadStatus());
+    commanded = st.mode;
+    return st.time_s;
+  };
+  request.on_progress = [&](double recorded_s, double window_s) {
+    ctx.Activity(fmt::format("{}: {:.0f} of {:.0f} s recorded", activity, recorded_s, window_s));
+    ctx.StepProgress(recorded_s);
+  };
   ctx.Activity(activity);
   GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
                            hardware::AcquireWindow(ctx.acquisition(), request, ctx.stop_token()));
+  // A table stopped under the step (link lost, fault, watchdog) comes to rest and reports
+  // settled there, which the window cannot tell from the commanded state: a window recorded
+  // after such a stop would silently be data of a table at rest. A sustained motion must still
+  // be running when the window ends, and no step may end in a fault.
+  GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus after, ctx.table().ReadStatus());
+  const bool sustained = commanded == hardware::TableMode::kPosition ||
+                         commanded == hardware::TableMode::kRate ||
+                         commanded == hardware::TableMode::kSine;
+  if ((sustained && after.mode != commanded) || after.mode == hardware::TableMode::kFault ||
+      after.mode == hardware::TableMode::kEmergencyStop) {
+    std::string why =
+        fmt::format("the table left {} mode during the step (now {}",
+                    hardware::TableModeName(commanded), hardware::TableModeName(after.mode));
+    if (after.fault != hardware::FaultCode::kNone) {
+      why += fmt::format(", fault {}: {}", hardware::FaultCodeName(after.fault), after.fault_text);
+    }
+    return Status(StatusCode::kAborted, why + "); the window is not used");
+  }
   StepData d;
   d.index = index;
   d.window = std::move(w);

@@ -7,9 +7,11 @@
 
 #include <toml++/toml.h>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 namespace gyrocal::server {
 namespace {
@@ -192,6 +194,13 @@ Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string&
     Reader r(*s, src, "server");
     GYROCAL_RETURN_IF_ERROR(r.String("address", &c.address));
     GYROCAL_RETURN_IF_ERROR(r.String("data_dir", &c.data_dir));
+    GYROCAL_RETURN_IF_ERROR(r.String("tls_cert", &c.tls_cert_file));
+    GYROCAL_RETURN_IF_ERROR(r.String("tls_key", &c.tls_key_file));
+    GYROCAL_RETURN_IF_ERROR(r.Require(c.tls_cert_file.empty() == c.tls_key_file.empty(), "tls_cert",
+                                      "tls_cert and tls_key go together"));
+    GYROCAL_RETURN_IF_ERROR(r.Number("lease_s", &c.lease_s));
+    GYROCAL_RETURN_IF_ERROR(
+        r.Require(c.lease_s >= 1 && c.lease_s <= 3600, "lease_s", "must be in [1, 3600]"));
     GYROCAL_RETURN_IF_ERROR(r.Finish());
   }
   if (const toml::array* a = top.Array("token")) {
@@ -256,12 +265,30 @@ Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string&
   return c;
 }
 
-Result<ServeConfig> LoadServeConfig(const std::string& path) {
+namespace {
+
+Result<std::string> ReadText(const std::string& path, const std::string& what) {
   std::ifstream in(path);
-  if (!in) return InvalidArgumentError(fmt::format("--config {}: cannot read the file", path));
+  if (!in) return InvalidArgumentError(fmt::format("{} {}: cannot read the file", what, path));
   std::stringstream ss;
   ss << in.rdbuf();
-  return ParseServeConfig(ss.str(), path);
+  return ss.str();
+}
+
+}  // namespace
+
+Result<ServeConfig> LoadServeConfig(const std::string& path) {
+  GYROCAL_ASSIGN_OR_RETURN(std::string text, ReadText(path, "--config"));
+  GYROCAL_ASSIGN_OR_RETURN(ServeConfig c, ParseServeConfig(text, path));
+  if (!c.tls_cert_file.empty()) {
+    const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+    for (auto [file, pem, key] : {std::tuple{&c.tls_cert_file, &c.tls_cert_pem, "tls_cert"},
+                                  std::tuple{&c.tls_key_file, &c.tls_key_pem, "tls_key"}}) {
+      if (std::filesystem::path(*file).is_relative()) *file = (dir / *file).string();
+      GYROCAL_ASSIGN_OR_RETURN(*pem, ReadText(*file, fmt::format("{}: server.{}", path, key)));
+    }
+  }
+  return c;
 }
 
 }  // namespace gyrocal::server

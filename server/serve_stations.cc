@@ -5,6 +5,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <string>
+#include <vector>
+
 #include "gyrocal/hardware/dds_samples.h"
 #include "gyrocal/hardware/modbus_turntable.h"
 #include "gyrocal/server/serve_config.h"
@@ -25,8 +29,11 @@ Status ProvisionStations(storage::Store& store, const ServeConfig& config, Clock
          s.grating_pitch_deg}}.dump();
     Result<storage::Station> have = store.GetStation(s.id);
     if (have.ok()) {
-      if (have->kind != row.kind || have->endpoint != row.endpoint ||
-          have->job_types != row.job_types) {
+      // The store keeps job types as a set (listed sorted): compare them as sets.
+      std::vector<std::string> stored = have->job_types, configured = row.job_types;
+      std::sort(stored.begin(), stored.end());
+      std::sort(configured.begin(), configured.end());
+      if (have->kind != row.kind || have->endpoint != row.endpoint || stored != configured) {
         spdlog::warn("station {}: the stored row differs from the config (kept as stored)", s.id);
       }
     } else if (have.status().code() == StatusCode::kNotFound) {

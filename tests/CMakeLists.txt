@@ -37,3 +37,32 @@ add_test(NAME api_python_client
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/python_client_test.py
                  $<TARGET_FILE:gyrocal> ${PROJECT_SOURCE_DIR}/api)
 set_tests_properties(api_python_client PROPERTIES TIMEOUT 60)
+
+# The client verbs of the gyrocal binary against gyrocal sim + gyrocal serve (docs/cli.md).
+add_test(NAME api_cli_client
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/cli_client_test.py
+                 $<TARGET_FILE:gyrocal>)
+set_tests_properties(api_cli_client PROPERTIES TIMEOUT 90 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+
+# gyrocal serve with a TLS certificate and key in its config; the CLI with --ca-cert.
+add_test(NAME api_tls
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/tls_test.py $<TARGET_FILE:gyrocal>)
+set_tests_properties(api_tls PROPERTIES TIMEOUT 60 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+
+# Service-level crash and fault tests: gyrocal sim + gyrocal serve as child processes (kill -9
+# mid-job and restart; faults injected through the simulator's admin registers), real SQLite
+# in temp dirs, gRPC and Modbus on 127.0.0.1, DDS pinned to loopback. Label "service".
+if(GYROCAL_BUILD_TESTS)
+  find_package(gRPC CONFIG REQUIRED)
+  add_executable(service_test service_crash_test.cc service_fault_test.cc service_harness.cc
+                 background_process.cc background_process_test.cc run_process.cc)
+  target_link_libraries(service_test PRIVATE gyrocal::api_grpc gyrocal::hardware gyrocal::storage
+                        PkgConfig::MODBUS fmt::fmt nlohmann_json::nlohmann_json
+                        GTest::gtest GTest::gtest_main)
+  target_include_directories(service_test PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(service_test PRIVATE GYROCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             GYROCAL_BINARY="$<TARGET_FILE:gyrocal>")
+  add_dependencies(service_test gyrocal)
+  gtest_discover_tests(service_test PROPERTIES ENVIRONMENT "${GYROCAL_TEST_ENV}" LABELS service
+                       TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+endif()

@@ -81,6 +81,31 @@ TEST(AcquireWindowTest, SettledWindowAfterARateCommand) {
   EXPECT_FALSE(w->Find("nope").ok());
 }
 
+TEST(AcquireWindowTest, LongWindowsReportProgressEachTenth) {
+  Rig r = Start("win_progress", 50);
+  WindowRequest q;
+  q.duration_s = 60;  // >= 60 s: reported; 60 000 rows at 1 kHz in blocks of 50
+  q.channels = {"dut.out"};
+  q.command = Command(*r.table, [&] { return r.table->HoldRate({0, 10, 0}); });
+  std::vector<std::pair<double, double>> seen;
+  q.on_progress = [&](double done, double total) { seen.emplace_back(done, total); };
+  Result<Window> w = AcquireWindow(*r.acq, q);
+  ASSERT_TRUE(w.ok()) << w.status();
+  ASSERT_EQ(w->rows, 60000u);
+  // Block boundaries (every 0.05 s) fall on every tenth of 60 s, so each tenth is reported
+  // exactly once, when it is reached; the last tenth completes the window instead.
+  ASSERT_EQ(seen.size(), 9u);
+  for (std::size_t i = 0; i < seen.size(); ++i) {
+    EXPECT_NEAR(seen[i].first, 6.0 * static_cast<double>(i + 1), 0.05 + 1e-9) << i;
+    EXPECT_DOUBLE_EQ(seen[i].second, 60.0);
+  }
+  WindowRequest shorter = q;  // a window under 60 s is not reported
+  seen.clear();
+  shorter.duration_s = 59;
+  ASSERT_TRUE(AcquireWindow(*r.acq, shorter).ok());
+  EXPECT_TRUE(seen.empty());
+}
+
 TEST(AcquireWindowTest, PreWindowHoldsTheStateBeforeAShock) {
   Rig r = Start("win_shock", 5);
   WindowRequest q;

@@ -168,6 +168,7 @@ Result<nlohmann::json> ParamsToJson(const v1::JobSpec& spec) {
       j["rates_dps"] = std::vector<double>(p.rates_dps().begin(), p.rates_dps().end());
       if (p.min_revolutions() != 0) j["min_revolutions"] = p.min_revolutions();
       if (p.polynomial()) j["polynomial"] = true;
+      if (!p.channel().empty()) j["channel"] = p.channel();
       break;
     }
     case v1::JOB_TYPE_ALLAN_VARIANCE: {
@@ -180,6 +181,7 @@ Result<nlohmann::json> ParamsToJson(const v1::JobSpec& spec) {
       }
       if (p.duration_s() != 0) j["duration_s"] = p.duration_s();
       if (!p.taus().empty()) j["taus"] = p.taus();
+      if (!p.channel().empty()) j["channel"] = p.channel();
       break;
     }
     case v1::JOB_TYPE_FREQUENCY_RESPONSE: {
@@ -191,6 +193,7 @@ Result<nlohmann::json> ParamsToJson(const v1::JobSpec& spec) {
             {{"frequency_hz", pt.frequency_hz()}, {"amplitude_deg", pt.amplitude_deg()}});
       }
       if (p.periods() != 0) j["periods"] = p.periods();
+      if (!p.channel().empty()) j["channel"] = p.channel();
       break;
     }
     case v1::JOB_TYPE_SHOCK_DELAY: {
@@ -201,6 +204,7 @@ Result<nlohmann::json> ParamsToJson(const v1::JobSpec& spec) {
         j["pulses"].push_back({{"width_s", pt.width_s()}, {"peak_dps2", pt.peak_dps2()}});
       }
       if (p.repeats() != 0) j["repeats"] = p.repeats();
+      if (!p.channel().empty()) j["channel"] = p.channel();
       break;
     }
     default:
@@ -231,10 +235,12 @@ void JsonToParams(const std::string& type, const std::string& params_json, v1::J
     }
     m->set_min_revolutions(static_cast<int>(num(p, "min_revolutions")));
     m->set_polynomial(p.value("polynomial", false));
+    m->set_channel(p.value("channel", std::string()));
   } else if (type == "allan_variance") {
     auto* m = spec->mutable_allan_variance();
     m->set_duration_s(num(p, "duration_s"));
     m->set_taus(p.value("taus", std::string()));
+    m->set_channel(p.value("channel", std::string()));
   } else if (type == "frequency_response") {
     auto* m = spec->mutable_frequency_response();
     if (p.contains("points") && p.at("points").is_array()) {
@@ -245,6 +251,7 @@ void JsonToParams(const std::string& type, const std::string& params_json, v1::J
       }
     }
     m->set_periods(num(p, "periods"));
+    m->set_channel(p.value("channel", std::string()));
   } else if (type == "shock_delay") {
     auto* m = spec->mutable_shock_delay();
     if (p.contains("pulses") && p.at("pulses").is_array()) {
@@ -255,6 +262,7 @@ void JsonToParams(const std::string& type, const std::string& params_json, v1::J
       }
     }
     m->set_repeats(static_cast<int>(num(p, "repeats")));
+    m->set_channel(p.value("channel", std::string()));
   }
 }
 

@@ -32,6 +32,16 @@ Result<std::unique_ptr<GrpcServer>> GrpcServer::Start(
   if (options.max_message_bytes < 1024) {
     return InvalidArgumentError("server max message size must be >= 1024 bytes");
   }
+  if (options.tls_cert_pem.empty() != options.tls_key_pem.empty()) {
+    return InvalidArgumentError("TLS needs both a certificate and its private key");
+  }
+  std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
+  const bool tls = !options.tls_cert_pem.empty();
+  if (tls) {
+    grpc::SslServerCredentialsOptions ssl;
+    ssl.pem_key_cert_pairs.push_back({options.tls_key_pem, options.tls_cert_pem});
+    credentials = grpc::SslServerCredentials(ssl);
+  }
   auto impl = std::make_unique<Impl>();
   impl->host = options.address.substr(0, colon);
   const int max_bytes = options.max_message_bytes;
@@ -41,7 +51,7 @@ Result<std::unique_ptr<GrpcServer>> GrpcServer::Start(
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder b;
-  b.AddListeningPort(address, grpc::InsecureServerCredentials(), &impl->port);
+  b.AddListeningPort(address, credentials, &impl->port);
   b.SetMaxReceiveMessageSize(max_bytes);
   b.SetMaxSendMessageSize(max_bytes);
   impl->services.push_back(api::MakeCatalogService(*impl->state));
@@ -51,7 +61,8 @@ Result<std::unique_ptr<GrpcServer>> GrpcServer::Start(
   for (auto& s : impl->services) b.RegisterService(s.get());
   impl->server = b.BuildAndStart();
   if (!impl->server || impl->port == 0) {
-    return UnavailableError(fmt::format("cannot listen on {}", address));
+    return UnavailableError(fmt::format("cannot listen on {}{}", address,
+                                        tls ? " (in use, or a bad TLS certificate or key)" : ""));
   }
   return std::unique_ptr<GrpcServer>(new GrpcServer(std::move(impl)));
 }

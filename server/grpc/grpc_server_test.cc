@@ -353,6 +353,21 @@ TEST_F(GrpcServerTest, ListJobsPaginationAndCancel) {
   EXPECT_EQ(resp.jobs_size(), 2);
 }
 
+TEST_F(GrpcServerTest, ChannelParameterRoundTrips) {
+  const std::string dut = MakeDut("fog-ch", "SN-CH");
+  v1::SubmitJobRequest r = RateJob(dut, "ch-1");
+  r.mutable_job()->mutable_rate_scale_factor()->set_channel("out");
+  v1::Job j, got;
+  ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), r, &j).ok());
+  v1::GetJobRequest g;
+  g.set_job_id(j.job_id());
+  ASSERT_TRUE(jobs_->GetJob(Ctx(kQa).get(), g, &got).ok());
+  EXPECT_EQ(got.spec().rate_scale_factor().channel(), "out");
+  // An empty channel stays empty (the procedure's default, "out").
+  ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), RateJob(dut, "ch-2"), &j).ok());
+  EXPECT_EQ(j.spec().rate_scale_factor().channel(), "");
+}
+
 // GetPlan polled until every job of the plan is final (the engine is running).
 v1::Plan WaitForPlan(v1::JobService::Stub& jobs, const std::string& token,
                      const std::string& plan_id) {

@@ -73,6 +73,10 @@ TEST(ServeConfigTest, ErrorsNameFileLineAndKey) {
   e = ParseServeConfig("[[station]]\nid = \"a\"\nkind = \"lathe\"\n", "s.toml");
   ASSERT_FALSE(e.ok());
   EXPECT_NE(e.status().message().find("station[0].kind"), std::string::npos) << e.status();
+  e = ParseServeConfig("[server]\ntls_cert = \"c.pem\"\n", "s.toml");  // no tls_key
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("tls_cert and tls_key go together"), std::string::npos)
+      << e.status();
 }
 
 }  // namespace

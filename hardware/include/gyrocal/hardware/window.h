@@ -37,6 +37,10 @@ struct WindowRequest {
   std::function<Result<double>()> command;
   std::vector<std::string> channels;  // columns to keep (empty: all), in this order
   std::chrono::milliseconds block_timeout{5000};
+  // Called from AcquireWindow's thread as the window fills, for windows of 60 station
+  // seconds or more: after each tenth of the window, with the station seconds recorded and
+  // the window's length.
+  std::function<void(double recorded_s, double window_s)> on_progress;
 };
 
 struct Window {

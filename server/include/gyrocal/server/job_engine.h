@@ -130,7 +130,9 @@ class JobEngine {
   // state.
   Result<std::optional<std::int64_t>> RunOnce();
 
-  // One worker thread per station, each claiming and running jobs until Stop().
+  // One worker thread per station, each claiming and running jobs until Stop(), and a lease
+  // sweeper that runs Recover() every lease_duration / 2 (a job whose owner died inside its
+  // lease, e.g. kill -9 and a quick restart, resumes once the lease expires).
   void Start();
   void Stop();
 

@@ -71,6 +71,9 @@ class ProcedureContext {
   virtual std::stop_token stop_token() const = 0;
   // What the table is doing now, for progress reports.
   virtual void Activity(std::string text) = 0;
+  // Station seconds of the current step already done (a long record filling up), so the
+  // estimated time left can count down within a step.
+  virtual void StepProgress(double /*done_s*/) {}
 };
 
 class Procedure {
@@ -101,7 +104,9 @@ Result<double> CommandAndAcknowledge(hardware::Turntable& table,
 
 // The common shape of a step: reports `activity`, sends `command` to the table, acquires
 // the window `request` describes after the acknowledgement (request.command is set here),
-// and wraps it as step `index` with `meta`.
+// and wraps it as step `index` with `meta`. ABORTED (retryable) when, after the window, the
+// table no longer runs the acknowledged position/rate/sine motion or is in fault or emergency
+// stop: a table stopped under the step settles at rest, which the window cannot tell apart.
 Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::string& activity,
                                   hardware::WindowRequest request,
                                   const std::function<Status()>& command, nlohmann::json meta);

@@ -41,6 +41,14 @@ struct ServeStation {
 struct ServeConfig {
   std::string address = "127.0.0.1:50051";
   std::string data_dir;
+  // [server] tls_cert / tls_key: PEM files (relative paths: from the config file's folder).
+  // Both or neither; with them the API is served over TLS only. LoadServeConfig reads the
+  // files into the *_pem fields.
+  std::string tls_cert_file, tls_key_file;
+  std::string tls_cert_pem, tls_key_pem;
+  // Job lease (JobEngineOptions::lease_duration); renewed every lease_s / 6. After a crash a
+  // restarted server resumes the job once the lease has expired.
+  double lease_s = 60;
   std::vector<ApiToken> tokens;
   RetryPolicy retry;
   double latitude_deg = 0, height_m = 0, heading_deg = 0, gravity_mps2 = 0;

@@ -39,6 +39,8 @@ struct GrpcServerOptions {
   std::string address = "127.0.0.1:50051";  // "127.0.0.1:0": an ephemeral port
   std::vector<ApiToken> tokens;
   int max_message_bytes = 4 * 1024 * 1024;
+  // PEM certificate chain and private key: both set → TLS only; both empty → plaintext.
+  std::string tls_cert_pem, tls_key_pem;
   std::chrono::milliseconds watch_period{100};  // WatchJob polling
 };
 
