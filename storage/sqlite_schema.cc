@@ -155,6 +155,21 @@ CREATE TRIGGER metrics_no_update BEFORE UPDATE ON metrics
   BEGIN SELECT RAISE(ABORT, 'metrics rows are immutable'); END;
 )sql";
 
+// A model's manufacturer, display name and named channels (docs/storage.md). Models stored
+// before this migration keep '' and no channel rows: they are read with the count only.
+constexpr const char* kMigration3 = R"sql(
+ALTER TABLE dut_models ADD COLUMN manufacturer TEXT NOT NULL DEFAULT '';
+ALTER TABLE dut_models ADD COLUMN display_name TEXT NOT NULL DEFAULT '';
+CREATE TABLE dut_model_channels (
+  model_id INTEGER NOT NULL REFERENCES dut_models(id),
+  position INTEGER NOT NULL CHECK (position >= 0),
+  name TEXT NOT NULL,
+  unit TEXT NOT NULL,
+  PRIMARY KEY (model_id, position),
+  UNIQUE (model_id, name)
+);
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -171,6 +186,7 @@ const std::vector<Migration>& Migrations() {
     }
     m.push_back({1, "initial schema", std::move(one)});
     m.push_back({2, "metric verdicts", kMigration2});
+    m.push_back({3, "model manufacturer, display name and channels", kMigration3});
     return m;
   }();
   return kMigrations;

@@ -172,10 +172,56 @@ Status SqliteStore::Audit(std::string_view action, std::string_view entity_type,
 
 // --- DUT models and DUTs ---
 
+namespace {
+
+// The channel count of `model` after checking its channel list (names [a-z0-9_]{1,32},
+// unique; units non-empty, at most 32 characters). A list overrides a zero count.
+Result<int> CheckChannels(const DutModel& model) {
+  constexpr std::size_t kMaxChannelText = 32;
+  const auto& list = model.channel_list;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string field = "model.channels[" + std::to_string(i) + "]";
+    const std::string& name = list[i].name;
+    const bool name_ok = !name.empty() && name.size() <= kMaxChannelText &&
+                         std::all_of(name.begin(), name.end(), [](char c) {
+                           return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+                         });
+    if (!name_ok) {
+      return InvalidArgumentError(field + ".name: must match [a-z0-9_]{1,32}, got '" + name + "'");
+    }
+    for (std::size_t k = 0; k < i; ++k) {
+      if (list[k].name == name) {
+        return InvalidArgumentError(field + ".name: '" + name + "' is also channels[" +
+                                    std::to_string(k) + "]");
+      }
+    }
+    if (list[i].unit.empty()) return InvalidArgumentError(field + ".unit: must not be empty");
+    if (list[i].unit.size() > kMaxChannelText) {
+      return InvalidArgumentError(field + ".unit: at most 32 characters");
+    }
+  }
+  if (list.empty()) {
+    if (model.channels < 1) return InvalidArgumentError("model.channels: must be >= 1");
+    return model.channels;
+  }
+  const int n = static_cast<int>(list.size());
+  if (model.channels != 0 && model.channels != n) {
+    return InvalidArgumentError("model.channels: " + std::to_string(model.channels) +
+                                " but the channel list has " + std::to_string(n));
+  }
+  return n;
+}
+
+}  // namespace
+
 Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Context& ctx) {
   if (model.name.empty()) return InvalidArgumentError("model.name: must not be empty");
   if (model.kind.empty()) return InvalidArgumentError("model.kind: must not be empty");
-  if (model.channels < 1) return InvalidArgumentError("model.channels: must be >= 1");
+  GYROCAL_ASSIGN_OR_RETURN(const int channels, CheckChannels(model));
+  json channel_list = json::array();
+  for (const DutChannel& c : model.channel_list) {
+    channel_list.push_back({{"name", c.name}, {"unit", c.unit}});
+  }
   json limits = json::array();
   for (const SpecLimit& l : model.spec_limits) {
     if (l.metric.empty()) return InvalidArgumentError("spec_limits.metric: must not be empty");
@@ -192,17 +238,30 @@ Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Contex
   }
   return Write([&]() -> Result<DutModel> {
     GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO dut_models(name, kind, "
-                                                    "channels, created_at_us) VALUES (?,?,?,?)"));
+                                                    "channels, created_at_us, manufacturer, "
+                                                    "display_name) VALUES (?,?,?,?,?,?)"));
     Status s = ins->Bind(1, model.name)
                    .Bind(2, model.kind)
-                   .Bind(3, model.channels)
+                   .Bind(3, channels)
                    .Bind(4, ctx.now_us)
+                   .Bind(5, model.manufacturer)
+                   .Bind(6, model.display_name)
                    .Run();
     if (s.code() == StatusCode::kAlreadyExists) {
       return AlreadyExistsError("DUT model '" + model.name + "' already exists");
     }
     GYROCAL_RETURN_IF_ERROR(s);
     const std::int64_t id = db_->LastInsertId();
+    for (std::size_t i = 0; i < model.channel_list.size(); ++i) {
+      GYROCAL_ASSIGN_OR_RETURN(auto ci, db_->Prepare("INSERT INTO dut_model_channels(model_id, "
+                                                     "position, name, unit) VALUES (?,?,?,?)"));
+      const DutChannel& c = model.channel_list[i];
+      GYROCAL_RETURN_IF_ERROR(ci->Bind(1, id)
+                                  .Bind(2, static_cast<std::int64_t>(i))
+                                  .Bind(3, c.name)
+                                  .Bind(4, c.unit)
+                                  .Run());
+    }
     for (const SpecLimit& l : model.spec_limits) {
       GYROCAL_ASSIGN_OR_RETURN(auto li, db_->Prepare("INSERT INTO spec_limits(model_id, metric, "
                                                      "unit, lower_limit, upper_limit) VALUES "
@@ -217,7 +276,10 @@ Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Contex
     GYROCAL_RETURN_IF_ERROR(Audit("create_dut_model", "dut_model", std::to_string(id),
                                   json{{"name", model.name},
                                        {"kind", model.kind},
-                                       {"channels", model.channels},
+                                       {"manufacturer", model.manufacturer},
+                                       {"display_name", model.display_name},
+                                       {"channels", channels},
+                                       {"channel_list", channel_list},
                                        {"spec_limits", limits}}
                                       .dump(-1, ' ', false, json::error_handler_t::replace),
                                   ctx));
@@ -226,13 +288,31 @@ Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Contex
 }
 
 Result<DutModel> SqliteStore::LoadModel(std::int64_t id) {
-  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT id, name, kind, channels, created_at_us "
-                                                "FROM dut_models WHERE id = ?"));
+  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT id, name, kind, channels, created_at_us, "
+                                                "manufacturer, display_name FROM dut_models "
+                                                "WHERE id = ?"));
   q->Bind(1, id);
   GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
   if (!row) return NotFoundError("DUT model " + std::to_string(id) + " not found");
-  DutModel m{q->Int(0), q->Text(1), q->Text(2), static_cast<int>(q->Int(3)), {}, q->Int(4)};
+  DutModel m;
+  m.id = q->Int(0);
+  m.name = q->Text(1);
+  m.kind = q->Text(2);
+  m.channels = static_cast<int>(q->Int(3));
+  m.created_at_us = q->Int(4);
+  m.manufacturer = q->Text(5);
+  m.display_name = q->Text(6);
   q.reset();
+  // A model stored before migration 3 has no channel rows: it keeps the count only.
+  GYROCAL_ASSIGN_OR_RETURN(auto c, db_->Prepare("SELECT name, unit FROM dut_model_channels "
+                                                "WHERE model_id = ? ORDER BY position"));
+  c->Bind(1, id);
+  while (true) {
+    GYROCAL_ASSIGN_OR_RETURN(const bool more, c->Step());
+    if (!more) break;
+    m.channel_list.push_back({c->Text(0), c->Text(1)});
+  }
+  c.reset();
   GYROCAL_ASSIGN_OR_RETURN(auto l, db_->Prepare("SELECT metric, unit, lower_limit, upper_limit "
                                                 "FROM spec_limits WHERE model_id = ? ORDER BY "
                                                 "metric"));

@@ -87,6 +87,14 @@ class SqliteStoreTest : public StoreTest {
     ADD_FAILURE() << "no check " << check;
     return {};
   }
+  // Back from the version-3 shape to the version-2 one (migrations apply above the
+  // recorded maximum, so a test reshaping to an older version undoes the newer ones too).
+  static void UndoMigrationThree(RawDb& raw) {
+    ASSERT_EQ(raw.Exec("DROP TABLE dut_model_channels"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("ALTER TABLE dut_models DROP COLUMN manufacturer"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("ALTER TABLE dut_models DROP COLUMN display_name"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 3"), SQLITE_OK);
+  }
   std::string blob_hash_;
 };
 
@@ -191,6 +199,7 @@ TEST_P(SqliteStoreTest, MigrationTwoFillsTheVerdictOfExistingMetrics) {
   {
     // Back to the version-1 shape: a metrics row without its verdict.
     RawDb raw(dir());
+    UndoMigrationThree(raw);
     ASSERT_EQ(raw.Exec("DROP TRIGGER metrics_no_update"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("UPDATE metrics SET pass = NULL"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 2"), SQLITE_OK);
@@ -209,6 +218,36 @@ TEST_P(SqliteStoreTest, MigrationTwoFillsTheVerdictOfExistingMetrics) {
   EXPECT_TRUE(Problems("results").empty());
   RawDb raw(dir());
   EXPECT_NE(raw.Exec("UPDATE metrics SET pass = 0"), SQLITE_OK);  // immutable again
+}
+
+TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
+  DutModel old{0, "FOG-OLD", "fog", 3, {{"bias_dph", "deg/h", std::nullopt, 1.0}}, 0, "", "", {}};
+  ASSERT_TRUE(store().CreateDutModel(old, Ctx(kT0)).ok());
+  {
+    // Back to the version-2 shape: no manufacturer, display name or channel table.
+    RawDb raw(dir());
+    UndoMigrationThree(raw);
+  }
+  Reopen();
+  RawDb raw(dir());
+  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"), "3");
+  auto models = store().ListDutModels();
+  ASSERT_TRUE(models.ok()) << models.status();
+  ASSERT_EQ(models->size(), 1u);
+  const DutModel& m = models->front();
+  EXPECT_EQ(m.name, "FOG-OLD");
+  EXPECT_EQ(m.channels, 3);
+  EXPECT_TRUE(m.channel_list.empty());
+  EXPECT_EQ(m.manufacturer, "");
+  EXPECT_EQ(m.display_name, "");
+  ASSERT_EQ(m.spec_limits.size(), 1u);
+  // The migrated database takes a model with named channels.
+  DutModel named{0, "IMU-NEW", "mems_imu", 0, {}, 0, "ACME", "ACME IMU", {{"gz", "deg/s"}}};
+  auto created = store().CreateDutModel(named, Ctx(kT0));
+  ASSERT_TRUE(created.ok()) << created.status();
+  EXPECT_EQ(store().GetDutModel(created->id)->channel_list,
+            (std::vector<DutChannel>{{"gz", "deg/s"}}));
+  EXPECT_TRUE(Problems("audit chain").empty());
 }
 
 TEST_P(SqliteStoreTest, EditedOrMissingBlobFileIsDetected) {

@@ -19,7 +19,7 @@ std::int64_t StoreTest::MakeDut(const std::string& serial) {
   if (models.ok() && !models->empty()) {
     model_id = models->front().id;
   } else {
-    DutModel m{0, "FOG-100", "fog", 3, {{"scale_factor_ppm", "ppm", -50.0, 50.0}}, 0};
+    DutModel m{0, "FOG-100", "fog", 3, {{"scale_factor_ppm", "ppm", -50.0, 50.0}}, 0, "", "", {}};
     auto created = store().CreateDutModel(m, Ctx(kT0));
     EXPECT_TRUE(created.ok()) << created.status();
     model_id = created.ok() ? created->id : 0;
@@ -54,7 +54,10 @@ TEST_P(StoreTest, ModelsRoundTripAndNamesAreUnique) {
       "mems_imu",
       6,
       {{"bias_dph", "deg/h", std::nullopt, 10.0}, {"scale_factor_ppm", "ppm", -500.0, 500.0}},
-      0};
+      0,
+      "",
+      "",
+      {}};
   auto created = store().CreateDutModel(m, Ctx(kT0));
   ASSERT_TRUE(created.ok()) << created.status();
   auto got = store().GetDutModel(created->id);
@@ -78,6 +81,98 @@ TEST_P(StoreTest, ModelsRoundTripAndNamesAreUnique) {
   EXPECT_EQ(store().ListDutModels()->size(), 1u);
 }
 
+// A model with its manufacturer, display name and two named channels.
+DutModel NamedChannelModel() {
+  DutModel m;
+  m.name = "IMU-2";
+  m.kind = "mems_imu";
+  m.manufacturer = "ACME Inertial";
+  m.display_name = "ACME two-axis rate sensor";
+  m.channel_list = {{"gx", "deg/s"}, {"ax", "m/s^2"}};
+  m.spec_limits = {{"bias_dph", "deg/h", std::nullopt, 10.0}};
+  return m;
+}
+
+TEST_P(StoreTest, ModelManufacturerDisplayNameAndChannelsRoundTrip) {
+  auto created = store().CreateDutModel(NamedChannelModel(), Ctx(kT0));
+  ASSERT_TRUE(created.ok()) << created.status();
+  EXPECT_EQ(created->channels, 2);  // the count follows the list
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) Reopen();
+    auto got = store().GetDutModel(created->id);
+    ASSERT_TRUE(got.ok()) << got.status();
+    EXPECT_EQ(got->manufacturer, "ACME Inertial");
+    EXPECT_EQ(got->display_name, "ACME two-axis rate sensor");
+    EXPECT_EQ(got->channels, 2);
+    // Channel order is the caller's, not alphabetical.
+    EXPECT_EQ(got->channel_list, (std::vector<DutChannel>{{"gx", "deg/s"}, {"ax", "m/s^2"}}));
+    auto all = store().ListDutModels();
+    ASSERT_TRUE(all.ok());
+    ASSERT_EQ(all->size(), 1u);
+    EXPECT_EQ(all->front().channel_list, got->channel_list);
+    EXPECT_EQ(all->front().manufacturer, "ACME Inertial");
+  }
+  // A model given by count only keeps working: no names, empty texts.
+  DutModel counted{0, "FOG-1", "fog", 1, {}, 0, "", "", {}};
+  auto c = store().CreateDutModel(counted, Ctx(kT0));
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->channels, 1);
+  EXPECT_TRUE(c->channel_list.empty());
+  EXPECT_EQ(c->manufacturer, "");
+  // The audit entry carries the new fields.
+  auto entries = store().ListAudit(0, 100);
+  ASSERT_TRUE(entries.ok());
+  ASSERT_EQ(entries->size(), 2u);
+  EXPECT_EQ((*entries)[0].action, "create_dut_model");
+  EXPECT_THAT((*entries)[0].details_json, HasSubstr("\"manufacturer\":\"ACME Inertial\""));
+  EXPECT_THAT((*entries)[0].details_json,
+              HasSubstr("\"display_name\":\"ACME two-axis rate sensor\""));
+  EXPECT_THAT(
+      (*entries)[0].details_json,
+      HasSubstr(R"("channel_list":[{"name":"gx","unit":"deg/s"},{"name":"ax","unit":"m/s^2"}])"));
+}
+
+TEST_P(StoreTest, ModelChannelsAreValidated) {
+  struct Case {
+    std::vector<DutChannel> channels;
+    std::string field;  // the field the error names
+  };
+  const std::string long_name(33, 'a');
+  const std::string long_unit(33, 'u');
+  const std::vector<Case> cases = {
+      {{{"gx", "deg/s"}, {"", "V"}}, "model.channels[1].name"},
+      {{{"GX", "deg/s"}}, "model.channels[0].name"},
+      {{{"g.x", "deg/s"}}, "model.channels[0].name"},
+      {{{long_name, "deg/s"}}, "model.channels[0].name"},
+      {{{"gx", "deg/s"}, {"ax", "m/s^2"}, {"gx", "V"}}, "model.channels[2].name"},
+      {{{"gx", ""}}, "model.channels[0].unit"},
+      {{{"gx", long_unit}}, "model.channels[0].unit"},
+  };
+  for (const Case& c : cases) {
+    DutModel m = NamedChannelModel();
+    m.channel_list = c.channels;
+    const Status s = store().CreateDutModel(m, Ctx(kT0)).status();
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << c.field;
+    EXPECT_THAT(s.message(), HasSubstr(c.field));
+  }
+  // At the limits: a 32-character name and unit are fine.
+  DutModel edge = NamedChannelModel();
+  edge.channel_list = {{std::string(32, 'z'), std::string(32, 'u')}, {"a_0", "V"}};
+  EXPECT_TRUE(store().CreateDutModel(edge, Ctx(kT0)).ok());
+  // A count that contradicts the list.
+  DutModel contradict = NamedChannelModel();
+  contradict.name = "other";
+  contradict.channels = 3;
+  const Status s = store().CreateDutModel(contradict, Ctx(kT0)).status();
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr("model.channels"));
+  // Only the edge model was stored; the rejected ones left no channel rows behind.
+  auto all = store().ListDutModels();
+  ASSERT_TRUE(all.ok());
+  ASSERT_EQ(all->size(), 1u);
+  EXPECT_EQ(all->front().channel_list.size(), 2u);
+}
+
 TEST_P(StoreTest, DutSerialIsUniquePerModel) {
   const std::int64_t dut = MakeDut("SN1");
   auto d = store().GetDut(dut);
@@ -86,7 +181,7 @@ TEST_P(StoreTest, DutSerialIsUniquePerModel) {
   EXPECT_EQ(store().CreateDut(d->model_id, "SN1", Ctx(kT0)).status().code(),
             StatusCode::kAlreadyExists);
   EXPECT_EQ(store().ListAudit(0, 1000)->size(), audited);  // a failed call audits nothing
-  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0}, Ctx(kT0));
+  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0, "", "", {}}, Ctx(kT0));
   ASSERT_TRUE(other.ok());
   EXPECT_TRUE(store().CreateDut(other->id, "SN1", Ctx(kT0)).ok());
   EXPECT_EQ(store().CreateDut(9999, "SN2", Ctx(kT0)).status().code(), StatusCode::kNotFound);
@@ -186,7 +281,7 @@ TEST_P(StoreTest, ListDutsPagesByModel) {
   const std::int64_t a = MakeDut("SN1");
   const std::int64_t b = MakeDut("SN2");
   const std::int64_t model = store().GetDut(a)->model_id;
-  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0}, Ctx(kT0));
+  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0, "", "", {}}, Ctx(kT0));
   ASSERT_TRUE(other.ok());
   ASSERT_TRUE(store().CreateDut(other->id, "SN1", Ctx(kT0)).ok());
   const std::int64_t c = MakeDut("SN3");

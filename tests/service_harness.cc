@@ -174,7 +174,9 @@ Result<std::string> ServiceHarness::MakeDut(const std::string& model_id,
   v1::CreateDutModelRequest mr;
   mr.mutable_model()->set_model_id(model_id);
   mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
-  mr.mutable_model()->add_channels()->set_name("out");
+  auto* ch = mr.mutable_model()->add_channels();
+  ch->set_name("out");
+  ch->set_unit("mV");
   auto* l = mr.mutable_model()->add_spec_limits();
   l->set_metric("rate.scale_factor");
   l->set_upper(1e9);

@@ -30,7 +30,17 @@ void ModelToProto(const storage::DutModel& m, v1::DutModel* out) {
   for (int k = 1; k < 4; ++k) {
     if (kDutKinds[k] == m.kind) out->set_kind(static_cast<v1::DutKind>(k));
   }
-  for (int i = 0; i < m.channels; ++i) out->add_channels()->set_name(fmt::format("ch{}", i));
+  out->set_manufacturer(m.manufacturer);
+  out->set_display_name(m.display_name);
+  for (const storage::DutChannel& c : m.channel_list) {
+    v1::Channel* ch = out->add_channels();
+    ch->set_name(c.name);
+    ch->set_unit(c.unit);
+  }
+  // A model stored before its channels had names (schema migration 3) has the count only.
+  if (m.channel_list.empty()) {
+    for (int i = 0; i < m.channels; ++i) out->add_channels()->set_name(fmt::format("ch{}", i));
+  }
   for (const storage::SpecLimit& l : m.spec_limits) {
     v1::SpecLimit* s = out->add_spec_limits();
     s->set_metric(l.metric);
@@ -108,6 +118,18 @@ class Catalog final : public v1::CatalogService::Service {
       storage::DutModel row;
       row.name = m.model_id();
       row.kind = std::string(kDutKinds[m.kind()]);
+      row.manufacturer = m.manufacturer();
+      row.display_name = m.display_name();
+      for (int i = 0; i < m.channels_size(); ++i) {
+        const v1::Channel& ch = m.channels(i);
+        if (ch.name().empty()) {
+          return InvalidArgumentError(fmt::format("model.channels[{}].name is required", i));
+        }
+        if (ch.unit().empty()) {
+          return InvalidArgumentError(fmt::format("model.channels[{}].unit is required", i));
+        }
+        row.channel_list.push_back({ch.name(), ch.unit()});
+      }
       row.channels = m.channels_size();
       for (int i = 0; i < m.spec_limits_size(); ++i) {
         const v1::SpecLimit& l = m.spec_limits(i);

@@ -116,7 +116,9 @@ class GrpcServerTest : public ::testing::Test {
     v1::CreateDutModelRequest mr;
     mr.mutable_model()->set_model_id(model_id);
     mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
-    mr.mutable_model()->add_channels()->set_name("out");
+    auto* ch = mr.mutable_model()->add_channels();
+    ch->set_name("out");
+    ch->set_unit("mV");
     auto* l = mr.mutable_model()->add_spec_limits();
     l->set_metric("rate.scale_factor");
     l->set_upper(1e9);
@@ -192,6 +194,70 @@ TEST_F(GrpcServerTest, ModelAndDutWithDuplicateSerial) {
   ASSERT_EQ(ls.stations_size(), 1);
   EXPECT_TRUE(ls.stations(0).certified()) << ls.stations(0).not_certified_reason();
   EXPECT_EQ(ls.stations(0).reference().certificate_number(), "CERT-1");
+}
+
+TEST_F(GrpcServerTest, ModelManufacturerDisplayNameAndChannelsRoundTrip) {
+  v1::CreateDutModelRequest mr;
+  v1::DutModel* in = mr.mutable_model();
+  in->set_model_id("imu-2");
+  in->set_kind(v1::DUT_KIND_IMU);
+  in->set_manufacturer("ACME Inertial");
+  in->set_display_name("ACME two-axis IMU");
+  for (const auto& [name, unit] : {std::pair{"gz", "deg/s"}, std::pair{"ax", "m/s^2"}}) {
+    v1::Channel* ch = in->add_channels();
+    ch->set_name(name);
+    ch->set_unit(unit);
+  }
+  v1::DutModel created;
+  const grpc::Status s = catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &created);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  auto expect_as_given = [](const v1::DutModel& m) {
+    EXPECT_EQ(m.model_id(), "imu-2");
+    EXPECT_EQ(m.manufacturer(), "ACME Inertial");
+    EXPECT_EQ(m.display_name(), "ACME two-axis IMU");
+    ASSERT_EQ(m.channels_size(), 2);
+    EXPECT_EQ(m.channels(0).name(), "gz");
+    EXPECT_EQ(m.channels(0).unit(), "deg/s");
+    EXPECT_EQ(m.channels(1).name(), "ax");
+    EXPECT_EQ(m.channels(1).unit(), "m/s^2");
+  };
+  expect_as_given(created);
+  v1::GetDutModelRequest g;
+  g.set_model_id("imu-2");
+  v1::DutModel got;
+  ASSERT_TRUE(catalog_->GetDutModel(Ctx(kQa).get(), g, &got).ok());
+  expect_as_given(got);
+  v1::ListDutModelsResponse list;
+  ASSERT_TRUE(catalog_->ListDutModels(Ctx(kOp).get(), {}, &list).ok());
+  ASSERT_EQ(list.models_size(), 1);
+  expect_as_given(list.models(0));
+}
+
+TEST_F(GrpcServerTest, BadChannelIsInvalidArgumentNamingTheField) {
+  v1::CreateDutModelRequest mr;
+  mr.mutable_model()->set_model_id("imu-bad");
+  mr.mutable_model()->set_kind(v1::DUT_KIND_IMU);
+  v1::Channel* first = mr.mutable_model()->add_channels();
+  first->set_name("gx");
+  first->set_unit("deg/s");
+  v1::Channel* second = mr.mutable_model()->add_channels();
+  v1::DutModel m;
+  struct Case {
+    std::string name, unit, field;
+  };
+  for (const Case& c :
+       {Case{"", "V", "model.channels[1].name"}, Case{"G.X", "V", "model.channels[1].name"},
+        Case{"gx", "V", "model.channels[1].name"},  // duplicate
+        Case{"gy", "", "model.channels[1].unit"}}) {
+    second->set_name(c.name);
+    second->set_unit(c.unit);
+    const grpc::Status s = catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.field;
+    EXPECT_THAT(s.error_message(), HasSubstr(c.field));
+  }
+  v1::ListDutModelsResponse list;
+  ASSERT_TRUE(catalog_->ListDutModels(Ctx(kOp).get(), {}, &list).ok());
+  EXPECT_EQ(list.models_size(), 0);
 }
 
 TEST_F(GrpcServerTest, BadFieldsAreInvalidArgumentNamingTheField) {
@@ -410,7 +476,9 @@ TEST_F(GrpcServerTest, PlanVerdictCombinesItsJobs) {
   v1::CreateDutModelRequest mr;
   mr.mutable_model()->set_model_id("fog-tight");
   mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
-  mr.mutable_model()->add_channels()->set_name("out");
+  auto* ch = mr.mutable_model()->add_channels();
+  ch->set_name("out");
+  ch->set_unit("mV");
   auto* l = mr.mutable_model()->add_spec_limits();
   l->set_metric("rate.scale_factor");
   l->set_upper(1e-12);

@@ -75,6 +75,9 @@ def main():
         check(json.loads(out.stdout).get("model_id") == "cli-imu", "models create --file", out)
         out = ok(lab, "qa", "models", "list")
         check("cli-fog" in out.stdout and "cli-imu" in out.stdout, "models list", out)
+        out = ok(lab, "qa", "models", "get", "cli-fog")
+        check("manufacturer: ACME" in out.stdout and "channel: out [mV]" in out.stdout,
+              "models get prints the stored manufacturer and channel with its unit", out)
         out = ok(lab, "qa", "models", "get", "cli-fog", "--json")
         got = json.loads(out.stdout)
         check(got.get("kind") == "DUT_KIND_SINGLE_AXIS_GYRO" and len(got["spec_limits"]) == 2,
@@ -158,7 +161,8 @@ def main():
         lines = out.stdout.strip().splitlines()
         check(lines and re.match(rf"\d\d:\d\d:\d\d job {job} rate_scale_factor COMPLETED",
                                  lines[-1]), "watch ends with the COMPLETED line", out)
-        check(any(" RUNNING step " in ln for ln in lines) or len(lines) == 1,
+        # The job may be running, analysing or already done when the watch starts.
+        check(any(re.search(r" (RUNNING|ANALYZING) step ", ln) for ln in lines) or len(lines) == 1,
               "watch shows the steps", out)
         out = ok(lab, "operator", "watch", "--plan", plan)
         check(re.search(rf"^plan {re.escape(plan)}: verdict PASS \(2 completed, 0 failed",

@@ -33,13 +33,29 @@ struct SpecLimit {
   std::optional<double> lower, upper;  // inclusive bounds, in `unit`
 };
 
+// One output channel of a DUT model, as named on the acquisition stream without the
+// "dut." prefix.
+struct DutChannel {
+  std::string name;  // [a-z0-9_]{1,32}, unique within the model, e.g. "out", "gx"
+  std::string unit;  // non-empty, at most 32 characters, e.g. "mV", "deg/s"
+
+  bool operator==(const DutChannel&) const = default;
+};
+
 struct DutModel {
   std::int64_t id = 0;
   std::string name;                    // unique
   std::string kind;                    // e.g. "fog", "mems_imu"
-  int channels = 0;                    // number of sensing axes, >= 1
+  int channels = 0;                    // number of sensing axes, >= 1; channel_list.size()
+                                       // when channel_list is given
   std::vector<SpecLimit> spec_limits;  // at most one per metric
   TimeUs created_at_us = 0;
+  // Added in schema migration 3 (after the original fields, so that existing aggregate
+  // initialisers still compile).
+  std::string manufacturer;              // free text, may be empty
+  std::string display_name;              // free text, may be empty
+  std::vector<DutChannel> channel_list;  // in channel order; empty for a model stored
+                                         // before migration 3 or created with a count only
 };
 
 struct Dut {
