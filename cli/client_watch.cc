@@ -27,6 +27,9 @@ std::string EventLine(const v1::JobEvent& ev) {
   if (j.progress().steps() > 0) {
     line +=
         " step " + std::to_string(j.progress().step()) + "/" + std::to_string(j.progress().steps());
+    if (j.progress().attempt() > 1 && !IsFinal(j.state())) {
+      line += " (attempt " + std::to_string(j.progress().attempt()) + ")";
+    }
   }
   if (!j.progress().activity().empty() && !IsFinal(j.state())) {
     line += " " + j.progress().activity();

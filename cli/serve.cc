@@ -2,9 +2,16 @@
 #include <signal.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <ctime>
 #include <memory>
+#include <mutex>
+#include <stop_token>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "cli/commands.h"
 #include "gyrocal/server/grpc_server.h"
@@ -13,6 +20,56 @@
 
 namespace gyrocal::cli {
 namespace {
+
+// The stations as the API sees them; a prober thread marks a station reachable when its
+// table answers after startup.
+struct LiveStations {
+  std::mutex mu;
+  std::vector<server::ApiStation> api;
+};
+
+constexpr auto kProbePeriod = std::chrono::seconds(5);
+
+// Until every station answered (or stop): reads the capabilities of the stations that
+// could not be reached at startup and hands each one that answers to the engine and the API.
+void ProbeStations(std::stop_token stop, const server::ServeConfig& cfg,
+                   std::vector<std::string> pending, server::JobEngine& engine,
+                   LiveStations& live) {
+  while (!pending.empty()) {
+    for (auto t = std::chrono::steady_clock::now() + kProbePeriod;
+         std::chrono::steady_clock::now() < t;) {
+      if (stop.stop_requested()) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    for (auto id = pending.begin(); id != pending.end();) {
+      const auto s = std::find_if(cfg.stations.begin(), cfg.stations.end(),
+                                  [&](const server::ServeStation& x) { return x.id == *id; });
+      Result<hardware::Capabilities> caps = server::ReadStationCapabilities(*s);
+      if (!caps.ok()) {
+        ++id;
+        continue;
+      }
+      server::StationContext ctx;
+      {
+        std::lock_guard l(live.mu);
+        for (server::ApiStation& a : live.api) {
+          if (a.context.station_id != *id) continue;
+          a.context.capabilities = *caps;
+          a.reachable = true;
+          ctx = a.context;
+        }
+      }
+      if (Status st = engine.SetStationAvailable(*id, ctx); !st.ok()) {
+        spdlog::error("station {}: {}", *id, st.ToString());
+      } else {
+        std::printf("gyrocal serve: station %s (%s) reachable at %s:%d; it takes jobs now\n",
+                    id->c_str(), caps->model.c_str(), s->modbus_host.c_str(), s->modbus_port);
+        std::fflush(stdout);
+      }
+      id = pending.erase(id);
+    }
+  }
+}
 
 Status Run(const ServeArgs& a) {
   GYROCAL_ASSIGN_OR_RETURN(server::ServeConfig cfg, server::LoadServeConfig(a.config));
@@ -47,16 +104,25 @@ Status Run(const ServeArgs& a) {
   so.tokens = cfg.tokens;
   so.tls_cert_pem = cfg.tls_cert_pem;
   so.tls_key_pem = cfg.tls_key_pem;
-  const std::vector<server::ApiStation> api = stations.api;
+  auto live = std::make_shared<LiveStations>();
+  live->api = stations.api;
+  const std::size_t n_stations = stations.api.size();
   Result<std::unique_ptr<server::GrpcServer>> srv = server::GrpcServer::Start(
-      *store, engine.get(), clock, [api] { return api; }, so);
+      *store, engine.get(), clock,
+      [live] {
+        std::lock_guard l(live->mu);
+        return live->api;
+      },
+      so);
   if (!srv.ok()) {
     engine->Stop();
     return srv.status();
   }
+  std::jthread prober(ProbeStations, std::cref(cfg), stations.unreachable, std::ref(*engine),
+                      std::ref(*live));
   std::printf("gyrocal serve: listening on %s (%s, data %s, %zu stations)\n",
               (*srv)->address().c_str(), cfg.tls_cert_pem.empty() ? "plaintext" : "TLS",
-              cfg.data_dir.c_str(), api.size());
+              cfg.data_dir.c_str(), n_stations);
   std::fflush(stdout);
   while (true) {
     timespec tick{0, 200'000'000};
@@ -66,6 +132,8 @@ Status Run(const ServeArgs& a) {
       break;
     }
   }
+  prober.request_stop();
+  prober.join();
   (*srv)->Shutdown();
   engine->Stop();  // tables stopped, running jobs interrupted and queued again
   srv->reset();

@@ -5,7 +5,7 @@
 set -euo pipefail
 
 PKGS=(
-  build-essential cmake pkg-config git ca-certificates ccache
+  build-essential cmake pkg-config git ca-certificates ccache openssl
   libeigen3-dev libceres-dev
   cyclonedds-dev cyclonedds-tools
   libmodbus-dev

@@ -92,6 +92,29 @@ JobEngine::JobEngine(storage::Store& store, Clock& clock,
     slot->entry = std::move(entry);
     slots_.emplace(id, std::move(slot));
   }
+  for (const auto& [id, slot] : slots_) {
+    if (slot->entry.available) served_.push_back(id);
+  }
+}
+
+Status JobEngine::SetStationAvailable(const std::string& station_id, StationContext context) {
+  auto it = slots_.find(station_id);
+  if (it == slots_.end()) return NotFoundError("station '" + station_id + "' is not served");
+  {
+    std::lock_guard l(it->second->mu);  // no job runs on an unavailable station
+    it->second->entry.context = std::move(context);
+    it->second->entry.available = true;
+  }
+  std::lock_guard l(served_mu_);
+  if (std::find(served_.begin(), served_.end(), station_id) == served_.end()) {
+    served_.push_back(station_id);
+  }
+  return Status::Ok();
+}
+
+std::vector<std::string> JobEngine::AvailableStations() const {
+  std::lock_guard l(served_mu_);
+  return served_;
 }
 
 JobEngine::~JobEngine() { Stop(); }
@@ -136,9 +159,12 @@ Result<std::vector<std::int64_t>> JobEngine::Recover() {
 Result<std::optional<std::int64_t>> JobEngine::RunOnce() { return RunOnce(std::stop_token{}); }
 
 Result<std::optional<std::int64_t>> JobEngine::RunOnce(std::stop_token stop) {
+  // No stations: nothing this engine could run (an empty list would mean "any station").
+  const std::vector<std::string> served = AvailableStations();
+  if (served.empty()) return std::optional<std::int64_t>();
   GYROCAL_ASSIGN_OR_RETURN(
       std::optional<storage::ClaimedJob> claimed,
-      store_.ClaimNextJob(options_.owner, options_.lease_duration.count(), Ctx("claim")));
+      store_.ClaimNextJob(options_.owner, options_.lease_duration.count(), Ctx("claim"), served));
   if (!claimed) return std::optional<std::int64_t>();
   const std::int64_t id = claimed->job.id;
   auto it = slots_.find(claimed->station.id);

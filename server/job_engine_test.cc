@@ -311,6 +311,15 @@ TEST_F(JobEngineTest, ResumesAfterACrashReusingCheckpointedSteps) {
   EXPECT_TRUE(store_->Verify()->ok());
 }
 
+TEST_F(JobEngineTest, AnEngineClaimsOnlyForItsOwnStations) {
+  const std::int64_t id = Submit(1e9);
+  JobEngine none(*store_, clock_, {}, {});  // serves no station
+  auto r = none.RunOnce();
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_FALSE(r->has_value());
+  EXPECT_EQ(Job(id).state, JobState::kQueued);  // untouched, not claimed and handed back
+}
+
 TEST_F(JobEngineTest, HeartbeatLostLatchedWhileDisconnectedIsClearedOnConnect) {
   const std::int64_t id = Submit(1e9);
   sim_->table().WithController([](sim::TableController& c) {

@@ -65,6 +65,14 @@ Status ProvisionStations(storage::Store& store, const ServeConfig& config, Clock
   return Status();
 }
 
+Result<hardware::Capabilities> ReadStationCapabilities(const ServeStation& s) {
+  hardware::ModbusTurntableOptions mo;
+  mo.host = s.modbus_host;
+  mo.port = s.modbus_port;
+  GYROCAL_ASSIGN_OR_RETURN(auto t, hardware::ModbusTurntable::Connect(mo));
+  return t->GetCapabilities();
+}
+
 ServeStations ConnectStations(const ServeConfig& config) {
   ServeStations out;
   for (const ServeStation& s : config.stations) {
@@ -83,16 +91,17 @@ ServeStations ConnectStations(const ServeConfig& config) {
     }
     ApiStation api;
     api.grating_pitch_deg = s.grating_pitch_deg;
-    Result<std::unique_ptr<hardware::ModbusTurntable>> t = hardware::ModbusTurntable::Connect(mo);
-    Result<hardware::Capabilities> caps =
-        t.ok() ? (*t)->GetCapabilities() : Result<hardware::Capabilities>(t.status());
+    Result<hardware::Capabilities> caps = ReadStationCapabilities(s);
     if (caps.ok()) {
       ctx.capabilities = *caps;
       api.reachable = true;
       spdlog::info("station {}: {} at {}:{}", s.id, caps->model, s.modbus_host, s.modbus_port);
     } else {
-      spdlog::warn("station {}: cannot read capabilities from {}:{} ({}); it takes no jobs", s.id,
-                   s.modbus_host, s.modbus_port, caps.status().ToString());
+      spdlog::warn(
+          "station {}: cannot read capabilities from {}:{} ({}); it takes no jobs until it "
+          "can be reached",
+          s.id, s.modbus_host, s.modbus_port, caps.status().ToString());
+      out.unreachable.push_back(s.id);
     }
     api.context = ctx;
     out.api.push_back(api);
@@ -101,6 +110,7 @@ ServeStations ConnectStations(const ServeConfig& config) {
     if (dds_station.rfind(kPrefix, 0) == 0) dds_station = dds_station.substr(kPrefix.size());
     StationEntry e;
     e.context = ctx;
+    e.available = caps.ok();
     e.make_table = [mo]() -> Result<std::unique_ptr<hardware::Turntable>> {
       GYROCAL_ASSIGN_OR_RETURN(auto t, hardware::ModbusTurntable::Connect(mo));
       return std::unique_ptr<hardware::Turntable>(std::move(t));

@@ -208,11 +208,19 @@ Result<std::vector<Job>> SqliteStore::ListJobs(const JobFilter& f) {
   return LoadJobs(*q);
 }
 
-Result<std::optional<ClaimedJob>> SqliteStore::ClaimNextJob(const std::string& owner,
-                                                            std::int64_t lease_duration_us,
-                                                            const Context& ctx) {
+Result<std::optional<ClaimedJob>> SqliteStore::ClaimNextJob(
+    const std::string& owner, std::int64_t lease_duration_us, const Context& ctx,
+    const std::vector<std::string>& stations) {
   if (owner.empty()) return InvalidArgumentError("owner: must not be empty");
   if (lease_duration_us <= 0) return InvalidArgumentError("lease_duration_us: must be > 0");
+  std::string served = "[]";  // JSON array of the station ids to consider; []: all
+  if (!stations.empty()) {
+    try {
+      served = json(stations).dump();
+    } catch (const json::exception&) {
+      return InvalidArgumentError("stations: ids must be UTF-8");
+    }
+  }
   return Write([&]() -> Result<std::optional<ClaimedJob>> {
     std::int64_t job_id = 0;
     std::string station_id;
@@ -223,6 +231,8 @@ Result<std::optional<ClaimedJob>> SqliteStore::ClaimNextJob(const std::string& o
               "SELECT j.id, t.station_id FROM jobs j "
               "JOIN station_job_types t ON t.job_type = j.job_type "
               "WHERE j.state = 'queued' "
+              "AND (json_array_length(?2) = 0 OR t.station_id IN (SELECT value FROM "
+              "json_each(?2))) "
               "AND (j.station_id IS NULL OR j.station_id = t.station_id) "
               "AND NOT EXISTS (SELECT 1 FROM jobs b WHERE b.station_id = t.station_id "
               "  AND b.state IN ('running', 'analyzing', 'interrupted')) "
@@ -230,7 +240,7 @@ Result<std::optional<ClaimedJob>> SqliteStore::ClaimNextJob(const std::string& o
               "  t.station_id AND c.calibrated_on_us <= ?1 AND c.due_on_us > ?1) "
               "ORDER BY (j.station_id IS NOT NULL) DESC, j.priority DESC, j.submitted_at_us, "
               "j.id, t.station_id LIMIT 1"));
-      q->Bind(1, ctx.now_us);
+      q->Bind(1, ctx.now_us).Bind(2, served);
       GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
       if (!row) return std::optional<ClaimedJob>();
       job_id = q->Int(0);

@@ -45,9 +45,9 @@ class SqliteStore final : public Store {
                                                 const Context& ctx) override;
   Result<Job> GetJob(std::int64_t id) override;
   Result<std::vector<Job>> ListJobs(const JobFilter& filter) override;
-  Result<std::optional<ClaimedJob>> ClaimNextJob(const std::string& owner,
-                                                 std::int64_t lease_duration_us,
-                                                 const Context& ctx) override;
+  Result<std::optional<ClaimedJob>> ClaimNextJob(
+      const std::string& owner, std::int64_t lease_duration_us, const Context& ctx,
+      const std::vector<std::string>& stations = {}) override;
   Result<Job> RenewLease(std::int64_t job_id, const JobFence& fence, std::int64_t lease_duration_us,
                          const Context& ctx) override;
   Result<std::vector<Job>> ExpiredLeases(TimeUs now_us) override;

@@ -75,6 +75,19 @@ TEST_P(StoreTest, SubmitIsIdempotentByRequestId) {
   EXPECT_EQ(store().ListJobs(in_plan)->size(), 1u);
 }
 
+TEST_P(StoreTest, ClaimConsidersOnlyTheStationsGiven) {
+  const std::int64_t dut = MakeDut();
+  MakeStation("rt1", {"allan_variance"});
+  MakeStation("rt2", {"allan_variance"});
+  Submit(dut, "req-1", "allan_variance", 0, kT0);
+  auto none = store().ClaimNextJob("w1", kLease, Ctx(kT0, "w1"), {"elsewhere"});
+  ASSERT_TRUE(none.ok()) << none.status();
+  EXPECT_FALSE(none->has_value());  // queued, but not for a station of this caller
+  auto got = store().ClaimNextJob("w1", kLease, Ctx(kT0, "w1"), {"rt2"});
+  ASSERT_TRUE(got.ok() && got->has_value()) << got.status();
+  EXPECT_EQ((*got)->station.id, "rt2");  // rt1 would rank first without the filter
+}
+
 TEST_P(StoreTest, ClaimsByPriorityThenSubmissionOrder) {
   const std::int64_t dut = MakeDut();
   for (const char* id : {"a", "b", "c"}) MakeStation(id, {"allan_variance"});

@@ -291,6 +291,7 @@ Status JobToProto(State& st, const storage::Job& j, v1::Job* out) {
       pr->set_steps(p->steps);
       pr->set_activity(p->activity);
       pr->set_eta_s(p->eta_s);
+      pr->set_attempt(p->attempt);
     }
   }
   if (j.state == storage::JobState::kCompleted) {

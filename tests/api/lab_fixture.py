@@ -112,8 +112,19 @@ class Lab:
             for role, token in self.tokens.items():
                 f.write(f'[[token]]\ntoken = "{token}"\nuser = "{role}:test"\nrole = "{role}"\n')
             f.write("\n" + "".join(s.server_toml() for s in self.stations))
-        self._start("sim", ["sim", "--config", lab, "--speed", str(self.speed)], r"ready")
+        self.start_sim()
         self._start_serve()
+
+    def start_sim(self):
+        lab = os.path.join(self.tmp, "lab.toml")
+        self._start("sim", ["sim", "--config", lab, "--speed", str(self.speed)], r"ready")
+        self.sim = self.procs[-1]
+
+    def stop_sim(self):
+        """SIGTERM the simulated lab (its stations stop answering Modbus)."""
+        self.sim.send_signal(signal.SIGTERM)
+        self.sim.wait(timeout=10)
+        self.procs.remove(self.sim)
 
     def _start_serve(self):
         server = os.path.join(self.tmp, "server.toml")

@@ -96,6 +96,9 @@ struct StationEntry {
   // failed UNAVAILABLE (a fresh connection). Errors count as a failure of the step.
   std::function<Result<std::unique_ptr<hardware::Turntable>>()> make_table;
   std::function<Result<std::unique_ptr<hardware::Acquisition>>()> make_acquisition;
+  // False: the station's table could not be reached yet (its capabilities are unknown); the
+  // engine claims no job for it until SetStationAvailable.
+  bool available = true;
 };
 
 struct JobProgress {
@@ -130,6 +133,13 @@ class JobEngine {
   // state.
   Result<std::optional<std::int64_t>> RunOnce();
 
+  // A station that was unavailable at construction has been reached: `context` (with its
+  // capabilities) replaces its entry's, and the engine claims jobs for it from now on.
+  // NOT_FOUND for a station the engine was not built with. Any thread.
+  Status SetStationAvailable(const std::string& station_id, StationContext context);
+  // The stations the engine claims jobs for now.
+  std::vector<std::string> AvailableStations() const;
+
   // One worker thread per station, each claiming and running jobs until Stop(), and a lease
   // sweeper that runs Recover() every lease_duration / 2 (a job whose owner died inside its
   // lease, e.g. kill -9 and a quick restart, resumes once the lease expires).
@@ -151,6 +161,8 @@ class JobEngine {
   Clock& clock_;
   JobEngineOptions options_;
   std::map<std::string, std::unique_ptr<Slot>> slots_;
+  mutable std::mutex served_mu_;
+  std::vector<std::string> served_;  // available slots: the only stations claimed for
   std::mutex rng_mu_;
   std::mt19937_64 rng_;
   mutable std::mutex progress_mu_;

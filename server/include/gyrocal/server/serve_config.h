@@ -65,12 +65,17 @@ std::vector<std::string> DefaultJobTypes(const std::string& kind);
 // an existing station whose row differs from the config is logged, not changed).
 Status ProvisionStations(storage::Store& store, const ServeConfig& config, Clock& clock);
 
-// The engine's stations: each table is connected once to read its capabilities; a station
-// that cannot be reached is logged and left out of `api` (SubmitJob will not route to it).
+// The engine's stations: each table is connected once to read its capabilities. A station
+// that cannot be reached is logged, listed in `unreachable`, marked not reachable in `api`
+// (SubmitJob does not route to it) and not available in `entries` (the engine claims no
+// job for it); `gyrocal serve` probes it again until it answers.
 struct ServeStations {
   std::map<std::string, StationEntry> entries;
   std::vector<ApiStation> api;
+  std::vector<std::string> unreachable;
 };
 ServeStations ConnectStations(const ServeConfig& config);
+// Connects to the station's table once and reads its capabilities.
+Result<hardware::Capabilities> ReadStationCapabilities(const ServeStation& station);
 
 }  // namespace gyrocal::server

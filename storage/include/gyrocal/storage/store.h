@@ -121,10 +121,12 @@ class Store {
   // interrupted job) and is certified at ctx.now_us; a job that already has a station
   // (resumption) only goes back to that station. Sets it running on that station, with
   // lease_owner = owner, lease expiry now + lease_duration_us, attempts + 1, epoch + 1.
+  // `stations` non-empty: only those stations are considered (the ones the caller serves),
+  // so a job is never claimed for a station whose hardware the caller cannot drive.
   // nullopt when nothing can be claimed (see Readiness for why).
-  virtual Result<std::optional<ClaimedJob>> ClaimNextJob(const std::string& owner,
-                                                         std::int64_t lease_duration_us,
-                                                         const Context& ctx) = 0;
+  virtual Result<std::optional<ClaimedJob>> ClaimNextJob(
+      const std::string& owner, std::int64_t lease_duration_us, const Context& ctx,
+      const std::vector<std::string>& stations = {}) = 0;
   // Extends the lease to now + lease_duration_us. ABORTED: stale fence or lease expired.
   virtual Result<Job> RenewLease(std::int64_t job_id, const JobFence& fence,
                                  std::int64_t lease_duration_us, const Context& ctx) = 0;
