@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <string>
 
 #include "response_model_internal.h"
 
@@ -297,14 +298,32 @@ Result<ResponseModelResult> FitResponseModel(std::span<const ResponsePoint> poin
   const double u_dc = Propagate(x, cov, derived(&Derived::dc));
   const double u_delay = Propagate(x, cov, derived(&Derived::delay));
   const double fit_dof = d.weighted ? kInf : summary.dof;
+  // With stated uncertainties, a chi2/dof clearly above 1 (the warning below) means the model
+  // or the stated uncertainties do not describe the data: the covariance alone would claim
+  // a precision the residuals contradict. A "model misfit" term u_fit·sqrt(chi2/dof − 1)
+  // brings the combined fit uncertainty to u_fit·sqrt(chi2/dof) (the Birge ratio), as the
+  // Allan noise fit does (docs/methods.md).
+  const bool misfit =
+      d.weighted && summary.dof > 0 && summary.reduced_chi2 > 1 + 3 * std::sqrt(2.0 / summary.dof);
+  const double misfit_factor = misfit ? std::sqrt(summary.reduced_chi2 - 1) : 0;
+  const std::string misfit_name =
+      fmt::format("model misfit (chi2/dof = {:.3g})", misfit ? summary.reduced_chi2 : 0.0);
   res.dc_sensitivity_budget = UncertaintyBudget("dc_sensitivity", "sensitivity unit", dv.dc);
   res.dc_sensitivity_budget.Add("fit covariance", UncertaintyKind::kTypeA, u_dc, "sensitivity unit",
                                 1, fit_dof);
+  if (misfit) {
+    res.dc_sensitivity_budget.Add(misfit_name, UncertaintyKind::kTypeA, u_dc * misfit_factor,
+                                  "sensitivity unit", 1, summary.dof);
+  }
   res.dc_sensitivity_budget.AddRelative("reference standard (sensitivity scale)",
                                         UncertaintyKind::kTypeB,
                                         options.reference_sensitivity_rel_uncertainty);
   res.delay_budget = UncertaintyBudget("delay", "s", dv.delay);
   res.delay_budget.Add("fit covariance", UncertaintyKind::kTypeA, u_delay, "s", 1, fit_dof);
+  if (misfit) {
+    res.delay_budget.Add(misfit_name, UncertaintyKind::kTypeA, u_delay * misfit_factor, "s", 1,
+                         summary.dof);
+  }
   res.delay_budget.Add("reference standard (timing)", UncertaintyKind::kTypeB,
                        options.reference_delay_uncertainty_s, "s", 1);
   res.dc_sensitivity_uncertainty = res.dc_sensitivity_budget.combined_standard_uncertainty();
@@ -314,9 +333,13 @@ Result<ResponseModelResult> FitResponseModel(std::span<const ResponsePoint> poin
   if (dv.f3db >= f_min && dv.f3db <= f_max) {
     res.bandwidth_3db_hz = dv.f3db;
     const double u = Propagate(x, cov, derived(&Derived::f3db));
-    res.bandwidth_3db_uncertainty_hz = u;
     res.bandwidth_budget = UncertaintyBudget("bandwidth_3db", "Hz", dv.f3db);
     res.bandwidth_budget.Add("fit covariance", UncertaintyKind::kTypeA, u, "Hz", 1, fit_dof);
+    if (misfit) {
+      res.bandwidth_budget.Add(misfit_name, UncertaintyKind::kTypeA, u * misfit_factor, "Hz", 1,
+                               summary.dof);
+    }
+    res.bandwidth_3db_uncertainty_hz = res.bandwidth_budget.combined_standard_uncertainty();
   } else if (dv.f3db > f_max) {
     res.bandwidth_lower_bound_hz = f_max;
   } else {
@@ -345,7 +368,8 @@ Result<ResponseModelResult> FitResponseModel(std::span<const ResponsePoint> poin
       summary.reduced_chi2 > 1 + 3 * std::sqrt(2.0 / summary.dof)) {
     res.warnings.push_back(fmt::format(
         "the {} model does not fit within the stated uncertainties (chi2/dof = {:.3g}, expected "
-        "1 +- {:.2g}): its numbers may be biased",
+        "1 +- {:.2g}): its numbers may be biased; their uncertainties include a model-misfit "
+        "term (x sqrt(chi2/dof))",
         ResponseModelName(res.model), summary.reduced_chi2, std::sqrt(2.0 / summary.dof)));
   }
   if (res.model == ResponseModelKind::kLowPass2Delay && x[1] > f_max) {

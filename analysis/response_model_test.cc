@@ -178,6 +178,31 @@ TEST(ResponseModelTest, DelayModelOnLowPassDataShowsTheMisfit) {
   EXPECT_THAT(r->warnings, ::testing::Contains(HasSubstr("does not fit")));
 }
 
+// Stated uncertainties 5x smaller than the real noise: chi2/dof ≈ 25, the fit warns, and the
+// model-misfit term (Birge ratio) brings the reported delay uncertainty back to the real
+// scatter, which the covariance alone would understate 5-fold.
+TEST(ResponseModelTest, UnderstatedUncertaintiesGetAModelMisfitTerm) {
+  const Truth truth;
+  const std::vector<double> f = LogSpaced(1, 1000, 31);
+  std::mt19937_64 rng(19);
+  double e2 = 0, u = 0;
+  for (int k = 0; k < kTrials; ++k) {
+    std::vector<ResponsePoint> pts = Measure(truth, f, 1e-3, 0.1, rng);
+    for (ResponsePoint& p : pts) {
+      p.sensitivity_uncertainty /= 5;
+      p.phase_lag_uncertainty_deg /= 5;
+    }
+    Result<ResponseModelResult> r = FitResponseModel(pts);
+    ASSERT_TRUE(r.ok()) << r.status();
+    ASSERT_EQ(r->model, ResponseModelKind::kLowPass2Delay);
+    ASSERT_EQ(r->delay_budget.components().size(), 3u);  // fit, misfit, reference timing
+    EXPECT_THAT(r->delay_budget.components()[1].name, HasSubstr("model misfit"));
+    e2 += std::pow(r->delay_s - (truth.tau + 2 * truth.zeta / (2 * kPi * truth.fn)), 2);
+    u += r->delay_uncertainty_s;
+  }
+  EXPECT_NEAR(std::sqrt(e2 / kTrials) / (u / kTrials), 1, kScatterTol);
+}
+
 // Without stated uncertainties the covariance is scaled by χ²/ν: with equal noise in
 // both parts (0.1 % and 0.1° = 0.00175 rad, about equal in the 1 rad ≡ 1 weighting)
 // the reported σ still matches the scatter.
