@@ -419,6 +419,43 @@ TEST_F(GrpcServerTest, ListJobsPaginationAndCancel) {
   EXPECT_EQ(resp.jobs_size(), 2);
 }
 
+TEST_F(GrpcServerTest, TheChannelAnalysedMustBeOneOfTheModels) {
+  v1::CreateDutModelRequest mr;
+  mr.mutable_model()->set_model_id("fog-rate");
+  mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
+  auto* ch = mr.mutable_model()->add_channels();
+  ch->set_name("rate");
+  ch->set_unit("deg/s");
+  v1::DutModel m;
+  ASSERT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m).ok());
+  v1::CreateDutRequest dr;
+  dr.set_model_id("fog-rate");
+  dr.set_serial("SN-R");
+  v1::Dut d;
+  ASSERT_TRUE(catalog_->CreateDut(Ctx(kOp).get(), dr, &d).ok());
+  v1::Job j;
+  // No channel named: the default "out" is not one of this model's.
+  grpc::Status s = jobs_->SubmitJob(Ctx(kOp).get(), RateJob(d.dut_id(), "rch-1"), &j);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(),
+              HasSubstr("job.rate_scale_factor.channel: 'out' is not a channel of model "
+                        "fog-rate (its channels: rate); name the channel to analyse"));
+  v1::SubmitJobRequest named = RateJob(d.dut_id(), "rch-2");
+  named.mutable_job()->mutable_rate_scale_factor()->set_channel("rate");
+  s = jobs_->SubmitJob(Ctx(kOp).get(), named, &j);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  // In a plan the error names the job.
+  v1::SubmitPlanRequest pr;
+  pr.set_dut_id(d.dut_id());
+  pr.set_request_id("rch-plan");
+  *pr.add_jobs() = named.job();
+  *pr.add_jobs() = RateJob("", "").job();
+  v1::Plan plan;
+  s = jobs_->SubmitPlan(Ctx(kOp).get(), pr, &plan);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("jobs[1]"));
+}
+
 TEST_F(GrpcServerTest, ChannelParameterRoundTrips) {
   const std::string dut = MakeDut("fog-ch", "SN-CH");
   v1::SubmitJobRequest r = RateJob(dut, "ch-1");

@@ -84,6 +84,7 @@ class Jobs final : public v1::JobService::Service {
       GYROCAL_ASSIGN_OR_RETURN(std::int64_t dut, ParseId("job.dut_id", spec.dut_id()));
       const std::string type = JobTypeName(spec.type());
       GYROCAL_RETURN_IF_ERROR(Validate(type, &params));
+      GYROCAL_RETURN_IF_ERROR(CheckChannels(dut, type, params));
       storage::NewJob j;
       j.request_id = req->request_id();
       j.job_type = type;
@@ -121,6 +122,7 @@ class Jobs final : public v1::JobService::Service {
         if (!params.ok()) return params.status().WithContext(where);
         const std::string type = JobTypeName(spec.type());
         GYROCAL_RETURN_IF_ERROR(Validate(type, &*params).WithContext(where));
+        GYROCAL_RETURN_IF_ERROR(CheckChannels(dut, type, *params).WithContext(where));
         storage::NewJob j;
         j.request_id = fmt::format("{}/{}", req->request_id(), i);
         j.job_type = type;
@@ -254,6 +256,42 @@ class Jobs final : public v1::JobService::Service {
   }
 
  private:
+  // The DUT channels the job analyses must be channels of the DUT's model (when the model
+  // names its channels; a model stored with a count only is not checked). NOT_FOUND for an
+  // unknown DUT.
+  Status CheckChannels(std::int64_t dut_id, const std::string& type, const nlohmann::json& params) {
+    GYROCAL_ASSIGN_OR_RETURN(storage::Dut dut, st_.store.GetDut(dut_id));
+    GYROCAL_ASSIGN_OR_RETURN(storage::DutModel model, st_.store.GetDutModel(dut.model_id));
+    if (model.channel_list.empty()) return Status();
+    std::vector<std::string> used;
+    std::string field;
+    if (type == "multiposition") {
+      field = "channels";
+      used = {"ax", "ay", "az", "gx", "gy", "gz"};
+      if (params.contains("channels") && params.at("channels").is_array()) {
+        used.clear();
+        for (const auto& c : params.at("channels")) {
+          if (c.is_string()) used.push_back(c.get<std::string>());
+        }
+      }
+    } else {
+      field = "channel";
+      used = {params.contains("channel") && params.at("channel").is_string()
+                  ? params.at("channel").get<std::string>()
+                  : std::string("out")};
+    }
+    std::vector<std::string> names;
+    for (const storage::DutChannel& c : model.channel_list) names.push_back(c.name);
+    for (const std::string& u : used) {
+      if (std::find(names.begin(), names.end(), u) != names.end()) continue;
+      return InvalidArgumentError(
+          fmt::format("job.{}.{}: '{}' is not a channel of model {} (its channels: {}){}", type,
+                      field, u, model.name, fmt::join(names, ", "),
+                      params.contains(field) ? "" : "; name the channel to analyse"));
+    }
+    return Status();
+  }
+
   // The job must be runnable by a configured, reachable, certified station that lists its
   // type; MakeProcedure checks the parameters against that station's capabilities.
   Status Validate(const std::string& type, nlohmann::json* params) {
