@@ -20,16 +20,41 @@ constexpr const char* kMetricKeys[] = {"allan.quantization_deg", "allan.arw_deg_
                                        "allan.bias_instability_dph", "allan.rrw_dph_per_sqrt_h",
                                        "allan.rate_ramp_dph2"};
 
+// The decimation factor k = station rate / requested rate when that is a whole number
+// (1 when no rate is requested); FAILED_PRECONDITION otherwise.
+Result<std::size_t> DecimationFactor(double station_hz, double requested_hz) {
+  if (requested_hz <= 0) return std::size_t{1};
+  const double k = station_hz / requested_hz;
+  const double kr = std::round(k);
+  if (kr < 1 || std::abs(k - kr) > 1e-9 * kr) {
+    return FailedPreconditionError(fmt::format(
+        "allan_variance: sample_rate_hz {:g} is not the station's {:g} Hz divided by a whole "
+        "number (e.g. {:g}, {:g}, {:g} Hz)",
+        requested_hz, station_hz, station_hz, station_hz / 2, station_hz / 10));
+  }
+  return static_cast<std::size_t>(kr);
+}
+
 class AllanVarianceProcedure final : public Procedure {
  public:
-  AllanVarianceProcedure(double duration_s, analysis::TauSpec taus, std::string channel)
-      : duration_s_(duration_s), taus_(std::move(taus)), channel_(std::move(channel)) {
+  AllanVarianceProcedure(double duration_s, analysis::TauSpec taus, std::string channel,
+                         double sample_rate_hz)
+      : duration_s_(duration_s),
+        taus_(std::move(taus)),
+        channel_(std::move(channel)),
+        sample_rate_hz_(sample_rate_hz) {
     plan_.push_back({fmt::format("static record, {:g} s", duration_s), duration_s + 2});
   }
   std::string_view type() const override { return kType; }
   const std::vector<StepPlan>& steps() const override { return plan_; }
 
   Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
+    if (sample_rate_hz_ > 0) {
+      // Check the requested rate against the stream before recording, not after.
+      GYROCAL_ASSIGN_OR_RETURN(hardware::SampleBlock b,
+                               ctx.acquisition().Next(std::chrono::milliseconds(5000)));
+      GYROCAL_RETURN_IF_ERROR(DecimationFactor(1.0 / b.dt_s, sample_rate_hz_).status());
+    }
     hardware::WindowRequest req;
     req.duration_s = duration_s_;
     req.channels = {"dut." + channel_};
@@ -47,12 +72,31 @@ class AllanVarianceProcedure final : public Procedure {
           fmt::format("allan_variance needs a DUT channel in deg/s; dut.{} is in {}", channel_,
                       w.channels[c].unit));
     }
+    const double station_hz = 1.0 / w.dt_s;
+    GYROCAL_ASSIGN_OR_RETURN(const std::size_t k, DecimationFactor(station_hz, sample_rate_hz_));
     analysis::AllanOptions o;
-    o.sample_rate_hz = 1.0 / w.dt_s;
+    o.sample_rate_hz = station_hz / static_cast<double>(k);
     o.taus = taus_;
-    GYROCAL_ASSIGN_OR_RETURN(analysis::AllanResult r, analysis::AnalyzeAllan(w.column(c), o));
+    // Decimation by k: means of consecutive, non-overlapping groups of k samples (the record
+    // an instrument sampling at station rate / k with a k-sample averaging filter gives).
+    std::vector<double> means;
+    const SampleView raw = w.column(c);
+    if (k > 1) {
+      means.reserve(raw.size() / k);
+      for (std::size_t i = 0; i + k <= raw.size(); i += k) {
+        double s = 0;
+        for (std::size_t j = 0; j < k; ++j) s += raw[i + j];
+        means.push_back(s / static_cast<double>(k));
+      }
+    }
+    const SampleView x = k > 1 ? SampleView(means.data(), means.size()) : raw;
+    GYROCAL_ASSIGN_OR_RETURN(analysis::AllanResult r, analysis::AnalyzeAllan(x, o));
     ProcedureOutput out;
     out.analysis = analysis::AllanResultToJson(r);
+    out.analysis["decimation"] = {{"station_rate_hz", station_hz},
+                                  {"factor", k},
+                                  {"sample_rate_hz", o.sample_rate_hz},
+                                  {"method", "means of non-overlapping groups of factor samples"}};
     for (std::size_t i = 0; i < r.noise.size() && i < 5; ++i) {
       const analysis::NoiseTermReport& t = r.noise[i];
       if (t.resolved) out.metrics.push_back({kMetricKeys[i], t.value, t.unit, t.uncertainty});
@@ -64,6 +108,7 @@ class AllanVarianceProcedure final : public Procedure {
   double duration_s_;
   analysis::TauSpec taus_;
   std::string channel_;
+  double sample_rate_hz_;  // 0: the station's rate
   std::vector<StepPlan> plan_;
 };
 
@@ -71,7 +116,8 @@ class AllanVarianceProcedure final : public Procedure {
 
 Result<std::unique_ptr<Procedure>> MakeAllanVariance(const nlohmann::json& p,
                                                      const StationContext& st) {
-  GYROCAL_RETURN_IF_ERROR(params::OnlyKeys(p, kType, {"duration_s", "taus", "channel"}));
+  GYROCAL_RETURN_IF_ERROR(
+      params::OnlyKeys(p, kType, {"duration_s", "taus", "channel", "sample_rate_hz"}));
   if (st.capabilities.axes.empty()) {
     return FailedPreconditionError(fmt::format("station {} has no table axis", st.station_id));
   }
@@ -82,7 +128,8 @@ Result<std::unique_ptr<Procedure>> MakeAllanVariance(const nlohmann::json& p,
   Result<analysis::TauSpec> taus = analysis::TauSpec::Parse(taus_text);
   if (!taus.ok()) return taus.status().WithContext("allan_variance: taus");
   GYROCAL_ASSIGN_OR_RETURN(std::string channel, params::String(p, kType, "channel", "out"));
-  return std::unique_ptr<Procedure>(new AllanVarianceProcedure(duration, *taus, channel));
+  GYROCAL_ASSIGN_OR_RETURN(double rate, params::Number(p, kType, "sample_rate_hz", 0, 0, 1e7));
+  return std::unique_ptr<Procedure>(new AllanVarianceProcedure(duration, *taus, channel, rate));
 }
 
 }  // namespace gyrocal::server

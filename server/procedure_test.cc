@@ -134,6 +134,34 @@ TEST(ProcedureTest, AllanVarianceRecoversTheAngleRandomWalk) {
   EXPECT_EQ(out->analysis.at("kind"), "allan");
 }
 
+// Decimated to a quarter of the station's rate (means of 4): white rate noise keeps its
+// angle random walk (sigma/sqrt(4) per sample at a 4x longer period), so the same bound
+// as at the full rate applies. A rate that does not divide the station's is refused before
+// anything is recorded.
+TEST(ProcedureTest, AllanVarianceAtALowerSampleRate) {
+  Rig r = Start("proc_allan_dec", "tactical", 200, 5000);
+  auto p =
+      MakeProcedure("allan_variance", {{"duration_s", 3600}, {"sample_rate_hz", 50}}, r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  SimContext ctx(*r.table, *r.acq);
+  Result<ProcedureOutput> out = RunAll(**p, ctx);
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_EQ(out->analysis.at("decimation").at("factor"), 4);
+  EXPECT_EQ(out->analysis.at("decimation").at("station_rate_hz"), 200.0);
+  const MetricValue* n = Find(*out, "allan.arw_deg_per_sqrt_h");
+  ASSERT_NE(n, nullptr);
+  EXPECT_NEAR(n->value, r.dut.arw_deg_per_sqrt_h,
+              5.0 * n->standard_uncertainty + 1e-3 * r.dut.arw_deg_per_sqrt_h);
+  auto bad =
+      MakeProcedure("allan_variance", {{"duration_s", 3600}, {"sample_rate_hz", 70}}, r.station);
+  ASSERT_TRUE(bad.ok()) << bad.status();  // the station's rate is known only from the stream
+  Result<StepData> step = (*bad)->RunStep(0, ctx);
+  ASSERT_EQ(step.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(step.status().message().find("70 is not the station's 200 Hz divided by a whole"),
+            std::string::npos)
+      << step.status();
+}
+
 TEST(ProcedureTest, ParametersAndStationsAreValidated) {
   StationContext st;
   st.station_id = "s1";

@@ -174,11 +174,7 @@ Result<nlohmann::json> ParamsToJson(const v1::JobSpec& spec) {
     case v1::JOB_TYPE_ALLAN_VARIANCE: {
       GYROCAL_RETURN_IF_ERROR(want(v1::JobSpec::kAllanVariance, "allan_variance"));
       const auto& p = spec.allan_variance();
-      if (p.sample_rate_hz() != 0) {
-        return InvalidArgumentError(
-            "job.allan_variance.sample_rate_hz must be 0 (the station's rate): resampling is "
-            "not supported");
-      }
+      if (p.sample_rate_hz() != 0) j["sample_rate_hz"] = p.sample_rate_hz();
       if (p.duration_s() != 0) j["duration_s"] = p.duration_s();
       if (!p.taus().empty()) j["taus"] = p.taus();
       if (!p.channel().empty()) j["channel"] = p.channel();
@@ -239,6 +235,7 @@ void JsonToParams(const std::string& type, const std::string& params_json, v1::J
   } else if (type == "allan_variance") {
     auto* m = spec->mutable_allan_variance();
     m->set_duration_s(num(p, "duration_s"));
+    m->set_sample_rate_hz(num(p, "sample_rate_hz"));
     m->set_taus(p.value("taus", std::string()));
     m->set_channel(p.value("channel", std::string()));
   } else if (type == "frequency_response") {
