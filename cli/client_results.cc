@@ -13,6 +13,12 @@ namespace gyrocal::cli {
 
 namespace {
 
+// "U (k=2)", or "not stated" when the method gives no uncertainty (the API sends 0).
+std::string UncertaintyText(const v1::Quantity& q) {
+  if (q.standard_uncertainty() == 0) return "not stated";
+  return Short(q.expanded_uncertainty()) + " (k=" + Short(q.coverage_factor()) + ")";
+}
+
 void PrintResult(const Connection& c, const v1::Result& r) {
   // The serial is not on the Result; a DUT the caller cannot read leaves it blank.
   std::string serial;
@@ -38,8 +44,7 @@ void PrintResult(const Connection& c, const v1::Result& r) {
   std::vector<std::vector<std::string>> rows;
   for (const v1::Metric& m : r.metrics()) {
     const v1::Quantity& q = m.quantity();
-    rows.push_back({m.metric(), Short(q.value()),
-                    Short(q.expanded_uncertainty()) + " (k=" + Short(q.coverage_factor()) + ")",
+    rows.push_back({m.metric(), Short(q.value()), UncertaintyText(q),
                     q.unit().empty() ? "-" : q.unit(), m.has_limit() ? LimitText(m.limit()) : "-",
                     VerdictShort(m.verdict())});
   }
@@ -168,8 +173,7 @@ int RunTrend(const GlobalArgs&, const TrendArgs& a) {
   int fails = 0;
   for (const v1::TrendPoint& p : resp.points()) {
     const v1::Quantity& q = p.quantity();
-    rows.push_back({FormatTime(p.time()), p.serial(), Short(q.value()),
-                    Short(q.expanded_uncertainty()) + " (k=" + Short(q.coverage_factor()) + ")",
+    rows.push_back({FormatTime(p.time()), p.serial(), Short(q.value()), UncertaintyText(q),
                     VerdictShort(p.verdict())});
     sum += q.value();
     lo = std::min(lo, q.value());
