@@ -111,17 +111,19 @@ class GrpcServerTest : public ::testing::Test {
     return c;
   }
 
-  // A model with a generous limit on rate.scale_factor and one DUT; returns the dut id.
-  std::string MakeDut(const std::string& model_id, const std::string& serial) {
+  // A single-gyro model with one channel and an upper limit on rate.scale_factor (by
+  // default generous: the simulated FOG passes), and one DUT of it; returns the dut id.
+  std::string MakeDut(const std::string& model_id, const std::string& serial, double sf_upper = 1e9,
+                      const std::string& channel = "out", const std::string& unit = "mV") {
     v1::CreateDutModelRequest mr;
     mr.mutable_model()->set_model_id(model_id);
     mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
     auto* ch = mr.mutable_model()->add_channels();
-    ch->set_name("out");
-    ch->set_unit("mV");
+    ch->set_name(channel);
+    ch->set_unit(unit);
     auto* l = mr.mutable_model()->add_spec_limits();
     l->set_metric("rate.scale_factor");
-    l->set_upper(1e9);
+    l->set_upper(sf_upper);
     v1::DutModel m;
     EXPECT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m).ok());
     v1::CreateDutRequest dr;
@@ -420,33 +422,22 @@ TEST_F(GrpcServerTest, ListJobsPaginationAndCancel) {
 }
 
 TEST_F(GrpcServerTest, TheChannelAnalysedMustBeOneOfTheModels) {
-  v1::CreateDutModelRequest mr;
-  mr.mutable_model()->set_model_id("fog-rate");
-  mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
-  auto* ch = mr.mutable_model()->add_channels();
-  ch->set_name("rate");
-  ch->set_unit("deg/s");
-  v1::DutModel m;
-  ASSERT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m).ok());
-  v1::CreateDutRequest dr;
-  dr.set_model_id("fog-rate");
-  dr.set_serial("SN-R");
-  v1::Dut d;
-  ASSERT_TRUE(catalog_->CreateDut(Ctx(kOp).get(), dr, &d).ok());
+  const std::string dut = MakeDut("fog-rate", "SN-R", 1e9, "rate", "deg/s");
+  ASSERT_FALSE(dut.empty());
   v1::Job j;
   // No channel named: the default "out" is not one of this model's.
-  grpc::Status s = jobs_->SubmitJob(Ctx(kOp).get(), RateJob(d.dut_id(), "rch-1"), &j);
+  grpc::Status s = jobs_->SubmitJob(Ctx(kOp).get(), RateJob(dut, "rch-1"), &j);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(s.error_message(),
               HasSubstr("job.rate_scale_factor.channel: 'out' is not a channel of model "
                         "fog-rate (its channels: rate); name the channel to analyse"));
-  v1::SubmitJobRequest named = RateJob(d.dut_id(), "rch-2");
+  v1::SubmitJobRequest named = RateJob(dut, "rch-2");
   named.mutable_job()->mutable_rate_scale_factor()->set_channel("rate");
   s = jobs_->SubmitJob(Ctx(kOp).get(), named, &j);
   EXPECT_TRUE(s.ok()) << s.error_message();
   // In a plan the error names the job.
   v1::SubmitPlanRequest pr;
-  pr.set_dut_id(d.dut_id());
+  pr.set_dut_id(dut);
   pr.set_request_id("rch-plan");
   *pr.add_jobs() = named.job();
   *pr.add_jobs() = RateJob("", "").job();
@@ -510,24 +501,10 @@ TEST_F(GrpcServerTest, PlanVerdictCombinesItsJobs) {
   v1::Job cancelled;
   ASSERT_TRUE(jobs_->CancelJob(Ctx(kOp).get(), cr, &cancelled).ok());
   // Plan 2: one job on a model whose scale-factor limit no gyro meets: FAIL.
-  v1::CreateDutModelRequest mr;
-  mr.mutable_model()->set_model_id("fog-tight");
-  mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
-  auto* ch = mr.mutable_model()->add_channels();
-  ch->set_name("out");
-  ch->set_unit("mV");
-  auto* l = mr.mutable_model()->add_spec_limits();
-  l->set_metric("rate.scale_factor");
-  l->set_upper(1e-12);
-  v1::DutModel m;
-  ASSERT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m).ok());
-  v1::CreateDutRequest dr;
-  dr.set_model_id("fog-tight");
-  dr.set_serial("SN-T");
-  v1::Dut tight;
-  ASSERT_TRUE(catalog_->CreateDut(Ctx(kOp).get(), dr, &tight).ok());
+  const std::string tight = MakeDut("fog-tight", "SN-T", 1e-12);
+  ASSERT_FALSE(tight.empty());
   v1::SubmitPlanRequest pr2;
-  pr2.set_dut_id(tight.dut_id());
+  pr2.set_dut_id(tight);
   pr2.set_request_id("plan-v2");
   *pr2.add_jobs() = RateJob("", "").job();
   v1::Plan plan2;
