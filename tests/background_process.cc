@@ -3,7 +3,6 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,7 +10,7 @@
 #include <cstring>
 #include <sstream>
 
-extern char** environ;
+#include "tests/run_process.h"
 
 namespace gyrocal::testing {
 
@@ -52,24 +51,10 @@ BackgroundProcess::BackgroundProcess(const std::string& program,
     ::close(out_pipe[1]);
     return;
   }
-  std::vector<std::string> argv_storage{program};
-  argv_storage.insert(argv_storage.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : argv_storage) argv.push_back(a.data());
-  argv.push_back(nullptr);
-
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_adddup2(&actions, out_pipe[1], STDOUT_FILENO);
-  posix_spawn_file_actions_adddup2(&actions, err_pipe[1], STDERR_FILENO);
-  pid_t pid = -1;
-  const int rc = ::posix_spawn(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
+  const int pid = SpawnChild(program, args, out_pipe[1], err_pipe[1], &error_);
   ::close(out_pipe[1]);  // the child holds its own copies; EOF comes when it exits
   ::close(err_pipe[1]);
-  if (rc != 0) {
-    error_ = Errno("posix_spawn " + program, rc);
+  if (pid < 0) {
     ::close(out_pipe[0]);
     ::close(err_pipe[0]);
     return;

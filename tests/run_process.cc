@@ -94,15 +94,8 @@ void PrintTo(const ProcessResult& r, std::ostream* os) {
       << r.err.substr(0, 4000) << "\n}";
 }
 
-ProcessResult RunProcess(const std::string& program, const std::vector<std::string>& args,
-                         std::chrono::milliseconds timeout) {
-  ProcessResult r;
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  Fd out_read, out_write, err_read, err_write;
-  if (!MakePipe(out_read, out_write, &r.error) || !MakePipe(err_read, err_write, &r.error)) {
-    return r;
-  }
-
+int SpawnChild(const std::string& program, const std::vector<std::string>& args, int stdout_fd,
+               int stderr_fd, std::string* error) {
   std::vector<std::string> argv_storage;
   argv_storage.reserve(args.size() + 1);
   argv_storage.push_back(program);
@@ -115,17 +108,31 @@ ProcessResult RunProcess(const std::string& program, const std::vector<std::stri
   posix_spawn_file_actions_init(&actions);
   // dup2 clears O_CLOEXEC on the target; every other pipe end closes at exec.
   posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_adddup2(&actions, out_write.get(), STDOUT_FILENO);
-  posix_spawn_file_actions_adddup2(&actions, err_write.get(), STDERR_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, stdout_fd, STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, stderr_fd, STDERR_FILENO);
   pid_t pid = -1;
   const int rc = ::posix_spawn(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
-  out_write.Close();  // the child holds its own copies; EOF comes when it exits
-  err_write.Close();
   if (rc != 0) {
-    r.error = Errno(("posix_spawn " + program).c_str(), rc);
+    *error = Errno(("posix_spawn " + program).c_str(), rc);
+    return -1;
+  }
+  return pid;
+}
+
+ProcessResult RunProcess(const std::string& program, const std::vector<std::string>& args,
+                         std::chrono::milliseconds timeout) {
+  ProcessResult r;
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  Fd out_read, out_write, err_read, err_write;
+  if (!MakePipe(out_read, out_write, &r.error) || !MakePipe(err_read, err_write, &r.error)) {
     return r;
   }
+
+  const int pid = SpawnChild(program, args, out_write.get(), err_write.get(), &r.error);
+  out_write.Close();  // the child holds its own copies; EOF comes when it exits
+  err_write.Close();
+  if (pid < 0) return r;
   r.started = true;
 
   if (!Drain(out_read, err_read, deadline, &r)) {

@@ -35,6 +35,12 @@ struct ProcessResult {
 // Prints the whole result (gtest uses it in failure messages).
 void PrintTo(const ProcessResult& r, std::ostream* os);
 
+// Starts `program` (an absolute path) with `args` (argv[1..]), the environment inherited,
+// stdin from /dev/null and stdout/stderr on `stdout_fd`/`stderr_fd` (the caller closes its
+// own copies afterwards). Returns the pid, or -1 with `*error` saying why.
+int SpawnChild(const std::string& program, const std::vector<std::string>& args, int stdout_fd,
+               int stderr_fd, std::string* error);
+
 // Runs `program` (an absolute path) with `args` (argv[1..]) and waits at most `timeout`.
 ProcessResult RunProcess(const std::string& program, const std::vector<std::string>& args,
                          std::chrono::milliseconds timeout);
