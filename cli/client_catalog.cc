@@ -136,6 +136,22 @@ Result<Catalog> OpenCatalog(const ClientArgs& a) {
   return out;
 }
 
+// One unary CatalogService call; the response printed as JSON (--json) or by `print`.
+template <typename Request, typename Response>
+int CallAndPrint(const ClientArgs& args,
+                 grpc::Status (v1::CatalogService::Stub::*method)(grpc::ClientContext*,
+                                                                  const Request&, Response*),
+                 const Request& req, void (*print)(const Response&)) {
+  Result<Catalog> cat = OpenCatalog(args);
+  if (!cat.ok()) return ReportClientError(cat.status());
+  Response resp;
+  auto ctx = cat->conn->NewContext();
+  Status s = cat->conn->Check(((*cat->stub).*method)(ctx.get(), req, &resp));
+  if (!s.ok()) return ReportClientError(s);
+  args.json ? PrintJson(resp) : print(resp);
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunModelsList(const GlobalArgs&, const ModelsArgs& a) {
@@ -166,16 +182,9 @@ int RunModelsList(const GlobalArgs&, const ModelsArgs& a) {
 }
 
 int RunModelsGet(const GlobalArgs&, const ModelsArgs& a) {
-  Result<Catalog> cat = OpenCatalog(a.client);
-  if (!cat.ok()) return ReportClientError(cat.status());
   v1::GetDutModelRequest req;
   req.set_model_id(a.model_id);
-  v1::DutModel m;
-  auto ctx = cat->conn->NewContext();
-  Status s = cat->conn->Check(cat->stub->GetDutModel(ctx.get(), req, &m));
-  if (!s.ok()) return ReportClientError(s);
-  a.client.json ? PrintJson(m) : PrintModel(m);
-  return kExitOk;
+  return CallAndPrint(a.client, &v1::CatalogService::Stub::GetDutModel, req, PrintModel);
 }
 
 int RunModelsCreate(const GlobalArgs&, const ModelsArgs& a) {
@@ -199,14 +208,7 @@ int RunModelsCreate(const GlobalArgs&, const ModelsArgs& a) {
     if (!m.ok()) return ReportClientError(m.status());
     *req.mutable_model() = std::move(*m);
   }
-  Result<Catalog> cat = OpenCatalog(a.client);
-  if (!cat.ok()) return ReportClientError(cat.status());
-  v1::DutModel out;
-  auto ctx = cat->conn->NewContext();
-  Status s = cat->conn->Check(cat->stub->CreateDutModel(ctx.get(), req, &out));
-  if (!s.ok()) return ReportClientError(s);
-  a.client.json ? PrintJson(out) : PrintModel(out);
-  return kExitOk;
+  return CallAndPrint(a.client, &v1::CatalogService::Stub::CreateDutModel, req, PrintModel);
 }
 
 int RunDutsList(const GlobalArgs&, const DutsArgs& a) {
@@ -237,30 +239,16 @@ int RunDutsList(const GlobalArgs&, const DutsArgs& a) {
 }
 
 int RunDutsGet(const GlobalArgs&, const DutsArgs& a) {
-  Result<Catalog> cat = OpenCatalog(a.client);
-  if (!cat.ok()) return ReportClientError(cat.status());
   v1::GetDutRequest req;
   req.set_dut_id(a.dut_id);
-  v1::Dut d;
-  auto ctx = cat->conn->NewContext();
-  Status s = cat->conn->Check(cat->stub->GetDut(ctx.get(), req, &d));
-  if (!s.ok()) return ReportClientError(s);
-  a.client.json ? PrintJson(d) : PrintDut(d);
-  return kExitOk;
+  return CallAndPrint(a.client, &v1::CatalogService::Stub::GetDut, req, PrintDut);
 }
 
 int RunDutsCreate(const GlobalArgs&, const DutsArgs& a) {
-  Result<Catalog> cat = OpenCatalog(a.client);
-  if (!cat.ok()) return ReportClientError(cat.status());
   v1::CreateDutRequest req;
   req.set_model_id(a.model_id);
   req.set_serial(a.serial);
-  v1::Dut d;
-  auto ctx = cat->conn->NewContext();
-  Status s = cat->conn->Check(cat->stub->CreateDut(ctx.get(), req, &d));
-  if (!s.ok()) return ReportClientError(s);
-  a.client.json ? PrintJson(d) : PrintDut(d);
-  return kExitOk;
+  return CallAndPrint(a.client, &v1::CatalogService::Stub::CreateDut, req, PrintDut);
 }
 
 int RunStationsList(const GlobalArgs&, const StationsArgs& a) {
@@ -287,16 +275,9 @@ int RunStationsList(const GlobalArgs&, const StationsArgs& a) {
 }
 
 int RunStationsGet(const GlobalArgs&, const StationsArgs& a) {
-  Result<Catalog> cat = OpenCatalog(a.client);
-  if (!cat.ok()) return ReportClientError(cat.status());
   v1::GetStationRequest req;
   req.set_station_id(a.station_id);
-  v1::Station st;
-  auto ctx = cat->conn->NewContext();
-  Status s = cat->conn->Check(cat->stub->GetStation(ctx.get(), req, &st));
-  if (!s.ok()) return ReportClientError(s);
-  a.client.json ? PrintJson(st) : PrintStation(st);
-  return kExitOk;
+  return CallAndPrint(a.client, &v1::CatalogService::Stub::GetStation, req, PrintStation);
 }
 
 int RunStationsAddCertificate(const GlobalArgs&, const StationsArgs& a) {
@@ -310,14 +291,7 @@ int RunStationsAddCertificate(const GlobalArgs&, const StationsArgs& a) {
   Status s = ParseTime(a.calibrated_on, "--calibrated-on", r->mutable_calibrated_on());
   if (s.ok()) s = ParseTime(a.due_on, "--due-on", r->mutable_due_on());
   if (!s.ok()) return ReportClientError(s);
-  Result<Catalog> cat = OpenCatalog(a.client);
-  if (!cat.ok()) return ReportClientError(cat.status());
-  v1::Station st;
-  auto ctx = cat->conn->NewContext();
-  s = cat->conn->Check(cat->stub->AddReferenceStandard(ctx.get(), req, &st));
-  if (!s.ok()) return ReportClientError(s);
-  a.client.json ? PrintJson(st) : PrintStation(st);
-  return kExitOk;
+  return CallAndPrint(a.client, &v1::CatalogService::Stub::AddReferenceStandard, req, PrintStation);
 }
 
 }  // namespace gyrocal::cli
