@@ -86,7 +86,7 @@ PLAN=$("$G" submit --dut "$DUT" --plan "$GYROCAL_ROOT/deploy/demo/plan.json" \
   awk '/^plan_id:/ {print $2}')
 
 echo
-echo "== live progress (all four stations run at once) =="
+echo "== live progress (one IMU: its jobs run one after another, each on its station) =="
 WATCH=0
 "$G" watch --plan "$PLAN" --token "$OPERATOR" || WATCH=$?
 

@@ -236,6 +236,8 @@ Result<std::optional<ClaimedJob>> SqliteStore::ClaimNextJob(
               "AND (j.station_id IS NULL OR j.station_id = t.station_id) "
               "AND NOT EXISTS (SELECT 1 FROM jobs b WHERE b.station_id = t.station_id "
               "  AND b.state IN ('running', 'analyzing', 'interrupted')) "
+              "AND NOT EXISTS (SELECT 1 FROM jobs d WHERE d.dut_id = j.dut_id AND d.id != j.id "
+              "  AND d.state IN ('running', 'analyzing', 'interrupted')) "
               "AND EXISTS (SELECT 1 FROM reference_standards c WHERE c.station_id = "
               "  t.station_id AND c.calibrated_on_us <= ?1 AND c.due_on_us > ?1) "
               "ORDER BY (j.station_id IS NOT NULL) DESC, j.priority DESC, j.submitted_at_us, "

@@ -88,12 +88,34 @@ TEST_P(StoreTest, ClaimConsidersOnlyTheStationsGiven) {
   EXPECT_EQ((*got)->station.id, "rt2");  // rt1 would rank first without the filter
 }
 
+TEST_P(StoreTest, ADutRunsOneJobAtATime) {
+  // A DUT is one physical unit: with two free stations its second job waits for the first.
+  const std::int64_t dut = MakeDut("SN1");
+  MakeStation("a", {"allan_variance"});
+  MakeStation("b", {"allan_variance"});
+  const std::int64_t first = Submit(dut, "r1", "allan_variance", 0, kT0);
+  const std::int64_t second = Submit(dut, "r2", "allan_variance", 0, kT0 + 1);
+  const std::int64_t other = Submit(MakeDut("SN2"), "r3", "allan_variance", 0, kT0 + 2);
+  auto c1 = Claim(store(), kT0 + 10);
+  ASSERT_TRUE(c1.ok() && c1->has_value()) << c1.status();
+  EXPECT_EQ((*c1)->job.id, first);
+  auto c2 = Claim(store(), kT0 + 10);
+  ASSERT_TRUE(c2.ok() && c2->has_value()) << c2.status();
+  EXPECT_EQ((*c2)->job.id, other);  // the free station goes to another DUT's job
+  ASSERT_TRUE(store()
+                  .TransitionJob(first, (*c1)->fence(), JobState::kCancelled, "done", Ctx(kT0 + 11))
+                  .ok());
+  auto c3 = Claim(store(), kT0 + 12);
+  ASSERT_TRUE(c3.ok() && c3->has_value()) << c3.status();
+  EXPECT_EQ((*c3)->job.id, second);  // its DUT is free again
+}
+
 TEST_P(StoreTest, ClaimsByPriorityThenSubmissionOrder) {
-  const std::int64_t dut = MakeDut();
+  // Three DUTs (one DUT runs one job at a time, see ADutRunsOneJobAtATime).
   for (const char* id : {"a", "b", "c"}) MakeStation(id, {"allan_variance"});
-  const std::int64_t low_old = Submit(dut, "r1", "allan_variance", 0, kT0);
-  const std::int64_t high = Submit(dut, "r2", "allan_variance", 5, kT0 + 2);
-  const std::int64_t low_new = Submit(dut, "r3", "allan_variance", 0, kT0 + 1);
+  const std::int64_t low_old = Submit(MakeDut("SN1"), "r1", "allan_variance", 0, kT0);
+  const std::int64_t high = Submit(MakeDut("SN2"), "r2", "allan_variance", 5, kT0 + 2);
+  const std::int64_t low_new = Submit(MakeDut("SN3"), "r3", "allan_variance", 0, kT0 + 1);
   std::vector<std::int64_t> order;
   for (int i = 0; i < 3; ++i) {
     auto c = Claim(store(), kT0 + 10);
@@ -329,10 +351,9 @@ TEST_P(StoreTest, LifecycleCheckpointsStepsAndStoresTheResult) {
 
 TEST_P(StoreTest, ConcurrentClaimsNeverShareAJob) {
   constexpr int kStations = 12;
-  const std::int64_t dut = MakeDut();
   for (int i = 0; i < kStations; ++i) MakeStation(Name("s", i), {"allan_variance"});
   for (int i = 0; i < kStations + 4; ++i) {
-    Submit(dut, Name("r", i), "allan_variance", 0, kT0 + i);
+    Submit(MakeDut(Name("SN", i)), Name("r", i), "allan_variance", 0, kT0 + i);
   }
   std::vector<std::int64_t> claimed[2];
   std::vector<std::string> stations[2];

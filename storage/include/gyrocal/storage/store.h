@@ -118,7 +118,9 @@ class Store {
   // In one transaction: picks the queued job that ranks first (jobs resuming on their
   // station first, then priority descending, then submission time, then id) for which a
   // station exists that lists the job type, is free (no running, analyzing or
-  // interrupted job) and is certified at ctx.now_us; a job that already has a station
+  // interrupted job) and is certified at ctx.now_us, and whose DUT is free (a DUT is one
+  // physical unit: no other job of it running, analyzing or interrupted); a job that
+  // already has a station
   // (resumption) only goes back to that station. Sets it running on that station, with
   // lease_owner = owner, lease expiry now + lease_duration_us, attempts + 1, epoch + 1.
   // `stations` non-empty: only those stations are considered (the ones the caller serves),
