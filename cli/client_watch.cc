@@ -38,6 +38,7 @@ std::string EventLine(const v1::JobEvent& ev) {
   if (!IsFinal(j.state()) && std::isfinite(eta) && eta > 0) {
     line += " (eta " + std::to_string(static_cast<long long>(std::lround(eta))) + " s)";
   }
+  if (j.state() == v1::JOB_STATE_QUEUED && !j.message().empty()) line += ": " + j.message();
   if (j.state() == v1::JOB_STATE_COMPLETED) line += " verdict " + VerdictShort(j.verdict());
   if (IsFinal(j.state()) && !j.message().empty() && j.message() != VerdictShort(j.verdict())) {
     line += ": " + j.message();

@@ -2,7 +2,9 @@
 #include "adapter.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <functional>
@@ -263,6 +265,45 @@ void JsonToParams(const std::string& type, const std::string& params_json, v1::J
   }
 }
 
+namespace {
+
+// Why a queued job is not running yet (its DUT is busy, or no station can take it now), for
+// an operator; empty when a store read fails (the message is informative only).
+std::string WaitingReason(State& st, const storage::Job& j) {
+  for (storage::JobState s : {storage::JobState::kRunning, storage::JobState::kAnalyzing,
+                              storage::JobState::kInterrupted}) {
+    storage::JobFilter f;
+    f.state = s;
+    f.limit = 1000;
+    Result<std::vector<storage::Job>> busy = st.store.ListJobs(f);
+    if (!busy.ok()) return "";
+    for (const storage::Job& b : *busy) {
+      if (b.dut_id != j.dut_id || b.id == j.id) continue;
+      return fmt::format("waiting for its DUT: job {} ({}) is {} on station {}", b.id, b.job_type,
+                         storage::JobStateName(b.state), b.station_id);
+    }
+  }
+  Result<std::vector<storage::Station>> stations = st.store.ListStations();
+  Result<std::vector<storage::StationReadiness>> ready = st.store.Readiness(st.clock.NowUs());
+  if (!stations.ok() || !ready.ok()) return "";
+  std::vector<std::string> why;
+  for (const storage::Station& s : *stations) {
+    if (std::find(s.job_types.begin(), s.job_types.end(), j.job_type) == s.job_types.end()) {
+      continue;
+    }
+    if (!j.station_id.empty() && s.id != j.station_id) continue;  // resumes on its station
+    auto r = std::find_if(ready->begin(), ready->end(),
+                          [&](const storage::StationReadiness& x) { return x.station_id == s.id; });
+    if (r == ready->end()) continue;
+    if (r->free && r->certified) return fmt::format("queued: station {} is free", s.id);
+    why.push_back(fmt::format("{} {}", s.id, r->reason));
+  }
+  if (why.empty()) return "waiting: no station runs " + j.job_type + " jobs";
+  return fmt::format("waiting for a station: {}", fmt::join(why, "; "));
+}
+
+}  // namespace
+
 Status JobToProto(State& st, const storage::Job& j, v1::Job* out) {
   out->Clear();
   out->set_job_id(std::to_string(j.id));
@@ -278,6 +319,9 @@ Status JobToProto(State& st, const storage::Job& j, v1::Job* out) {
   out->set_submitted_by(j.submitted_by);
   out->set_plan_id(j.plan_id);
   out->set_message(j.message);
+  if (j.state == storage::JobState::kQueued && j.message.empty()) {
+    out->set_message(WaitingReason(st, j));
+  }
   SetTime(out->mutable_create_time(), j.submitted_at_us);
   SetTime(out->mutable_update_time(), j.updated_at_us);
   v1::JobProgress* pr = out->mutable_progress();

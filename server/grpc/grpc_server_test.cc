@@ -421,6 +421,34 @@ TEST_F(GrpcServerTest, ListJobsPaginationAndCancel) {
   EXPECT_EQ(resp.jobs_size(), 2);
 }
 
+TEST_F(GrpcServerTest, AQueuedJobSaysWhatItWaitsFor) {
+  const std::string dut = MakeDut("fog-w", "SN-W");
+  v1::SubmitJobRequest long_job = RateJob(dut, "w-1");
+  long_job.mutable_job()->mutable_rate_scale_factor()->set_min_revolutions(200);
+  v1::Job first, second;
+  ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), long_job, &first).ok());
+  ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), RateJob(dut, "w-2"), &second).ok());
+  EXPECT_EQ(second.message(),
+            "queued: station " + api_stations_[0].context.station_id + " is free");
+  engine_->Start();
+  v1::GetJobRequest g;
+  g.set_job_id(second.job_id());
+  v1::Job got;
+  const std::string want = "waiting for its DUT: job " + first.job_id() +
+                           " (rate_scale_factor) is running on station " +
+                           api_stations_[0].context.station_id;
+  for (int i = 0; i < 200 && got.message() != want; ++i) {  // the first job runs for minutes
+    ASSERT_TRUE(jobs_->GetJob(Ctx(kQa).get(), g, &got).ok());
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_EQ(got.message(), want);
+  EXPECT_EQ(got.state(), v1::JOB_STATE_QUEUED);
+  v1::CancelJobRequest cr;
+  cr.set_job_id(first.job_id());
+  v1::Job c;
+  ASSERT_TRUE(jobs_->CancelJob(Ctx(kOp).get(), cr, &c).ok());
+}
+
 TEST_F(GrpcServerTest, TheChannelAnalysedMustBeOneOfTheModels) {
   const std::string dut = MakeDut("fog-rate", "SN-R", 1e9, "rate", "deg/s");
   ASSERT_FALSE(dut.empty());
