@@ -295,7 +295,7 @@ std::string WaitingReason(State& st, const storage::Job& j) {
     auto r = std::find_if(ready->begin(), ready->end(),
                           [&](const storage::StationReadiness& x) { return x.station_id == s.id; });
     if (r == ready->end()) continue;
-    if (r->free && r->certified) return fmt::format("queued: station {} is free", s.id);
+    if (r->free && r->certified) return fmt::format("next: station {} is free", s.id);
     why.push_back(fmt::format("{} {}", s.id, r->reason));
   }
   if (why.empty()) return "waiting: no station runs " + j.job_type + " jobs";

@@ -429,7 +429,7 @@ TEST_F(GrpcServerTest, AQueuedJobSaysWhatItWaitsFor) {
   ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), long_job, &first).ok());
   ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), RateJob(dut, "w-2"), &second).ok());
   EXPECT_EQ(second.message(),
-            "queued: station " + api_stations_[0].context.station_id + " is free");
+            "next: station " + api_stations_[0].context.station_id + " is free");
   engine_->Start();
   v1::GetJobRequest g;
   g.set_job_id(second.job_id());
