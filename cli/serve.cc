@@ -1,11 +1,18 @@
 // gyrocal serve: the gRPC server (docs/server.md) until SIGINT/SIGTERM.
+#include <fcntl.h>
+#include <fmt/format.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <stop_token>
@@ -29,6 +36,32 @@ struct LiveStations {
 };
 
 constexpr auto kProbePeriod = std::chrono::seconds(5);
+
+// One server per data directory (the embedded store has a single writer): an exclusive
+// flock on DIR/serve.lock, held until the process exits, with the holder's pid inside.
+Result<int> LockDataDir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  const std::string path = dir + "/serve.lock";
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    return UnavailableError(fmt::format("cannot open {}: {}", path, std::strerror(errno)));
+  }
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    char pid[32] = {0};
+    const ssize_t n = ::pread(fd, pid, sizeof pid - 1, 0);
+    ::close(fd);
+    return FailedPreconditionError(fmt::format(
+        "data directory {} is in use by another gyrocal serve (pid {}); stop it first, or "
+        "give this one another data_dir",
+        dir, n > 0 ? std::string(pid, static_cast<std::size_t>(n)) : "unknown"));
+  }
+  const std::string me = std::to_string(::getpid());
+  if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, me.data(), me.size(), 0) < 0) {
+    spdlog::warn("serve: cannot write the pid into {}", path);
+  }
+  return fd;
+}
 
 // Until every station answered (or stop): reads the capabilities of the stations that
 // could not be reached at startup and hands each one that answers to the engine and the API.
@@ -85,6 +118,8 @@ Status Run(const ServeArgs& a) {
   sigaddset(&stop_signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
+  GYROCAL_ASSIGN_OR_RETURN(const int lock_fd, LockDataDir(cfg.data_dir));
+  (void)lock_fd;  // held (open) until the process exits
   GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<storage::Store> store,
                            storage::OpenSqliteStore(cfg.data_dir));
   server::SystemClock clock;
