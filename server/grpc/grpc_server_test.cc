@@ -428,8 +428,7 @@ TEST_F(GrpcServerTest, AQueuedJobSaysWhatItWaitsFor) {
   v1::Job first, second;
   ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), long_job, &first).ok());
   ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), RateJob(dut, "w-2"), &second).ok());
-  EXPECT_EQ(second.message(),
-            "next: station " + api_stations_[0].context.station_id + " is free");
+  EXPECT_EQ(second.message(), "next: station " + api_stations_[0].context.station_id + " is free");
   engine_->Start();
   v1::GetJobRequest g;
   g.set_job_id(second.job_id());
