@@ -33,8 +33,16 @@ Status ProvisionStations(storage::Store& store, const ServeConfig& config, Clock
       std::vector<std::string> stored = have->job_types, configured = row.job_types;
       std::sort(stored.begin(), stored.end());
       std::sort(configured.begin(), configured.end());
-      if (have->kind != row.kind || have->endpoint != row.endpoint || stored != configured) {
-        spdlog::warn("station {}: the stored row differs from the config (kept as stored)", s.id);
+      if (have->kind != row.kind || have->endpoint != row.endpoint || stored != configured ||
+          have->capabilities_json != row.capabilities_json) {
+        storage::Context uctx{"server", "changed in the server config", clock.NowUs()};
+        Result<storage::Station> up = store.UpdateStation(row, uctx);
+        if (up.ok()) {
+          spdlog::warn("station {}: updated from the server config", s.id);
+        } else {
+          spdlog::warn("station {}: the stored row differs from the config and was kept: {}", s.id,
+                       up.status().ToString());
+        }
       }
     } else if (have.status().code() == StatusCode::kNotFound) {
       GYROCAL_RETURN_IF_ERROR(

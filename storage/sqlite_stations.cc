@@ -22,7 +22,9 @@ bool IsJson(const std::string& text, bool object_only) {
 }
 }  // namespace
 
-Result<Station> SqliteStore::CreateStation(const Station& st, const Context& ctx) {
+namespace {
+
+Status CheckStation(const Station& st) {
   if (st.id.empty()) return InvalidArgumentError("station.id: must not be empty");
   if (st.kind.empty()) return InvalidArgumentError("station.kind: must not be empty");
   if (!IsJson(st.capabilities_json, true)) {
@@ -31,6 +33,58 @@ Result<Station> SqliteStore::CreateStation(const Station& st, const Context& ctx
   for (const std::string& t : st.job_types) {
     if (t.empty()) return InvalidArgumentError("station.job_types: empty job type");
   }
+  return Status::Ok();
+}
+
+json StationJson(const Station& st) {
+  return json{{"kind", st.kind},
+              {"endpoint", st.endpoint},
+              {"job_types", st.job_types},
+              {"capabilities", json::parse(st.capabilities_json)}};
+}
+
+}  // namespace
+
+Result<Station> SqliteStore::UpdateStation(const Station& st, const Context& ctx) {
+  GYROCAL_RETURN_IF_ERROR(CheckStation(st));
+  return Write([&]() -> Result<Station> {
+    GYROCAL_ASSIGN_OR_RETURN(Station before, LoadStation(st.id));
+    {
+      GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT id FROM jobs WHERE station_id = ? AND "
+                                                    "state IN ('running', 'analyzing') LIMIT 1"));
+      q->Bind(1, st.id);
+      GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+      if (row) {
+        return FailedPreconditionError("station '" + st.id + "' is busy with job " +
+                                       std::to_string(q->Int(0)) + ": update it when idle");
+      }
+    }
+    GYROCAL_ASSIGN_OR_RETURN(auto up, db_->Prepare("UPDATE stations SET kind = ?, endpoint = ?, "
+                                                   "capabilities_json = ? WHERE id = ?"));
+    GYROCAL_RETURN_IF_ERROR(up->Bind(1, st.kind)
+                                .Bind(2, st.endpoint)
+                                .Bind(3, st.capabilities_json)
+                                .Bind(4, st.id)
+                                .Run());
+    GYROCAL_ASSIGN_OR_RETURN(auto del,
+                             db_->Prepare("DELETE FROM station_job_types WHERE station_id = ?"));
+    GYROCAL_RETURN_IF_ERROR(del->Bind(1, st.id).Run());
+    for (const std::string& t : st.job_types) {
+      GYROCAL_ASSIGN_OR_RETURN(auto ti, db_->Prepare("INSERT OR IGNORE INTO station_job_types("
+                                                     "station_id, job_type) VALUES (?,?)"));
+      GYROCAL_RETURN_IF_ERROR(ti->Bind(1, st.id).Bind(2, t).Run());
+    }
+    GYROCAL_RETURN_IF_ERROR(
+        Audit("update_station", "station", st.id,
+              json{{"before", StationJson(before)}, {"after", StationJson(st)}}.dump(
+                  -1, ' ', false, json::error_handler_t::replace),
+              ctx));
+    return LoadStation(st.id);
+  });
+}
+
+Result<Station> SqliteStore::CreateStation(const Station& st, const Context& ctx) {
+  GYROCAL_RETURN_IF_ERROR(CheckStation(st));
   return Write([&]() -> Result<Station> {
     GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO stations(id, kind, endpoint, "
                                                     "capabilities_json, created_at_us) VALUES "
@@ -50,13 +104,9 @@ Result<Station> SqliteStore::CreateStation(const Station& st, const Context& ctx
                                                      "station_id, job_type) VALUES (?,?)"));
       GYROCAL_RETURN_IF_ERROR(ti->Bind(1, st.id).Bind(2, t).Run());
     }
-    GYROCAL_RETURN_IF_ERROR(Audit("create_station", "station", st.id,
-                                  json{{"kind", st.kind},
-                                       {"endpoint", st.endpoint},
-                                       {"job_types", st.job_types},
-                                       {"capabilities", json::parse(st.capabilities_json)}}
-                                      .dump(-1, ' ', false, json::error_handler_t::replace),
-                                  ctx));
+    GYROCAL_RETURN_IF_ERROR(
+        Audit("create_station", "station", st.id,
+              StationJson(st).dump(-1, ' ', false, json::error_handler_t::replace), ctx));
     return LoadStation(st.id);
   });
 }

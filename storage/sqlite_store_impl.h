@@ -32,6 +32,7 @@ class SqliteStore final : public Store {
   Result<std::vector<Dut>> ListDuts(const DutFilter& filter) override;
   Result<Station> CreateStation(const Station& station, const Context& ctx) override;
   Result<Station> GetStation(const std::string& id) override;
+  Result<Station> UpdateStation(const Station& station, const Context& ctx) override;
   Result<std::vector<Station>> ListStations() override;
   Result<ReferenceStandard> AddReferenceStandard(const ReferenceStandard& ref,
                                                  const Context& ctx) override;

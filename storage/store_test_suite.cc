@@ -223,6 +223,39 @@ TEST_P(StoreTest, StationsAndTheCurrentCertificate) {
             StatusCode::kInvalidArgument);
 }
 
+TEST_P(StoreTest, StationsAreUpdatedWithTheAuditKeepingBeforeAndAfter) {
+  MakeStation("rt1", {"allan_variance", "rate_scale_factor"});
+  Station changed{"rt1", "rate_table", "10.0.0.7:502", {"rate_scale_factor"}, R"({"axes":1})", 0};
+  auto up = store().UpdateStation(changed, Ctx(kT0 + 5));
+  ASSERT_TRUE(up.ok()) << up.status();
+  EXPECT_EQ(up->endpoint, "10.0.0.7:502");
+  EXPECT_EQ(up->job_types, std::vector<std::string>{"rate_scale_factor"});
+  EXPECT_EQ(store().CurrentReference("rt1", kT0)->certificate_number, "CERT-rt1");  // kept
+  auto audit = store().ListAudit(0, 1000);
+  ASSERT_TRUE(audit.ok());
+  const AuditEntry& last = audit->back();
+  EXPECT_EQ(last.action, "update_station");
+  EXPECT_THAT(last.details_json, HasSubstr("\"before\""));
+  EXPECT_THAT(last.details_json, HasSubstr("127.0.0.1:1502"));  // the old endpoint
+  changed.id = "nope";
+  EXPECT_EQ(store().UpdateStation(changed, Ctx(kT0)).status().code(), StatusCode::kNotFound);
+  changed.id = "rt1";
+  changed.kind = "";
+  EXPECT_EQ(store().UpdateStation(changed, Ctx(kT0)).status().code(), StatusCode::kInvalidArgument);
+  // Busy: a job running on it.
+  const std::int64_t dut = MakeDut();
+  auto sub = store().SubmitJob({"req-u", "rate_scale_factor", dut, "{}", 0, ""}, Ctx(kT0));
+  ASSERT_TRUE(sub.ok()) << sub.status();
+  auto claimed = store().ClaimNextJob("w1", 60'000'000, Ctx(kT0 + 6));
+  ASSERT_TRUE(claimed.ok() && claimed->has_value()) << claimed.status();
+  changed.kind = "rate_table";
+  EXPECT_EQ(store().UpdateStation(changed, Ctx(kT0 + 7)).status().code(),
+            StatusCode::kFailedPrecondition);
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
+}
+
 TEST_P(StoreTest, BlobsAreContentAddressedAndIdempotent) {
   auto a = store().PutBlob("raw samples", Ctx(kT0));
   ASSERT_TRUE(a.ok()) << a.status();

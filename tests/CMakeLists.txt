@@ -55,11 +55,11 @@ add_test(NAME api_late_station
                  $<TARGET_FILE:gyrocal>)
 set_tests_properties(api_late_station PROPERTIES TIMEOUT 90 ENVIRONMENT "${GYROCAL_TEST_ENV}")
 
-# One gyrocal serve per data directory.
-add_test(NAME api_serve_lock
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/serve_lock_test.py
+# One gyrocal serve per data directory; a restart applies station changes of the config.
+add_test(NAME api_serve_restart
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/serve_restart_test.py
                  $<TARGET_FILE:gyrocal>)
-set_tests_properties(api_serve_lock PROPERTIES TIMEOUT 60 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+set_tests_properties(api_serve_restart PROPERTIES TIMEOUT 60 ENVIRONMENT "${GYROCAL_TEST_ENV}")
 
 # Service-level crash and fault tests: gyrocal sim + gyrocal serve as child processes (kill -9
 # mid-job and restart; faults injected through the simulator's admin registers), real SQLite

@@ -87,6 +87,10 @@ class Store {
   // object.
   virtual Result<Station> CreateStation(const Station& station, const Context& ctx) = 0;
   virtual Result<Station> GetStation(const std::string& id) = 0;
+  // Replaces kind, endpoint, job types and capabilities of an existing station (its
+  // certificates stay); the audit entry records before and after. NOT_FOUND: unknown id;
+  // FAILED_PRECONDITION: a job is running or analyzing on it; INVALID_ARGUMENT as Create.
+  virtual Result<Station> UpdateStation(const Station& station, const Context& ctx) = 0;
   virtual Result<std::vector<Station>> ListStations() = 0;
   // NOT_FOUND: unknown station; ALREADY_EXISTS: certificate number taken;
   // INVALID_ARGUMENT: due_on_us <= calibrated_on_us.

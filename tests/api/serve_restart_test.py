@@ -1,0 +1,41 @@
+#!/usr/bin/env python3
+"""gyrocal serve restarts: one server per data directory, and config changes take effect.
+
+Usage: serve_restart_test.py GYROCAL_BINARY
+- A second server on the same data directory exits 2 naming the first server's pid; the
+  first keeps serving.
+- A station whose job types change in the config is updated in the store when the server
+  restarts (audited as update_station), and the API shows the new job types.
+"""
+import json
+import os
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from lab_fixture import Lab  # noqa: E402
+
+binary = sys.argv[1]
+with Lab(binary, prefix="gyrocal_restart_") as lab:
+    config = os.path.join(lab.tmp, "server.toml")
+    second = subprocess.run([binary, "serve", "--config", config], capture_output=True,
+                            text=True, env=lab.env, timeout=30)
+    assert second.returncode == 2, (second.returncode, second.stdout, second.stderr)
+    assert "is in use by another gyrocal serve (pid %d)" % lab.serve.pid in second.stderr, \
+        second.stderr
+    assert lab.serve.poll() is None, "the first server must keep running"
+
+    with open(config) as f:
+        text = f.read()
+    assert 'job_types = ["rate_scale_factor"]' in text, text
+    with open(config, "w") as f:
+        f.write(text.replace('job_types = ["rate_scale_factor"]',
+                             'job_types = ["rate_scale_factor", "allan_variance"]'))
+    lab.restart_serve()  # the lock went with the old process: the new server takes it
+    env = dict(lab.env, GYROCAL_SERVER=lab.address, GYROCAL_TOKEN=lab.tokens["operator"])
+    out = subprocess.run([binary, "stations", "get", lab.stations[0].id, "--json"],
+                         capture_output=True, text=True, env=env, timeout=30)
+    assert out.returncode == 0, out.stderr
+    types = json.loads(out.stdout)["job_types"]
+    assert sorted(types) == ["allan_variance", "rate_scale_factor"], types
+print("serve restart: ok")
