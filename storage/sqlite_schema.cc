@@ -170,6 +170,11 @@ CREATE TABLE dut_model_channels (
 );
 )sql";
 
+// A DUT runs one job at a time: the claim and the waiting reason look up a DUT's active job.
+constexpr const char* kMigration4 = R"sql(
+CREATE INDEX jobs_by_dut ON jobs(dut_id, state);
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -187,6 +192,7 @@ const std::vector<Migration>& Migrations() {
     m.push_back({1, "initial schema", std::move(one)});
     m.push_back({2, "metric verdicts", kMigration2});
     m.push_back({3, "model manufacturer, display name and channels", kMigration3});
+    m.push_back({4, "jobs by DUT", kMigration4});
     return m;
   }();
   return kMigrations;

@@ -87,9 +87,11 @@ class SqliteStoreTest : public StoreTest {
     ADD_FAILURE() << "no check " << check;
     return {};
   }
-  // Back from the version-3 shape to the version-2 one (migrations apply above the
+  // Back from the version-4 shape to the version-2 one (migrations apply above the
   // recorded maximum, so a test reshaping to an older version undoes the newer ones too).
   static void UndoMigrationThree(RawDb& raw) {
+    ASSERT_EQ(raw.Exec("DROP INDEX jobs_by_dut"), SQLITE_OK);  // migration 4 first
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 4"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DROP TABLE dut_model_channels"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("ALTER TABLE dut_models DROP COLUMN manufacturer"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("ALTER TABLE dut_models DROP COLUMN display_name"), SQLITE_OK);
@@ -230,7 +232,8 @@ TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
   }
   Reopen();
   RawDb raw(dir());
-  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"), "3");
+  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
+            std::to_string(internal::Migrations().size()));
   auto models = store().ListDutModels();
   ASSERT_TRUE(models.ok()) << models.status();
   ASSERT_EQ(models->size(), 1u);

@@ -9,9 +9,11 @@
 #include <cstdint>
 #include <initializer_list>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "gyrocal/server/grpc_server.h"
 #include "gyrocal/v1/catalog.pb.h"
@@ -29,6 +31,17 @@ struct State {
   std::function<std::vector<ApiStation>()> stations;
   GrpcServerOptions options;
   std::atomic<bool> stopping{false};
+
+  // Stations and their readiness as last read for queued jobs' waiting reasons: reused for
+  // up to kStationSnapshotUs so that reading many queued jobs costs one store read.
+  static constexpr std::int64_t kStationSnapshotUs = 500'000;
+  struct StationSnapshot {
+    std::int64_t read_at_us = 0;
+    std::vector<storage::Station> stations;
+    std::vector<storage::StationReadiness> ready;
+  };
+  std::mutex snapshot_mu;
+  std::shared_ptr<const StationSnapshot> snapshot;  // guarded by snapshot_mu
 };
 
 grpc::Status ToGrpc(const Status& s);
