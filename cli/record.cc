@@ -108,7 +108,7 @@ Status Run(const RecordArgs& a) {
       GYROCAL_RETURN_IF_ERROR(s);
       // The acknowledgement's station time separates samples in flight from the new motion.
       GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus ack, table->ReadStatus());
-      return ack.time_s;
+      return ack.command_started_s();
     };
   }
   Result<hardware::Window> w = hardware::AcquireWindow(*acq, req);

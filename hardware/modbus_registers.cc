@@ -173,6 +173,7 @@ void EncodeStatus(const TableStatus& st, const StatusExtra& extra,
   r[kStClientHeartbeat] = extra.client_heartbeat;
   PutF64(st.time_s, At<4>(r, kStTime));
   PutString(st.fault_text, r.subspan(kStFaultText, 16));
+  PutF64(st.command_time_s, At<4>(r, kStCommandTime));
   for (std::size_t k = 0; k < st.axes.size() && k < kMaxAxes; ++k) {
     const std::span<std::uint16_t> b = r.subspan(kStAxisBase + k * kStAxisStride, kStAxisStride);
     PutF64(st.axes[k].angle_deg, At<4>(b, kAxAngle));
@@ -191,6 +192,7 @@ TableStatus DecodeStatus(std::span<const std::uint16_t, kStatusCount> r, int axe
   st.command_seq_ack = r[kStCommandSeqAck];
   st.time_s = GetF64(CAt<4>(r, kStTime));
   st.fault_text = GetString(r.subspan(kStFaultText, 16));
+  st.command_time_s = GetF64(CAt<4>(r, kStCommandTime));
   const int n = std::clamp(axes, 0, kMaxAxes);
   st.axes.resize(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) {

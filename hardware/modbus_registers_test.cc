@@ -118,6 +118,7 @@ TEST(RegisterCodecTest, StatusRoundTrip) {
   st.heartbeat_counter = 0xDEADBEEFu;
   st.command_seq_ack = 65535;
   st.time_s = 12345.678901234567;
+  st.command_time_s = 12345.5;
   st.axes = {{359.999999999, -100.25, true}, {0.5, 1e-9, false}};
   StatusExtra ex;
   ex.command_result = CommandResult::kOutOfLimits;
@@ -134,6 +135,10 @@ TEST(RegisterCodecTest, StatusRoundTrip) {
   EXPECT_EQ(d.heartbeat_counter, st.heartbeat_counter);
   EXPECT_EQ(d.command_seq_ack, st.command_seq_ack);
   EXPECT_EQ(d.time_s, st.time_s);
+  EXPECT_EQ(d.command_time_s, st.command_time_s);
+  EXPECT_EQ(d.command_started_s(), 12345.5);
+  st.command_time_s = 0;  // a controller that does not report it: the status time stands in
+  EXPECT_EQ(st.command_started_s(), st.time_s);
   ASSERT_EQ(d.axes.size(), 2u);
   EXPECT_EQ(d.axes[0].angle_deg, st.axes[0].angle_deg);
   EXPECT_EQ(d.axes[1].rate_dps, st.axes[1].rate_dps);

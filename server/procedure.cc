@@ -10,7 +10,7 @@ Result<double> CommandAndAcknowledge(hardware::Turntable& table,
                                      const std::function<Status()>& command) {
   GYROCAL_RETURN_IF_ERROR(command());
   GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus st, table.ReadStatus());
-  return st.time_s;
+  return st.command_started_s();
 }
 
 Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::string& activity,
@@ -21,7 +21,7 @@ Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::s
     GYROCAL_RETURN_IF_ERROR(command());
     GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus st, ctx.table().ReadStatus());
     commanded = st.mode;
-    return st.time_s;
+    return st.command_started_s();
   };
   request.on_progress = [&](double recorded_s, double window_s) {
     ctx.Activity(fmt::format("{}: {:.0f} of {:.0f} s recorded", activity, recorded_s, window_s));

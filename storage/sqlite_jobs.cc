@@ -208,19 +208,6 @@ Result<std::vector<Job>> SqliteStore::ListJobs(const JobFilter& f) {
   return LoadJobs(*q);
 }
 
-Result<std::optional<Job>> SqliteStore::ActiveJobOfDut(std::int64_t dut_id,
-                                                       std::int64_t except_job_id) {
-  std::lock_guard<std::mutex> lock(mu_);
-  GYROCAL_ASSIGN_OR_RETURN(auto q,
-                           db_->Prepare(std::string(kJobColumns) +
-                                        "WHERE dut_id = ? AND state IN ('running', 'analyzing', "
-                                        "'interrupted') AND id != ? ORDER BY id LIMIT 1"));
-  q->Bind(1, dut_id).Bind(2, except_job_id);
-  GYROCAL_ASSIGN_OR_RETURN(std::vector<Job> jobs, LoadJobs(*q));
-  if (jobs.empty()) return std::optional<Job>();
-  return std::optional<Job>(std::move(jobs.front()));
-}
-
 Result<std::optional<ClaimedJob>> SqliteStore::ClaimNextJob(
     const std::string& owner, std::int64_t lease_duration_us, const Context& ctx,
     const std::vector<std::string>& stations) {

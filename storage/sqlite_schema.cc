@@ -170,7 +170,7 @@ CREATE TABLE dut_model_channels (
 );
 )sql";
 
-// A DUT runs one job at a time: the claim and the waiting reason look up a DUT's active job.
+// A DUT runs one job at a time: the claim looks up the DUT's active job.
 constexpr const char* kMigration4 = R"sql(
 CREATE INDEX jobs_by_dut ON jobs(dut_id, state);
 )sql";

@@ -46,8 +46,6 @@ class SqliteStore final : public Store {
                                                 const Context& ctx) override;
   Result<Job> GetJob(std::int64_t id) override;
   Result<std::vector<Job>> ListJobs(const JobFilter& filter) override;
-  Result<std::optional<Job>> ActiveJobOfDut(std::int64_t dut_id,
-                                            std::int64_t except_job_id) override;
   Result<std::optional<ClaimedJob>> ClaimNextJob(
       const std::string& owner, std::int64_t lease_duration_us, const Context& ctx,
       const std::vector<std::string>& stations = {}) override;

@@ -102,11 +102,6 @@ TEST_P(StoreTest, ADutRunsOneJobAtATime) {
   auto c2 = Claim(store(), kT0 + 10);
   ASSERT_TRUE(c2.ok() && c2->has_value()) << c2.status();
   EXPECT_EQ((*c2)->job.id, other);  // the free station goes to another DUT's job
-  auto active = store().ActiveJobOfDut(dut, second);
-  ASSERT_TRUE(active.ok()) << active.status();
-  ASSERT_TRUE(active->has_value());
-  EXPECT_EQ((*active)->id, first);
-  EXPECT_FALSE(store().ActiveJobOfDut(dut, first)->has_value());  // none besides itself
   ASSERT_TRUE(store()
                   .TransitionJob(first, (*c1)->fence(), JobState::kCancelled, "done", Ctx(kT0 + 11))
                   .ok());

@@ -208,7 +208,7 @@ TEST(SimLabIntegrationTest, RateSweepRecoversScaleFactorNonlinearityAndAsymmetry
       req.command = [&]() -> Result<double> {
         GYROCAL_RETURN_IF_ERROR((*table)->HoldRate({0, rate, 0}));
         GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus ack, (*table)->ReadStatus());
-        return ack.time_s;
+        return ack.command_started_s();
       };
       Result<hardware::Window> w = hardware::AcquireWindow(**sub, req);
       ASSERT_TRUE(w.ok()) << w.status();
@@ -349,7 +349,7 @@ TEST(SimLabIntegrationTest, SixteenPositionsOnThePositionTableRecoverTheImuModel
       for (int k = 0; k < 3; ++k)
         GYROCAL_RETURN_IF_ERROR((*table)->MoveTo({k, (*angles)[k], 0, 0}));
       GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus ack, (*table)->ReadStatus());
-      return ack.time_s;
+      return ack.command_started_s();
     };
     Result<hardware::Window> w = hardware::AcquireWindow(**sub, req);
     ASSERT_TRUE(w.ok()) << w.status();

@@ -240,6 +240,7 @@ hardware::TableStatus TableController::GetStatus() const {
   st.heartbeat_counter = heartbeat_counter_;
   st.command_seq_ack = command_seq_ack_;
   st.time_s = time_s_;
+  st.command_time_s = command_time_s_;
   for (std::size_t k = 0; k < axes_.size(); ++k) {
     const Axis& a = axes_[k];
     double angle = a.state.angle_deg;

@@ -94,6 +94,7 @@ gyrocal::Status TableController::Execute(const CommandBlock& b, double wall_time
                                                 : InvalidArgumentError(why);
   }
   command_seq_ack_ = b.seq;
+  command_time_s_ = time_s_;
   const int k = b.axis;
   const std::size_t ku = b.axis;
   if (b.code == CommandCode::kMoveTo || b.code == CommandCode::kHoldRate ||

@@ -60,7 +60,7 @@ std::function<Result<double>()> Command(ModbusTurntable& t, std::function<Status
   return [&t, cmd]() -> Result<double> {
     GYROCAL_RETURN_IF_ERROR(cmd());
     GYROCAL_ASSIGN_OR_RETURN(TableStatus s, t.ReadStatus());
-    return s.time_s;
+    return s.command_started_s();
   };
 }
 

@@ -269,31 +269,47 @@ namespace {
 
 // Why a queued job is not running yet (its DUT is busy, or no station can take it now), for
 // an operator; empty when a store read fails (the message is informative only).
-std::string WaitingReason(State& st, const storage::Job& j) {
-  Result<std::optional<storage::Job>> busy = st.store.ActiveJobOfDut(j.dut_id, j.id);
-  if (!busy.ok()) return "";
-  if (*busy) {
-    const storage::Job& b = **busy;
-    return fmt::format("waiting for its DUT: job {} ({}) is {} on station {}", b.id, b.job_type,
-                       storage::JobStateName(b.state), b.station_id);
-  }
-  std::shared_ptr<const State::StationSnapshot> snap;
+// The snapshot of State (refreshed when older than State::kStationSnapshotUs); null when a
+// store read fails.
+std::shared_ptr<const State::StationSnapshot> Snapshot(State& st) {
   const std::int64_t now = st.clock.NowUs();
   {
     std::lock_guard l(st.snapshot_mu);
-    snap = st.snapshot;
+    if (st.snapshot && now - st.snapshot->read_at_us <= State::kStationSnapshotUs &&
+        now >= st.snapshot->read_at_us) {
+      return st.snapshot;
+    }
   }
-  if (!snap || now - snap->read_at_us > State::kStationSnapshotUs || now < snap->read_at_us) {
-    Result<std::vector<storage::Station>> stations = st.store.ListStations();
-    Result<std::vector<storage::StationReadiness>> ready = st.store.Readiness(now);
-    if (!stations.ok() || !ready.ok()) return "";
-    auto fresh = std::make_shared<State::StationSnapshot>();
-    fresh->read_at_us = now;
-    fresh->stations = *std::move(stations);
-    fresh->ready = *std::move(ready);
-    snap = fresh;
-    std::lock_guard l(st.snapshot_mu);
-    st.snapshot = snap;
+  auto fresh = std::make_shared<State::StationSnapshot>();
+  fresh->read_at_us = now;
+  for (storage::JobState s : {storage::JobState::kRunning, storage::JobState::kAnalyzing,
+                              storage::JobState::kInterrupted}) {
+    storage::JobFilter f;
+    f.state = s;
+    f.limit = 1000;  // at most one per station each
+    Result<std::vector<storage::Job>> jobs = st.store.ListJobs(f);
+    if (!jobs.ok()) return nullptr;
+    fresh->active.insert(fresh->active.end(), jobs->begin(), jobs->end());
+  }
+  Result<std::vector<storage::Station>> stations = st.store.ListStations();
+  Result<std::vector<storage::StationReadiness>> ready = st.store.Readiness(now);
+  if (!stations.ok() || !ready.ok()) return nullptr;
+  fresh->stations = *std::move(stations);
+  fresh->ready = *std::move(ready);
+  std::lock_guard l(st.snapshot_mu);
+  st.snapshot = fresh;
+  return fresh;
+}
+
+// Why a queued job is not running yet (its DUT is busy, or no station can take it now), for
+// an operator; empty when a store read fails (the message is informative only).
+std::string WaitingReason(State& st, const storage::Job& j) {
+  std::shared_ptr<const State::StationSnapshot> snap = Snapshot(st);
+  if (!snap) return "";
+  for (const storage::Job& b : snap->active) {
+    if (b.dut_id != j.dut_id || b.id == j.id) continue;
+    return fmt::format("waiting for its DUT: job {} ({}) is {} on station {}", b.id, b.job_type,
+                       storage::JobStateName(b.state), b.station_id);
   }
   const std::vector<storage::StationReadiness>* ready = &snap->ready;
   std::vector<std::string> why;

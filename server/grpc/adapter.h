@@ -32,16 +32,19 @@ struct State {
   GrpcServerOptions options;
   std::atomic<bool> stopping{false};
 
-  // Stations and their readiness as last read for queued jobs' waiting reasons: reused for
-  // up to kStationSnapshotUs so that reading many queued jobs costs one store read.
+  // The active jobs, stations and readiness as last read, for queued jobs' waiting
+  // reasons: reused for up to kStationSnapshotUs, so that reading many queued jobs (a list
+  // page, every WatchJob poll) costs one set of store reads per period; a reason may lag by
+  // that much.
   static constexpr std::int64_t kStationSnapshotUs = 500'000;
   struct StationSnapshot {
     std::int64_t read_at_us = 0;
+    std::vector<storage::Job> active;  // running, analyzing or interrupted
     std::vector<storage::Station> stations;
     std::vector<storage::StationReadiness> ready;
   };
-  std::mutex snapshot_mu;
-  std::shared_ptr<const StationSnapshot> snapshot;  // guarded by snapshot_mu
+  std::mutex snapshot_mu{};
+  std::shared_ptr<const StationSnapshot> snapshot{};  // guarded by snapshot_mu
 };
 
 grpc::Status ToGrpc(const Status& s);

@@ -61,6 +61,7 @@ inline constexpr int kStCommandSeqAck = 6;    // u16 sequence of the last execut
 inline constexpr int kStClientHeartbeat = 7;  // u16 last client heartbeat value seen
 inline constexpr int kStTime = 8;             // f64 station time, s
 inline constexpr int kStFaultText = 12;       // string, 16 registers
+inline constexpr int kStCommandTime = 28;     // f64 station time the last command was accepted
 inline constexpr int kStAxisBase = 40;        // + 16·axis, relative to kInStatusBase
 inline constexpr int kStAxisStride = 16;
 inline constexpr int kAxAngle = 0;     // f64 deg, [0, 360) on a continuous axis

@@ -104,6 +104,12 @@ struct TableStatus {
   std::uint32_t heartbeat_counter = 0;  // controller's own counter, +1 per control cycle
   std::uint32_t command_seq_ack = 0;    // sequence number of the last command executed
   double time_s = 0;                    // station clock at this status (simulated time in the sim)
+  // Station clock when the command `command_seq_ack` was accepted (its motion starts
+  // there); 0 before the first command or from a controller that does not report it.
+  double command_time_s = 0;
+  // When the last command took effect: command_time_s when reported, else time_s (the
+  // status read after a command may come when its motion has already started).
+  double command_started_s() const { return command_time_s > 0 ? command_time_s : time_s; }
   std::vector<AxisStatus> axes;
 
   bool all_settled() const;

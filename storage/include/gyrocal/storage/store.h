@@ -118,10 +118,6 @@ class Store {
                                                         const Context& ctx) = 0;
   virtual Result<Job> GetJob(std::int64_t id) = 0;
   virtual Result<std::vector<Job>> ListJobs(const JobFilter& filter) = 0;
-  // The DUT's job that is running, analyzing or interrupted (the DUT is in use), other than
-  // `except_job_id`; nullopt when the DUT is free.
-  virtual Result<std::optional<Job>> ActiveJobOfDut(std::int64_t dut_id,
-                                                    std::int64_t except_job_id) = 0;
 
   // In one transaction: picks the queued job that ranks first (jobs resuming on their
   // station first, then priority descending, then submission time, then id) for which a

@@ -137,6 +137,7 @@ class TableController {
   double time_s_ = 0;
   std::uint32_t heartbeat_counter_ = 0;
   std::uint16_t command_seq_ack_ = 0;
+  double command_time_s_ = 0;  // time_s_ when command_seq_ack_ was accepted
   hardware::regmap::CommandResult command_result_ = hardware::regmap::CommandResult::kOk;
   bool stopping_ = false;  // braking to rest; then mode_ kStopping → kIdle
   std::array<std::uint16_t, hardware::regmap::kHoldingCount> holding_{};
