@@ -17,6 +17,11 @@ gyrocal_add_test(NAME server_procedure_test SOURCES procedure_test.cc procedures
 # The job engine against a real SQLite store and a simulated station.
 gyrocal_add_test(NAME server_job_engine_test SOURCES job_engine_test.cc step_codec_test.cc
                  LIBS gyrocal::server gyrocal::storage gyrocal::sim_lab)
+# The tests share server/test_rig.h (simulated stations for the server tests).
+if(GYROCAL_BUILD_TESTS)
+  target_include_directories(server_procedure_test PRIVATE ${PROJECT_SOURCE_DIR})
+  target_include_directories(server_job_engine_test PRIVATE ${PROJECT_SOURCE_DIR})
+endif()
 
 # The gRPC API adapter and the server config (issue 5 §3–§4).
 add_subdirectory(grpc)

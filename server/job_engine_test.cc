@@ -17,6 +17,7 @@
 #include "gyrocal/sim/presets.h"
 #include "gyrocal/sim/sim_station.h"
 #include "gyrocal/storage/sqlite_store.h"
+#include "server/test_rig.h"
 
 namespace gyrocal::server {
 namespace {
@@ -89,19 +90,9 @@ class JobEngineTest : public ::testing::Test {
     ASSERT_TRUE(s.ok()) << s.status();
     store_ = *std::move(s);
 
-    sim::SimStationConfig c;
-    c.id = std::string("engine_") + std::to_string(::getpid()) + "_" + std::to_string(++seq_);
-    hardware::Capabilities& caps = c.table.table.capabilities;
-    caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-    hardware::AxisLimits a;
-    a.max_rate_dps = 500;
-    a.max_accel_dps2 = 500;
-    caps.axes = {a};
-    c.sample_rate_hz = 200;
-    c.table.physics_step_s = 1.0 / 200;
-    c.table.speed = 400;
-    c.block_samples = 200;
-    c.site.latitude_deg = 45;
+    sim::SimStationConfig c = testing::RateTableConfig(
+        testing::StationId("engine") + "_" + std::to_string(++seq_), 200, 400);
+    const hardware::Capabilities& caps = c.table.table.capabilities;
     auto acq = hardware::DdsAcquisition::Create(c.id);
     ASSERT_TRUE(acq.ok()) << acq.status();
     acq_ = *std::move(acq);

@@ -6,86 +6,30 @@
 
 #include <cmath>
 
-#include "gyrocal/hardware/dds_samples.h"
-#include "gyrocal/hardware/modbus_turntable.h"
 #include "gyrocal/sim/presets.h"
-#include "gyrocal/sim/sim_station.h"
+#include "server/test_rig.h"
 
 namespace gyrocal::server {
 namespace {
 
-// The engine's side, minimal: the station's table and stream, no checkpoints.
-class SimContext final : public ProcedureContext {
- public:
-  SimContext(hardware::Turntable& t, hardware::Acquisition& a) : table_(t), acq_(a) {}
-  hardware::Turntable& table() override { return table_; }
-  hardware::Acquisition& acquisition() override { return acq_; }
-  std::stop_token stop_token() const override { return stop_.get_token(); }
-  void Activity(std::string text) override { activities.push_back(std::move(text)); }
-  std::vector<std::string> activities;
+using testing::FindMetric;
+using testing::RunAll;
+using testing::SimContext;
 
- private:
-  hardware::Turntable& table_;
-  hardware::Acquisition& acq_;
-  std::stop_source stop_;
-};
-
-struct Rig {
+// The rate table of testing::RateTableConfig with a gyro of `preset` at `rate_hz`; `dut` is
+// the gyro's truth.
+struct Rig : testing::SimRig {
   sim::GyroErrorParams dut;
-  StationContext station;
-  std::unique_ptr<hardware::DdsAcquisition> acq;
-  std::unique_ptr<sim::SimStation> sim;
-  std::unique_ptr<hardware::ModbusTurntable> table;
 };
 
 Rig Start(const char* tag, const char* preset, double rate_hz, double speed) {
   Rig r;
-  sim::SimStationConfig c;
-  c.id = std::string(tag) + "_" + std::to_string(::getpid());
-  hardware::Capabilities& caps = c.table.table.capabilities;
-  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 500;
-  a.max_accel_dps2 = 500;
-  caps.axes = {a};
-  c.sample_rate_hz = rate_hz;
-  c.table.physics_step_s = 1 / rate_hz;
-  c.table.speed = speed;
-  c.block_samples = 200;
-  c.site.latitude_deg = 45;
   r.dut = *sim::GyroPreset(preset);
   r.dut.sample_rate_hz = rate_hz;
-  auto acq = hardware::DdsAcquisition::Create(c.id);
-  EXPECT_TRUE(acq.ok()) << acq.status();
-  r.acq = *std::move(acq);
-  auto st = sim::SimStation::Start(c, *sim::MakeSingleAxisGyroDut(r.dut, {}, 2, 17));
-  EXPECT_TRUE(st.ok()) << st.status();
-  r.sim = *std::move(st);
-  hardware::ModbusTurntableOptions mo;
-  mo.port = r.sim->modbus_port();
-  auto t = hardware::ModbusTurntable::Connect(mo);
-  EXPECT_TRUE(t.ok()) << t.status();
-  r.table = *std::move(t);
-  r.station.station_id = c.id;
-  r.station.capabilities = caps;
-  r.station.latitude_deg = 45;
+  static_cast<testing::SimRig&>(r) =
+      testing::StartRig(testing::RateTableConfig(testing::StationId(tag), rate_hz, speed),
+                        sim::MakeSingleAxisGyroDut(r.dut, {}, 2, 17));
   return r;
-}
-
-Result<ProcedureOutput> RunAll(Procedure& p, ProcedureContext& ctx) {
-  std::vector<StepData> steps;
-  for (int i = 0; i < static_cast<int>(p.steps().size()); ++i) {
-    GYROCAL_ASSIGN_OR_RETURN(StepData d, p.RunStep(i, ctx));
-    steps.push_back(std::move(d));
-  }
-  return p.Analyze(steps);
-}
-
-const MetricValue* Find(const ProcedureOutput& o, std::string_view key) {
-  for (const MetricValue& m : o.metrics) {
-    if (m.metric == key) return &m;
-  }
-  return nullptr;
 }
 
 TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
@@ -100,7 +44,7 @@ TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
   Result<ProcedureOutput> out = RunAll(**p, ctx);
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_EQ(ctx.activities.size(), 12u);
-  const MetricValue* k = Find(*out, "rate.scale_factor");
+  const MetricValue* k = FindMetric(*out, "rate.scale_factor");
   ASSERT_NE(k, nullptr);
   EXPECT_EQ(k->unit, "mV/(deg/s)");
   // The polynomial model's k1 is the gyro's own K(1 + ε₀) (see
@@ -114,7 +58,7 @@ TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
     }
   }
   EXPECT_NEAR(k1, r.dut.scale_factor * (1 + r.dut.scale_factor_error_ppm * 1e-6), 5 * u1);
-  ASSERT_NE(Find(*out, "rate.asymmetry_ppm"), nullptr);
+  ASSERT_NE(FindMetric(*out, "rate.asymmetry_ppm"), nullptr);
 }
 
 TEST(ProcedureTest, AllanVarianceRecoversTheAngleRandomWalk) {
@@ -124,7 +68,7 @@ TEST(ProcedureTest, AllanVarianceRecoversTheAngleRandomWalk) {
   SimContext ctx(*r.table, *r.acq);
   Result<ProcedureOutput> out = RunAll(**p, ctx);
   ASSERT_TRUE(out.ok()) << out.status();
-  const MetricValue* n = Find(*out, "allan.arw_deg_per_sqrt_h");
+  const MetricValue* n = FindMetric(*out, "allan.arw_deg_per_sqrt_h");
   ASSERT_NE(n, nullptr);
   EXPECT_EQ(n->unit, "deg/sqrt(h)");
   // Pull bound calibrated in tests/allan_recovery_test.cc (|mean| + 3 SD = 5.0), plus the
@@ -148,7 +92,7 @@ TEST(ProcedureTest, AllanVarianceAtALowerSampleRate) {
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_EQ(out->analysis.at("decimation").at("factor"), 4);
   EXPECT_EQ(out->analysis.at("decimation").at("station_rate_hz"), 200.0);
-  const MetricValue* n = Find(*out, "allan.arw_deg_per_sqrt_h");
+  const MetricValue* n = FindMetric(*out, "allan.arw_deg_per_sqrt_h");
   ASSERT_NE(n, nullptr);
   EXPECT_NEAR(n->value, r.dut.arw_deg_per_sqrt_h,
               5.0 * n->standard_uncertainty + 1e-3 * r.dut.arw_deg_per_sqrt_h);

@@ -8,72 +8,27 @@
 #include <complex>
 
 #include "gyrocal/analysis/response_model.h"
-#include "gyrocal/hardware/dds_samples.h"
-#include "gyrocal/hardware/modbus_turntable.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/sim/imu_model.h"
 #include "gyrocal/sim/lab_config.h"
 #include "gyrocal/sim/presets.h"
 #include "gyrocal/sim/sim_station.h"
+#include "server/test_rig.h"
 
 namespace gyrocal::server {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-class SimContext final : public ProcedureContext {
- public:
-  SimContext(hardware::Turntable& t, hardware::Acquisition& a) : table_(t), acq_(a) {}
-  hardware::Turntable& table() override { return table_; }
-  hardware::Acquisition& acquisition() override { return acq_; }
-  std::stop_token stop_token() const override { return stop_.get_token(); }
-  void Activity(std::string) override {}
-
- private:
-  hardware::Turntable& table_;
-  hardware::Acquisition& acq_;
-  std::stop_source stop_;
-};
-
-struct Rig {
-  StationContext station;
-  std::unique_ptr<hardware::DdsAcquisition> acq;
-  std::unique_ptr<sim::SimStation> sim;
-  std::unique_ptr<hardware::ModbusTurntable> table;
-};
+using testing::RunAll;
+using testing::SimContext;
+using Rig = testing::SimRig;
 
 Rig Start(sim::SimStationConfig c, Result<std::unique_ptr<sim::SimDut>> dut) {
-  Rig r;
-  EXPECT_TRUE(dut.ok()) << dut.status();
-  auto acq = hardware::DdsAcquisition::Create(c.id);
-  EXPECT_TRUE(acq.ok()) << acq.status();
-  r.acq = *std::move(acq);
-  r.station.station_id = c.id;
-  r.station.capabilities = c.table.table.capabilities;
-  r.station.latitude_deg = c.site.latitude_deg;
-  r.station.height_m = c.site.height_m;
-  r.station.heading_deg = c.site.heading_deg;
-  auto st = sim::SimStation::Start(std::move(c), *std::move(dut));
-  EXPECT_TRUE(st.ok()) << st.status();
-  r.sim = *std::move(st);
-  hardware::ModbusTurntableOptions mo;
-  mo.port = r.sim->modbus_port();
-  auto t = hardware::ModbusTurntable::Connect(mo);
-  EXPECT_TRUE(t.ok()) << t.status();
-  r.table = *std::move(t);
-  return r;
+  return testing::StartRig(std::move(c), std::move(dut));
 }
 
-std::string Id(const char* tag) { return std::string(tag) + "_" + std::to_string(::getpid()); }
-
-Result<ProcedureOutput> RunAll(Procedure& p, ProcedureContext& ctx) {
-  std::vector<StepData> steps;
-  for (int i = 0; i < static_cast<int>(p.steps().size()); ++i) {
-    GYROCAL_ASSIGN_OR_RETURN(StepData d, p.RunStep(i, ctx));
-    steps.push_back(std::move(d));
-  }
-  return p.Analyze(steps);
-}
+std::string Id(const char* tag) { return testing::StationId(tag); }
 
 const MetricValue& Get(const ProcedureOutput& o, std::string_view key) {
   for (const MetricValue& m : o.metrics) {

@@ -20,6 +20,7 @@
 #include "gyrocal/v1/catalog.grpc.pb.h"
 #include "gyrocal/v1/jobs.grpc.pb.h"
 #include "gyrocal/v1/results.grpc.pb.h"
+#include "server/test_rig.h"
 
 namespace gyrocal::server {
 namespace {
@@ -38,18 +39,7 @@ class GrpcServerTest : public ::testing::Test {
     ASSERT_TRUE(s.ok()) << s.status();
     store_ = *std::move(s);
 
-    sim::SimStationConfig c;
-    c.id = "grpc_" + std::to_string(::getpid());
-    hardware::Capabilities& caps = c.table.table.capabilities;
-    caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-    hardware::AxisLimits a;
-    a.max_rate_dps = 500;
-    a.max_accel_dps2 = 500;
-    caps.axes = {a};
-    c.sample_rate_hz = 200;
-    c.table.physics_step_s = 1.0 / 200;
-    c.table.speed = 400;
-    c.block_samples = 200;
+    sim::SimStationConfig c = testing::RateTableConfig(testing::StationId("grpc"), 200, 400);
     sim::GyroErrorParams dut = *sim::GyroPreset("fog-analog");
     dut.sample_rate_hz = 200;
     auto st = sim::SimStation::Start(c, *sim::MakeSingleAxisGyroDut(dut, {}, 2, 17));

@@ -1,0 +1,113 @@
+// Test-only: simulated stations for the server tests (procedures, job engine, gRPC API),
+// over loopback Modbus and DDS, and the minimal engine side a procedure runs against.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <memory>
+#include <stop_token>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "gyrocal/hardware/dds_samples.h"
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/server/procedure.h"
+#include "gyrocal/sim/sim_station.h"
+
+namespace gyrocal::server::testing {
+
+// "<tag>_<pid>": a station id (and so a DDS topic) that parallel test processes never share.
+inline std::string StationId(std::string_view tag) {
+  return std::string(tag) + "_" + std::to_string(::getpid());
+}
+
+// A single-axis rate table (position and rate modes, 500 deg/s, 500 deg/s²) sampled at
+// `rate_hz` with a physics step of one sample, 200-sample blocks, at latitude 45°.
+inline sim::SimStationConfig RateTableConfig(std::string id, double rate_hz, double speed) {
+  sim::SimStationConfig c;
+  c.id = std::move(id);
+  hardware::Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 500;
+  a.max_accel_dps2 = 500;
+  caps.axes = {a};
+  c.sample_rate_hz = rate_hz;
+  c.table.physics_step_s = 1 / rate_hz;
+  c.table.speed = speed;
+  c.block_samples = 200;
+  c.site.latitude_deg = 45;
+  return c;
+}
+
+// A running simulated station with its stream subscribed and its table connected.
+struct SimRig {
+  StationContext station;  // as the engine would see it (capabilities and site)
+  std::unique_ptr<hardware::DdsAcquisition> acq;
+  std::unique_ptr<sim::SimStation> sim;
+  std::unique_ptr<hardware::ModbusTurntable> table;
+};
+
+// Starts the station of `c` with `dut` mounted; failures are test failures (members null).
+inline SimRig StartRig(sim::SimStationConfig c, Result<std::unique_ptr<sim::SimDut>> dut) {
+  SimRig r;
+  EXPECT_TRUE(dut.ok()) << dut.status();
+  if (!dut.ok()) return r;
+  auto acq = hardware::DdsAcquisition::Create(c.id);
+  EXPECT_TRUE(acq.ok()) << acq.status();
+  if (acq.ok()) r.acq = *std::move(acq);
+  r.station.station_id = c.id;
+  r.station.capabilities = c.table.table.capabilities;
+  r.station.latitude_deg = c.site.latitude_deg;
+  r.station.height_m = c.site.height_m;
+  r.station.heading_deg = c.site.heading_deg;
+  auto st = sim::SimStation::Start(std::move(c), *std::move(dut));
+  EXPECT_TRUE(st.ok()) << st.status();
+  if (!st.ok()) return r;
+  r.sim = *std::move(st);
+  hardware::ModbusTurntableOptions mo;
+  mo.port = r.sim->modbus_port();
+  auto t = hardware::ModbusTurntable::Connect(mo);
+  EXPECT_TRUE(t.ok()) << t.status();
+  if (t.ok()) r.table = *std::move(t);
+  return r;
+}
+
+// The engine's side, minimal: the station's table and stream, no checkpoints; records the
+// activities reported.
+class SimContext final : public ProcedureContext {
+ public:
+  SimContext(hardware::Turntable& t, hardware::Acquisition& a) : table_(t), acq_(a) {}
+  hardware::Turntable& table() override { return table_; }
+  hardware::Acquisition& acquisition() override { return acq_; }
+  std::stop_token stop_token() const override { return stop_.get_token(); }
+  void Activity(std::string text) override { activities.push_back(std::move(text)); }
+  std::vector<std::string> activities;
+
+ private:
+  hardware::Turntable& table_;
+  hardware::Acquisition& acq_;
+  std::stop_source stop_;
+};
+
+// Every step in order, then the analysis, as the engine runs a procedure.
+inline Result<ProcedureOutput> RunAll(Procedure& p, ProcedureContext& ctx) {
+  std::vector<StepData> steps;
+  for (int i = 0; i < static_cast<int>(p.steps().size()); ++i) {
+    GYROCAL_ASSIGN_OR_RETURN(StepData d, p.RunStep(i, ctx));
+    steps.push_back(std::move(d));
+  }
+  return p.Analyze(steps);
+}
+
+// The metric `key` of an output, or null.
+inline const MetricValue* FindMetric(const ProcedureOutput& o, std::string_view key) {
+  for (const MetricValue& m : o.metrics) {
+    if (m.metric == key) return &m;
+  }
+  return nullptr;
+}
+
+}  // namespace gyrocal::server::testing
