@@ -106,6 +106,21 @@ TEST(TableControllerTest, MoveToTakesTheShortWayOnAContinuousAxis) {
   EXPECT_TRUE(t.GetStatus().axes[0].settled);
 }
 
+TEST(TableControllerTest, StatusReportsWhenTheLastCommandTookEffect) {
+  TableController t(Config(RateTableCaps()));
+  EXPECT_EQ(t.GetStatus().command_time_s, 0);  // no command yet
+  Simulate(t, 1.5);
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kHoldRate, 10, 50, 0, 1), 0).ok());
+  Simulate(t, 0.25);  // a status read later still names the moment of acceptance
+  const hardware::TableStatus st = t.GetStatus();
+  EXPECT_NEAR(st.command_time_s, 1.5, 1e-9);  // exact multiples of the 1 ms step
+  EXPECT_NEAR(st.time_s, 1.75, 1e-9);
+  EXPECT_EQ(st.command_started_s(), st.command_time_s);
+  // A refused command leaves it at the last accepted one.
+  EXPECT_FALSE(t.Execute(Cmd(rm::CommandCode::kHoldRate, 5000, 50, 0, 2), 0).ok());
+  EXPECT_NEAR(t.GetStatus().command_time_s, 1.5, 1e-9);
+}
+
 TEST(TableControllerTest, ShockPulseHasTheCommandedShapeThenBrakesToIdle) {
   TableControllerConfig cfg = Config(ExciterCaps());
   cfg.cogging_accel_dps2 = 0;
