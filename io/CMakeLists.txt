@@ -9,6 +9,13 @@ add_library(gyrocal::io ALIAS gyrocal_io)
 target_include_directories(gyrocal_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gyrocal_io PUBLIC gyrocal::common)
 
+# gyrocal::io_toml — TOML config files (toml_reader.h), kept apart so gyrocal::io needs no toml++.
+add_library(gyrocal_io_toml STATIC toml_reader.cc)
+add_library(gyrocal::io_toml ALIAS gyrocal_io_toml)
+target_include_directories(gyrocal_io_toml PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(gyrocal_io_toml PUBLIC gyrocal::common tomlplusplus::tomlplusplus
+                      PRIVATE fmt::fmt)
+
 # The tests also exercise the private format headers (npy.h, csv.h, py_literal.h), which
 # they include by relative path from this directory.
 gyrocal_add_test(NAME io_test

@@ -5,20 +5,18 @@
 #include <fmt/format.h>
 #include <time.h>
 
-#include <toml++/toml.h>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <set>
 #include <sstream>
 #include <tuple>
+
+#include "gyrocal/io/toml_reader.h"
 
 namespace gyrocal::server {
 namespace {
 
-std::string Where(const toml::node& n, std::string_view src) {
-  return fmt::format("{}:{}:{}", src, n.source().begin.line, n.source().begin.column);
-}
+using Reader = io::TomlReader;
 
 storage::TimeUs DayUs(int y, int m, int d) {
   std::tm t{};
@@ -28,103 +26,24 @@ storage::TimeUs DayUs(int y, int m, int d) {
   return static_cast<storage::TimeUs>(timegm(&t)) * 1'000'000;
 }
 
-class Reader {
- public:
-  Reader(const toml::table& t, std::string_view src, std::string ctx)
-      : t_(t), src_(src), ctx_(std::move(ctx)) {}
-  Status Number(std::string_view key, double* out) {
-    return Get<double>(key, out, "a number", [](const toml::node& n) { return n.value<double>(); });
-  }
-  Status Integer(std::string_view key, std::int64_t* out) {
-    return Get<std::int64_t>(key, out, "an integer",
-                             [](const toml::node& n) { return n.value_exact<std::int64_t>(); });
-  }
-  Status String(std::string_view key, std::string* out) {
-    return Get<std::string>(key, out, "a string",
-                            [](const toml::node& n) { return n.value_exact<std::string>(); });
-  }
-  Status Strings(std::string_view key, std::vector<std::string>* out) {
-    used_.insert(std::string(key));
-    const toml::node* n = t_.get(key);
-    if (!n) return Status();
-    const toml::array* a = n->as_array();
-    std::vector<std::string> v;
-    for (std::size_t i = 0; a && i < a->size(); ++i) {
-      auto s = (*a)[i].value_exact<std::string>();
-      if (!s) break;
-      v.push_back(*s);
-    }
-    if (!a || v.size() != a->size()) return Bad(*n, key, "an array of strings");
-    *out = std::move(v);
+// An ISO date: a TOML date (2027-01-15) or a string "2027-01-15".
+Status ReadDate(Reader& r, std::string_view key, storage::TimeUs* out, bool required) {
+  const toml::node* n = r.Node(key);
+  if (!n) return required ? r.Missing(key) : Status();
+  if (auto d = n->value<toml::date>()) {
+    *out = DayUs(d->year, d->month, d->day);
     return Status();
   }
-  // An ISO date: a TOML date (2027-01-15) or a string "2027-01-15".
-  Status Date(std::string_view key, storage::TimeUs* out, bool required) {
-    used_.insert(std::string(key));
-    const toml::node* n = t_.get(key);
-    if (!n) {
-      if (!required) return Status();
-      return InvalidArgumentError(fmt::format("{}: {}.{} is required", src_, ctx_, key));
-    }
-    if (auto d = n->value<toml::date>()) {
-      *out = DayUs(d->year, d->month, d->day);
-      return Status();
-    }
-    int y = 0, m = 0, d = 0;
-    char tail = 0;
-    if (auto s = n->value_exact<std::string>();
-        s && std::sscanf(s->c_str(), "%4d-%2d-%2d%c", &y, &m, &d, &tail) == 3 && m >= 1 &&
-        m <= 12 && d >= 1 && d <= 31) {
-      *out = DayUs(y, m, d);
-      return Status();
-    }
-    return Bad(*n, key, "an ISO date (YYYY-MM-DD)");
-  }
-  const toml::table* Table(std::string_view key) {
-    used_.insert(std::string(key));
-    return t_.get_as<toml::table>(key);
-  }
-  const toml::array* Array(std::string_view key) {
-    used_.insert(std::string(key));
-    return t_.get_as<toml::array>(key);
-  }
-  Status Finish() const {
-    for (const auto& [k, v] : t_) {
-      if (!used_.count(std::string(k.str()))) {
-        return InvalidArgumentError(fmt::format("{}: unknown key {}{}{}", Where(v, src_), ctx_,
-                                                ctx_.empty() ? "" : ".", k.str()));
-      }
-    }
+  int y = 0, m = 0, d = 0;
+  char tail = 0;
+  if (auto s = n->value_exact<std::string>();
+      s && std::sscanf(s->c_str(), "%4d-%2d-%2d%c", &y, &m, &d, &tail) == 3 && m >= 1 && m <= 12 &&
+      d >= 1 && d <= 31) {
+    *out = DayUs(y, m, d);
     return Status();
   }
-  Status Bad(const toml::node& n, std::string_view key, std::string_view what) const {
-    return InvalidArgumentError(
-        fmt::format("{}: {}.{} must be {}", Where(n, src_), ctx_, key, what));
-  }
-  Status Require(bool ok, std::string_view key, std::string_view rule) const {
-    if (ok) return Status();
-    const toml::node* n = t_.get(key);
-    return InvalidArgumentError(
-        fmt::format("{}: {}.{} {}", n ? Where(*n, src_) : std::string(src_), ctx_, key, rule));
-  }
-
- private:
-  template <class T, class F>
-  Status Get(std::string_view key, T* out, std::string_view what, F f) {
-    used_.insert(std::string(key));
-    const toml::node* n = t_.get(key);
-    if (!n) return Status();
-    if (auto v = f(*n)) {
-      *out = *v;
-      return Status();
-    }
-    return Bad(*n, key, what);
-  }
-  const toml::table& t_;
-  std::string_view src_;
-  std::string ctx_;
-  std::set<std::string> used_;
-};
+  return r.Bad(*n, key, "an ISO date (YYYY-MM-DD)");
+}
 
 Status ReadStation(const toml::table& t, std::string_view src, int i, ServeStation* s) {
   Reader r(t, src, fmt::format("station[{}]", i));
@@ -157,8 +76,8 @@ Status ReadStation(const toml::table& t, std::string_view src, int i, ServeStati
     GYROCAL_RETURN_IF_ERROR(cr.String("number", &cert.number));
     GYROCAL_RETURN_IF_ERROR(cr.Require(!cert.number.empty(), "number", "is required"));
     GYROCAL_RETURN_IF_ERROR(cr.String("issuer", &cert.issuer));
-    GYROCAL_RETURN_IF_ERROR(cr.Date("calibrated_on", &cert.calibrated_on_us, true));
-    GYROCAL_RETURN_IF_ERROR(cr.Date("due_on", &cert.due_on_us, true));
+    GYROCAL_RETURN_IF_ERROR(ReadDate(cr, "calibrated_on", &cert.calibrated_on_us, true));
+    GYROCAL_RETURN_IF_ERROR(ReadDate(cr, "due_on", &cert.due_on_us, true));
     GYROCAL_RETURN_IF_ERROR(cr.Require(cert.due_on_us > cert.calibrated_on_us, "due_on",
                                        "must be after calibrated_on"));
     GYROCAL_RETURN_IF_ERROR(cr.Number("relative_uncertainty", &cert.relative_uncertainty));
@@ -181,13 +100,7 @@ std::vector<std::string> DefaultJobTypes(const std::string& kind) {
 }
 
 Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string& src) {
-  toml::table root;
-  try {
-    root = toml::parse(text, src);
-  } catch (const toml::parse_error& e) {
-    return InvalidArgumentError(fmt::format("{}:{}:{}: {}", src, e.source().begin.line,
-                                            e.source().begin.column, e.description()));
-  }
+  GYROCAL_ASSIGN_OR_RETURN(toml::table root, io::ParseToml(text, src));
   ServeConfig c;
   Reader top(root, src, "");
   if (const toml::table* s = top.Table("server")) {

@@ -28,7 +28,7 @@ add_library(gyrocal::sim_lab ALIAS gyrocal_sim_lab)
 target_link_libraries(gyrocal_sim_lab PUBLIC gyrocal::hardware gyrocal::sim_models
                       nlohmann_json::nlohmann_json Threads::Threads
                       PRIVATE gyrocal_analysis_base fmt::fmt PkgConfig::MODBUS
-                              tomlplusplus::tomlplusplus)
+                              gyrocal::io_toml)
 gyrocal_add_test(NAME sim_lab_test SOURCES table_controller_test.cc kinematics_test.cc
                  LIBS gyrocal::sim_lab)
 # Our Modbus client against the simulated station over real loopback TCP.

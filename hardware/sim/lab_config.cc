@@ -2,11 +2,10 @@
 
 #include <fmt/format.h>
 
-#include <toml++/toml.h>
 #include <fstream>
-#include <set>
 #include <sstream>
 
+#include "gyrocal/io/toml_reader.h"
 #include "gyrocal/sim/presets.h"
 #include "gyrocal/sim/random.h"
 
@@ -14,81 +13,9 @@ namespace gyrocal::sim {
 
 namespace {
 
-std::string Where(const toml::node& n, std::string_view source) {
-  const toml::source_region& r = n.source();
-  return fmt::format("{}:{}:{}", source, r.begin.line, r.begin.column);
-}
+using Reader = io::TomlReader;
 
-// Reads typed values from one TOML table and refuses keys it was not asked about.
-class Reader {
- public:
-  Reader(const toml::table& t, std::string_view source, std::string context)
-      : t_(t), source_(source), context_(std::move(context)) {}
-
-  Status Number(std::string_view key, double* out) {
-    used_.insert(std::string(key));
-    const toml::node* n = t_.get(key);
-    if (!n) return Status();
-    if (auto v = n->value<double>()) {
-      *out = *v;
-      return Status();
-    }
-    return InvalidArgumentError(
-        fmt::format("{}: {}.{} must be a number", Where(*n, source_), context_, key));
-  }
-  Status Integer(std::string_view key, std::int64_t* out) {
-    used_.insert(std::string(key));
-    const toml::node* n = t_.get(key);
-    if (!n) return Status();
-    if (auto v = n->value_exact<std::int64_t>()) {
-      *out = *v;
-      return Status();
-    }
-    return InvalidArgumentError(
-        fmt::format("{}: {}.{} must be an integer", Where(*n, source_), context_, key));
-  }
-  Status String(std::string_view key, std::string* out) {
-    used_.insert(std::string(key));
-    const toml::node* n = t_.get(key);
-    if (!n) return Status();
-    if (auto v = n->value_exact<std::string>()) {
-      *out = *v;
-      return Status();
-    }
-    return InvalidArgumentError(
-        fmt::format("{}: {}.{} must be a string", Where(*n, source_), context_, key));
-  }
-  Status Bool(std::string_view key, bool* out) {
-    used_.insert(std::string(key));
-    const toml::node* n = t_.get(key);
-    if (!n) return Status();
-    if (auto v = n->value_exact<bool>()) {
-      *out = *v;
-      return Status();
-    }
-    return InvalidArgumentError(
-        fmt::format("{}: {}.{} must be true or false", Where(*n, source_), context_, key));
-  }
-  const toml::table* Table(std::string_view key) {
-    used_.insert(std::string(key));
-    return t_.get_as<toml::table>(key);
-  }
-  Status Finish() const {
-    for (const auto& [k, v] : t_) {
-      if (!used_.count(std::string(k.str()))) {
-        return InvalidArgumentError(
-            fmt::format("{}: unknown key {}.{}", Where(v, source_), context_, k.str()));
-      }
-    }
-    return Status();
-  }
-
- private:
-  const toml::table& t_;
-  std::string_view source_;
-  std::string context_;
-  std::set<std::string> used_;
-};
+std::string Where(const toml::node& n, std::string_view source) { return io::TomlWhere(n, source); }
 
 hardware::AxisLimits Axis(double rate, double accel) {
   hardware::AxisLimits a;
@@ -224,13 +151,7 @@ Status ReadEncoder(const toml::table& t, std::string_view src, const std::string
 }  // namespace
 
 Result<LabConfig> ParseLabConfig(std::string_view text, std::string_view src) {
-  toml::table root;
-  try {
-    root = toml::parse(text, src);
-  } catch (const toml::parse_error& e) {
-    return InvalidArgumentError(fmt::format("{}:{}:{}: {}", src, e.source().begin.line,
-                                            e.source().begin.column, e.description()));
-  }
+  GYROCAL_ASSIGN_OR_RETURN(toml::table root, io::ParseToml(text, src));
   LabConfig lab;
   Reader top(root, src, "lab file");
   Site site;

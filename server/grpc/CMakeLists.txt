@@ -7,7 +7,7 @@ add_library(gyrocal::server_grpc ALIAS gyrocal_server_grpc)
 target_include_directories(gyrocal_server_grpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gyrocal_server_grpc PUBLIC gyrocal::server gyrocal::storage
                       PRIVATE gyrocal::api_grpc gRPC::grpc++_reflection fmt::fmt spdlog::spdlog
-                              tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+                              gyrocal::io_toml nlohmann_json::nlohmann_json)
 # Reflection registers itself from a static initialiser: keep the library linked.
 target_link_options(gyrocal_server_grpc INTERFACE "LINKER:--no-as-needed")
 
