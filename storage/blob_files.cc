@@ -10,6 +10,8 @@
 #include <cstring>
 #include <memory>
 
+#include "gyrocal/storage/canonical.h"
+
 namespace gyrocal::storage::internal {
 
 namespace {
@@ -19,6 +21,27 @@ Status Errno(int err, std::string_view verb, const std::string& path) {
   if (err == ENOENT) return NotFoundError(std::move(msg));
   if (err == ENOSPC || err == EDQUOT) return ResourceExhaustedError(std::move(msg));
   return UnavailableError(std::move(msg));
+}
+
+// Reads the file at `path` to its end in 64 KiB chunks, each handed to `chunk`.
+template <typename F>
+Status ReadChunks(const std::string& path, F&& chunk) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return Errno(errno, "open", path);
+  std::array<char, 1 << 16> buf{};
+  while (true) {
+    const ssize_t n = ::read(fd, buf.data(), buf.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      Status s = Errno(errno, "read", path);
+      ::close(fd);
+      return s;
+    }
+    if (n == 0) break;
+    chunk(buf.data(), static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  return Status::Ok();
 }
 
 Status FsyncDir(const std::string& dir) {
@@ -93,56 +116,25 @@ Status WriteBlobFile(const std::string& root, std::string_view hash, std::string
 }
 
 Result<std::string> ReadBlobFile(const std::string& root, std::string_view hash) {
-  const std::string path = BlobPath(root, hash);
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return Errno(errno, "open", path);
   std::string out;
-  std::array<char, 1 << 16> buf{};
-  while (true) {
-    const ssize_t n = ::read(fd, buf.data(), buf.size());
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) {
-      Status s = Errno(errno, "read", path);
-      ::close(fd);
-      return s;
-    }
-    if (n == 0) break;
-    out.append(buf.data(), static_cast<std::size_t>(n));
-  }
-  ::close(fd);
+  GYROCAL_RETURN_IF_ERROR(
+      ReadChunks(BlobPath(root, hash), [&](const char* p, std::size_t n) { out.append(p, n); }));
   return out;
 }
 
 Result<FileDigest> DigestFile(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return Errno(errno, "open", path);
   std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx(EVP_MD_CTX_new(), EVP_MD_CTX_free);
   GYROCAL_CHECK(ctx && EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) == 1,
                 "EVP_DigestInit_ex(SHA-256) failed");
   FileDigest d;
-  std::array<char, 1 << 16> buf{};
-  while (true) {
-    const ssize_t n = ::read(fd, buf.data(), buf.size());
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) {
-      Status s = Errno(errno, "read", path);
-      ::close(fd);
-      return s;
-    }
-    if (n == 0) break;
-    EVP_DigestUpdate(ctx.get(), buf.data(), static_cast<std::size_t>(n));
-    d.size_bytes += n;
-  }
-  ::close(fd);
+  GYROCAL_RETURN_IF_ERROR(ReadChunks(path, [&](const char* p, std::size_t n) {
+    EVP_DigestUpdate(ctx.get(), p, n);
+    d.size_bytes += static_cast<std::int64_t>(n);
+  }));
   std::array<unsigned char, EVP_MAX_MD_SIZE> md{};
   unsigned int len = 0;
   EVP_DigestFinal_ex(ctx.get(), md.data(), &len);
-  static constexpr char kHex[] = "0123456789abcdef";
-  d.sha256_hex.assign(2 * len, '0');
-  for (unsigned int i = 0; i < len; ++i) {
-    d.sha256_hex[2 * i] = kHex[md[i] >> 4];
-    d.sha256_hex[2 * i + 1] = kHex[md[i] & 0xf];
-  }
+  d.sha256_hex = LowerHex(md.data(), len);
   return d;
 }
 

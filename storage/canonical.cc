@@ -16,11 +16,15 @@ std::string Sha256Hex(std::string_view bytes) {
   // One-shot EVP_Digest: no context to leak; failure means OpenSSL itself is broken.
   const int ok = EVP_Digest(bytes.data(), bytes.size(), md.data(), &len, EVP_sha256(), nullptr);
   GYROCAL_CHECK(ok == 1 && len == 32, "EVP_Digest(SHA-256) failed");
+  return LowerHex(md.data(), len);
+}
+
+std::string LowerHex(const unsigned char* bytes, std::size_t n) {
   static constexpr char kHex[] = "0123456789abcdef";
-  std::string out(64, '0');
-  for (unsigned int i = 0; i < len; ++i) {
-    out[2 * i] = kHex[md[i] >> 4];
-    out[2 * i + 1] = kHex[md[i] & 0xf];
+  std::string out(2 * n, '0');
+  for (std::size_t i = 0; i < n; ++i) {
+    out[2 * i] = kHex[bytes[i] >> 4];
+    out[2 * i + 1] = kHex[bytes[i] & 0xf];
   }
   return out;
 }

@@ -9,6 +9,7 @@
 // Thread-safety: pure functions.
 #pragma once
 
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -22,6 +23,8 @@ inline constexpr std::string_view kGenesisHash =
 
 // Lowercase hex SHA-256 of `bytes`.
 std::string Sha256Hex(std::string_view bytes);
+// Lowercase hex of `n` bytes (a digest).
+std::string LowerHex(const unsigned char* bytes, std::size_t n);
 
 // "<len>:<bytes>,".
 void AppendField(std::string& out, std::string_view field);
