@@ -156,6 +156,11 @@ class ModbusTurntable::Impl {
     std::array<std::uint16_t, rm::kStatusCount> st{};
     GYROCAL_RETURN_IF_ERROR(ReadInputLocked(rm::kInStatusBase, st, "read status"));
     seq_ = st[rm::kStCommandSeqAck];
+    // A fresh heartbeat before anything else: the controller may have seen none since the
+    // previous client vanished, and a motion command sent on a stale heartbeat trips its 1 s
+    // watchdog at once (register map §8). Start from the value it last saw so this one changes.
+    beat_ = st[rm::kStClientHeartbeat];
+    GYROCAL_RETURN_IF_ERROR(WriteHeartbeatLocked());
     ++connections_;
     backoff_ = opt_.reconnect_backoff_min;
     return Status();
@@ -208,14 +213,18 @@ class ModbusTurntable::Impl {
                : FailedPreconditionError(reason);
   }
 
+  Status WriteHeartbeatLocked() {
+    if (modbus_write_register(ctx_, rm::kHoldHeartbeat, ++beat_) != 1) {
+      return ErrnoStatus("heartbeat");
+    }
+    return Status();
+  }
+
   void HeartbeatLoop(std::stop_token stop) {
-    std::uint16_t beat = 0;
     while (!stop.stop_requested()) {
       {
         std::lock_guard lock(mu_);
-        if (ctx_ && modbus_write_register(ctx_, rm::kHoldHeartbeat, ++beat) != 1) {
-          static_cast<void>(ErrnoStatus("heartbeat"));
-        }
+        if (ctx_) static_cast<void>(WriteHeartbeatLocked());
       }
       std::this_thread::sleep_for(opt_.heartbeat_period);
     }
@@ -227,6 +236,7 @@ class ModbusTurntable::Impl {
   modbus_t* ctx_ = nullptr;
   Capabilities caps_;
   std::uint16_t seq_ = 0;
+  std::uint16_t beat_ = 0;  // last heartbeat value written
   int connections_ = 0;
   Clock::time_point next_attempt_{};
   std::chrono::milliseconds backoff_;

@@ -263,6 +263,39 @@ TEST(ModbusLoopbackTest, ConnectFailsClearlyWithoutAServer) {
   EXPECT_NE(table.status().message().find("127.0.0.1"), std::string::npos) << table.status();
 }
 
+// A server restarted after a crash: the table came to rest when the old client vanished, and
+// it has seen no heartbeat change for longer than the watchdog's 1 s. The new client's first
+// motion command, sent the moment it connects, must not trip the watchdog: Connect() writes a
+// changed heartbeat before it returns.
+TEST(ModbusLoopbackTest, AClientConnectingAfterAStaleHeartbeatCanMoveAtOnce) {
+  auto station = StartStation(/*speed=*/1);
+  ASSERT_TRUE(station);
+  modbus_t* ctx = modbus_new_tcp("127.0.0.1", station->port());
+  ASSERT_NE(ctx, nullptr);
+  ASSERT_EQ(modbus_connect(ctx), 0) << modbus_strerror(errno);
+  // The old client: one heartbeat, a motion command (arms the watchdog), then it vanishes.
+  ASSERT_EQ(modbus_write_register(ctx, rm::kHoldHeartbeat, 7), 1) << modbus_strerror(errno);
+  std::array<std::uint16_t, rm::kCommandCount> block{};
+  rm::EncodeCommand({rm::CommandCode::kHoldRate, 0, 30, 0, 0, 1}, block);
+  ASSERT_EQ(modbus_write_registers(ctx, rm::kHoldCommandBase, rm::kCommandCount, block.data()),
+            rm::kCommandCount)
+      << modbus_strerror(errno);
+  modbus_close(ctx);
+  modbus_free(ctx);
+  // Losing its last client stops the table without a fault; then 1.3 s pass with no heartbeat.
+  std::this_thread::sleep_for(1300ms);
+
+  auto table = hardware::ModbusTurntable::Connect(ClientOptions(station->port()));
+  ASSERT_TRUE(table.ok()) << table.status();
+  ASSERT_TRUE((*table)->HoldRate({0, 20, 500}).ok());
+  std::this_thread::sleep_for(300ms);  // the physics loop checks the watchdog every 0.5 ms
+  Result<hardware::TableStatus> st = (*table)->ReadStatus();
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->fault, FaultCode::kNone) << st->fault_text;
+  EXPECT_EQ(st->mode, TableMode::kRate) << hardware::TableModeName(st->mode);
+  ASSERT_TRUE((*table)->Stop().ok());
+}
+
 // A client that commands motion and then never writes the heartbeat (as a crashed server
 // would): the controller must stop the table by itself after 1 s of wall time.
 TEST(ModbusLoopbackTest, ControllerStopsTheTableWhenTheHeartbeatStalls) {

@@ -206,6 +206,25 @@ TEST(TableControllerTest, WatchdogStopsTheTableWhenTheHeartbeatStalls) {
   EXPECT_EQ(t.GetStatus().fault, FaultCode::kNone);
 }
 
+// The restart sequence of a server: the watchdog is armed from the old client's motion, the
+// heartbeat has been stale for seconds, and the new client commands stop (making the station
+// safe) before its first heartbeat lands. The table is idle, so it stays idle and no fault.
+TEST(TableControllerTest, StopAtIdleWithAStaleHeartbeatDoesNotTripTheWatchdog) {
+  TableController t(Config(RateTableCaps()));
+  std::array<std::uint16_t, 1> hb{1};
+  ASSERT_TRUE(t.WriteHoldingRegisters(rm::kHoldHeartbeat, hb, 0.0).ok());
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kHoldRate, 100, 200, 0, 1), 0.0).ok());
+  Simulate(t, 0.6);
+  t.OnAllClientsDisconnected();  // the old client vanished: the table brakes to idle
+  Simulate(t, 100.0 / 200 + 0.01);
+  ASSERT_EQ(t.mode(), TableMode::kIdle);
+  ASSERT_TRUE(t.Execute(Cmd(rm::CommandCode::kStop, 0, 0, 0, 2), 3.0).ok());
+  EXPECT_EQ(t.mode(), TableMode::kIdle);
+  t.CheckWatchdog(3.2);  // 3.2 s since the last heartbeat change, but at rest
+  EXPECT_EQ(t.mode(), TableMode::kIdle);
+  EXPECT_EQ(t.GetStatus().fault, FaultCode::kNone) << t.GetStatus().fault_text;
+}
+
 TEST(TableControllerTest, CommandBlockExecutesOnceThroughTheRegisters) {
   TableController t(Config(RateTableCaps()));
   std::array<std::uint16_t, rm::kCommandCount> block{};

@@ -192,7 +192,11 @@ gyrocal::Status TableController::Execute(const CommandBlock& b, double wall_time
       break;
     }
     case CommandCode::kStop:
-      if (mode_ != TableMode::kFault && mode_ != TableMode::kEmergencyStop) {
+      // A stop at idle changes nothing: the table stays idle, so a client making a table safe
+      // (after a restart, before its heartbeat is seen) does not set it braking under the
+      // watchdog.
+      if (mode_ != TableMode::kFault && mode_ != TableMode::kEmergencyStop &&
+          mode_ != TableMode::kIdle) {
         StopAll(TableMode::kStopping);
       }
       break;
