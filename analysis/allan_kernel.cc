@@ -50,8 +50,12 @@ constexpr std::int64_t kLinearMax = std::int64_t{1} << 15;
 // 1024 measured best of 1024..8192 at 10^8 (within ~10 %).
 constexpr std::size_t kTile = 1024;
 // A row ring of a few MB sits in L2/L3; rows of 256 points (2 KiB) keep the strided
-// reads of the record efficient (measured: 1.6 vs 2.5 ns/point at 512-byte rows; rings
-// of 2, 3, 4 and 6 MB measured within 10 % of each other at 10^8, docs/performance.md).
+// reads of the record efficient (measured: 1.6 vs 2.5 ns/point at 512-byte rows). A
+// ring's size is set by its reach, order·m_max/s rows, and a ring in L3 costs each tau
+// about twice what one in L2 does: log:N m rounded to few bits (taus.h) share large
+// strides, so log:100 at 10^8 forms 16-tau groups with 1.3–1.5 MB rings (with 0.4 %
+// rounding: groups of 6–15 taus with 3.5–3.9 MB rings, 35 % slower; docs/performance.md).
+// A 2 MB cap measured no faster for log:100 and split the octave group into two passes.
 constexpr std::size_t kRowRingBytes = 4 * 1024 * 1024;
 constexpr std::size_t kRowsPerBatch = 64;  // rows summed per call in a stride group
 constexpr std::size_t kMaxTasks = 64;
@@ -442,7 +446,7 @@ struct Plan {
 // power of two dividing all its m (at least 256, so rows start at anchor multiples); a
 // group grows while its row ring, at full 256-point rows, fits kRowRingBytes (reach =
 // order·m_max/s rows). Octave taus share one group (s = the smallest m, c = 1, 2, 4, …);
-// log:N taus, rounded to multiples of 2^(⌊log2 m⌋−7), get groups of about three octaves.
+// log:N taus, rounded to multiples of 2^(⌊log2 m⌋−b) (taus.h), get groups of a few octaves.
 // An m that shares no stride >= 256 with its neighbours (an explicit τ) is summed alone.
 Plan MakePlan(std::span<const std::int64_t> m, int order) {
   Plan plan;

@@ -9,10 +9,23 @@ namespace gyrocal::analysis {
 
 namespace {
 
-// The rounding quantum above kLogExactMax: 2^(floor(log2 m) - 7).
-std::int64_t Quantum(std::int64_t m) {
+// The rounding quantum above kLogExactMax: 2^(floor(log2 m) - bits).
+std::int64_t Quantum(std::int64_t m, int bits) {
   const int band = 63 - __builtin_clzll(static_cast<unsigned long long>(m));
-  return std::int64_t{1} << (band - 7);
+  return std::int64_t{1} << (band - bits);
+}
+
+// Bits of m kept above kLogExactMax for a log grid whose neighbouring points are a
+// factor 1 + step apart: the fewest of kLogMinBits..kLogMaxBits whose rounding (at most
+// 2^-(bits+1) relative) stays within a quarter of the step, so rounding never merges two
+// grid points and the grid stays visibly log-spaced. Coarser rounding gives the kernel
+// smaller strides between the m of a shared pass, hence smaller, cache-resident row rings
+// (allan_kernel.cc); a grid denser than the finest rounding merges its large m.
+int RoundingBits(double step) {
+  for (int bits = kLogMinBits; bits < kLogMaxBits; ++bits) {
+    if (std::ldexp(1.0, -bits) <= step / 2) return bits;
+  }
+  return kLogMaxBits;
 }
 
 std::string_view Trim(std::string_view s) {
@@ -21,11 +34,12 @@ std::string_view Trim(std::string_view s) {
   return s;
 }
 
-// Rounds m to a multiple of 2^(floor(log2 m) - 7) when above kLogExactMax (see taus.h).
-std::int64_t RoundForSharedPasses(double target) {
+// Rounds m to a multiple of 2^(floor(log2 m) - bits) when above kLogExactMax (see taus.h).
+std::int64_t RoundForSharedPasses(double target, int bits) {
   auto m = static_cast<std::int64_t>(std::llround(target));
   if (m <= kLogExactMax) return std::max<std::int64_t>(m, 1);
-  return std::max<std::int64_t>(1, std::llround(target / Quantum(m)) * Quantum(m));
+  const std::int64_t q = Quantum(m, bits);
+  return std::max<std::int64_t>(1, std::llround(target / q) * q);
 }
 
 // The log:N grid, visited by distinct values only: from a grid point, the next index
@@ -36,13 +50,15 @@ std::vector<std::int64_t> LogGrid(int n_points, std::int64_t m_max) {
   if (m_max <= 1 || n_points == 1) return {1};
   const double log_max = std::log(static_cast<double>(m_max));
   const double last = static_cast<double>(n_points - 1);
+  const int bits = RoundingBits(std::expm1(log_max / last));
   for (double i = 0; i <= last;) {
     const std::int64_t m =
-        i == last ? m_max : std::min(RoundForSharedPasses(std::exp(log_max * i / last)), m_max);
+        i == last ? m_max
+                  : std::min(RoundForSharedPasses(std::exp(log_max * i / last), bits), m_max);
     if (out.empty() || m != out.back()) out.push_back(m);
     if (i == last) break;
     // Rounding changes once the grid value reaches m + q/2 (q = 1 or the quantum).
-    const double q = m < kLogExactMax ? 1.0 : static_cast<double>(Quantum(m));
+    const double q = m < kLogExactMax ? 1.0 : static_cast<double>(Quantum(m, bits));
     const double next = std::floor(std::log(static_cast<double>(m) + 0.5 * q) * last / log_max);
     i = std::min(last, std::max(i + 1, next));
   }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
 
 namespace gyrocal::analysis {
 namespace {
@@ -64,23 +65,59 @@ TEST(AveragingFactorsTest, LogIsDeduplicatedAndSpansTheRange) {
   for (std::size_t i = 1; i < m.size(); ++i) EXPECT_GT(m[i], m[i - 1]);
 }
 
-TEST(AveragingFactorsTest, LargeLogTausShareStridesWithinHalfAPercent) {
+// Large log:N m are rounded to multiples of 2^(floor(log2 m) - b), b the fewest bits whose
+// rounding 2^-(b+1) is within a quarter of the grid step (taus.h); no grid point is merged.
+void ExpectRoundedLogGrid(int points, std::int64_t n, int bits) {
+  SCOPED_TRACE(testing::Message() << "log:" << points << " at " << n << " samples");
+  auto af = SelectAveragingFactors(*TauSpec::Parse("log:" + std::to_string(points)), n, 1.0);
+  ASSERT_TRUE(af.ok());
+  const double log_max = std::log(static_cast<double>(n / 2));
+  const double step = std::expm1(log_max / (points - 1));
+  int large = 0;
+  for (std::int64_t m : af->m) {
+    if (m <= kLogExactMax || m == n / 2) continue;  // exact ones
+    ++large;
+    const int band = 63 - __builtin_clzll(static_cast<unsigned long long>(m));
+    EXPECT_EQ(m % (std::int64_t{1} << (band - bits)), 0) << m;
+    // Distance to the nearest ideal log-grid point: at most 2^-(bits+1) relative, which is
+    // at most a quarter of the step when bits < 7.
+    double best = 1e9;
+    for (int i = 0; i < points; ++i) {
+      best = std::min(best, std::abs(m / std::exp(log_max * i / (points - 1)) - 1.0));
+    }
+    EXPECT_LE(best, std::ldexp(1.0, -(bits + 1)) + 1e-12) << m;
+    if (bits < kLogMaxBits) EXPECT_LE(best, step / 4) << m;
+  }
+  EXPECT_GT(large, 0);
+}
+
+TEST(AveragingFactorsTest, LargeLogTausAreRoundedToSharedStridesWithinAQuarterStep) {
+  ExpectRoundedLogGrid(100, 100'000'000, 4);   // step 19.6 %: 2^-4 <= step/2
+  ExpectRoundedLogGrid(200, 100'000'000, 5);   // step 9.3 %
+  ExpectRoundedLogGrid(1000, 100'000'000, 7);  // step 1.8 %: the finest rounding
+}
+
+TEST(AveragingFactorsTest, CoarseRoundingMergesNoLogGridPoints) {
+  // Every ideal point of log:100 at 10^8 is distinct after rounding: 95 of 100 remain, the
+  // five lost being integer collisions among the smallest m (1, 1, 1, 2, ...).
   const std::int64_t n = 100'000'000;
   auto af = SelectAveragingFactors(*TauSpec::Parse("log:100"), n, 1.0);
   ASSERT_TRUE(af.ok());
   const double log_max = std::log(static_cast<double>(n / 2));
-  for (std::int64_t m : af->m) {
-    if (m <= kLogExactMax || m == n / 2) continue;  // exact ones
-    const int band = 63 - __builtin_clzll(static_cast<unsigned long long>(m));
-    EXPECT_EQ(m % (std::int64_t{1} << (band - 7)), 0) << m;
-    // Distance to the nearest ideal log-grid point: at most 2^-8 relative (taus.h), plus
-    // the clamp at m_max.
-    double best = 1e9;
-    for (int i = 0; i < 100; ++i) {
-      best = std::min(best, std::abs(m / std::exp(log_max * i / 99) - 1.0));
+  std::set<std::int64_t> exact_small;
+  int ideal_large = 0;
+  for (int i = 0; i < 100; ++i) {
+    const double p = std::exp(log_max * i / 99);
+    if (p > kLogExactMax + 0.5) {
+      ++ideal_large;
+    } else {
+      exact_small.insert(std::max<std::int64_t>(1, std::llround(p)));
     }
-    EXPECT_LE(best, 1.0 / 256 + 1e-12) << m;
   }
+  const auto large =
+      std::count_if(af->m.begin(), af->m.end(), [](std::int64_t m) { return m > kLogExactMax; });
+  EXPECT_EQ(large, ideal_large);
+  EXPECT_EQ(af->m.size(), exact_small.size() + static_cast<std::size_t>(ideal_large));
 }
 
 TEST(AveragingFactorsTest, ExplicitTausRoundToSamplesAndSayWhatWasUsed) {

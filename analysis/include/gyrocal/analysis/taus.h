@@ -2,9 +2,11 @@
 //
 //   octave     m = 1, 2, 4, ... up to m_max
 //   log:N      N log-spaced m over [1, m_max], rounded and deduplicated; above
-//              kLogExactMax each m is rounded to a multiple of 2^(⌊log2 m⌋−7) (at most
-//              0.4 % from the log grid) so that the large-m points share memory passes;
-//              the last point is m_max exactly
+//              kLogExactMax each m is rounded to a multiple of 2^(⌊log2 m⌋−b) so that
+//              the large-m points share memory passes, with b the smallest of 4…7 whose
+//              rounding (at most 2^−(b+1) relative: 3.1 % … 0.4 %) is within a quarter
+//              of the grid's step (log:100 at 10^8 samples: b = 4); the last point is
+//              m_max exactly
 //   t1,t2,...  explicit τ in seconds, each rounded to the nearest m >= 1 (the τ actually
 //              used is reported)
 // with m_max = ⌊(M−1)/2⌋ = ⌊N/2⌋ for N samples (the OADEV limit).
@@ -31,6 +33,8 @@ struct TauSpec {
 };
 
 inline constexpr std::int64_t kLogExactMax = std::int64_t{1} << 15;
+inline constexpr int kLogMinBits = 4;  // coarsest rounding of large log:N m (see above)
+inline constexpr int kLogMaxBits = 7;  // finest
 
 struct AveragingFactors {
   std::vector<std::int64_t> m;     // ascending, unique
