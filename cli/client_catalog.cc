@@ -160,14 +160,12 @@ int RunModelsList(const GlobalArgs&, const ModelsArgs& a) {
   v1::ListDutModelsRequest req;
   req.set_page_size(500);
   v1::ListDutModelsResponse all;
-  do {
-    v1::ListDutModelsResponse resp;
-    auto ctx = cat->conn->NewContext();
-    Status s = cat->conn->Check(cat->stub->ListDutModels(ctx.get(), req, &resp));
-    if (!s.ok()) return ReportClientError(s);
-    for (const v1::DutModel& m : resp.models()) *all.add_models() = m;
-    req.set_page_token(resp.next_page_token());
-  } while (!req.page_token().empty());
+  Status s = ForEachPage(*cat->conn, *cat->stub, &v1::CatalogService::Stub::ListDutModels, req,
+                         [&](const v1::ListDutModelsResponse& resp) {
+                           for (const v1::DutModel& m : resp.models()) *all.add_models() = m;
+                           return true;
+                         });
+  if (!s.ok()) return ReportClientError(s);
   if (a.client.json) {
     PrintJson(all);
     return kExitOk;
@@ -218,14 +216,12 @@ int RunDutsList(const GlobalArgs&, const DutsArgs& a) {
   req.set_model_id(a.model_id);
   req.set_page_size(500);
   v1::ListDutsResponse all;
-  do {
-    v1::ListDutsResponse resp;
-    auto ctx = cat->conn->NewContext();
-    Status s = cat->conn->Check(cat->stub->ListDuts(ctx.get(), req, &resp));
-    if (!s.ok()) return ReportClientError(s);
-    for (const v1::Dut& d : resp.duts()) *all.add_duts() = d;
-    req.set_page_token(resp.next_page_token());
-  } while (!req.page_token().empty());
+  Status s = ForEachPage(*cat->conn, *cat->stub, &v1::CatalogService::Stub::ListDuts, req,
+                         [&](const v1::ListDutsResponse& resp) {
+                           for (const v1::Dut& d : resp.duts()) *all.add_duts() = d;
+                           return true;
+                         });
+  if (!s.ok()) return ReportClientError(s);
   if (a.client.json) {
     PrintJson(all);
     return kExitOk;

@@ -329,13 +329,11 @@ Result<std::vector<v1::Job>> ListPlanJobs(const Connection& c, const std::string
   v1::ListJobsRequest req;
   req.set_plan_id(plan_id);
   req.set_page_size(500);
-  do {
-    v1::ListJobsResponse resp;
-    auto ctx = c.NewContext();
-    GYROCAL_RETURN_IF_ERROR(c.Check(stub->ListJobs(ctx.get(), req, &resp)));
-    for (const v1::Job& j : resp.jobs()) jobs.push_back(j);
-    req.set_page_token(resp.next_page_token());
-  } while (!req.page_token().empty());
+  GYROCAL_RETURN_IF_ERROR(ForEachPage(c, *stub, &v1::JobService::Stub::ListJobs, req,
+                                      [&](const v1::ListJobsResponse& resp) {
+                                        for (const v1::Job& j : resp.jobs()) jobs.push_back(j);
+                                        return true;
+                                      }));
   if (jobs.empty()) return NotFoundError("NOT_FOUND: no jobs with plan_id '" + plan_id + "'");
   return jobs;
 }

@@ -49,6 +49,22 @@ class Connection {
   double timeout_s_ = 10;
 };
 
+// Calls a paged List RPC from `req`'s page onwards, handing each response to `page`,
+// until the last page or until `page` returns false (it has what it wants).
+template <class Stub, class Request, class Response, class OnPage>
+Status ForEachPage(const Connection& c, Stub& stub,
+                   grpc::Status (Stub::*rpc)(grpc::ClientContext*, const Request&, Response*),
+                   Request req, OnPage page) {
+  do {
+    Response resp;
+    auto ctx = c.NewContext();
+    GYROCAL_RETURN_IF_ERROR(c.Check((stub.*rpc)(ctx.get(), req, &resp)));
+    if (!page(resp)) break;
+    req.set_page_token(resp.next_page_token());
+  } while (!req.page_token().empty());
+  return Status();
+}
+
 // Prints "gyrocal: error: <message>" on one line to stderr and returns the client exit
 // status: 2 for INVALID_ARGUMENT, NOT_FOUND, ALREADY_EXISTS, PERMISSION_DENIED,
 // UNAUTHENTICATED, FAILED_PRECONDITION, OUT_OF_RANGE; 1 otherwise.

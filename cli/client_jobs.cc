@@ -167,17 +167,15 @@ int RunJobsList(const GlobalArgs&, const JobsArgs& a) {
   if (!c.ok()) return ReportClientError(c.status());
   auto stub = v1::JobService::NewStub((*c)->channel());
   v1::ListJobsResponse all;
-  do {
-    v1::ListJobsResponse resp;
-    auto ctx = (*c)->NewContext();
-    Status s = (*c)->Check(stub->ListJobs(ctx.get(), req, &resp));
-    if (!s.ok()) return ReportClientError(s);
-    for (const v1::Job& j : resp.jobs()) {
-      if (all.jobs_size() < a.limit) *all.add_jobs() = j;
-    }
-    req.set_page_token(resp.next_page_token());
-    all.set_next_page_token(resp.next_page_token());
-  } while (!req.page_token().empty() && all.jobs_size() < a.limit);
+  Status s = ForEachPage(**c, *stub, &v1::JobService::Stub::ListJobs, req,
+                         [&](const v1::ListJobsResponse& resp) {
+                           for (const v1::Job& j : resp.jobs()) {
+                             if (all.jobs_size() < a.limit) *all.add_jobs() = j;
+                           }
+                           all.set_next_page_token(resp.next_page_token());
+                           return all.jobs_size() < a.limit;
+                         });
+  if (!s.ok()) return ReportClientError(s);
   if (a.client.json) {
     PrintJson(all);
     return kExitOk;
