@@ -353,7 +353,7 @@ Result<v1::Plan> FetchPlan(const Connection& c, const std::string& plan_id) {
   GYROCAL_ASSIGN_OR_RETURN(std::vector<v1::Job> jobs, ListPlanJobs(c, plan_id));
   plan.set_plan_id(plan_id);
   plan.set_dut_id(jobs.front().spec().dut_id());
-  bool done = true, any_fail = false, all_pass = true;
+  bool done = true, any_fail = false, any_pass = false;
   int completed = 0, failed = 0;
   for (const v1::Job& j : jobs) {
     *plan.add_jobs() = j;
@@ -361,8 +361,10 @@ Result<v1::Plan> FetchPlan(const Connection& c, const std::string& plan_id) {
     completed += j.state() == v1::JOB_STATE_COMPLETED;
     failed += j.state() == v1::JOB_STATE_FAILED || j.state() == v1::JOB_STATE_CANCELLED;
     any_fail |= j.state() == v1::JOB_STATE_COMPLETED && j.verdict() == v1::VERDICT_FAIL;
-    all_pass &= j.state() == v1::JOB_STATE_COMPLETED && j.verdict() == v1::VERDICT_PASS;
+    any_pass |= j.state() == v1::JOB_STATE_COMPLETED && j.verdict() == v1::VERDICT_PASS;
   }
+  // Jobs with no limit to check (NOT_EVALUATED) do not count against a PASS.
+  const bool all_pass = done && failed == 0 && any_pass;
   plan.set_done(done);
   plan.set_jobs_completed(completed);
   plan.set_jobs_failed(failed);
@@ -371,10 +373,10 @@ Result<v1::Plan> FetchPlan(const Connection& c, const std::string& plan_id) {
     plan.set_message("a job completed with a FAIL verdict");
   } else if (all_pass) {
     plan.set_verdict(v1::VERDICT_PASS);
-    plan.set_message("every job completed PASS");
+    plan.set_message("every job completed, none failed a limit");
   } else if (done) {
     plan.set_verdict(v1::VERDICT_NOT_EVALUATED);
-    plan.set_message("every job is final but not every job completed PASS");
+    plan.set_message("every job is final, but one did not complete or none had a limit");
   } else {
     plan.set_message("jobs are still to finish");
   }

@@ -353,16 +353,13 @@ Result<Dut> SqliteStore::CreateDut(std::int64_t model_id, const std::string& ser
                                    const Context& ctx) {
   if (serial.empty()) return InvalidArgumentError("serial: must not be empty");
   return Write([&]() -> Result<Dut> {
-    {
-      GYROCAL_ASSIGN_OR_RETURN(DutModel unused, LoadModel(model_id));
-      (void)unused;
-    }
+    GYROCAL_ASSIGN_OR_RETURN(DutModel model, LoadModel(model_id));
     GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO duts(model_id, serial, "
                                                     "created_at_us) VALUES (?,?,?)"));
     Status s = ins->Bind(1, model_id).Bind(2, serial).Bind(3, ctx.now_us).Run();
     if (s.code() == StatusCode::kAlreadyExists) {
-      return AlreadyExistsError("DUT serial '" + serial + "' already exists for model " +
-                                std::to_string(model_id));
+      return AlreadyExistsError("DUT serial '" + serial + "' already exists for model '" +
+                                model.name + "'");
     }
     GYROCAL_RETURN_IF_ERROR(s);
     Dut d{db_->LastInsertId(), model_id, serial, ctx.now_us};

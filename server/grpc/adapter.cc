@@ -330,6 +330,11 @@ std::string WaitingReason(State& st, const storage::Job& j) {
 
 }  // namespace
 
+v1::Verdict ResultVerdict(const storage::NewResult& r) {
+  if (r.verdicts.empty()) return v1::VERDICT_NOT_EVALUATED;
+  return r.pass ? v1::VERDICT_PASS : v1::VERDICT_FAIL;
+}
+
 Status JobToProto(State& st, const storage::Job& j, v1::Job* out) {
   out->Clear();
   out->set_job_id(std::to_string(j.id));
@@ -366,7 +371,7 @@ Status JobToProto(State& st, const storage::Job& j, v1::Job* out) {
                              st.store.ListResultsForJob(j.id));
     if (!rs.empty()) {
       out->set_result_id(std::to_string(rs.back().id));
-      out->set_verdict(rs.back().r.pass ? v1::VERDICT_PASS : v1::VERDICT_FAIL);
+      out->set_verdict(ResultVerdict(rs.back().r));
     }
   }
   return Status();

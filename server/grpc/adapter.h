@@ -89,6 +89,9 @@ v1::JobType JobTypeFromName(std::string_view name);
 Result<nlohmann::json> ParamsToJson(const v1::JobSpec& spec);
 void JsonToParams(const std::string& type, const std::string& params_json, v1::JobSpec* spec);
 Status JobToProto(State& st, const storage::Job& j, v1::Job* out);
+// A result's overall verdict: NOT_EVALUATED when no spec limit applied to any of its
+// metrics (nothing was checked), else PASS or FAIL.
+v1::Verdict ResultVerdict(const storage::NewResult& r);
 
 std::unique_ptr<grpc::Service> MakeCatalogService(State& st);
 std::unique_ptr<grpc::Service> MakeJobService(State& st);

@@ -532,6 +532,29 @@ TEST_F(GrpcServerTest, PlanVerdictCombinesItsJobs) {
   pr3.mutable_jobs()->RemoveLast();
   v1::Plan plan3;
   ASSERT_TRUE(jobs_->SubmitPlan(Ctx(kOp).get(), pr3, &plan3).ok());
+  // Plan 4: the model's only limit is on a metric a rate job does not produce: nothing is
+  // checked, so neither the job, its result nor the plan is PASS.
+  v1::CreateDutModelRequest mr;
+  mr.mutable_model()->set_model_id("fog-unchecked");
+  mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
+  auto* ch = mr.mutable_model()->add_channels();
+  ch->set_name("out");
+  ch->set_unit("mV");
+  auto* lim = mr.mutable_model()->add_spec_limits();
+  lim->set_metric("allan.arw_deg_per_sqrt_h");
+  lim->set_upper(1);
+  v1::DutModel unchecked_model;
+  ASSERT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &unchecked_model).ok());
+  v1::CreateDutRequest dr;
+  dr.set_model_id("fog-unchecked");
+  dr.set_serial("SN-U");
+  v1::Dut unchecked;
+  ASSERT_TRUE(catalog_->CreateDut(Ctx(kOp).get(), dr, &unchecked).ok());
+  v1::SubmitPlanRequest pr4 = pr3;
+  pr4.set_request_id("plan-v4");
+  pr4.set_dut_id(unchecked.dut_id());
+  v1::Plan plan4;
+  ASSERT_TRUE(jobs_->SubmitPlan(Ctx(kOp).get(), pr4, &plan4).ok());
   engine_->Start();
 
   plan = WaitForPlan(*jobs_, kQa, "plan-v1");
@@ -555,6 +578,22 @@ TEST_F(GrpcServerTest, PlanVerdictCombinesItsJobs) {
   ASSERT_TRUE(plan3.done());
   EXPECT_EQ(plan3.verdict(), v1::VERDICT_PASS) << plan3.message();
   EXPECT_EQ(plan3.message(), "all 1 jobs passed");
+
+  plan4 = WaitForPlan(*jobs_, kOp, "plan-v4");
+  ASSERT_TRUE(plan4.done());
+  ASSERT_EQ(plan4.jobs(0).state(), v1::JOB_STATE_COMPLETED) << plan4.jobs(0).message();
+  EXPECT_EQ(plan4.jobs(0).verdict(), v1::VERDICT_NOT_EVALUATED);
+  EXPECT_EQ(plan4.verdict(), v1::VERDICT_NOT_EVALUATED);
+  EXPECT_EQ(plan4.message(), "no job had a spec limit to check");
+  v1::GetResultRequest gr;
+  gr.set_result_id(plan4.jobs(0).result_id());
+  v1::Result res;
+  ASSERT_TRUE(results_->GetResult(Ctx(kQa).get(), gr, &res).ok());
+  EXPECT_EQ(res.verdict(), v1::VERDICT_NOT_EVALUATED);
+  ASSERT_GT(res.metrics_size(), 0);
+  for (const v1::Metric& m : res.metrics()) {
+    EXPECT_EQ(m.verdict(), v1::VERDICT_NOT_EVALUATED) << m.metric();
+  }
 }
 
 TEST_F(GrpcServerTest, CancelRunningJobAndWatchClientCancel) {
