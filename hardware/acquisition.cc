@@ -21,6 +21,7 @@ Status BlockSequenceChecker::Accept(const SampleBlock& b) {
   const bool first = !started_;
   const std::uint64_t want_seq = next_seq_, want_sample = next_sample_;
   const double want_t = next_t_s_;
+  const std::uint64_t old_session = session_;
   const bool same_session = started_ && b.session == session_;
   started_ = true;
   session_ = b.session;
@@ -34,7 +35,7 @@ Status BlockSequenceChecker::Accept(const SampleBlock& b) {
     return DataLossError(fmt::format(
         "station {}: the sample stream restarted (session {:x} → {:x}); samples after t = {:.6f} "
         "s of the old session and before t = {:.6f} s of the new one may be missing",
-        b.station, session_, b.session, want_t, b.t0_s));
+        b.station, old_session, b.session, want_t, b.t0_s));
   }
   if (b.seq == want_seq && b.first_sample == want_sample) return Status();
   ++losses_;

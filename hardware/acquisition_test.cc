@@ -47,7 +47,9 @@ TEST(BlockSequenceCheckerTest, ReorderDuplicateAndRestartAreLosses) {
   ASSERT_TRUE(c.Accept(Block(1, 0)).ok());
   ASSERT_TRUE(c.Accept(Block(1, 1)).ok());
   EXPECT_NE(c.Accept(Block(1, 1)).message().find("out of order"), std::string::npos);
-  EXPECT_EQ(c.Accept(Block(2, 0)).code(), StatusCode::kDataLoss);  // new session
+  const Status restart = c.Accept(Block(2, 0));  // new session
+  EXPECT_EQ(restart.code(), StatusCode::kDataLoss);
+  EXPECT_NE(restart.message().find("session 1 → 2"), std::string::npos) << restart;
   EXPECT_TRUE(c.Accept(Block(2, 1)).ok());
   // A block whose sample numbering jumps although its seq follows is a loss too.
   SampleBlock odd = Block(2, 2);

@@ -10,7 +10,7 @@ namespace gyrocal::hardware::regmap {
 namespace {
 
 TEST(RegisterCodecTest, Float32IsAbcdOnTheWire) {
-  // TOOLCHAIN.md: 123.456f = 0x42F6E979 must go out as {0x42F6, 0xE979} (high word first,
+  // 123.456f = 0x42F6E979 must go out as {0x42F6, 0xE979} (high word first,
   // high byte first), which is what pymodbus Endian.Big/Endian.Big and
   // modbus_get_float_abcd read.
   std::array<std::uint16_t, 2> r{};

@@ -212,6 +212,9 @@ Result<LabConfig> ParseLabConfig(std::string_view text, std::string_view src) {
     if (const toml::table* enc = r.Table("encoder")) {
       GYROCAL_RETURN_IF_ERROR(ReadEncoder(*enc, src, ctx + ".encoder", &c.encoder));
     }
+    // The identity bit says what the stream carries: encoder.ux/uy exactly when the
+    // station publishes quadrature (register map §2), whatever its kind.
+    c.table.table.capabilities.has_quadrature_output = c.encoder.quadrature;
     if (const toml::table* dut = r.Table("dut")) {
       GYROCAL_RETURN_IF_ERROR(ReadDut(*dut, src, ctx + ".dut", &spec.dut));
     }

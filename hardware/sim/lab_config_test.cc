@@ -67,6 +67,23 @@ TEST(LabConfigTest, ParsesStationsWithKindDefaultsAndOverrides) {
   }
 }
 
+// Identity register 4's quadrature bit follows [station.encoder] quadrature, which also
+// decides whether encoder.ux/uy are published: a client reading the bit finds the channels.
+TEST(LabConfigTest, TheQuadratureBitFollowsTheEncoderSetting) {
+  Result<LabConfig> lab = ParseLabConfig(
+      "[[station]]\nid = \"s\"\nkind = \"shock_table\"\n[station.encoder]\n"
+      "quadrature = false\n"
+      "[[station]]\nid = \"r\"\nkind = \"rate_table\"\n[station.encoder]\n"
+      "quadrature = true\n",
+      "q.toml");
+  ASSERT_TRUE(lab.ok()) << lab.status();
+  ASSERT_EQ(lab->stations.size(), 2u);
+  EXPECT_FALSE(lab->stations[0].config.encoder.quadrature);
+  EXPECT_FALSE(lab->stations[0].config.table.table.capabilities.has_quadrature_output);
+  EXPECT_TRUE(lab->stations[1].config.encoder.quadrature);
+  EXPECT_TRUE(lab->stations[1].config.table.table.capabilities.has_quadrature_output);
+}
+
 TEST(LabConfigTest, KindDefaultsAreWhatAFileWithoutOverridesGets) {
   Result<SimStationConfig> d = StationKindDefaults("shock_table");
   ASSERT_TRUE(d.ok()) << d.status();

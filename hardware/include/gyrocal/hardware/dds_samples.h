@@ -3,7 +3,7 @@
 // (api/dds/gyrocal_samples.idl), reliable, keep-last 256 blocks on both sides: a consumer that
 // falls further behind loses blocks, and the sequence numbers make that loss visible.
 //
-// CYCLONEDDS_URI must pin DDS to loopback in tests and on single-machine labs (TOOLCHAIN.md,
+// CYCLONEDDS_URI must pin DDS to loopback in tests and on single-machine labs (see
 // deploy/env.sh). One DDS participant per process and domain is shared by every publisher
 // and subscriber (auto participant indices are limited per host).
 //

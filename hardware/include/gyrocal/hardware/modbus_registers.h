@@ -5,7 +5,7 @@
 // address + 40001 / 30001). Word order: every multi-register value is big-endian — most
 // significant register first, and the high byte first inside each register ("ABCD" for
 // float32). We encode floats ourselves: libmodbus 3.1.6's modbus_set_float_* swap the bytes
-// inside each register (TOOLCHAIN.md).
+// inside each register (Debian 12's libmodbus, checked in modbus_registers_test.cc).
 //
 // Pure functions on register arrays; thread-compatible.
 #pragma once
