@@ -1,6 +1,7 @@
 #include "gyrocal/server/procedure.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "procedure_internal.h"
 
@@ -64,9 +65,7 @@ Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
   if (type == "frequency_response") return MakeFrequencyResponse(params, station);
   if (type == "shock_delay") return MakeShockDelay(params, station);
   return InvalidArgumentError(
-      fmt::format("unknown job type '{}' (available: multiposition, rate_scale_factor, "
-                  "allan_variance, frequency_response, shock_delay)",
-                  type));
+      fmt::format("unknown job type '{}' (available: {})", type, fmt::join(kJobTypes, ", ")));
 }
 
 }  // namespace gyrocal::server

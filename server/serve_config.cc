@@ -3,8 +3,10 @@
 #include "gyrocal/server/serve_config.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <time.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +14,7 @@
 #include <tuple>
 
 #include "gyrocal/io/toml_reader.h"
+#include "gyrocal/server/procedure.h"
 
 namespace gyrocal::server {
 namespace {
@@ -67,6 +70,11 @@ Status ReadStation(const toml::table& t, std::string_view src, int i, ServeStati
   GYROCAL_RETURN_IF_ERROR(r.String("topic", &s->topic));
   s->job_types = DefaultJobTypes(s->kind);
   GYROCAL_RETURN_IF_ERROR(r.Strings("job_types", &s->job_types));
+  for (const std::string& type : s->job_types) {
+    GYROCAL_RETURN_IF_ERROR(r.Require(
+        std::find(kJobTypes.begin(), kJobTypes.end(), type) != kJobTypes.end(), "job_types",
+        fmt::format("has '{}', not a job type ({})", type, fmt::join(kJobTypes, ", "))));
+  }
   GYROCAL_RETURN_IF_ERROR(r.Number("grating_pitch_deg", &s->grating_pitch_deg));
   GYROCAL_RETURN_IF_ERROR(
       r.Require(s->grating_pitch_deg >= 0, "grating_pitch_deg", "must be >= 0"));
@@ -130,6 +138,11 @@ Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string&
       GYROCAL_RETURN_IF_ERROR(
           r.Require(tok.role == "operator" || tok.role == "qa" || tok.role == "admin", "role",
                     "must be operator, qa or admin"));
+      for (const ApiToken& other : c.tokens) {
+        GYROCAL_RETURN_IF_ERROR(r.Require(other.token != tok.token, "token",
+                                          "is given twice (each token maps to one user "
+                                          "and role)"));
+      }
       GYROCAL_RETURN_IF_ERROR(r.Finish());
       c.tokens.push_back(tok);
     }
@@ -150,8 +163,10 @@ Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string&
     c.retry.initial_backoff = std::chrono::microseconds(static_cast<std::int64_t>(init * 1e6));
     c.retry.max_backoff = std::chrono::microseconds(static_cast<std::int64_t>(max * 1e6));
   }
+  bool latitude_given = false;
   if (const toml::table* t = top.Table("site")) {
     Reader r(*t, src, "site");
+    latitude_given = t->contains("latitude_deg");
     GYROCAL_RETURN_IF_ERROR(r.Number("latitude_deg", &c.latitude_deg));
     GYROCAL_RETURN_IF_ERROR(r.Require(c.latitude_deg >= -90 && c.latitude_deg <= 90, "latitude_deg",
                                       "must be in [-90, 90]"));
@@ -173,6 +188,18 @@ Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string&
       }
       c.stations.push_back(std::move(s));
     }
+  }
+  // Multi-position references Earth rate, whose components follow the latitude: a silent
+  // default of 0 (the equator) would be a wrong reference, not a missing one.
+  for (const ServeStation& st : c.stations) {
+    if (latitude_given || std::find(st.job_types.begin(), st.job_types.end(), "multiposition") ==
+                              st.job_types.end()) {
+      continue;
+    }
+    return InvalidArgumentError(fmt::format(
+        "{}: site.latitude_deg is required: station '{}' takes multiposition jobs, whose "
+        "Earth-rate reference depends on the latitude",
+        src, st.id));
   }
   GYROCAL_RETURN_IF_ERROR(top.Finish());
   return c;

@@ -77,6 +77,36 @@ TEST(ServeConfigTest, ErrorsNameFileLineAndKey) {
   ASSERT_FALSE(e.ok());
   EXPECT_NE(e.status().message().find("tls_cert and tls_key go together"), std::string::npos)
       << e.status();
+  // A misspelt job type would leave the station silently taking no such jobs.
+  e = ParseServeConfig(
+      "[[station]]\nid = \"a\"\nkind = \"rate_table\"\nmodbus = \"h:1\"\n"
+      "job_types = [\"rate_scale_factor\", \"alan_variance\"]\n",
+      "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("s.toml:5"), std::string::npos) << e.status();
+  EXPECT_NE(e.status().message().find("station[0].job_types has 'alan_variance'"),
+            std::string::npos)
+      << e.status();
+  EXPECT_NE(e.status().message().find("allan_variance"), std::string::npos) << e.status();
+  // A position table takes multi-position jobs by default: the latitude must be given.
+  e = ParseServeConfig("[[station]]\nid = \"p\"\nkind = \"position_table\"\nmodbus = \"h:1\"\n",
+                       "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("site.latitude_deg is required: station 'p'"),
+            std::string::npos)
+      << e.status();
+  EXPECT_TRUE(ParseServeConfig("[site]\nlatitude_deg = 0\n[[station]]\nid = \"p\"\n"
+                               "kind = \"position_table\"\nmodbus = \"h:1\"\n",
+                               "s.toml")
+                  .ok());  // the equator, stated
+  // One token, two roles: which one applies would depend on the order.
+  e = ParseServeConfig(
+      "[[token]]\ntoken = \"same-token\"\nuser = \"a\"\nrole = \"operator\"\n"
+      "[[token]]\ntoken = \"same-token\"\nuser = \"b\"\nrole = \"admin\"\n",
+      "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("token[1].token is given twice"), std::string::npos)
+      << e.status();
 }
 
 }  // namespace

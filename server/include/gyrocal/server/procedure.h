@@ -10,6 +10,7 @@
 // Thread-safety: a procedure is used by one job thread.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <stop_token>
@@ -88,11 +89,14 @@ class Procedure {
   virtual Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const = 0;
 };
 
-// Builds the procedure of a job type from its parameters (the JSON form of the API's
-// params message, docs/api.md), validated against the station: INVALID_ARGUMENT naming the
-// field and the rule, FAILED_PRECONDITION when the station cannot run it (and why).
-// Types: "multiposition", "rate_scale_factor", "allan_variance", "frequency_response",
-// "shock_delay".
+// The job types, as named in the store, the server config and the analysis JSON.
+inline constexpr std::array<std::string_view, 5> kJobTypes = {
+    "multiposition", "rate_scale_factor", "allan_variance", "frequency_response", "shock_delay"};
+
+// Builds the procedure of a job type (kJobTypes) from its parameters (the JSON form of the
+// API's params message, docs/api.md), validated against the station: INVALID_ARGUMENT
+// naming the field and the rule, FAILED_PRECONDITION when the station cannot run it (and
+// why).
 Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
                                                  const nlohmann::json& params,
                                                  const StationContext& station);
