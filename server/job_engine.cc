@@ -8,6 +8,7 @@
 #include <cmath>
 #include <condition_variable>
 
+#include "gyrocal/common/utc_time.h"
 #include "job_engine_internal.h"
 
 #ifndef GYROCAL_SERVER_VERSION
@@ -129,7 +130,7 @@ Result<std::vector<std::int64_t>> JobEngine::Recover() {
   for (const storage::Job& j : expired) {
     auto in = store_.InterruptExpired(j.id, j.epoch,
                                       Ctx("lease of owner '" + j.lease_owner + "' expired at " +
-                                          std::to_string(j.lease_expires_at_us) + " us"));
+                                          FormatUtcUs(j.lease_expires_at_us)));
     if (!in.ok()) {
       const StatusCode c = in.status().code();
       if (c == StatusCode::kAborted || c == StatusCode::kFailedPrecondition) continue;

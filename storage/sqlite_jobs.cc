@@ -1,6 +1,7 @@
 // SqliteStore: jobs — submit, claim, leases and fencing, the state machine, steps.
 #include <nlohmann/json.hpp>
 
+#include "gyrocal/common/utc_time.h"
 #include "sqlite_store_impl.h"
 
 namespace gyrocal::storage::internal {
@@ -92,7 +93,7 @@ Status SqliteStore::CheckFence(const Job& job, const JobFence& fence, TimeUs now
   }
   if (job.lease_expires_at_us <= now_us) {
     return AbortedError("job " + Id(job.id) + ": lease expired at " +
-                        std::to_string(job.lease_expires_at_us) + " us");
+                        FormatUtcUs(job.lease_expires_at_us));
   }
   return Status::Ok();
 }
@@ -369,12 +370,12 @@ Result<Job> SqliteStore::InterruptExpired(std::int64_t job_id, std::int64_t epoc
     }
     if (j.lease_expires_at_us > ctx.now_us) {
       return FailedPreconditionError("job " + Id(job_id) + ": lease valid until " +
-                                     std::to_string(j.lease_expires_at_us) + " us");
+                                     FormatUtcUs(j.lease_expires_at_us));
     }
-    return SetJobState(j, JobState::kInterrupted,
-                       "lease of '" + j.lease_owner + "' expired at " +
-                           std::to_string(j.lease_expires_at_us) + " us",
-                       ctx, "interrupt_expired");
+    return SetJobState(
+        j, JobState::kInterrupted,
+        "lease of '" + j.lease_owner + "' expired at " + FormatUtcUs(j.lease_expires_at_us), ctx,
+        "interrupt_expired");
   });
 }
 

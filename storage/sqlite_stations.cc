@@ -1,6 +1,7 @@
 // SqliteStore: stations, their reference standards and their readiness.
 #include <nlohmann/json.hpp>
 
+#include "gyrocal/common/utc_time.h"
 #include "sqlite_store_impl.h"
 
 namespace gyrocal::storage::internal {
@@ -237,10 +238,10 @@ Result<std::optional<ReferenceStandard>> SqliteStore::LoadCurrentReference(
     *why = "station '" + station_id + "' has no reference certificate";
   } else if (q->Int(5) <= now_us) {
     *why = "station '" + station_id + "': reference certificate " + q->Text(2) + " expired at " +
-           std::to_string(q->Int(5)) + " us (now " + std::to_string(now_us) + " us)";
+           FormatUtcUs(q->Int(5)) + " (now " + FormatUtcUs(now_us) + ")";
   } else {
     *why = "station '" + station_id + "': reference certificate " + q->Text(2) +
-           " is not valid before " + std::to_string(q->Int(4)) + " us";
+           " is not valid before " + FormatUtcUs(q->Int(4));
   }
   return std::optional<ReferenceStandard>();
 }
@@ -277,7 +278,10 @@ Result<std::vector<StationReadiness>> SqliteStore::Readiness(TimeUs now_us) {
     std::string why;
     GYROCAL_ASSIGN_OR_RETURN(auto ref, LoadCurrentReference(r.station_id, now_us, &why));
     r.certified = ref.has_value();
-    if (!r.certified) r.reason = r.reason.empty() ? why : r.reason + "; " + why;
+    if (!r.certified) {
+      r.not_certified_reason = why;
+      r.reason = r.reason.empty() ? why : r.reason + "; " + why;
+    }
   }
   return out;
 }

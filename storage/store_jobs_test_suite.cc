@@ -168,7 +168,11 @@ TEST_P(StoreTest, ExpiredCertificateTakesNoJobAndSaysWhy) {
   ASSERT_TRUE(ready.ok());
   EXPECT_TRUE((*ready)[0].free);
   EXPECT_FALSE((*ready)[0].certified);
-  EXPECT_THAT((*ready)[0].reason, HasSubstr("CERT-rt1 expired"));
+  EXPECT_THAT((*ready)[0].reason, HasSubstr("CERT-rt1 expired at "));
+  EXPECT_EQ((*ready)[0].not_certified_reason, (*ready)[0].reason);  // free: nothing else
+  // Dates for people, not microseconds.
+  EXPECT_THAT((*ready)[0].reason, ::testing::MatchesRegex(".*expired at [0-9]{4}-[0-9]{2}-"
+                                                          "[0-9]{2}T[0-9:]{8}Z \\(now .*Z\\)"));
   // Before expiry the same job is claimable.
   auto c = Claim(store(), kT0 + 1);
   ASSERT_TRUE(c.ok() && c->has_value());

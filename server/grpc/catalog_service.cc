@@ -96,7 +96,7 @@ Status StationToProto(State& st, const storage::Station& s, v1::Station* out) {
     if (r.station_id != s.id) continue;
     out->set_certified(r.certified);
     out->set_busy(!r.free);
-    if (!r.certified) out->set_not_certified_reason(r.reason);
+    out->set_not_certified_reason(r.not_certified_reason);
   }
   return Status();
 }

@@ -221,9 +221,10 @@ struct AuditEntry {
 // Why a station can or cannot take a job at a given time.
 struct StationReadiness {
   std::string station_id;
-  bool free = false;       // no running, analyzing or interrupted job
-  bool certified = false;  // a reference certificate is valid
-  std::string reason;      // empty when free and certified
+  bool free = false;                 // no running, analyzing or interrupted job
+  bool certified = false;            // a reference certificate is valid
+  std::string reason;                // empty when free and certified
+  std::string not_certified_reason;  // the certificate problem alone; empty when certified
 };
 
 // One line of a verification report.
