@@ -188,9 +188,11 @@ int RunModelsGet(const GlobalArgs&, const ModelsArgs& a) {
 int RunModelsCreate(const GlobalArgs&, const ModelsArgs& a) {
   v1::CreateDutModelRequest req;
   if (!a.file.empty()) {
-    if (!a.kind.empty() || !a.channels.empty() || !a.limits.empty()) {
-      return ReportClientError(
-          InvalidArgumentError("--file and --kind/--channel/--limit cannot be combined"));
+    if (!a.kind.empty() || !a.channels.empty() || !a.limits.empty() || !a.manufacturer.empty() ||
+        !a.display_name.empty()) {
+      return ReportClientError(InvalidArgumentError(
+          "--file and --kind/--channel/--limit/--manufacturer/--display-name cannot be "
+          "combined (put them in the file; --model-id may override its model_id)"));
     }
     Result<std::string> text = TextOrFile("@" + a.file, "--file");
     if (!text.ok()) return ReportClientError(text.status());

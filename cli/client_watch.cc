@@ -1,6 +1,6 @@
 // gyrocal watch: one WatchJob stream per job (a thread each), one line per event; a
-// stream that ends UNAVAILABLE (server restart) is reopened every second for up to
-// --reconnect-s.
+// stream that ends UNAVAILABLE or CANCELLED (server restart) is reopened every second for
+// up to --reconnect-s.
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -78,7 +78,11 @@ Outcome WatchOne(const Connection& c, const std::string& job_id, double reconnec
     }
     const grpc::Status s = reader->Finish();
     if (s.ok() && IsFinal(out.job.state())) return out;
-    if (s.ok() || s.error_code() == grpc::StatusCode::UNAVAILABLE) {
+    // This client never cancels its streams, so CANCELLED comes from the server's side: a
+    // gRPC server shutting down ends calls not yet handed to a handler with CANCELLED
+    // "CANCELLED" (grpc/grpc#41785). Reconnect as for UNAVAILABLE.
+    if (s.ok() || s.error_code() == grpc::StatusCode::UNAVAILABLE ||
+        s.error_code() == grpc::StatusCode::CANCELLED) {
       if (retried_s >= reconnect_s) {
         out.status = s.ok() ? UnavailableError("UNAVAILABLE: the stream of job " + job_id +
                                                " ended before a final state")

@@ -248,8 +248,10 @@ class Jobs final : public v1::JobService::Service {
           last = std::move(now);
         }
         if (storage::IsTerminal(j.state)) return Status();
-        if (c->IsCancelled()) return CancelledError("cancelled by the client");
+        // Shutting down first: a server in shutdown may already have cancelled the call's
+        // context, and the client should learn to watch again rather than "cancelled".
         if (st_.stopping) return UnavailableError("the server is shutting down; watch again");
+        if (c->IsCancelled()) return CancelledError("cancelled by the client");
         std::this_thread::sleep_for(st_.options.watch_period);
       }
     });
