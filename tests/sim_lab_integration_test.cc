@@ -72,6 +72,37 @@ Status Record(hardware::Acquisition& acq, Recording* rec, Until until) {
   return Status();
 }
 
+// A single-axis rate table (500 deg/s, 500 deg/s², 200 Hz, 5 ms physics step) at the test
+// latitude, carrying a single-axis gyro of `preset` sampled at the station's rate. The
+// subscriber exists before the station starts, so it sees the stream from its first block.
+struct GyroRateTable {
+  sim::SimStationConfig config;
+  sim::GyroErrorParams gyro;
+  std::unique_ptr<hardware::DdsAcquisition> sub;
+  std::unique_ptr<sim::SimStation> station;
+};
+
+Result<GyroRateTable> StartGyroRateTable(const char* name, const char* preset, double speed,
+                                         std::size_t block_samples, std::uint64_t seed) {
+  GyroRateTable lab;
+  sim::SimStationConfig& c = lab.config;
+  c.id = Id(name);
+  hardware::Capabilities& caps = c.table.table.capabilities;
+  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
+  caps.axes = {Axis(500, 500)};
+  c.sample_rate_hz = 200;
+  c.table.physics_step_s = 5e-3;
+  c.table.speed = speed;
+  c.block_samples = block_samples;
+  c.site.latitude_deg = kLatitudeDeg;
+  GYROCAL_ASSIGN_OR_RETURN(lab.gyro, sim::GyroPreset(preset));
+  lab.gyro.sample_rate_hz = c.sample_rate_hz;
+  GYROCAL_ASSIGN_OR_RETURN(auto dut, sim::MakeSingleAxisGyroDut(lab.gyro, {}, 2, seed));
+  GYROCAL_ASSIGN_OR_RETURN(lab.sub, hardware::DdsAcquisition::Create(c.id));
+  GYROCAL_ASSIGN_OR_RETURN(lab.station, sim::SimStation::Start(c, std::move(dut)));
+  return lab;
+}
+
 sim::GyroErrorParams Noiseless(sim::GyroErrorParams p) {
   p.arw_deg_per_sqrt_h = p.bias_instability_deg_per_h = p.rrw_deg_per_h_per_sqrt_h = 0;
   p.rate_ramp_deg_per_h2 = 0;
@@ -167,28 +198,12 @@ TEST(SimLabIntegrationTest, ShockTableQuadratureDecodesAndThePulseIsRecovered) {
 // Rate table: a sweep in both directions over whole revolutions recovers the simulated
 // gyro's scale factor, nonlinearity and asymmetry.
 TEST(SimLabIntegrationTest, RateSweepRecoversScaleFactorNonlinearityAndAsymmetry) {
-  sim::SimStationConfig c;
-  c.id = Id("rates");
-  hardware::Capabilities& caps = c.table.table.capabilities;
-  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  caps.axes = {Axis(500, 500)};
-  c.sample_rate_hz = 200;
-  c.table.physics_step_s = 5e-3;
-  c.table.speed = 400;
-  c.block_samples = 200;
-  c.site.latitude_deg = kLatitudeDeg;
-  Result<sim::GyroErrorParams> p = sim::GyroPreset("fog-analog");
-  ASSERT_TRUE(p.ok());
-  sim::GyroErrorParams gp = *p;
-  gp.sample_rate_hz = c.sample_rate_hz;
-  auto dut = sim::MakeSingleAxisGyroDut(gp, {}, 2, 11);
-  ASSERT_TRUE(dut.ok());
-  auto sub = hardware::DdsAcquisition::Create(c.id);
-  ASSERT_TRUE(sub.ok());
-  auto st = sim::SimStation::Start(c, *std::move(dut));
-  ASSERT_TRUE(st.ok()) << st.status();
+  Result<GyroRateTable> lab = StartGyroRateTable("rates", "fog-analog", 400, 200, 11);
+  ASSERT_TRUE(lab.ok()) << lab.status();
+  const sim::GyroErrorParams& gp = lab->gyro;
+  hardware::DdsAcquisition* sub = lab->sub.get();
   hardware::ModbusTurntableOptions mo;
-  mo.port = (*st)->modbus_port();
+  mo.port = lab->station->modbus_port();
   auto table = hardware::ModbusTurntable::Connect(mo);
   ASSERT_TRUE(table.ok());
   auto expected = sim::GyroModel::Create(gp, 1);
@@ -210,7 +225,7 @@ TEST(SimLabIntegrationTest, RateSweepRecoversScaleFactorNonlinearityAndAsymmetry
         GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus ack, (*table)->ReadStatus());
         return ack.command_started_s();
       };
-      Result<hardware::Window> w = hardware::AcquireWindow(**sub, req);
+      Result<hardware::Window> w = hardware::AcquireWindow(*sub, req);
       ASSERT_TRUE(w.ok()) << w.status();
       double mean = 0;
       for (std::size_t i = 0; i < w->rows; ++i) mean += w->column(0)[i];
@@ -265,31 +280,16 @@ TEST(SimLabIntegrationTest, RateSweepRecoversScaleFactorNonlinearityAndAsymmetry
 // A static record from the position of rest: the Allan analysis of what arrived recovers the
 // simulated gyro's angle random walk and bias instability.
 TEST(SimLabIntegrationTest, StaticRecordAllanRecoversArwAndBiasInstability) {
-  sim::SimStationConfig c;
-  c.id = Id("allan");
-  hardware::Capabilities& caps = c.table.table.capabilities;
-  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  caps.axes = {Axis(500, 500)};
-  c.sample_rate_hz = 200;
-  c.table.physics_step_s = 5e-3;
-  c.table.speed = 5000;
-  c.block_samples = 1000;
-  c.site.latitude_deg = kLatitudeDeg;
-  Result<sim::GyroErrorParams> p = sim::GyroPreset("tactical");
-  ASSERT_TRUE(p.ok());
-  sim::GyroErrorParams gp = *p;
-  gp.sample_rate_hz = c.sample_rate_hz;  // the recovery tests' tactical scenario
-  auto dut = sim::MakeSingleAxisGyroDut(gp, {}, 2, 6);
-  ASSERT_TRUE(dut.ok());
-  auto sub = hardware::DdsAcquisition::Create(c.id);
-  ASSERT_TRUE(sub.ok());
-  auto st = sim::SimStation::Start(c, *std::move(dut));
-  ASSERT_TRUE(st.ok()) << st.status();
+  // The recovery tests' tactical scenario at 200 Hz.
+  Result<GyroRateTable> lab = StartGyroRateTable("allan", "tactical", 5000, 1000, 6);
+  ASSERT_TRUE(lab.ok()) << lab.status();
+  const sim::GyroErrorParams& gp = lab->gyro;
+  const sim::SimStationConfig& c = lab->config;
+  hardware::DdsAcquisition* sub = lab->sub.get();
   constexpr std::size_t kSamples = std::size_t{1} << 21;  // 2.9 h at 200 Hz
   Recording rec;
-  ASSERT_TRUE(
-      Record(**sub, &rec, [](const Recording& r) { return r.t_s.size() >= kSamples; }).ok());
-  EXPECT_EQ((*sub)->checker().losses(), 0u);
+  ASSERT_TRUE(Record(*sub, &rec, [](const Recording& r) { return r.t_s.size() >= kSamples; }).ok());
+  EXPECT_EQ(sub->checker().losses(), 0u);
   std::vector<double> y(rec.columns[rec.Column("dut.out")].begin(),
                         rec.columns[rec.Column("dut.out")].begin() + kSamples);
   analysis::AllanOptions o;
