@@ -126,8 +126,9 @@ void ReportNoise(const NoiseFitSummary& fit, bool fit_ran, const AllanOptions& o
     rep.value = c.resolved ? c.value * f : kNaN;
     rep.uncertainty = c.resolved ? c.uncertainty * f : kNaN;
     rep.upper_limit = c.resolved || !fit_ran ? kNaN : c.upper_limit * f;
-    rep.dominant_tau_min_s = c.dominant_tau_min_s;
-    rep.dominant_tau_max_s = c.dominant_tau_max_s;
+    // Without a fit no term dominates anywhere (the summary's defaults are not ranges).
+    rep.dominant_tau_min_s = fit_ran ? c.dominant_tau_min_s : kNaN;
+    rep.dominant_tau_max_s = fit_ran ? c.dominant_tau_max_s : kNaN;
     rep.per_sample_sigma = kNaN;
     if (c.resolved && term == NoiseTerm::kAngleRandomWalk) {
       rep.per_sample_sigma = c.value * std::sqrt(options.sample_rate_hz);
@@ -247,6 +248,10 @@ Result<AllanResult> AnalyzeAllan(const PhaseRecord& phase, const AllanOptions& o
       r.warnings.push_back(
           "noise fit skipped: fewer than two non-zero Allan points "
           "(constant record?)");
+    }
+    if (!fit_ran) {  // no fit statistics: null in the JSON, not 0
+      r.noise_fit.chi2 = kNaN;
+      r.noise_fit.reduced_chi2 = kNaN;
     }
     ReportNoise(r.noise_fit, fit_ran, options, &r);
   }

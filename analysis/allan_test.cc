@@ -179,7 +179,13 @@ TEST(AllanErrorsTest, ConstantRecordGivesZeroAndNoFit) {
   ASSERT_TRUE(r.ok()) << r.status();
   for (const AllanPoint& p : r->points) EXPECT_EQ(p.adev, 0.0);
   ASSERT_EQ(r->noise.size(), 5u);
-  for (const NoiseTermReport& t : r->noise) EXPECT_FALSE(t.resolved);
+  for (const NoiseTermReport& t : r->noise) {
+    EXPECT_FALSE(t.resolved);
+    // No fit ran: no dominance range and no fit statistics (null in the JSON), not zeros.
+    EXPECT_TRUE(std::isnan(t.dominant_tau_min_s) && std::isnan(t.dominant_tau_max_s));
+  }
+  EXPECT_TRUE(std::isnan(r->noise_fit.chi2));
+  EXPECT_TRUE(std::isnan(r->noise_fit.reduced_chi2));
   EXPECT_FALSE(r->warnings.empty());
 }
 

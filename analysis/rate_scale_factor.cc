@@ -251,8 +251,10 @@ Result<PolynomialFit> FitPolynomial(std::span<const RateStep> steps,
   fit.condition_number = sv(0) / sv(p - 1);
   const double s2 = fit.dof > 0 ? ssr / fit.dof : kNaN;
   if (fit.dof == 0) {
-    warnings.push_back(model + ": " + std::to_string(n) + " steps for " + std::to_string(p) +
-                       " terms leave no residual degrees of freedom; term uncertainties are NaN");
+    warnings.push_back(
+        model + ": " + std::to_string(n) + " steps for " + std::to_string(p) +
+        " terms leave no residual degrees of freedom; term uncertainties are not defined "
+        "(null)");
   }
   // cov(β) = s²·(AᵀA)⁻¹ = s²·P R⁻¹R⁻ᵀ Pᵀ; position k of A·P is column perm(k) of A.
   std::vector<double> var(p);
@@ -363,7 +365,8 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
     res.scale_factor_uncertainty = kNaN;
     res.bias_uncertainty = kNaN;
     res.warnings.push_back(
-        "only 2 steps: no residual degrees of freedom, so the uncertainties of K and B are NaN; "
+        "only 2 steps: no residual degrees of freedom, so the uncertainties of K and B are not "
+        "defined (null); "
         "add steps or repeats");
   }
   res.nonlinearity_ppm = kPpm * max_abs_resid / std::abs(k * res.full_scale_rate_dps);

@@ -287,16 +287,15 @@ Result<ShockPulse> AnalyzePulse(const Work& w, const Candidate& c, const ShockOp
          out.dof);
   sb.Add("reference peak estimation", UncertaintyKind::kTypeA, ref.u, ref_unit, -s / ref.value,
          ref.dof);
-  if (o.reference_scale_relative_uncertainty > 0) {
-    sb.AddRelative("reference standard: angle scale (grating pitch)", UncertaintyKind::kTypeB,
-                   o.reference_scale_relative_uncertainty);
-  }
+  // The type-B components are listed even when their input is 0 (not given), so a reader
+  // sees that they were considered (methods.md §10).
+  sb.AddRelative("reference standard: angle scale (grating pitch)", UncertaintyKind::kTypeB,
+                 o.reference_scale_relative_uncertainty);
+  // The time base enters through the derivative order: not at all for an angle.
   const int order = DerivativeOrder(q);
-  if (o.timebase_relative_uncertainty > 0 && order > 0) {
-    sb.AddRelative("reference time base", UncertaintyKind::kTypeB,
-                   order * o.timebase_relative_uncertainty);
-  }
-  if (o.reference_resolution_deg > 0) {
+  sb.AddRelative("reference time base", UncertaintyKind::kTypeB,
+                 order * o.timebase_relative_uncertainty);
+  {
     // Quantisation as white angle noise q/√12 through the reference peak estimator; for
     // acceleration via σ_α = (2π)²σ_θ·sqrt(2 f_c⁵/(5 f_s)) per filtered sample.
     double gain = ref.u_unit;
@@ -306,10 +305,8 @@ Result<ShockPulse> AnalyzePulse(const Work& w, const Candidate& c, const ShockOp
     sb.Add("reference angle resolution", UncertaintyKind::kTypeB,
            o.reference_resolution_deg / std::sqrt(12.0), "deg", s / ref.value * gain);
   }
-  if (o.output_resolution > 0) {
-    sb.Add("output resolution", UncertaintyKind::kTypeB, o.output_resolution / std::sqrt(12.0),
-           "output", out.u_unit / ref.value);
-  }
+  sb.Add("output resolution", UncertaintyKind::kTypeB, o.output_resolution / std::sqrt(12.0),
+         "output", out.u_unit / ref.value);
   if (q == ShockQuantity::kAcceleration) {
     sb.AddRelative("differentiation and filter bias (ideal half-sine)", UncertaintyKind::kTypeB,
                    std::abs(p.reference_peak_bias_relative));
@@ -320,13 +317,9 @@ Result<ShockPulse> AnalyzePulse(const Work& w, const Candidate& c, const ShockOp
   UncertaintyBudget db("delay", "s", p.delay_s);
   db.Add("LS time-shift fit", UncertaintyKind::kTypeA, u_delay_a, "s", 1,
          std::max(1.0, static_cast<double>(df.n) * dof_scale - 3));
-  if (o.timing_standard_uncertainty_s > 0) {
-    db.Add("reference/DUT synchronisation", UncertaintyKind::kTypeB,
-           o.timing_standard_uncertainty_s, "s");
-  }
-  if (o.timebase_relative_uncertainty > 0) {
-    db.AddRelative("reference time base", UncertaintyKind::kTypeB, o.timebase_relative_uncertainty);
-  }
+  db.Add("reference/DUT synchronisation", UncertaintyKind::kTypeB, o.timing_standard_uncertainty_s,
+         "s");
+  db.AddRelative("reference time base", UncertaintyKind::kTypeB, o.timebase_relative_uncertainty);
   p.delay_s_uncertainty = db.combined_standard_uncertainty();
   p.delay_budget = std::move(db);
   return p;

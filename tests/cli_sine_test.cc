@@ -165,6 +165,15 @@ TEST_F(ResponseCliTest, ResponseJsonHasTheIssueKeys) {
   EXPECT_EQ(j["residuals"].size(), 31u);
   EXPECT_TRUE(j["residuals"][0]["phase_deg"].is_number());
   EXPECT_EQ(j["candidates"].size(), 2u);
+  // The correlation matrix follows parameter_names (the parameters object has no order).
+  for (const json& c : j["candidates"]) {
+    ASSERT_TRUE(c["parameter_names"].is_array());
+    ASSERT_EQ(c["correlation"].size(), c["parameter_names"].size());
+    EXPECT_EQ(c["parameter_names"].size(), c["parameters"].size());
+    for (const json& name : c["parameter_names"]) EXPECT_TRUE(c["parameters"].contains(name));
+  }
+  EXPECT_EQ(j["candidates"][1]["parameter_names"],
+            json({"dc_sensitivity", "natural_frequency_hz", "damping_ratio", "pure_delay_s"}));
   EXPECT_EQ(j["uncertainty"]["delay_s"]["quantity"], "delay");
 }
 

@@ -27,13 +27,18 @@ json ParameterToJson(const ModelParameter& p) {
 
 json ModelFitToJson(const ResponseModelFit& f) {
   json params = json::object();
-  for (const ModelParameter& p : f.parameters) params[p.name] = ParameterToJson(p);
+  json names = json::array();  // the order of `correlation` (a JSON object has none)
+  for (const ModelParameter& p : f.parameters) {
+    params[p.name] = ParameterToJson(p);
+    names.push_back(p.name);
+  }
   json corr = json::array();
   for (const std::vector<double>& row : f.correlation) corr.push_back(json_util::NumVector(row));
   return {{"model", ResponseModelName(f.kind)},
           {"converged", f.converged},
           {"message", f.message},
           {"parameters", params},
+          {"parameter_names", names},
           {"correlation", corr},
           {"chi2", Num(f.chi2)},
           {"dof", f.dof},
