@@ -211,6 +211,18 @@ Status DdsAcquisition::WaitForPublisher(std::chrono::milliseconds timeout) {
                             timeout.count()));
 }
 
+void DdsAcquisition::DiscardBacklog() {
+  pending_.reset();
+  while (true) {
+    void* samples[16] = {nullptr};
+    dds_sample_info_t info[16];
+    const dds_return_t n = dds_take(impl_->reader, samples, info, 16, 16);
+    if (n <= 0) break;  // empty (or an error, which the next Next() reports)
+    dds_return_loan(impl_->reader, samples, n);
+  }
+  checker_.Restart();
+}
+
 Result<SampleBlock> DdsAcquisition::Next(std::chrono::milliseconds timeout) {
   if (pending_) {
     SampleBlock b = std::move(*pending_);

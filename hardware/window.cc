@@ -33,6 +33,10 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
   if (req.pre_s < 0 || (req.pre_s > 0 && req.wait_settled)) {
     return InvalidArgumentError("pre_s must be >= 0, and 0 when waiting for settled");
   }
+  // Only the window's own samples must be contiguous: what queued up since the last window
+  // (possibly with gaps, or from a source that restarted) is dropped, and the sequence check
+  // starts again at the first block from here on.
+  acq.DiscardBacklog();
   Window w;
   std::vector<std::size_t> picks;
   std::size_t c_settled = 0;

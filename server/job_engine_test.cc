@@ -44,17 +44,28 @@ class BorrowedTable final : public hardware::Turntable {
   hardware::Turntable& t_;
 };
 
+// `on_block` (when set) sees the count of blocks returned since the last DiscardBacklog,
+// i.e. within the current window.
 class BorrowedAcquisition final : public hardware::Acquisition {
  public:
-  BorrowedAcquisition(hardware::Acquisition& a, bool fail) : a_(a), fail_(fail) {}
+  BorrowedAcquisition(hardware::Acquisition& a, bool fail, const std::function<void(int)>& on_block)
+      : a_(a), fail_(fail), on_block_(on_block) {}
   Result<hardware::SampleBlock> Next(std::chrono::milliseconds timeout) override {
     if (fail_) return DataLossError("injected: 200 samples lost");
-    return a_.Next(timeout);
+    Result<hardware::SampleBlock> b = a_.Next(timeout);
+    if (b.ok() && on_block_) on_block_(++in_window_);
+    return b;
+  }
+  void DiscardBacklog() override {
+    in_window_ = 0;
+    a_.DiscardBacklog();
   }
 
  private:
   hardware::Acquisition& a_;
   bool fail_;
+  const std::function<void(int)>& on_block_;
+  int in_window_ = 0;
 };
 
 // Counts RunStep calls of the real procedure; `before` (when set) runs first.
@@ -172,7 +183,8 @@ class JobEngineTest : public ::testing::Test {
       return std::unique_ptr<hardware::Turntable>(new BorrowedTable(*table_));
     };
     e.make_acquisition = [this, failing_acq]() -> Result<std::unique_ptr<hardware::Acquisition>> {
-      return std::unique_ptr<hardware::Acquisition>(new BorrowedAcquisition(*acq_, failing_acq));
+      return std::unique_ptr<hardware::Acquisition>(
+          new BorrowedAcquisition(*acq_, failing_acq, on_block_));
     };
     std::map<std::string, StationEntry> m;
     m.emplace(station_.station_id, std::move(e));
@@ -196,6 +208,7 @@ class JobEngineTest : public ::testing::Test {
   ManualClock clock_{kStartUs};
   std::atomic<int> run_steps_{0};
   std::function<void(int)> before_step_;  // runs before each RunStep (test hooks)
+  std::function<void(int)> on_block_;     // after each block of a window (BorrowedAcquisition)
 };
 
 TEST_F(JobEngineTest, CompletesWithResultMetricsBlobsAndAudit) {
@@ -340,11 +353,14 @@ TEST_F(JobEngineTest, OtherTableFaultsStayForAnOperator) {
 
 TEST_F(JobEngineTest, DataLossIsRetriedAndTheJobCompletes) {
   const std::int64_t id = Submit(1e9);
-  // Blocks go missing while step 2 waits for its window (its first attempt only), so the
-  // gap is inside an acquisition whatever the machine's load.
+  // Blocks go missing after the third block of step 2's window (its first attempt only), so
+  // the gap is inside the window whatever the machine's load. (A gap before a window is no
+  // loss: AcquireWindow discards the backlog.)
+  int step = -1;
   bool dropped = false;
-  before_step_ = [&](int index) {
-    if (index == 1 && !dropped) {
+  before_step_ = [&](int index) { step = index; };
+  on_block_ = [&](int in_window) {
+    if (step == 1 && in_window == 3 && !dropped) {
       dropped = true;
       sim_->DropBlocks(2);
     }

@@ -81,6 +81,26 @@ TEST(AcquireWindowTest, SettledWindowAfterARateCommand) {
   EXPECT_FALSE(w->Find("nope").ok());
 }
 
+// Between two windows nobody reads the stream: the reader's history (256 blocks) overflows
+// while the server is idle between jobs or waits out a retry's backoff. That gap lies before
+// the next window and is no loss of its data, so the window succeeds; a gap inside a
+// window is still DATA_LOSS (ServiceFaultTest).
+TEST(AcquireWindowTest, ABacklogThatOverflowedBetweenWindowsIsNotALoss) {
+  Rig r = Start("win_idle", 20);  // 1000 Hz in blocks of 50 at 20x: 400 blocks per second
+  WindowRequest q;
+  q.samples = 200;
+  q.channels = {"dut.out"};
+  Result<Window> first = AcquireWindow(*r.acq, q);
+  ASSERT_TRUE(first.ok()) << first.status();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // ~600 blocks: overflowed
+  Result<Window> second = AcquireWindow(*r.acq, q);
+  ASSERT_TRUE(second.ok()) << second.status();
+  EXPECT_EQ(second->rows, 200u);
+  EXPECT_EQ(r.acq->checker().losses(), 0u);
+  // Fresh data: the second window starts after the idle time, not inside the backlog.
+  EXPECT_GT(second->t0_s, first->t0_s + 20.0);  // 1.5 s wall ≈ 30 station s later
+}
+
 TEST(AcquireWindowTest, LongWindowsReportProgressEachTenth) {
   Rig r = Start("win_progress", 50);
   WindowRequest q;

@@ -58,6 +58,13 @@ class Acquisition {
   // DEADLINE_EXCEEDED: no block within `timeout`. OUT_OF_RANGE: a finite source (file replay) is
   // exhausted.
   virtual Result<SampleBlock> Next(std::chrono::milliseconds timeout) = 0;
+  // Drops the blocks received and not yet returned, and starts a new continuity run: the
+  // next block is accepted whatever its session and seq. A consumer starting a window calls
+  // it, since only the window's own samples must be contiguous: a backlog that overflowed
+  // while nobody read (between jobs, during a retry's backoff) or a source restarted since
+  // the last window is no loss of the window's data. Sources without a backlog (a file
+  // replay) do nothing.
+  virtual void DiscardBacklog() {}
 };
 
 // The continuity rule shared by every source's consumer side: feed each block's header in
@@ -65,6 +72,8 @@ class Acquisition {
 class BlockSequenceChecker {
  public:
   Status Accept(const SampleBlock& block);
+  // The next block starts a new run (accepted as a first block); the counts are kept.
+  void Restart() { started_ = false; }
   std::uint64_t blocks_seen() const { return blocks_; }
   std::uint64_t losses() const { return losses_; }
 

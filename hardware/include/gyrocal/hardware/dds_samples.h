@@ -57,6 +57,8 @@ class DdsAcquisition final : public Acquisition {
   static Result<std::unique_ptr<DdsAcquisition>> Create(std::string station, int domain_id = 0);
   ~DdsAcquisition() override;
   Result<SampleBlock> Next(std::chrono::milliseconds timeout) override;
+  // Takes and drops every block in the reader's history, and restarts the sequence check.
+  void DiscardBacklog() override;
   // Blocks until a publisher is matched or the timeout passes (DEADLINE_EXCEEDED).
   Status WaitForPublisher(std::chrono::milliseconds timeout);
   const BlockSequenceChecker& checker() const { return checker_; }

@@ -2,7 +2,9 @@
 // timestamps and state channels (DESIGN.md §4: the server never waits on wall-clock time for
 // data). Used by `gyrocal record` and the job procedures.
 //
-// Sequence: blocks are read from the Acquisition; once `pre_s` of station time has been seen
+// Sequence: the Acquisition's backlog is discarded (Acquisition::DiscardBacklog: only the
+// window's own samples must be contiguous), then blocks are read; once `pre_s` of station
+// time has been seen
 // (0: at the first block) the optional `command` runs and returns the station time at which
 // the table acknowledged it (e.g. ReadStatus().time_s after the command). Samples stamped at
 // or before that time show the state before the command. The window is then
