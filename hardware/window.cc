@@ -55,6 +55,7 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
     const std::size_t nc = b->channels.size();
     if (!have_layout) {
       have_layout = true;
+      w.session = b->session;
       t_first = b->t0_s;
       w.dt_s = b->dt_s;
       pre_rows = static_cast<std::size_t>(std::llround(req.pre_s / b->dt_s));

@@ -1,5 +1,6 @@
 // Running one claimed job: steps with checkpoints and retries, analysis, result (job_engine.h).
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <cmath>
 
@@ -18,6 +19,24 @@ bool Retryable(StatusCode c) {
 }
 
 }  // namespace
+
+std::string StreamRestartWarning(const std::vector<StepData>& steps) {
+  std::string changes;
+  const StepData* prev = nullptr;
+  for (const StepData& d : steps) {
+    const auto it = d.meta.find("stream_session");
+    if (it == d.meta.end() || !it->is_string()) continue;  // a step stored before sessions
+    if (prev && prev->meta.at("stream_session") != *it) {
+      changes +=
+          fmt::format("{}{} → {}", changes.empty() ? "" : ", ", prev->index + 1, d.index + 1);
+    }
+    prev = &d;
+  }
+  if (changes.empty()) return "";
+  return "the station's sample stream restarted between steps " + changes +
+         " (a new DDS session): if the DUT was power-cycled, its turn-on bias may differ "
+         "between those steps";
+}
 
 JobEngine::Run::Run(JobEngine& engine, storage::ClaimedJob claimed, Slot& slot,
                     std::stop_token engine_stop)
@@ -303,6 +322,12 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
   }
   auto out = proc_->Analyze(data_);
   if (!out.ok()) return Fail("the analysis of the steps' data failed: " + out.status().ToString());
+  if (std::string w = StreamRestartWarning(data_); !w.empty()) {
+    spdlog::warn("job {}: {}", id, w);
+    nlohmann::json& warnings = out->analysis["warnings"];
+    if (!warnings.is_array()) warnings = nlohmann::json::array();
+    warnings.push_back(std::move(w));
+  }
   auto dut = store.GetDut(claimed_.job.dut_id);
   if (!dut.ok()) return Fail("reading the DUT failed: " + dut.status().ToString());
   auto model = store.GetDutModel(dut->model_id);

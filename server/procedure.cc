@@ -51,6 +51,9 @@ Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::s
   }
   StepData d;
   d.index = index;
+  // The stream's incarnation, so the analysis can tell when the station restarted between
+  // steps (job_run.cc).
+  meta["stream_session"] = fmt::format("{:016x}", w.session);
   d.window = std::move(w);
   d.meta = std::move(meta);
   return d;

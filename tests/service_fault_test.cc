@@ -6,6 +6,7 @@
 // at 0.5 s) so every test stays well under a minute.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <thread>
@@ -150,6 +151,52 @@ TEST_F(ServiceFaultTest, SampleGapIsRetriedAsDataLossAndTheJobCompletes) {
   const std::string& note = steps[0].message;
   EXPECT_NE(note.find("attempt 1 failed: DATA_LOSS"), std::string::npos) << note;
   EXPECT_NE(note.find("3 sample block(s) lost"), std::string::npos) << note;
+}
+
+// The station itself dies mid-job (kill -9 of `gyrocal sim` in step 2) and comes back on
+// the same port: its table and its stream are new. The step in progress is retried on the new
+// station (reconnect; a new DDS session is no loss before a window), the job completes,
+// and the result warns that its steps came from two stream sessions: a DUT power-cycled
+// with its station would have a new turn-on bias.
+TEST_F(ServiceFaultTest, AStationRestartedMidJobIsRetriedAndTheResultSaysSo) {
+  const std::string id = SubmitAndWaitForStep1("fault-restart");
+  ASSERT_FALSE(id.empty());
+  // Step 1 must be checkpointed from the first station: kill inside step 2's window.
+  const auto deadline = std::chrono::steady_clock::now() + seconds(20);
+  while (true) {
+    Result<v1::Job> j = h_.GetJob(id);
+    ASSERT_TRUE(j.ok()) << j.status();
+    if (j->progress().step() == 2) break;
+    ASSERT_LT(std::chrono::steady_clock::now(), deadline) << "step 2 never started";
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  std::this_thread::sleep_for(kIntoTheWindow);
+  ASSERT_TRUE(h_.sim()->Signal(SIGKILL));
+  ASSERT_TRUE(h_.sim()->WaitExit(seconds(10)).has_value());
+  Status st = h_.StartSim(kSpeed, h_.modbus_port());
+  ASSERT_TRUE(st.ok()) << st;
+  Result<v1::Job> j = h_.WaitFinal(id, seconds(40));
+  ASSERT_TRUE(j.ok()) << j.status();
+  ASSERT_EQ(j->state(), v1::JOB_STATE_COMPLETED) << j->message();
+  v1::GetResultRequest gr;
+  gr.set_result_id(j->result_id());
+  v1::Result r;
+  ASSERT_TRUE(h_.results().GetResult(h_.Ctx(ServiceHarness::kQa).get(), gr, &r).ok());
+  const nlohmann::json a = nlohmann::json::parse(r.analysis_json());
+  ASSERT_TRUE(a.contains("warnings")) << r.analysis_json();
+  bool said = false;
+  for (const auto& w : a.at("warnings")) {
+    said |= w.get<std::string>().find("sample stream restarted between steps 1 → 2") !=
+            std::string::npos;
+  }
+  EXPECT_TRUE(said) << a.at("warnings").dump();
+  // The scale factor is still the gyro's: both stations run the same seeded DUT.
+  for (const v1::Metric& m : r.metrics()) {
+    if (m.metric() == "rate.scale_factor") {
+      EXPECT_NEAR(m.quantity().value() / kNominalScaleFactor - 1, 0, kScaleFactorRelTol);
+    }
+  }
+  StopServer();
 }
 
 // A connection dropped while the table still ramps to its rate: the controller stops the

@@ -103,22 +103,23 @@ ServiceHarness::~ServiceHarness() {
   }
 }
 
-Status ServiceHarness::StartSim(double speed) {
+Status ServiceHarness::StartSim(double speed, int port) {
   const std::string lab = dir_ + "/lab.toml";
   GYROCAL_RETURN_IF_ERROR(WriteFile(
       lab, fmt::format("[lab]\nname = \"svc\"\n\n[[station]]\nid = \"{}\"\nkind = \"rate_table\"\n"
-                       "port = 0\nsample_rate_hz = 200\nblock_samples = 50\n[station.dut]\n"
+                       "port = {}\nsample_rate_hz = 200\nblock_samples = 50\n[station.dut]\n"
                        "model = \"gyro\"\npreset = \"fog-analog\"\n",
-                       station_)));
+                       station_, port)));
+  sim_.reset();  // BackgroundProcess's destructor kills a running one
   sim_ = std::make_unique<BackgroundProcess>(
       GYROCAL_BINARY, std::vector<std::string>{"sim", "--config", lab, "--speed",
                                                fmt::format("{}", speed), "--seed", "3"});
   if (!sim_->started()) return InternalError("gyrocal sim: " + sim_->error());
-  auto port = sim_->WaitForLine(R"(modbus 127\.0\.0\.1:(\d+))", kStartTimeout);
-  if (!port || !sim_->WaitForLine("gyrocal sim: ready", kStartTimeout)) {
+  auto listening = sim_->WaitForLine(R"(modbus 127\.0\.0\.1:(\d+))", kStartTimeout);
+  if (!listening || !sim_->WaitForLine("gyrocal sim: ready", kStartTimeout)) {
     return UnavailableError("gyrocal sim did not start: " + sim_->err());
   }
-  modbus_port_ = std::stoi((*port)[1]);
+  modbus_port_ = std::stoi((*listening)[1]);
   return Status();
 }
 

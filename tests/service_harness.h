@@ -45,8 +45,9 @@ class ServiceHarness {
   ServiceHarness();   // creates the temp dir and the station id; check error()
   ~ServiceHarness();  // kills what still runs, removes the temp dir
 
-  // Starts `gyrocal sim` (a rate_table with a fog-analog gyro at 200 Hz, 50-sample blocks).
-  Status StartSim(double speed);
+  // Starts `gyrocal sim` (a rate_table with a fog-analog gyro at 200 Hz, 50-sample blocks)
+  // on Modbus port `port` (0: any free port). A running simulator is replaced.
+  Status StartSim(double speed, int port = 0);
   // Writes the server config and starts `gyrocal serve`; connects the stubs.
   Status StartServer(const ServerSettings& s);
   BackgroundProcess* server() { return server_.get(); }

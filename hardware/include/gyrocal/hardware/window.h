@@ -20,6 +20,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <stop_token>
 #include <string>
@@ -46,6 +47,7 @@ struct WindowRequest {
 };
 
 struct Window {
+  std::uint64_t session = 0;  // the stream's session (SampleBlock::session) it came from
   std::vector<ChannelInfo> channels;
   double t0_s = 0;  // station time of row 0
   double dt_s = 0;
