@@ -144,11 +144,9 @@ int CallAndPrint(const ClientArgs& args,
                  const Request& req, void (*print)(const Response&)) {
   Result<Catalog> cat = OpenCatalog(args);
   if (!cat.ok()) return ReportClientError(cat.status());
-  Response resp;
-  auto ctx = cat->conn->NewContext();
-  Status s = cat->conn->Check(((*cat->stub).*method)(ctx.get(), req, &resp));
-  if (!s.ok()) return ReportClientError(s);
-  args.json ? PrintJson(resp) : print(resp);
+  Result<Response> resp = Call(*cat->conn, *cat->stub, method, req);
+  if (!resp.ok()) return ReportClientError(resp.status());
+  args.json ? PrintJson(*resp) : print(*resp);
   return kExitOk;
 }
 
@@ -252,10 +250,10 @@ int RunDutsCreate(const GlobalArgs&, const DutsArgs& a) {
 int RunStationsList(const GlobalArgs&, const StationsArgs& a) {
   Result<Catalog> cat = OpenCatalog(a.client);
   if (!cat.ok()) return ReportClientError(cat.status());
-  v1::ListStationsResponse resp;
-  auto ctx = cat->conn->NewContext();
-  Status s = cat->conn->Check(cat->stub->ListStations(ctx.get(), v1::ListStationsRequest(), &resp));
-  if (!s.ok()) return ReportClientError(s);
+  Result<v1::ListStationsResponse> listed = Call(
+      *cat->conn, *cat->stub, &v1::CatalogService::Stub::ListStations, v1::ListStationsRequest());
+  if (!listed.ok()) return ReportClientError(listed.status());
+  const v1::ListStationsResponse& resp = *listed;
   if (a.client.json) {
     PrintJson(resp);
     return kExitOk;

@@ -49,6 +49,17 @@ class Connection {
   double timeout_s_ = 10;
 };
 
+// One unary RPC with a fresh context: the response, or the failed call as a Status (Check).
+template <class Stub, class Request, class Response>
+Result<Response> Call(const Connection& c, Stub& stub,
+                      grpc::Status (Stub::*rpc)(grpc::ClientContext*, const Request&, Response*),
+                      const Request& req) {
+  Response resp;
+  auto ctx = c.NewContext();
+  GYROCAL_RETURN_IF_ERROR(c.Check((stub.*rpc)(ctx.get(), req, &resp)));
+  return resp;
+}
+
 // Calls a paged List RPC from `req`'s page onwards, handing each response to `page`,
 // until the last page or until `page` returns false (it has what it wants).
 template <class Stub, class Request, class Response, class OnPage>
@@ -56,9 +67,7 @@ Status ForEachPage(const Connection& c, Stub& stub,
                    grpc::Status (Stub::*rpc)(grpc::ClientContext*, const Request&, Response*),
                    Request req, OnPage page) {
   do {
-    Response resp;
-    auto ctx = c.NewContext();
-    GYROCAL_RETURN_IF_ERROR(c.Check((stub.*rpc)(ctx.get(), req, &resp)));
+    GYROCAL_ASSIGN_OR_RETURN(const Response resp, Call(c, stub, rpc, req));
     if (!page(resp)) break;
     req.set_page_token(resp.next_page_token());
   } while (!req.page_token().empty());

@@ -94,11 +94,10 @@ int SubmitOne(const Connection& c, const SubmitArgs& a, const std::string& reque
     if (!s.ok()) return ReportClientError(s);
   }
   auto stub = v1::JobService::NewStub(c.channel());
-  v1::Job job;
-  auto ctx = c.NewContext();
   PrintGeneratedId(a, request_id);
-  Status s = c.Check(stub->SubmitJob(ctx.get(), req, &job));
-  if (!s.ok()) return ReportClientError(s);
+  Result<v1::Job> submitted = Call(c, *stub, &v1::JobService::Stub::SubmitJob, req);
+  if (!submitted.ok()) return ReportClientError(submitted.status());
+  const v1::Job& job = *submitted;
   if (a.client.json) {
     PrintJson(job);
   } else {
@@ -119,11 +118,10 @@ int SubmitPlan(const Connection& c, const SubmitArgs& a, const std::string& requ
   req.set_dut_id(a.dut_id);
   req.set_request_id(request_id);
   auto stub = v1::JobService::NewStub(c.channel());
-  v1::Plan plan;
-  auto ctx = c.NewContext();
   PrintGeneratedId(a, request_id);
-  s = c.Check(stub->SubmitPlan(ctx.get(), req, &plan));
-  if (!s.ok()) return ReportClientError(s);
+  Result<v1::Plan> submitted = Call(c, *stub, &v1::JobService::Stub::SubmitPlan, req);
+  if (!submitted.ok()) return ReportClientError(submitted.status());
+  const v1::Plan& plan = *submitted;
   if (a.client.json) {
     PrintJson(plan);
     return kExitOk;
@@ -196,11 +194,9 @@ int RunJobsGet(const GlobalArgs&, const JobsArgs& a) {
   auto stub = v1::JobService::NewStub((*c)->channel());
   v1::GetJobRequest req;
   req.set_job_id(a.job_id);
-  v1::Job j;
-  auto ctx = (*c)->NewContext();
-  Status s = (*c)->Check(stub->GetJob(ctx.get(), req, &j));
-  if (!s.ok()) return ReportClientError(s);
-  a.client.json ? PrintJson(j) : PrintJob(j);
+  Result<v1::Job> j = Call(**c, *stub, &v1::JobService::Stub::GetJob, req);
+  if (!j.ok()) return ReportClientError(j.status());
+  a.client.json ? PrintJson(*j) : PrintJob(*j);
   return kExitOk;
 }
 
@@ -211,10 +207,9 @@ int RunJobsCancel(const GlobalArgs&, const JobsArgs& a) {
   v1::CancelJobRequest req;
   req.set_job_id(a.job_id);
   req.set_reason(a.reason);
-  v1::Job j;
-  auto ctx = (*c)->NewContext();
-  Status s = (*c)->Check(stub->CancelJob(ctx.get(), req, &j));
-  if (!s.ok()) return ReportClientError(s);
+  Result<v1::Job> cancelled = Call(**c, *stub, &v1::JobService::Stub::CancelJob, req);
+  if (!cancelled.ok()) return ReportClientError(cancelled.status());
+  const v1::Job& j = *cancelled;
   if (a.client.json) {
     PrintJson(j);
   } else {

@@ -56,19 +56,14 @@ Result<v1::Result> GetResult(const Connection& c, const std::string& id) {
   auto stub = v1::ResultService::NewStub(c.channel());
   v1::GetResultRequest req;
   req.set_result_id(id);
-  v1::Result r;
-  auto ctx = c.NewContext();
-  GYROCAL_RETURN_IF_ERROR(c.Check(stub->GetResult(ctx.get(), req, &r)));
-  return r;
+  return Call(c, *stub, &v1::ResultService::Stub::GetResult, req);
 }
 
 Result<std::string> ResultIdOfJob(const Connection& c, const std::string& job_id) {
   auto stub = v1::JobService::NewStub(c.channel());
   v1::GetJobRequest req;
   req.set_job_id(job_id);
-  v1::Job j;
-  auto ctx = c.NewContext();
-  GYROCAL_RETURN_IF_ERROR(c.Check(stub->GetJob(ctx.get(), req, &j)));
+  GYROCAL_ASSIGN_OR_RETURN(const v1::Job j, Call(c, *stub, &v1::JobService::Stub::GetJob, req));
   if (j.result_id().empty()) {
     return FailedPreconditionError("job " + job_id + " has no result (state " +
                                    JobStateShort(j.state()) + ")");
@@ -150,10 +145,10 @@ int RunTrend(const GlobalArgs&, const TrendArgs& a) {
   Result<std::unique_ptr<Connection>> c = Connection::Open(a.client);
   if (!c.ok()) return ReportClientError(c.status());
   auto stub = v1::ResultService::NewStub((*c)->channel());
-  v1::QueryTrendResponse resp;
-  auto ctx = (*c)->NewContext();
-  s = (*c)->Check(stub->QueryTrend(ctx.get(), req, &resp));
-  if (!s.ok()) return ReportClientError(s);
+  Result<v1::QueryTrendResponse> trend =
+      Call(**c, *stub, &v1::ResultService::Stub::QueryTrend, req);
+  if (!trend.ok()) return ReportClientError(trend.status());
+  const v1::QueryTrendResponse& resp = *trend;
   if (a.client.json) {
     PrintJson(resp);
     return kExitOk;
@@ -210,10 +205,10 @@ int RunVerifyServer(const GlobalArgs&, const ClientArgs& a) {
   Result<std::unique_ptr<Connection>> c = Connection::Open(a);
   if (!c.ok()) return ReportClientError(c.status());
   auto stub = v1::AuditService::NewStub((*c)->channel());
-  v1::VerifyRecordsResponse resp;
-  auto ctx = (*c)->NewContext();
-  Status s = (*c)->Check(stub->VerifyRecords(ctx.get(), v1::VerifyRecordsRequest(), &resp));
-  if (!s.ok()) return ReportClientError(s);
+  Result<v1::VerifyRecordsResponse> verified =
+      Call(**c, *stub, &v1::AuditService::Stub::VerifyRecords, v1::VerifyRecordsRequest());
+  if (!verified.ok()) return ReportClientError(verified.status());
+  const v1::VerifyRecordsResponse& resp = *verified;
   // The lines of the local `gyrocal verify`; the server joins a check's problems with "; ".
   std::size_t problems = 0;
   for (const v1::VerifyCheck& k : resp.checks()) {
