@@ -339,6 +339,28 @@ TEST(ShockTest, BudgetsCarryTheReferenceStandardAndTiming) {
   EXPECT_GE(q.sensitivity_budget.components().size(), 4u);
 }
 
+// methods.md §10: a type-B input that is not given is listed at u = 0, not left out.
+TEST(ShockTest, BudgetsListTypeBComponentsThatWereNotGiven) {
+  const Pulse p{0.05, 10e-3, 5000};
+  Record r = Make({p}, kFs, 0.2);
+  for (std::size_t i = 0; i < r.t.size(); ++i) r.output[i] = Rate(p, r.t[i]);
+  Result<ShockResult> res = AnalyzeShock(r.t, r.angle, r.output);  // every type B input 0
+  ASSERT_TRUE(res.ok()) << res.status();
+  const ShockPulse& q = res->pulses[0];
+  auto listed = [](const UncertaintyBudget& b, const std::string& name) {
+    for (const UncertaintyComponent& c : b.components()) {
+      if (c.name == name) return c.contribution() == 0;
+    }
+    return false;
+  };
+  for (const char* name : {"reference standard: angle scale (grating pitch)", "reference time base",
+                           "reference angle resolution", "output resolution"}) {
+    EXPECT_TRUE(listed(q.sensitivity_budget, name)) << name;
+  }
+  EXPECT_TRUE(listed(q.delay_budget, "reference/DUT synchronisation"));
+  EXPECT_TRUE(listed(q.delay_budget, "reference time base"));
+}
+
 Record OnePulse(double w = 10e-3) {
   const Pulse p{0.05, w, 5000};
   Record r = Make({p}, kFs, 0.2);

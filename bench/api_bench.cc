@@ -254,6 +254,15 @@ struct Latencies {
   std::int64_t calls = 0, errors = 0;
   double seconds = 0;
   std::string first_error;
+
+  // Appends one iteration's burst.
+  void Add(const Latencies& one) {
+    us.insert(us.end(), one.us.begin(), one.us.end());
+    calls += one.calls;
+    errors += one.errors;
+    seconds += one.seconds;
+    if (first_error.empty()) first_error = one.first_error;
+  }
 };
 
 // `clients` threads, each calling call(client, i) `per_client` times after a common start.
@@ -336,11 +345,7 @@ void BM_GetJob(benchmark::State& state) {
         },
         &one);
     state.SetIterationTime(one.seconds);
-    l.us.insert(l.us.end(), one.us.begin(), one.us.end());
-    l.calls += one.calls;
-    l.errors += one.errors;
-    l.seconds += one.seconds;
-    if (l.first_error.empty()) l.first_error = one.first_error;
+    l.Add(one);
   }
   Report(state, l);
 }
@@ -390,11 +395,7 @@ void BM_ListJobs(benchmark::State& state) {
         },
         &one);
     state.SetIterationTime(one.seconds);
-    l.us.insert(l.us.end(), one.us.begin(), one.us.end());
-    l.calls += one.calls;
-    l.errors += one.errors;
-    l.seconds += one.seconds;
-    if (l.first_error.empty()) l.first_error = one.first_error;
+    l.Add(one);
   }
   state.counters["pages"] = static_cast<double>(tokens.size());
   Report(state, l);
@@ -444,11 +445,7 @@ void BM_SubmitJob(benchmark::State& state) {
         },
         &one);
     state.SetIterationTime(one.seconds);
-    l.us.insert(l.us.end(), one.us.begin(), one.us.end());
-    l.calls += one.calls;
-    l.errors += one.errors;
-    l.seconds += one.seconds;
-    if (l.first_error.empty()) l.first_error = one.first_error;
+    l.Add(one);
   }
   Report(state, l);
   stubs.clear();

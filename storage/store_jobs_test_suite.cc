@@ -176,6 +176,12 @@ TEST_P(StoreTest, ExpiredCertificateTakesNoJobAndSaysWhy) {
   // Before expiry the same job is claimable.
   auto c = Claim(store(), kT0 + 1);
   ASSERT_TRUE(c.ok() && c->has_value());
+  // Busy and past due: `reason` names both, `not_certified_reason` the certificate alone.
+  auto busy = store().Readiness(kT0 + 2 * kDay);
+  ASSERT_TRUE(busy.ok());
+  EXPECT_THAT((*busy)[0].reason, HasSubstr("busy with job"));
+  EXPECT_THAT((*busy)[0].not_certified_reason, HasSubstr("CERT-rt1 expired at "));
+  EXPECT_THAT((*busy)[0].not_certified_reason, ::testing::Not(HasSubstr("busy")));
 }
 
 TEST_P(StoreTest, JobsGoOnlyToStationsListingTheirType) {
