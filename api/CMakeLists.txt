@@ -11,7 +11,10 @@ target_link_libraries(gyrocal_api_dds PRIVATE gyrocal_samples_idl PUBLIC Cyclone
 target_include_directories(gyrocal_api_dds PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 
 # gyrocal/v1/*.proto: the gRPC API (docs/api.md), package gyrocal.v1. Generated C++ goes to
-# the build tree: #include "gyrocal/v1/jobs.grpc.pb.h".
+# the build tree. Two targets, so that code which needs the messages (the job-type registry
+# of gyrocal::server reads the params messages) does not depend on gRPC:
+#   gyrocal::api_proto — the messages only: #include "gyrocal/v1/jobs.pb.h" (libprotobuf);
+#   gyrocal::api_grpc  — the service stubs: #include "gyrocal/v1/jobs.grpc.pb.h" (gRPC).
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 set(GYROCAL_PROTOS
@@ -19,14 +22,20 @@ set(GYROCAL_PROTOS
     ${CMAKE_CURRENT_SOURCE_DIR}/gyrocal/v1/catalog.proto
     ${CMAKE_CURRENT_SOURCE_DIR}/gyrocal/v1/jobs.proto
     ${CMAKE_CURRENT_SOURCE_DIR}/gyrocal/v1/results.proto)
-add_library(gyrocal_api_grpc STATIC ${GYROCAL_PROTOS})
-add_library(gyrocal::api_grpc ALIAS gyrocal_api_grpc)
-target_include_directories(gyrocal_api_grpc PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(gyrocal_api_grpc PUBLIC gRPC::grpc++ protobuf::libprotobuf)
+add_library(gyrocal_api_proto STATIC ${GYROCAL_PROTOS})
+add_library(gyrocal::api_proto ALIAS gyrocal_api_proto)
+target_include_directories(gyrocal_api_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(gyrocal_api_proto PUBLIC protobuf::libprotobuf)
 # Generated code is not ours to keep warning-free.
-target_compile_options(gyrocal_api_grpc PRIVATE -w)
-protobuf_generate(TARGET gyrocal_api_grpc LANGUAGE cpp IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+target_compile_options(gyrocal_api_proto PRIVATE -w)
+protobuf_generate(TARGET gyrocal_api_proto LANGUAGE cpp IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
                   PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})
+
+add_library(gyrocal_api_grpc STATIC)
+add_library(gyrocal::api_grpc ALIAS gyrocal_api_grpc)
+target_link_libraries(gyrocal_api_grpc PUBLIC gyrocal::api_proto gRPC::grpc++)
+target_compile_options(gyrocal_api_grpc PRIVATE -w)
 protobuf_generate(TARGET gyrocal_api_grpc LANGUAGE grpc GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
+                  PROTOS ${GYROCAL_PROTOS}
                   PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>"
                   IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR} PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})
