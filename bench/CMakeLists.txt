@@ -19,5 +19,5 @@ target_link_libraries(sim_stream_bench PRIVATE gyrocal::sim_lab gyrocal::hardwar
 
 # The service API over loopback gRPC and the SQLite store (docs/performance.md, Service API).
 add_executable(api_bench api_bench.cc)
-target_link_libraries(api_bench PRIVATE gyrocal::server_grpc gyrocal::api_grpc gyrocal::storage
+target_link_libraries(api_bench PRIVATE gyrocal::server_grpc gyrocal::serve_config gyrocal::api_grpc gyrocal::storage
                                         benchmark::benchmark)

@@ -16,6 +16,7 @@
 #include <random>
 #include <sstream>
 
+#include "gyrocal/server/job_types.h"
 #include "gyrocal/v1/jobs.grpc.pb.h"
 
 namespace gyrocal::cli {
@@ -179,11 +180,9 @@ std::string JobTypeShort(v1::JobType t) {
 Result<v1::JobType> ParseJobType(const std::string& name) {
   const std::string full = name.rfind("JOB_TYPE_", 0) == 0 ? name : "JOB_TYPE_" + Upper(name);
   v1::JobType t;
-  if (!v1::JobType_Parse(full, &t) || t == v1::JOB_TYPE_UNSPECIFIED) {
-    return InvalidArgumentError(
-        "job type must be multiposition, rate_scale_factor, allan_variance, "
-        "frequency_response or shock_delay, got '" +
-        name + "'");
+  if (!v1::JobType_Parse(full, &t) || server::FindJobType(t) == nullptr) {
+    return InvalidArgumentError("job type must be " + server::JobTypeList() + ", got '" + name +
+                                "'");
   }
   return t;
 }

@@ -3,29 +3,12 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/client_common.h"
+#include "gyrocal/server/job_types.h"
 #include "gyrocal/v1/jobs.grpc.pb.h"
 
 namespace gyrocal::cli {
 
 namespace {
-
-// The params message of `type` inside `spec` (created empty).
-google::protobuf::Message* ParamsOf(v1::JobType type, v1::JobSpec* spec) {
-  switch (type) {
-    case v1::JOB_TYPE_MULTIPOSITION:
-      return spec->mutable_multiposition();
-    case v1::JOB_TYPE_RATE_SCALE_FACTOR:
-      return spec->mutable_rate_scale_factor();
-    case v1::JOB_TYPE_ALLAN_VARIANCE:
-      return spec->mutable_allan_variance();
-    case v1::JOB_TYPE_FREQUENCY_RESPONSE:
-      return spec->mutable_frequency_response();
-    case v1::JOB_TYPE_SHOCK_DELAY:
-      return spec->mutable_shock_delay();
-    default:
-      return nullptr;
-  }
-}
 
 // The plan file with short type names ("allan_variance") mapped to the enum names.
 Result<std::string> NormalizePlan(const std::string& text, const std::string& path) {
@@ -86,7 +69,7 @@ int SubmitOne(const Connection& c, const SubmitArgs& a, const std::string& reque
   spec->set_type(*type);
   spec->set_dut_id(a.dut_id);
   spec->set_priority(a.priority);
-  google::protobuf::Message* params = ParamsOf(*type, spec);
+  google::protobuf::Message* params = server::MutableSpecParams(*server::FindJobType(*type), spec);
   if (!a.params.empty()) {
     Result<std::string> text = TextOrFile(a.params, "--params");
     if (!text.ok()) return ReportClientError(text.status());
@@ -134,6 +117,8 @@ int SubmitPlan(const Connection& c, const SubmitArgs& a, const std::string& requ
 }
 
 }  // namespace
+
+std::string JobTypeNames() { return server::JobTypeList(); }
 
 int RunSubmit(const GlobalArgs&, const SubmitArgs& a) {
   if (a.type.empty() == a.plan_file.empty()) {

@@ -222,6 +222,9 @@ struct SubmitArgs {
   std::string request_id;  // empty: a new UUID v4 (printed)
 };
 int RunSubmit(const GlobalArgs& g, const SubmitArgs& a);
+// "multiposition, rate_scale_factor, ... or shock_delay": the job types (the registry of
+// server/include/gyrocal/server/job_types.h), for --type's help.
+std::string JobTypeNames();
 
 // gyrocal jobs [list|get|cancel].
 struct JobsArgs {

@@ -319,9 +319,7 @@ void AddJobVerbs(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()
   CLI::App* s = app.add_subcommand(
       "submit", "Submit a job (--type) or a plan (--plan FILE) for a DUT; prints job_id: N");
   s->add_option("--dut", sub.dut_id, "DUT id")->required();
-  s->add_option("--type", sub.type,
-                "multiposition, rate_scale_factor, allan_variance, frequency_response or "
-                "shock_delay");
+  s->add_option("--type", sub.type, JobTypeNames());
   s->add_option("--params", sub.params,
                 "The type's params message in protobuf JSON, or @FILE "
                 "(e.g. {\"rates_dps\":[10,100],\"min_revolutions\":1})");

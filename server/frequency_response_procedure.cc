@@ -8,7 +8,7 @@
 #include "gyrocal/analysis/frequency_response.h"
 #include "gyrocal/analysis/response_model.h"
 #include "gyrocal/analysis/result_json.h"
-#include "procedure_internal.h"
+#include "gyrocal/server/procedure.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {

@@ -10,7 +10,7 @@
 #include "gyrocal/analysis/multiposition.h"
 #include "gyrocal/analysis/result_json.h"
 #include "gyrocal/hardware/orientation.h"
-#include "procedure_internal.h"
+#include "gyrocal/server/procedure.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {

@@ -1,9 +1,6 @@
 #include "gyrocal/server/procedure.h"
 
 #include <fmt/format.h>
-#include <fmt/ranges.h>
-
-#include "procedure_internal.h"
 
 namespace gyrocal::server {
 
@@ -57,18 +54,6 @@ Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::s
   d.window = std::move(w);
   d.meta = std::move(meta);
   return d;
-}
-
-Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
-                                                 const nlohmann::json& params,
-                                                 const StationContext& station) {
-  if (type == "rate_scale_factor") return MakeRateScaleFactor(params, station);
-  if (type == "allan_variance") return MakeAllanVariance(params, station);
-  if (type == "multiposition") return MakeMultiposition(params, station);
-  if (type == "frequency_response") return MakeFrequencyResponse(params, station);
-  if (type == "shock_delay") return MakeShockDelay(params, station);
-  return InvalidArgumentError(
-      fmt::format("unknown job type '{}' (available: {})", type, fmt::join(kJobTypes, ", ")));
 }
 
 }  // namespace gyrocal::server

@@ -6,7 +6,7 @@
 
 #include "gyrocal/analysis/rate_scale_factor.h"
 #include "gyrocal/analysis/result_json.h"
-#include "procedure_internal.h"
+#include "gyrocal/server/procedure.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {

@@ -14,7 +14,7 @@
 #include <tuple>
 
 #include "gyrocal/io/toml_reader.h"
-#include "gyrocal/server/procedure.h"
+#include "gyrocal/server/job_types.h"
 
 namespace gyrocal::server {
 namespace {
@@ -53,9 +53,8 @@ Status ReadStation(const toml::table& t, std::string_view src, int i, ServeStati
   GYROCAL_RETURN_IF_ERROR(r.String("id", &s->id));
   GYROCAL_RETURN_IF_ERROR(r.Require(!s->id.empty(), "id", "is required"));
   GYROCAL_RETURN_IF_ERROR(r.String("kind", &s->kind));
-  GYROCAL_RETURN_IF_ERROR(r.Require(!DefaultJobTypes(s->kind).empty(), "kind",
-                                    "must be rate_table, position_table, vibration_exciter or "
-                                    "shock_table"));
+  GYROCAL_RETURN_IF_ERROR(
+      r.Require(FindStationKind(s->kind) != nullptr, "kind", "must be " + StationKindList()));
   std::string modbus;
   GYROCAL_RETURN_IF_ERROR(r.String("modbus", &modbus));
   const std::size_t colon = modbus.rfind(':');
@@ -71,9 +70,11 @@ Status ReadStation(const toml::table& t, std::string_view src, int i, ServeStati
   s->job_types = DefaultJobTypes(s->kind);
   GYROCAL_RETURN_IF_ERROR(r.Strings("job_types", &s->job_types));
   for (const std::string& type : s->job_types) {
-    GYROCAL_RETURN_IF_ERROR(r.Require(
-        std::find(kJobTypes.begin(), kJobTypes.end(), type) != kJobTypes.end(), "job_types",
-        fmt::format("has '{}', not a job type ({})", type, fmt::join(kJobTypes, ", "))));
+    std::vector<std::string_view> names;
+    for (const JobTypeInfo& t : JobTypes()) names.push_back(t.name);
+    GYROCAL_RETURN_IF_ERROR(
+        r.Require(FindJobType(type) != nullptr, "job_types",
+                  fmt::format("has '{}', not a job type ({})", type, fmt::join(names, ", "))));
   }
   GYROCAL_RETURN_IF_ERROR(r.Number("grating_pitch_deg", &s->grating_pitch_deg));
   GYROCAL_RETURN_IF_ERROR(
@@ -100,11 +101,9 @@ Status ReadStation(const toml::table& t, std::string_view src, int i, ServeStati
 }  // namespace
 
 std::vector<std::string> DefaultJobTypes(const std::string& kind) {
-  if (kind == "rate_table") return {"rate_scale_factor", "allan_variance"};
-  if (kind == "position_table") return {"multiposition", "allan_variance", "rate_scale_factor"};
-  if (kind == "vibration_exciter") return {"frequency_response"};
-  if (kind == "shock_table") return {"shock_delay"};
-  return {};
+  const StationKindInfo* k = FindStationKind(kind);
+  if (!k) return {};
+  return {k->default_job_types.begin(), k->default_job_types.end()};
 }
 
 Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string& src) {
@@ -192,14 +191,14 @@ Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string&
   // Multi-position references Earth rate, whose components follow the latitude: a silent
   // default of 0 (the equator) would be a wrong reference, not a missing one.
   for (const ServeStation& st : c.stations) {
-    if (latitude_given || std::find(st.job_types.begin(), st.job_types.end(), "multiposition") ==
-                              st.job_types.end()) {
-      continue;
+    if (latitude_given) break;
+    for (const std::string& type : st.job_types) {
+      const JobTypeInfo* t = FindJobType(type);
+      if (!t || t->needs_latitude_because.empty()) continue;
+      return InvalidArgumentError(
+          fmt::format("{}: site.latitude_deg is required: station '{}' takes {} jobs, whose {}",
+                      src, st.id, t->name, t->needs_latitude_because));
     }
-    return InvalidArgumentError(fmt::format(
-        "{}: site.latitude_deg is required: station '{}' takes multiposition jobs, whose "
-        "Earth-rate reference depends on the latitude",
-        src, st.id));
   }
   GYROCAL_RETURN_IF_ERROR(top.Finish());
   return c;

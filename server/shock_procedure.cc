@@ -19,7 +19,7 @@
 
 #include "gyrocal/analysis/result_json.h"
 #include "gyrocal/analysis/shock.h"
-#include "procedure_internal.h"
+#include "gyrocal/server/procedure.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {

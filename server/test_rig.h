@@ -13,6 +13,7 @@
 
 #include "gyrocal/hardware/dds_samples.h"
 #include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/server/job_types.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/sim/sim_station.h"
 
@@ -99,7 +100,16 @@ inline Result<ProcedureOutput> RunAll(Procedure& p, ProcedureContext& ctx) {
     GYROCAL_ASSIGN_OR_RETURN(StepData d, p.RunStep(i, ctx));
     steps.push_back(std::move(d));
   }
-  return p.Analyze(steps);
+  GYROCAL_ASSIGN_OR_RETURN(ProcedureOutput out, p.Analyze(steps));
+  // Every metric is one the registry declares for the type (docs/api.md "Metric keys").
+  const JobTypeInfo* type = FindJobType(p.type());
+  EXPECT_NE(type, nullptr) << "no registry entry for " << p.type();
+  for (const MetricValue& m : out.metrics) {
+    if (type) {
+      EXPECT_TRUE(IsMetricKeyOf(*type, m.metric)) << p.type() << ": " << m.metric;
+    }
+  }
+  return out;
 }
 
 // The metric `key` of an output, or null.

@@ -142,9 +142,12 @@ Result<SubmitOutcome> SqliteStore::InsertJob(const NewJob& nj, const Context& ct
     GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
     if (row) {
       Job j = ReadJob(*q);
+      // Parameters compare as JSON values, not as text: 100 and 100.0 are the same parameter
+      // (a server version may print numbers differently from the one that stored the job).
       if (j.job_type != nj.job_type || j.dut_id != nj.dut_id ||
-          j.parameters_json != nj.parameters_json || j.priority != nj.priority ||
-          j.plan_id != nj.plan_id) {
+          json::parse(j.parameters_json, nullptr, false) !=
+              json::parse(nj.parameters_json, nullptr, false) ||
+          j.priority != nj.priority || j.plan_id != nj.plan_id) {
         return AlreadyExistsError("request_id '" + nj.request_id +
                                   "' was used for a different job (" + Id(j.id) + ")");
       }

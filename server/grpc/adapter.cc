@@ -122,228 +122,28 @@ Result<std::string> ModelName(State& st, std::int64_t id) {
 }
 
 std::string JobTypeName(v1::JobType t) {
-  switch (t) {
-    case v1::JOB_TYPE_MULTIPOSITION:
-      return "multiposition";
-    case v1::JOB_TYPE_RATE_SCALE_FACTOR:
-      return "rate_scale_factor";
-    case v1::JOB_TYPE_ALLAN_VARIANCE:
-      return "allan_variance";
-    case v1::JOB_TYPE_FREQUENCY_RESPONSE:
-      return "frequency_response";
-    case v1::JOB_TYPE_SHOCK_DELAY:
-      return "shock_delay";
-    default:
-      return "";
-  }
+  const JobTypeInfo* info = FindJobType(t);
+  return info ? std::string(info->name) : "";
 }
 
 v1::JobType JobTypeFromName(std::string_view n) {
-  for (int t = 1; t <= 5; ++t) {
-    if (JobTypeName(static_cast<v1::JobType>(t)) == n) return static_cast<v1::JobType>(t);
-  }
-  return v1::JOB_TYPE_UNSPECIFIED;
+  const JobTypeInfo* info = FindJobType(n);
+  return info ? info->proto_type : v1::JOB_TYPE_UNSPECIFIED;
 }
 
-Result<nlohmann::json> ParamsToJson(const v1::JobSpec& spec) {
-  nlohmann::json j = nlohmann::json::object();
-  const v1::JobType t = spec.type();
-  const auto want = [&](v1::JobSpec::ParamsCase c, const char* field) -> Status {
-    if (spec.params_case() == c || spec.params_case() == v1::JobSpec::PARAMS_NOT_SET) {
-      return Status();
-    }
-    return InvalidArgumentError(
-        fmt::format("job.params: type {} takes job.{}", JobTypeName(t), field));
-  };
-  switch (t) {
-    case v1::JOB_TYPE_MULTIPOSITION: {
-      GYROCAL_RETURN_IF_ERROR(want(v1::JobSpec::kMultiposition, "multiposition"));
-      const auto& p = spec.multiposition();
-      if (p.positions() != 0) j["positions"] = p.positions();
-      if (p.dwell_s() != 0) j["dwell_s"] = p.dwell_s();
-      if (p.settle_s() != 0) j["settle_s"] = p.settle_s();
-      break;
-    }
-    case v1::JOB_TYPE_RATE_SCALE_FACTOR: {
-      GYROCAL_RETURN_IF_ERROR(want(v1::JobSpec::kRateScaleFactor, "rate_scale_factor"));
-      const auto& p = spec.rate_scale_factor();
-      j["rates_dps"] = std::vector<double>(p.rates_dps().begin(), p.rates_dps().end());
-      if (p.min_revolutions() != 0) j["min_revolutions"] = p.min_revolutions();
-      if (p.polynomial()) j["polynomial"] = true;
-      if (!p.channel().empty()) j["channel"] = p.channel();
-      break;
-    }
-    case v1::JOB_TYPE_ALLAN_VARIANCE: {
-      GYROCAL_RETURN_IF_ERROR(want(v1::JobSpec::kAllanVariance, "allan_variance"));
-      const auto& p = spec.allan_variance();
-      if (p.sample_rate_hz() != 0) j["sample_rate_hz"] = p.sample_rate_hz();
-      if (p.duration_s() != 0) j["duration_s"] = p.duration_s();
-      if (!p.taus().empty()) j["taus"] = p.taus();
-      if (!p.channel().empty()) j["channel"] = p.channel();
-      break;
-    }
-    case v1::JOB_TYPE_FREQUENCY_RESPONSE: {
-      GYROCAL_RETURN_IF_ERROR(want(v1::JobSpec::kFrequencyResponse, "frequency_response"));
-      const auto& p = spec.frequency_response();
-      j["points"] = nlohmann::json::array();
-      for (const auto& pt : p.points()) {
-        j["points"].push_back(
-            {{"frequency_hz", pt.frequency_hz()}, {"amplitude_deg", pt.amplitude_deg()}});
-      }
-      if (p.periods() != 0) j["periods"] = p.periods();
-      if (!p.channel().empty()) j["channel"] = p.channel();
-      break;
-    }
-    case v1::JOB_TYPE_SHOCK_DELAY: {
-      GYROCAL_RETURN_IF_ERROR(want(v1::JobSpec::kShockDelay, "shock_delay"));
-      const auto& p = spec.shock_delay();
-      j["pulses"] = nlohmann::json::array();
-      for (const auto& pt : p.pulses()) {
-        j["pulses"].push_back({{"width_s", pt.width_s()}, {"peak_dps2", pt.peak_dps2()}});
-      }
-      if (p.repeats() != 0) j["repeats"] = p.repeats();
-      if (!p.channel().empty()) j["channel"] = p.channel();
-      break;
-    }
-    default:
-      return InvalidArgumentError(
-          "job.type is required (JOB_TYPE_MULTIPOSITION, JOB_TYPE_RATE_SCALE_FACTOR, "
-          "JOB_TYPE_ALLAN_VARIANCE, JOB_TYPE_FREQUENCY_RESPONSE or JOB_TYPE_SHOCK_DELAY)");
-  }
-  return j;
-}
-
-void JsonToParams(const std::string& type, const std::string& params_json, v1::JobSpec* spec) {
-  const nlohmann::json p = nlohmann::json::parse(params_json, nullptr, false);
-  if (!p.is_object()) return;
-  const auto num = [&](const nlohmann::json& o, const char* k) {
-    return o.contains(k) && o.at(k).is_number() ? o.at(k).get<double>() : 0.0;
-  };
-  if (type == "multiposition") {
-    auto* m = spec->mutable_multiposition();
-    m->set_positions(static_cast<int>(num(p, "positions")));
-    m->set_dwell_s(num(p, "dwell_s"));
-    m->set_settle_s(num(p, "settle_s"));
-  } else if (type == "rate_scale_factor") {
-    auto* m = spec->mutable_rate_scale_factor();
-    if (p.contains("rates_dps") && p.at("rates_dps").is_array()) {
-      for (const auto& v : p.at("rates_dps")) {
-        if (v.is_number()) m->add_rates_dps(v.get<double>());
-      }
-    }
-    m->set_min_revolutions(static_cast<int>(num(p, "min_revolutions")));
-    m->set_polynomial(p.value("polynomial", false));
-    m->set_channel(p.value("channel", std::string()));
-  } else if (type == "allan_variance") {
-    auto* m = spec->mutable_allan_variance();
-    m->set_duration_s(num(p, "duration_s"));
-    m->set_sample_rate_hz(num(p, "sample_rate_hz"));
-    m->set_taus(p.value("taus", std::string()));
-    m->set_channel(p.value("channel", std::string()));
-  } else if (type == "frequency_response") {
-    auto* m = spec->mutable_frequency_response();
-    if (p.contains("points") && p.at("points").is_array()) {
-      for (const auto& e : p.at("points")) {
-        auto* pt = m->add_points();
-        pt->set_frequency_hz(num(e, "frequency_hz"));
-        pt->set_amplitude_deg(num(e, "amplitude_deg"));
-      }
-    }
-    m->set_periods(num(p, "periods"));
-    m->set_channel(p.value("channel", std::string()));
-  } else if (type == "shock_delay") {
-    auto* m = spec->mutable_shock_delay();
-    if (p.contains("pulses") && p.at("pulses").is_array()) {
-      for (const auto& e : p.at("pulses")) {
-        auto* pt = m->add_pulses();
-        pt->set_width_s(num(e, "width_s"));
-        pt->set_peak_dps2(num(e, "peak_dps2"));
-      }
-    }
-    m->set_repeats(static_cast<int>(num(p, "repeats")));
-    m->set_channel(p.value("channel", std::string()));
-  }
-}
-
-namespace {
-
-// Why a queued job is not running yet (its DUT is busy, or no station can take it now), for
-// an operator; empty when a store read fails (the message is informative only).
-// The snapshot of State (refreshed when older than State::kStationSnapshotUs); null when a
-// store read fails.
-std::shared_ptr<const State::StationSnapshot> Snapshot(State& st) {
-  const std::int64_t now = st.clock.NowUs();
-  {
-    std::lock_guard l(st.snapshot_mu);
-    if (st.snapshot && now - st.snapshot->read_at_us <= State::kStationSnapshotUs &&
-        now >= st.snapshot->read_at_us) {
-      return st.snapshot;
-    }
-  }
-  auto fresh = std::make_shared<State::StationSnapshot>();
-  fresh->read_at_us = now;
-  for (storage::JobState s : {storage::JobState::kRunning, storage::JobState::kAnalyzing,
-                              storage::JobState::kInterrupted}) {
-    storage::JobFilter f;
-    f.state = s;
-    f.limit = 1000;  // at most one per station each
-    Result<std::vector<storage::Job>> jobs = st.store.ListJobs(f);
-    if (!jobs.ok()) return nullptr;
-    fresh->active.insert(fresh->active.end(), jobs->begin(), jobs->end());
-  }
-  Result<std::vector<storage::Station>> stations = st.store.ListStations();
-  Result<std::vector<storage::StationReadiness>> ready = st.store.Readiness(now);
-  if (!stations.ok() || !ready.ok()) return nullptr;
-  fresh->stations = *std::move(stations);
-  fresh->ready = *std::move(ready);
-  std::lock_guard l(st.snapshot_mu);
-  st.snapshot = fresh;
-  return fresh;
-}
-
-// Why a queued job is not running yet (its DUT is busy, or no station can take it now), for
-// an operator; empty when a store read fails (the message is informative only).
-std::string WaitingReason(State& st, const storage::Job& j) {
-  std::shared_ptr<const State::StationSnapshot> snap = Snapshot(st);
-  if (!snap) return "";
-  for (const storage::Job& b : snap->active) {
-    if (b.dut_id != j.dut_id || b.id == j.id) continue;
-    return fmt::format("waiting for its DUT: job {} ({}) is {} on station {}", b.id, b.job_type,
-                       storage::JobStateName(b.state), b.station_id);
-  }
-  const std::vector<storage::StationReadiness>* ready = &snap->ready;
-  std::vector<std::string> why;
-  for (const storage::Station& s : snap->stations) {
-    if (std::find(s.job_types.begin(), s.job_types.end(), j.job_type) == s.job_types.end()) {
-      continue;
-    }
-    if (!j.station_id.empty() && s.id != j.station_id) continue;  // resumes on its station
-    auto r = std::find_if(ready->begin(), ready->end(),
-                          [&](const storage::StationReadiness& x) { return x.station_id == s.id; });
-    if (r == ready->end()) continue;
-    if (r->free && r->certified) return fmt::format("next: station {} is free", s.id);
-    why.push_back(fmt::format("{} {}", s.id, r->reason));
-  }
-  if (why.empty()) return "waiting: no station runs " + j.job_type + " jobs";
-  return fmt::format("waiting for a station: {}", fmt::join(why, "; "));
-}
-
-}  // namespace
-
-v1::Verdict ResultVerdict(const storage::NewResult& r) {
-  if (r.verdicts.empty()) return v1::VERDICT_NOT_EVALUATED;
-  return r.pass ? v1::VERDICT_PASS : v1::VERDICT_FAIL;
-}
+v1::Verdict ToProto(Verdict v) { return static_cast<v1::Verdict>(static_cast<int>(v)); }
 
 Status JobToProto(State& st, const storage::Job& j, v1::Job* out) {
   out->Clear();
   out->set_job_id(std::to_string(j.id));
   out->set_name("jobs/" + out->job_id());
   v1::JobSpec* spec = out->mutable_spec();
-  spec->set_type(JobTypeFromName(j.job_type));
   spec->set_dut_id(std::to_string(j.dut_id));
   spec->set_priority(j.priority);
-  JsonToParams(j.job_type, j.parameters_json, spec);
+  if (const JobTypeInfo* type = FindJobType(j.job_type)) {
+    spec->set_type(type->proto_type);
+    SetSpecParamsFromJson(*type, j.parameters_json, spec);
+  }
   out->set_state(static_cast<v1::JobState>(static_cast<int>(j.state)));
   out->set_station_id(j.station_id);
   out->set_attempts(j.attempts);
@@ -351,7 +151,7 @@ Status JobToProto(State& st, const storage::Job& j, v1::Job* out) {
   out->set_plan_id(j.plan_id);
   out->set_message(j.message);
   if (j.state == storage::JobState::kQueued && j.message.empty()) {
-    out->set_message(WaitingReason(st, j));
+    out->set_message(st.waiting.For(j, st.clock.NowUs()));
   }
   SetTime(out->mutable_create_time(), j.submitted_at_us);
   SetTime(out->mutable_update_time(), j.updated_at_us);
@@ -371,7 +171,7 @@ Status JobToProto(State& st, const storage::Job& j, v1::Job* out) {
                              st.store.ListResultsForJob(j.id));
     if (!rs.empty()) {
       out->set_result_id(std::to_string(rs.back().id));
-      out->set_verdict(ResultVerdict(rs.back().r));
+      out->set_verdict(ToProto(ResultVerdict(rs.back().r)));
     }
   }
   return Status();

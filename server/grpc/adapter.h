@@ -9,13 +9,14 @@
 #include <cstdint>
 #include <initializer_list>
 #include <memory>
-#include <mutex>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "gyrocal/server/grpc_server.h"
+#include "gyrocal/server/job_types.h"
+#include "gyrocal/server/verdicts.h"
+#include "gyrocal/server/waiting_reasons.h"
 #include "gyrocal/v1/catalog.pb.h"
 #include "gyrocal/v1/jobs.pb.h"
 #include "gyrocal/v1/results.pb.h"
@@ -31,20 +32,7 @@ struct State {
   std::function<std::vector<ApiStation>()> stations;
   GrpcServerOptions options;
   std::atomic<bool> stopping{false};
-
-  // The active jobs, stations and readiness as last read, for queued jobs' waiting
-  // reasons: reused for up to kStationSnapshotUs, so that reading many queued jobs (a list
-  // page, every WatchJob poll) costs one set of store reads per period; a reason may lag by
-  // that much.
-  static constexpr std::int64_t kStationSnapshotUs = 500'000;
-  struct StationSnapshot {
-    std::int64_t read_at_us = 0;
-    std::vector<storage::Job> active;  // running, analyzing or interrupted
-    std::vector<storage::Station> stations;
-    std::vector<storage::StationReadiness> ready;
-  };
-  std::mutex snapshot_mu{};
-  std::shared_ptr<const StationSnapshot> snapshot{};  // guarded by snapshot_mu
+  WaitingReasons waiting{store};  // queued jobs' messages
 };
 
 grpc::Status ToGrpc(const Status& s);
@@ -83,15 +71,11 @@ storage::TimeUs FromTime(const google::protobuf::Timestamp& t);
 Result<storage::DutModel> FindModel(State& st, const std::string& model_id);
 Result<std::string> ModelName(State& st, std::int64_t id);
 
-std::string JobTypeName(v1::JobType t);  // "" for unspecified
+// The registry's name of a type ("" for unspecified or unknown) and back.
+std::string JobTypeName(v1::JobType t);
 v1::JobType JobTypeFromName(std::string_view name);
-// The procedure JSON of a spec's params (keys as the procedures read them).
-Result<nlohmann::json> ParamsToJson(const v1::JobSpec& spec);
-void JsonToParams(const std::string& type, const std::string& params_json, v1::JobSpec* spec);
 Status JobToProto(State& st, const storage::Job& j, v1::Job* out);
-// A result's overall verdict: NOT_EVALUATED when no spec limit applied to any of its
-// metrics (nothing was checked), else PASS or FAIL.
-v1::Verdict ResultVerdict(const storage::NewResult& r);
+v1::Verdict ToProto(Verdict v);
 
 std::unique_ptr<grpc::Service> MakeCatalogService(State& st);
 std::unique_ptr<grpc::Service> MakeJobService(State& st);

@@ -3,6 +3,7 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
@@ -15,58 +16,20 @@ namespace {
 
 using grpc::ServerContext;
 
-bool IsFinal(v1::JobState s) {
-  return s == v1::JOB_STATE_COMPLETED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
-}
-
-std::string JobLabel(const v1::Job& j) {
-  return fmt::format("job {} ({})", j.job_id(), JobTypeName(j.spec().type()));
-}
-
-// The DUT's overall verdict over a plan's jobs (docs/api.md "Plans"): FAIL as soon as one
-// job completed FAIL; otherwise undecided until every job is final; then NOT_EVALUATED when
-// a job failed or was cancelled (the DUT was not fully tested) or no job had a limit to
-// check, else PASS.
+// The DUT's overall verdict over the plan's jobs (verdicts.h).
 void SetPlanVerdict(v1::Plan* plan) {
-  std::vector<std::string> failed_limits, not_run, pending;
-  int completed = 0, passed = 0;
+  std::vector<PlanJob> jobs;
   for (const v1::Job& j : plan->jobs()) {
-    if (j.state() == v1::JOB_STATE_COMPLETED) {
-      ++completed;
-      if (j.verdict() == v1::VERDICT_FAIL) failed_limits.push_back(JobLabel(j));
-      if (j.verdict() == v1::VERDICT_PASS) ++passed;
-    } else if (IsFinal(j.state())) {
-      not_run.push_back(JobLabel(j) +
-                        (j.state() == v1::JOB_STATE_FAILED ? " failed" : " was cancelled") +
-                        (j.message().empty() ? "" : ": " + j.message()));
-    } else {
-      pending.push_back(JobLabel(j));
-    }
+    jobs.push_back({fmt::format("job {} ({})", j.job_id(), JobTypeName(j.spec().type())),
+                    static_cast<storage::JobState>(static_cast<int>(j.state())),
+                    static_cast<Verdict>(static_cast<int>(j.verdict())), j.message()});
   }
-  const int n = plan->jobs_size();
-  plan->set_done(pending.empty());
-  plan->set_jobs_completed(completed);
-  plan->set_jobs_failed(static_cast<int>(not_run.size()));
-  if (!failed_limits.empty()) {
-    plan->set_verdict(v1::VERDICT_FAIL);
-    plan->set_message(fmt::format("out of spec: {}", fmt::join(failed_limits, ", ")));
-  } else if (!pending.empty()) {
-    plan->set_verdict(v1::VERDICT_UNSPECIFIED);
-    plan->set_message(fmt::format("{} of {} jobs still to finish: {}", pending.size(), n,
-                                  fmt::join(pending, ", ")));
-  } else if (!not_run.empty()) {
-    plan->set_verdict(v1::VERDICT_NOT_EVALUATED);
-    plan->set_message(
-        fmt::format("not fully tested (resubmit the job): {}", fmt::join(not_run, "; ")));
-  } else if (passed == 0) {
-    plan->set_verdict(v1::VERDICT_NOT_EVALUATED);
-    plan->set_message("no job had a spec limit to check");
-  } else {
-    plan->set_verdict(v1::VERDICT_PASS);
-    plan->set_message(passed == n ? fmt::format("all {} jobs passed", n)
-                                  : fmt::format("{} jobs passed, {} had no spec limit to check",
-                                                passed, n - passed));
-  }
+  const PlanVerdict v = SummarizePlan(jobs);
+  plan->set_done(v.done);
+  plan->set_jobs_completed(v.jobs_completed);
+  plan->set_jobs_failed(v.jobs_failed);
+  plan->set_verdict(ToProto(v.verdict));
+  plan->set_message(v.message);
 }
 
 class Jobs final : public v1::JobService::Service {
@@ -80,16 +43,14 @@ class Jobs final : public v1::JobService::Service {
         return InvalidArgumentError("request_id is required (a UUID, at most 128 characters)");
       }
       const v1::JobSpec& spec = req->job();
-      GYROCAL_ASSIGN_OR_RETURN(nlohmann::json params, ParamsToJson(spec));
+      GYROCAL_ASSIGN_OR_RETURN(SpecParams p, ParamsFromSpec(spec));
       GYROCAL_ASSIGN_OR_RETURN(std::int64_t dut, ParseId("job.dut_id", spec.dut_id()));
-      const std::string type = JobTypeName(spec.type());
-      GYROCAL_RETURN_IF_ERROR(Validate(type, &params));
-      GYROCAL_RETURN_IF_ERROR(CheckChannels(dut, type, params));
+      GYROCAL_RETURN_IF_ERROR(Admit(dut, *p.type, &p.params));
       storage::NewJob j;
       j.request_id = req->request_id();
-      j.job_type = type;
+      j.job_type = std::string(p.type->name);
       j.dut_id = dut;
-      j.parameters_json = params.dump();
+      j.parameters_json = p.params.dump();
       j.priority = spec.priority();
       GYROCAL_ASSIGN_OR_RETURN(storage::SubmitOutcome o,
                                st_.store.SubmitJob(j, Ctx(st_, user, "SubmitJob")));
@@ -118,16 +79,14 @@ class Jobs final : public v1::JobService::Service {
         if (!spec.dut_id().empty() && spec.dut_id() != req->dut_id()) {
           return InvalidArgumentError(where + ".dut_id must be empty or equal dut_id");
         }
-        Result<nlohmann::json> params = ParamsToJson(spec);
-        if (!params.ok()) return params.status().WithContext(where);
-        const std::string type = JobTypeName(spec.type());
-        GYROCAL_RETURN_IF_ERROR(Validate(type, &*params).WithContext(where));
-        GYROCAL_RETURN_IF_ERROR(CheckChannels(dut, type, *params).WithContext(where));
+        Result<SpecParams> p = ParamsFromSpec(spec);
+        if (!p.ok()) return p.status().WithContext(where);
+        GYROCAL_RETURN_IF_ERROR(Admit(dut, *p->type, &p->params).WithContext(where));
         storage::NewJob j;
         j.request_id = fmt::format("{}/{}", req->request_id(), i);
-        j.job_type = type;
+        j.job_type = std::string(p->type->name);
         j.dut_id = dut;
-        j.parameters_json = params->dump();
+        j.parameters_json = p->params.dump();
         j.priority = spec.priority();
         j.plan_id = req->request_id();
         todo.push_back(std::move(j));
@@ -258,86 +217,11 @@ class Jobs final : public v1::JobService::Service {
   }
 
  private:
-  // The DUT channels the job analyses must be channels of the DUT's model (when the model
-  // names its channels; a model stored with a count only is not checked). NOT_FOUND for an
-  // unknown DUT.
-  Status CheckChannels(std::int64_t dut_id, const std::string& type, const nlohmann::json& params) {
-    GYROCAL_ASSIGN_OR_RETURN(storage::Dut dut, st_.store.GetDut(dut_id));
-    GYROCAL_ASSIGN_OR_RETURN(storage::DutModel model, st_.store.GetDutModel(dut.model_id));
-    if (model.channel_list.empty()) return Status();
-    std::vector<std::string> used;
-    std::string field;
-    if (type == "multiposition") {
-      field = "channels";
-      used = {"ax", "ay", "az", "gx", "gy", "gz"};
-      if (params.contains("channels") && params.at("channels").is_array()) {
-        used.clear();
-        for (const auto& c : params.at("channels")) {
-          if (c.is_string()) used.push_back(c.get<std::string>());
-        }
-      }
-    } else {
-      field = "channel";
-      used = {params.contains("channel") && params.at("channel").is_string()
-                  ? params.at("channel").get<std::string>()
-                  : std::string("out")};
-    }
-    std::vector<std::string> names;
-    for (const storage::DutChannel& c : model.channel_list) names.push_back(c.name);
-    for (const std::string& u : used) {
-      if (std::find(names.begin(), names.end(), u) != names.end()) continue;
-      return InvalidArgumentError(
-          fmt::format("job.{}.{}: '{}' is not a channel of model {} (its channels: {}){}", type,
-                      field, u, model.name, fmt::join(names, ", "),
-                      params.contains(field) ? "" : "; name the channel to analyse"));
-    }
-    return Status();
-  }
-
-  // The job must be runnable by a configured, reachable, certified station that lists its
-  // type; MakeProcedure checks the parameters against that station's capabilities.
-  Status Validate(const std::string& type, nlohmann::json* params) {
-    GYROCAL_ASSIGN_OR_RETURN(std::vector<storage::Station> rows, st_.store.ListStations());
-    GYROCAL_ASSIGN_OR_RETURN(auto ready, st_.store.Readiness(st_.clock.NowUs()));
+  // Job admission (job_admission.h): a station that can run it, then the DUT's channels.
+  Status Admit(std::int64_t dut, const JobTypeInfo& type, nlohmann::json* params) {
     const std::vector<ApiStation> live = st_.stations ? st_.stations() : std::vector<ApiStation>{};
-    std::vector<std::string> why;
-    std::optional<Status> invalid;
-    for (const storage::Station& s : rows) {
-      if (std::find(s.job_types.begin(), s.job_types.end(), type) == s.job_types.end()) continue;
-      auto a = std::find_if(live.begin(), live.end(),
-                            [&](const ApiStation& x) { return x.context.station_id == s.id; });
-      if (a == live.end() || !a->reachable) {
-        why.push_back(fmt::format("station {} is not reachable (no capabilities)", s.id));
-        continue;
-      }
-      nlohmann::json p = *params;
-      if (type == "shock_delay" && a->grating_pitch_deg > 0 && !p.contains("grating_pitch_deg")) {
-        p["grating_pitch_deg"] = a->grating_pitch_deg;
-      }
-      Result<std::unique_ptr<Procedure>> proc = MakeProcedure(type, p, a->context);
-      if (!proc.ok()) {
-        if (proc.status().code() == StatusCode::kInvalidArgument && !invalid) {
-          invalid = proc.status().WithContext("job");
-        }
-        why.push_back(proc.status().message());
-        continue;
-      }
-      auto r = std::find_if(ready.begin(), ready.end(), [&](const storage::StationReadiness& x) {
-        return x.station_id == s.id;
-      });
-      if (r == ready.end() || !r->certified) {
-        why.push_back(fmt::format("station {} is not certified: {}", s.id,
-                                  r == ready.end() ? "unknown" : r->reason));
-        continue;
-      }
-      *params = std::move(p);
-      return Status();
-    }
-    if (invalid) return *invalid;
-    if (why.empty()) return FailedPreconditionError(fmt::format("no station runs {} jobs", type));
-    std::string all;
-    for (const std::string& w : why) all += (all.empty() ? "" : "; ") + w;
-    return FailedPreconditionError(fmt::format("no station can run this {} job: {}", type, all));
+    GYROCAL_RETURN_IF_ERROR(CheckRunnable(st_.store, st_.clock.NowUs(), live, type, params));
+    return CheckDutChannels(st_.store, dut, type, *params);
   }
 
   State& st_;

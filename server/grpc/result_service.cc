@@ -48,7 +48,7 @@ Status ResultToProto(State& st, const storage::StoredResult& s, v1::Result* out)
       if (v.upper) l->set_upper(*v.upper);
     }
   }
-  out->set_verdict(ResultVerdict(r));
+  out->set_verdict(ToProto(ResultVerdict(r)));
   out->set_analysis_json(r.summary_json);
   out->set_software_version(r.software_version);
   out->set_reference_certificate(r.reference_certificate);

@@ -1,4 +1,4 @@
-// Procedures: one class per job type (DESIGN.md §5). A procedure validates its parameters
+// Procedures: one class per job type (docs/architecture.md). A procedure validates its parameters
 // against the station, plans its steps, runs one step at a time — drive the table, acquire
 // the step's window — and finally analyses the steps' raw data with the analysis library.
 //
@@ -10,7 +10,6 @@
 // Thread-safety: a procedure is used by one job thread.
 #pragma once
 
-#include <array>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <stop_token>
@@ -82,21 +81,18 @@ class Procedure {
   virtual ~Procedure() = default;
   virtual std::string_view type() const = 0;  // "rate_scale_factor", ...
   virtual const std::vector<StepPlan>& steps() const = 0;
-  // Drives the table and acquires step `index` (0-based). Errors are retryable unless
-  // INVALID_ARGUMENT / FAILED_PRECONDITION (the table refused: parameters or state).
+  // Drives the table and acquires step `index` (0-based). The engine retries a step that
+  // failed UNAVAILABLE, DEADLINE_EXCEEDED, DATA_LOSS or ABORTED (job_engine.h); any other
+  // code fails the job.
   virtual Result<StepData> RunStep(int index, ProcedureContext& ctx) = 0;
   // Pure: the steps' data (all of them, in order) → analysis JSON and metrics.
   virtual Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const = 0;
 };
 
-// The job types, as named in the store, the server config and the analysis JSON.
-inline constexpr std::array<std::string_view, 5> kJobTypes = {
-    "multiposition", "rate_scale_factor", "allan_variance", "frequency_response", "shock_delay"};
-
-// Builds the procedure of a job type (kJobTypes) from its parameters (the JSON form of the
-// API's params message, docs/api.md), validated against the station: INVALID_ARGUMENT
-// naming the field and the rule, FAILED_PRECONDITION when the station cannot run it (and
-// why).
+// Builds the procedure of a job type (the registry of job_types.h: its entry's `make`) from
+// its parameters (the JSON form of the type's params message, docs/api.md), validated
+// against the station: INVALID_ARGUMENT naming the field and the rule (or an unknown type,
+// listing the types), FAILED_PRECONDITION when the station cannot run it (and why).
 Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
                                                  const nlohmann::json& params,
                                                  const StationContext& station);

@@ -12,8 +12,9 @@
 #include <vector>
 
 #include "gyrocal/common/status.h"
+#include "gyrocal/server/access.h"
 #include "gyrocal/server/clock.h"
-#include "gyrocal/server/grpc_server.h"
+#include "gyrocal/server/job_admission.h"
 #include "gyrocal/server/job_engine.h"
 #include "gyrocal/storage/store.h"
 
@@ -58,7 +59,7 @@ struct ServeConfig {
 Result<ServeConfig> LoadServeConfig(const std::string& path);
 Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string& source);
 
-// Default job types of a station kind (empty for an unknown kind).
+// Default job types of a station kind (job_types.h StationKinds; empty for an unknown kind).
 std::vector<std::string> DefaultJobTypes(const std::string& kind);
 
 // Creates the configured stations and adds their certificates when missing (idempotent;

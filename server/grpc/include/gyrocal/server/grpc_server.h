@@ -15,25 +15,13 @@
 #include <vector>
 
 #include "gyrocal/common/status.h"
+#include "gyrocal/server/access.h"
 #include "gyrocal/server/clock.h"
+#include "gyrocal/server/job_admission.h"
 #include "gyrocal/server/job_engine.h"
-#include "gyrocal/server/procedure.h"
 #include "gyrocal/storage/store.h"
 
 namespace gyrocal::server {
-
-struct ApiToken {
-  std::string token;
-  std::string user;  // the actor written to the audit log
-  std::string role;  // "operator", "qa" or "admin"
-};
-
-// A station as the API validates jobs against it (capabilities read from its table).
-struct ApiStation {
-  StationContext context;
-  bool reachable = false;        // capabilities known
-  double grating_pitch_deg = 0;  // > 0: injected into shock_delay parameters
-};
 
 struct GrpcServerOptions {
   std::string address = "127.0.0.1:50051";  // "127.0.0.1:0": an ephemeral port

@@ -1,0 +1,256 @@
+// The job-type registry: every entry complete and consistent with the .proto and with
+// docs/api.md, and the conversions between params messages and the procedures' JSON.
+#include "gyrocal/server/job_types.h"
+
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/util/message_differencer.h>
+#include <gtest/gtest.h>
+
+#include <cctype>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+
+namespace gyrocal::server {
+namespace {
+
+namespace v1 = ::gyrocal::v1;
+using google::protobuf::FieldDescriptor;
+
+std::string ReadDoc(const std::string& name) {
+  std::ifstream in(std::string(GYROCAL_DOCS_DIR) + "/" + name);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The text of a markdown section: from its heading to the next heading of any level.
+std::string Section(const std::string& doc, const std::string& heading) {
+  const std::size_t at = doc.find("\n" + heading + "\n");
+  if (at == std::string::npos) return "";
+  const std::size_t from = at + heading.size() + 2;
+  const std::size_t to = doc.find("\n#", from);
+  return doc.substr(from, to == std::string::npos ? std::string::npos : to - from);
+}
+
+// The line of a markdown table that starts with "| `cell` |".
+std::string TableRow(const std::string& text, const std::string& cell) {
+  const std::size_t at = text.find("| `" + cell + "` |");
+  if (at == std::string::npos) return "";
+  return text.substr(at, text.find('\n', at) - at);
+}
+
+std::string Upper(std::string_view s) {
+  std::string u(s);
+  for (char& c : u) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return u;
+}
+
+TEST(JobTypesTest, EveryEntryIsCompleteAndMatchesTheProto) {
+  const google::protobuf::OneofDescriptor* oneof =
+      v1::JobSpec::descriptor()->FindOneofByName("params");
+  ASSERT_NE(oneof, nullptr);
+  std::set<int> enums;
+  for (const JobTypeInfo& t : JobTypes()) {
+    SCOPED_TRACE(std::string(t.name));
+    EXPECT_FALSE(t.name.empty());
+    EXPECT_EQ(v1::JobType_Name(t.proto_type), "JOB_TYPE_" + Upper(t.name));
+    EXPECT_TRUE(enums.insert(t.proto_type).second) << "two entries share an enum value";
+    const FieldDescriptor* f = v1::JobSpec::descriptor()->FindFieldByNumber(t.spec_field);
+    ASSERT_NE(f, nullptr);
+    EXPECT_EQ(f->name(), t.name);
+    EXPECT_EQ(f->containing_oneof(), oneof);
+    ASSERT_NE(t.params, nullptr);
+    EXPECT_EQ(f->message_type(), t.params->GetDescriptor());
+    EXPECT_NE(t.make, nullptr);
+    EXPECT_TRUE(t.channel_param == "channel" || t.channel_param == "channels") << t.channel_param;
+    EXPECT_NE(t.params->GetDescriptor()->FindFieldByName(std::string(t.channel_param)), nullptr)
+        << "the channel parameter is not a field of the params message";
+    EXPECT_FALSE(t.default_channels.empty());
+    EXPECT_FALSE(t.metric_keys.empty());
+    EXPECT_EQ(FindJobType(t.name), &t);
+    EXPECT_EQ(FindJobType(t.proto_type), &t);
+  }
+  // Every enum value but UNSPECIFIED and every member of the oneof has an entry.
+  for (int i = 0; i < v1::JobType_descriptor()->value_count(); ++i) {
+    const int n = v1::JobType_descriptor()->value(i)->number();
+    if (n == v1::JOB_TYPE_UNSPECIFIED) continue;
+    EXPECT_NE(FindJobType(static_cast<v1::JobType>(n)), nullptr)
+        << v1::JobType_descriptor()->value(i)->name();
+  }
+  for (int i = 0; i < oneof->field_count(); ++i) {
+    EXPECT_NE(FindJobType(oneof->field(i)->name()), nullptr) << oneof->field(i)->name();
+  }
+  EXPECT_EQ(FindJobType("warp_drive"), nullptr);
+  EXPECT_EQ(FindJobType(v1::JOB_TYPE_UNSPECIFIED), nullptr);
+}
+
+TEST(JobTypesTest, EveryTypeItsParametersAndMetricKeysAreDocumentedInApiMd) {
+  const std::string api = ReadDoc("api.md");
+  ASSERT_FALSE(api.empty()) << "cannot read docs/api.md";
+  const std::string jobs = Section(api, "### Jobs");
+  const std::string metrics = Section(api, "### Metric keys");
+  ASSERT_FALSE(jobs.empty());
+  ASSERT_FALSE(metrics.empty());
+  for (const JobTypeInfo& t : JobTypes()) {
+    SCOPED_TRACE(std::string(t.name));
+    const std::string row = TableRow(jobs, v1::JobType_Name(t.proto_type));
+    ASSERT_FALSE(row.empty()) << "no row for the type in docs/api.md \"Jobs\"";
+    const google::protobuf::Descriptor* d = t.params->GetDescriptor();
+    for (int i = 0; i < d->field_count(); ++i) {
+      EXPECT_NE(row.find("`" + d->field(i)->name() + "`"), std::string::npos)
+          << "parameter " << d->field(i)->name() << " is not in its row: " << row;
+    }
+    for (std::string_view key : t.metric_keys) {
+      EXPECT_NE(metrics.find("`" + std::string(key) + "`"), std::string::npos)
+          << "metric key " << key << " is not in docs/api.md \"Metric keys\"";
+    }
+  }
+}
+
+TEST(JobTypesTest, StationKindsDefaultToRegisteredTypes) {
+  ASSERT_FALSE(StationKinds().empty());
+  for (const StationKindInfo& k : StationKinds()) {
+    EXPECT_FALSE(k.default_job_types.empty()) << k.name;
+    for (std::string_view type : k.default_job_types) {
+      EXPECT_NE(FindJobType(type), nullptr) << k.name << ": " << type;
+    }
+    EXPECT_EQ(FindStationKind(k.name), &k);
+  }
+  EXPECT_EQ(FindStationKind("lathe"), nullptr);
+  EXPECT_EQ(StationKindList(), "rate_table, position_table, vibration_exciter or shock_table");
+}
+
+TEST(JobTypesTest, ListsForMessages) {
+  EXPECT_EQ(JobTypeList(),
+            "multiposition, rate_scale_factor, allan_variance, frequency_response or shock_delay");
+  EXPECT_EQ(JobTypeList(true),
+            "JOB_TYPE_MULTIPOSITION, JOB_TYPE_RATE_SCALE_FACTOR, JOB_TYPE_ALLAN_VARIANCE, "
+            "JOB_TYPE_FREQUENCY_RESPONSE or JOB_TYPE_SHOCK_DELAY");
+  const auto unknown = MakeProcedure("warp_drive", nlohmann::json::object(), StationContext{});
+  ASSERT_EQ(unknown.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(unknown.status().message().find("available: multiposition, rate_scale_factor, "
+                                            "allan_variance, frequency_response, shock_delay"),
+            std::string::npos)
+      << unknown.status();
+}
+
+TEST(JobTypesTest, MetricKeyPatterns) {
+  EXPECT_TRUE(MetricKeyMatches("rate.bias", "rate.bias"));
+  EXPECT_FALSE(MetricKeyMatches("rate.bias", "rate.bias2"));
+  EXPECT_FALSE(MetricKeyMatches("rate.bias", "rate.bia"));
+  EXPECT_TRUE(MetricKeyMatches("accel.bias_{x,y,z}_mps2", "accel.bias_y_mps2"));
+  EXPECT_FALSE(MetricKeyMatches("accel.bias_{x,y,z}_mps2", "accel.bias_w_mps2"));
+  EXPECT_TRUE(
+      MetricKeyMatches("gyro.g_sensitivity_{ij}_dph_per_g", "gyro.g_sensitivity_zx_dph_per_g"));
+  EXPECT_FALSE(MetricKeyMatches("accel.scale_misalignment_{ij}", "accel.scale_misalignment_x"));
+  EXPECT_FALSE(MetricKeyMatches("accel.scale_misalignment_{ij}", "accel.scale_misalignment_xyz"));
+  EXPECT_TRUE(MetricKeyMatches("shock.delay_s_w{T_ms}ms", "shock.delay_s_w5ms"));
+  EXPECT_TRUE(MetricKeyMatches("shock.delay_s_w{T_ms}ms", "shock.delay_s_w2.5ms"));
+  EXPECT_FALSE(MetricKeyMatches("shock.delay_s_w{T_ms}ms", "shock.delay_s_wms"));
+  EXPECT_FALSE(MetricKeyMatches("shock.delay_s_w{T_ms}ms", "shock.delay_s_w5"));
+  const JobTypeInfo& mp = *FindJobType("multiposition");
+  EXPECT_TRUE(IsMetricKeyOf(mp, "gyro.scale_misalignment_xy"));
+  EXPECT_FALSE(IsMetricKeyOf(mp, "rate.scale_factor"));
+}
+
+TEST(JobTypesTest, DutChannelsFromParametersOrDefaults) {
+  const JobTypeInfo& rate = *FindJobType("rate_scale_factor");
+  const JobTypeInfo& mp = *FindJobType("multiposition");
+  EXPECT_EQ(DutChannels(rate, nlohmann::json::object()), std::vector<std::string>{"out"});
+  EXPECT_EQ(DutChannels(rate, {{"channel", "gz"}}), std::vector<std::string>{"gz"});
+  EXPECT_EQ(DutChannels(mp, nlohmann::json::object()),
+            (std::vector<std::string>{"ax", "ay", "az", "gx", "gy", "gz"}));
+  EXPECT_EQ(DutChannels(mp, {{"channels", {"a1", "a2", "a3", "g1", "g2", "g3"}}}),
+            (std::vector<std::string>{"a1", "a2", "a3", "g1", "g2", "g3"}));
+}
+
+TEST(JobTypesTest, ParamsToJsonUsesProtoNamesAndLeavesDefaultsOut) {
+  v1::JobSpec spec;
+  spec.set_type(v1::JOB_TYPE_RATE_SCALE_FACTOR);
+  v1::RateScaleFactorParams* p = spec.mutable_rate_scale_factor();
+  p->add_rates_dps(10);
+  p->add_rates_dps(100.5);
+  p->set_min_dwell_s(36);
+  Result<SpecParams> j = ParamsFromSpec(spec);
+  ASSERT_TRUE(j.ok()) << j.status();
+  EXPECT_EQ(j->type, FindJobType("rate_scale_factor"));
+  EXPECT_EQ(j->params, (nlohmann::json{{"rates_dps", {10, 100.5}}, {"min_dwell_s", 36}}));
+  // An unset member is the type's parameters at their defaults.
+  spec.clear_rate_scale_factor();
+  j = ParamsFromSpec(spec);
+  ASSERT_TRUE(j.ok()) << j.status();
+  EXPECT_EQ(j->params, nlohmann::json::object());
+  // Nested messages keep only what is set.
+  v1::JobSpec fr;
+  fr.set_type(v1::JOB_TYPE_FREQUENCY_RESPONSE);
+  fr.mutable_frequency_response()->add_points()->set_frequency_hz(5);
+  j = ParamsFromSpec(fr);
+  ASSERT_TRUE(j.ok()) << j.status();
+  EXPECT_EQ(j->params, (nlohmann::json{{"points", {{{"frequency_hz", 5}}}}}));
+}
+
+TEST(JobTypesTest, ParamsFromSpecRefusesAMissingTypeOrAnotherTypesParams) {
+  v1::JobSpec spec;
+  Result<SpecParams> j = ParamsFromSpec(spec);
+  ASSERT_EQ(j.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(j.status().message(),
+            "job.type is required (JOB_TYPE_MULTIPOSITION, JOB_TYPE_RATE_SCALE_FACTOR, "
+            "JOB_TYPE_ALLAN_VARIANCE, JOB_TYPE_FREQUENCY_RESPONSE or JOB_TYPE_SHOCK_DELAY)");
+  spec.set_type(static_cast<v1::JobType>(99));
+  EXPECT_EQ(ParamsFromSpec(spec).status().code(), StatusCode::kInvalidArgument);
+  spec.set_type(v1::JOB_TYPE_ALLAN_VARIANCE);
+  spec.mutable_shock_delay()->set_repeats(2);
+  j = ParamsFromSpec(spec);
+  ASSERT_EQ(j.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(j.status().message(), "job.params: type allan_variance takes job.allan_variance");
+}
+
+// Every type's params message, with every field set, survives the trip to the procedure's
+// JSON (as the store keeps it) and back to the message a Job carries.
+TEST(JobTypesTest, StoredParametersReadBackIntoTheMessage) {
+  v1::JobSpec spec;
+  spec.set_type(v1::JOB_TYPE_MULTIPOSITION);
+  auto* mp = spec.mutable_multiposition();
+  mp->set_positions(8);
+  mp->set_dwell_s(30.25);
+  mp->set_settle_s(2);
+  for (const char* c : {"a1", "a2", "a3", "g1", "g2", "g3"}) mp->add_channels(c);
+  v1::JobSpec shock;
+  shock.set_type(v1::JOB_TYPE_SHOCK_DELAY);
+  auto* sd = shock.mutable_shock_delay();
+  auto* pulse = sd->add_pulses();
+  pulse->set_width_s(0.005);
+  pulse->set_peak_dps2(15000);
+  sd->set_repeats(4);
+  sd->set_channel("gz");
+  sd->set_dut_quantity("angle");
+  sd->set_grating_pitch_deg(0.1);
+  v1::JobSpec allan;
+  allan.set_type(v1::JOB_TYPE_ALLAN_VARIANCE);
+  auto* av = allan.mutable_allan_variance();
+  av->set_duration_s(3600);
+  av->set_sample_rate_hz(50);
+  av->set_taus("log:100");
+  av->set_channel("gx");
+  for (const v1::JobSpec& in : {spec, shock, allan}) {
+    Result<SpecParams> j = ParamsFromSpec(in);
+    ASSERT_TRUE(j.ok()) << j.status();
+    v1::JobSpec out;
+    out.set_type(in.type());
+    SetSpecParamsFromJson(*j->type, j->params.dump(), &out);
+    EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(in, out))
+        << in.DebugString() << " vs " << out.DebugString();
+  }
+  // A key the message does not have (written by another server version) is skipped.
+  v1::JobSpec out;
+  SetSpecParamsFromJson(*FindJobType("rate_scale_factor"),
+                        R"({"rates_dps": [10.0], "retired_option": 3})", &out);
+  ASSERT_EQ(out.params_case(), v1::JobSpec::kRateScaleFactor);
+  EXPECT_EQ(out.rate_scale_factor().rates_dps_size(), 1);
+  EXPECT_EQ(out.rate_scale_factor().rates_dps(0), 10.0);
+}
+
+}  // namespace
+}  // namespace gyrocal::server
