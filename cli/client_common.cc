@@ -174,17 +174,17 @@ Result<std::string> TextOrFile(const std::string& arg, const std::string& what) 
 }
 
 std::string JobTypeShort(v1::JobType t) {
+  // The registry's name; a type this client does not know (a newer server's) by its enum.
+  if (const server::JobTypeInfo* info = server::FindJobType(t)) return std::string(info->name);
   return ShortName(v1::JobType_descriptor(), t, "JOB_TYPE_");
 }
 
 Result<v1::JobType> ParseJobType(const std::string& name) {
   const std::string full = name.rfind("JOB_TYPE_", 0) == 0 ? name : "JOB_TYPE_" + Upper(name);
-  v1::JobType t;
-  if (!v1::JobType_Parse(full, &t) || server::FindJobType(t) == nullptr) {
-    return InvalidArgumentError("job type must be " + server::JobTypeList() + ", got '" + name +
-                                "'");
+  for (const server::JobTypeInfo& t : server::JobTypes()) {
+    if (full == v1::JobType_Name(t.proto_type)) return t.proto_type;
   }
-  return t;
+  return InvalidArgumentError("job type must be " + server::JobTypeList() + ", got '" + name + "'");
 }
 
 std::string JobStateShort(v1::JobState s) {

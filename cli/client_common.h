@@ -92,7 +92,7 @@ Result<std::string> TextOrFile(const std::string& arg, const std::string& what);
 
 // Short lower-case names: "rate_scale_factor", "running", "gyro", "rate_table", "PASS".
 std::string JobTypeShort(v1::JobType t);
-// Accepts "rate_scale_factor" and "JOB_TYPE_RATE_SCALE_FACTOR".
+// Accepts "rate_scale_factor" (any case) and "JOB_TYPE_RATE_SCALE_FACTOR": the registry's types.
 Result<v1::JobType> ParseJobType(const std::string& name);
 std::string JobStateShort(v1::JobState s);  // "RUNNING"
 Result<v1::JobState> ParseJobState(const std::string& name);
