@@ -15,9 +15,10 @@ target_link_libraries(multiposition_bench PRIVATE gyrocal::analysis benchmark::b
 
 # Throughput of the simulated lab (not Google Benchmark: a search over --speed).
 add_executable(sim_stream_bench sim_stream_bench.cc)
-target_link_libraries(sim_stream_bench PRIVATE gyrocal::sim_lab gyrocal::hardware)
+target_link_libraries(sim_stream_bench PRIVATE gyrocal::sim_lab gyrocal::hardware
+                                               gyrocal::hardware_testing)
 
 # The service API over loopback gRPC and the SQLite store (docs/performance.md, Service API).
 add_executable(api_bench api_bench.cc)
 target_link_libraries(api_bench PRIVATE gyrocal::server_grpc gyrocal::api_grpc gyrocal::storage
-                                        benchmark::benchmark)
+                                        gyrocal::hardware_testing benchmark::benchmark)

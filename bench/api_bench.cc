@@ -34,6 +34,7 @@
 #include <thread>
 #include <vector>
 
+#include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/server/grpc_server.h"
 #include "gyrocal/server/job_engine.h"
 #include "gyrocal/server/serve_config.h"
@@ -119,12 +120,7 @@ struct Service {
     api = stations.api;
     if (reachable_station) {
       for (server::ApiStation& a : api) {
-        hardware::Capabilities& caps = a.context.capabilities;
-        caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-        hardware::AxisLimits axis;
-        axis.max_rate_dps = 500;
-        axis.max_accel_dps2 = 500;
-        caps.axes = {axis};
+        a.context.capabilities = hardware::testing::RateTable(500, 500);
         a.reachable = true;
       }
     }

@@ -17,6 +17,7 @@
 
 #include "gyrocal/hardware/dds_samples.h"
 #include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/sim/imu_model.h"
 #include "gyrocal/sim/sim_station.h"
 
@@ -31,12 +32,7 @@ sim::SimStationConfig Config(const std::string& id, double speed) {
   hardware::Capabilities& caps = c.table.table.capabilities;
   caps.model = "three-axis position/rate table";
   caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  for (int k = 0; k < 3; ++k) {
-    hardware::AxisLimits a;
-    a.max_rate_dps = 300;
-    a.max_accel_dps2 = 200;
-    caps.axes.push_back(a);
-  }
+  caps.axes.assign(3, hardware::testing::RateAxis(300, 200));
   c.axes = {{0, 0, 1}, {1, 0, 0}, {0, 0, 1}};
   c.table.speed = speed;
   c.table.physics_step_s = 5e-4;  // 2 kHz: one step per sample

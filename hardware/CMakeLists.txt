@@ -8,8 +8,10 @@ target_link_libraries(gyrocal_hardware PUBLIC gyrocal::common PRIVATE fmt::fmt P
                       gyrocal::api_dds gyrocal::io Threads::Threads)
 
 gyrocal_add_test(NAME hardware_test SOURCES turntable_test.cc modbus_registers_test.cc
-                 acquisition_test.cc file_replay_test.cc LIBS gyrocal::hardware gyrocal::io)
+                 acquisition_test.cc file_replay_test.cc
+                 LIBS gyrocal::hardware gyrocal::hardware_testing gyrocal::io)
 # Real DDS on loopback (CYCLONEDDS_URI from gyrocal_add_test).
 gyrocal_add_test(NAME dds_samples_test SOURCES dds_samples_test.cc LIBS gyrocal::hardware fmt::fmt)
 
+add_subdirectory(testing)
 add_subdirectory(sim)

@@ -4,37 +4,26 @@
 
 #include <cmath>
 
+#include "gyrocal/hardware/testing/turntables.h"
+
 namespace gyrocal::hardware {
 namespace {
 
 Capabilities RateTable() {
-  Capabilities c;
-  c.vendor = "gyrocal-sim";
+  Capabilities c = testing::RateTable(1000, 500);
+  c.vendor = "gyrocal-sim";  // named in the refusal messages
   c.model = "rate table";
-  c.mode_support = kSupportsPosition | kSupportsRate;
-  AxisLimits a;
-  a.max_rate_dps = 1000;
-  a.max_accel_dps2 = 500;
-  c.axes.push_back(a);
   return c;
 }
 
 Capabilities Exciter() {
   Capabilities c;
   c.mode_support = kSupportsSine | kSupportsShock;
-  AxisLimits a;
-  a.continuous = false;
-  a.min_angle_deg = -10;
-  a.max_angle_deg = 10;
-  a.max_rate_dps = 600;
-  a.max_accel_dps2 = 2e5;
-  a.sine_min_hz = 0.5;
-  a.sine_max_hz = 1000;
-  a.sine_max_amplitude_deg = 5;
-  a.shock_max_peak_dps2 = 20000;
-  a.shock_min_width_s = 0.005;
-  a.shock_max_width_s = 0.150;
-  c.axes.push_back(a);
+  c.axes = {testing::ExciterAxis({.max_rate_dps = 600,
+                                  .max_accel_dps2 = 2e5,
+                                  .travel_deg = 10,
+                                  .sine_max_hz = 1000,
+                                  .shock_max_width_s = 0.150})};
   return c;
 }
 

@@ -12,11 +12,11 @@ target_compile_definitions(gyrocal_server PRIVATE GYROCAL_SERVER_VERSION="${PROJ
 
 # Procedures against the simulated lab over loopback Modbus and DDS.
 gyrocal_add_test(NAME server_procedure_test SOURCES procedure_test.cc procedures_dynamic_test.cc
-                 LIBS gyrocal::server gyrocal::sim_lab gyrocal::analysis)
+                 LIBS gyrocal::server gyrocal::sim_lab gyrocal::hardware_testing gyrocal::analysis)
 
 # The job engine against a real SQLite store and a simulated station.
 gyrocal_add_test(NAME server_job_engine_test SOURCES job_engine_test.cc step_codec_test.cc
-                 LIBS gyrocal::server gyrocal::storage gyrocal::sim_lab)
+                 LIBS gyrocal::server gyrocal::storage gyrocal::sim_lab gyrocal::hardware_testing)
 # The tests share server/test_rig.h (simulated stations for the server tests).
 if(GYROCAL_BUILD_TESTS)
   target_include_directories(server_procedure_test PRIVATE ${PROJECT_SOURCE_DIR})

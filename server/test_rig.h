@@ -13,6 +13,7 @@
 
 #include "gyrocal/hardware/dds_samples.h"
 #include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/sim/sim_station.h"
 
@@ -28,12 +29,7 @@ inline std::string StationId(std::string_view tag) {
 inline sim::SimStationConfig RateTableConfig(std::string id, double rate_hz, double speed) {
   sim::SimStationConfig c;
   c.id = std::move(id);
-  hardware::Capabilities& caps = c.table.table.capabilities;
-  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 500;
-  a.max_accel_dps2 = 500;
-  caps.axes = {a};
+  c.table.table.capabilities = hardware::testing::RateTable(500, 500);
   c.sample_rate_hz = rate_hz;
   c.table.physics_step_s = 1 / rate_hz;
   c.table.speed = speed;

@@ -17,7 +17,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/recovery.cmake)
 
 # The Modbus register map driven by an independent (pymodbus) client.
 gyrocal_add_test(NAME modbus_third_party_test SOURCES modbus_third_party_test.cc run_process.cc
-  LIBS gyrocal::sim_lab)
+  LIBS gyrocal::sim_lab gyrocal::hardware_testing)
 if(TARGET modbus_third_party_test)
   target_include_directories(modbus_third_party_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(modbus_third_party_test PRIVATE
@@ -26,7 +26,7 @@ endif()
 
 # The simulated lab end to end against the analysis library (Modbus + DDS on loopback).
 gyrocal_add_test(NAME sim_lab_integration_test SOURCES sim_lab_integration_test.cc
-  LIBS gyrocal::sim_lab gyrocal::hardware gyrocal::analysis)
+  LIBS gyrocal::sim_lab gyrocal::hardware gyrocal::hardware_testing gyrocal::analysis)
 
 # The .proto files as a third-party contract: Python stubs from Debian's protoc + grpcio.
 add_test(NAME api_python_stubs

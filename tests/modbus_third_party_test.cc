@@ -5,6 +5,7 @@
 
 #include <chrono>
 
+#include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/sim/table_station.h"
 #include "tests/run_process.h"
 
@@ -14,13 +15,9 @@ namespace {
 TEST(ModbusThirdPartyTest, PymodbusClientDrivesTheStationFromTheDocument) {
   sim::TableStationOptions o;
   hardware::Capabilities& c = o.table.capabilities;
+  c = hardware::testing::RateTable(500, 250);
   c.vendor = "gyrocal-sim";
-  c.model = "rate table";
-  c.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 500;
-  a.max_accel_dps2 = 250;
-  c.axes.push_back(a);
+  c.model = "rate table";  // the client prints it
   o.speed = 5;
   Result<std::unique_ptr<sim::TableStation>> st = sim::TableStation::Start(o);
   ASSERT_TRUE(st.ok()) << st.status();

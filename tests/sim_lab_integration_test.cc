@@ -15,6 +15,7 @@
 #include "gyrocal/analysis/rate_scale_factor.h"
 #include "gyrocal/analysis/shock.h"
 #include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/hardware/window.h"
 #include "gyrocal/sim/imu_model.h"
 #include "gyrocal/sim/kinematics.h"
@@ -31,13 +32,6 @@ constexpr double kLatitudeDeg = 45;
 const double kEarthUpDps = 7.292115e-5 * 180 / kPi * std::sin(kLatitudeDeg * kPi / 180);
 
 std::string Id(const char* s) { return std::string(s) + "_" + std::to_string(::getpid()); }
-
-hardware::AxisLimits Axis(double rate, double accel) {
-  hardware::AxisLimits a;
-  a.max_rate_dps = rate;
-  a.max_accel_dps2 = accel;
-  return a;
-}
 
 // Columns of every block received until `until` returns true (on the samples so far).
 struct Recording {
@@ -87,9 +81,7 @@ Result<GyroRateTable> StartGyroRateTable(const char* name, const char* preset, d
   GyroRateTable lab;
   sim::SimStationConfig& c = lab.config;
   c.id = Id(name);
-  hardware::Capabilities& caps = c.table.table.capabilities;
-  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  caps.axes = {Axis(500, 500)};
+  c.table.table.capabilities = hardware::testing::RateTable(500, 500);
   c.sample_rate_hz = 200;
   c.table.physics_step_s = 5e-3;
   c.table.speed = speed;

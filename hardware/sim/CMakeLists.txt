@@ -30,10 +30,11 @@ target_link_libraries(gyrocal_sim_lab PUBLIC gyrocal::hardware gyrocal::sim_mode
                       PRIVATE gyrocal_analysis_base fmt::fmt PkgConfig::MODBUS
                               gyrocal::io_toml)
 gyrocal_add_test(NAME sim_lab_test SOURCES table_controller_test.cc kinematics_test.cc
-                 LIBS gyrocal::sim_lab)
+                 LIBS gyrocal::sim_lab gyrocal::hardware_testing)
 # Our Modbus client against the simulated station over real loopback TCP.
 gyrocal_add_test(NAME modbus_loopback_test SOURCES modbus_loopback_test.cc
-                 LIBS gyrocal::sim_lab gyrocal::hardware PkgConfig::MODBUS)
+                 LIBS gyrocal::sim_lab gyrocal::hardware gyrocal::hardware_testing
+                      PkgConfig::MODBUS)
 # A whole station: Modbus in, DDS out, on loopback.
 gyrocal_add_test(NAME sim_station_test SOURCES sim_station_test.cc lab_config_test.cc window_test.cc
-                 LIBS gyrocal::sim_lab PkgConfig::MODBUS)
+                 LIBS gyrocal::sim_lab gyrocal::hardware_testing PkgConfig::MODBUS)

@@ -11,6 +11,7 @@
 
 #include "gyrocal/hardware/modbus_registers.h"
 #include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/sim/table_station.h"
 
 namespace gyrocal {
@@ -22,16 +23,11 @@ using hardware::TableMode;
 using namespace std::chrono_literals;
 
 hardware::Capabilities RateTable() {
-  hardware::Capabilities c;
-  c.vendor = "gyrocal-sim";
+  hardware::Capabilities c = hardware::testing::RateTable(1000, 500);
+  c.vendor = "gyrocal-sim";  // the identity is read back over the wire
   c.model = "single-axis rate table";
   c.serial = "SIM-RT-1";
   c.firmware = "sim-1";
-  c.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 1000;
-  a.max_accel_dps2 = 500;
-  c.axes.push_back(a);
   return c;
 }
 
@@ -176,19 +172,11 @@ TEST(ModbusLoopbackTest, SineShockMoveAndEmergencyStopOverTheWire) {
   hardware::Capabilities& c = o.table.capabilities;
   c.model = "exciter";
   c.mode_support = hardware::kSupportsSine | hardware::kSupportsShock | hardware::kSupportsPosition;
-  hardware::AxisLimits a;
-  a.continuous = false;
-  a.min_angle_deg = -90;
-  a.max_angle_deg = 90;
-  a.max_rate_dps = 600;
-  a.max_accel_dps2 = 1e5;
-  a.sine_min_hz = 0.5;
-  a.sine_max_hz = 200;
-  a.sine_max_amplitude_deg = 5;
-  a.shock_max_peak_dps2 = 20000;
-  a.shock_min_width_s = 0.005;
-  a.shock_max_width_s = 0.1;
-  c.axes.push_back(a);
+  c.axes = {hardware::testing::ExciterAxis({.max_rate_dps = 600,
+                                            .max_accel_dps2 = 1e5,
+                                            .travel_deg = 90,
+                                            .sine_max_hz = 200,
+                                            .shock_max_width_s = 0.1})};
   o.speed = 10;
   o.physics_step_s = 1e-4;
   auto station = sim::TableStation::Start(o);

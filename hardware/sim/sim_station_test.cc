@@ -11,6 +11,7 @@
 #include <cmath>
 
 #include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/sim/presets.h"
 
 namespace gyrocal::sim {
@@ -24,13 +25,9 @@ SimStationConfig RateTableConfig(const std::string& id) {
   SimStationConfig c;
   c.id = id;
   hardware::Capabilities& caps = c.table.table.capabilities;
+  caps = hardware::testing::RateTable(1000, 500);
   caps.vendor = "gyrocal-sim";
   caps.model = "single-axis rate table";
-  caps.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 1000;
-  a.max_accel_dps2 = 500;
-  caps.axes.push_back(a);
   c.table.speed = 50;
   c.table.physics_step_s = 1e-3;
   c.sample_rate_hz = 1000;

@@ -5,6 +5,8 @@
 #include <array>
 #include <cmath>
 
+#include "gyrocal/hardware/testing/turntables.h"
+
 namespace gyrocal::sim {
 namespace {
 
@@ -16,33 +18,20 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDt = 1e-3;  // physics step, s
 
 hardware::Capabilities RateTableCaps() {
-  hardware::Capabilities c;
+  hardware::Capabilities c = hardware::testing::RateTable(1000, 200);
   c.vendor = "gyrocal-sim";
-  c.model = "rate table";
-  c.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 1000;
-  a.max_accel_dps2 = 200;
-  c.axes.push_back(a);
+  c.model = "rate table";  // read back through the register map
   return c;
 }
 
 hardware::Capabilities ExciterCaps() {
   hardware::Capabilities c;
   c.mode_support = hardware::kSupportsSine | hardware::kSupportsShock | hardware::kSupportsPosition;
-  hardware::AxisLimits a;
-  a.continuous = false;
-  a.min_angle_deg = -30;
-  a.max_angle_deg = 30;
-  a.max_rate_dps = 1000;
-  a.max_accel_dps2 = 1e5;
-  a.sine_min_hz = 0.5;
-  a.sine_max_hz = 200;
-  a.sine_max_amplitude_deg = 5;
-  a.shock_max_peak_dps2 = 20000;
-  a.shock_min_width_s = 0.005;
-  a.shock_max_width_s = 0.15;
-  c.axes.push_back(a);
+  c.axes = {hardware::testing::ExciterAxis({.max_rate_dps = 1000,
+                                            .max_accel_dps2 = 1e5,
+                                            .travel_deg = 30,
+                                            .sine_max_hz = 200,
+                                            .shock_max_width_s = 0.15})};
   return c;
 }
 

@@ -10,6 +10,7 @@
 
 #include "gyrocal/hardware/dds_samples.h"
 #include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/sim/presets.h"
 #include "gyrocal/sim/sim_station.h"
 
@@ -29,9 +30,7 @@ Rig Start(const char* tag, double speed) {
   c.id = std::string(tag) + "_" + std::to_string(::getpid());
   Capabilities& caps = c.table.table.capabilities;
   caps.mode_support = kSupportsPosition | kSupportsRate | kSupportsShock;
-  AxisLimits a;
-  a.max_rate_dps = 500;
-  a.max_accel_dps2 = 1e4;
+  AxisLimits a = testing::RateAxis(500, 1e4);
   a.shock_max_peak_dps2 = 5000;
   a.shock_min_width_s = 0.005;
   a.shock_max_width_s = 0.1;

@@ -12,7 +12,8 @@ target_link_libraries(gyrocal_server_grpc PUBLIC gyrocal::server gyrocal::storag
 target_link_options(gyrocal_server_grpc INTERFACE "LINKER:--no-as-needed")
 
 gyrocal_add_test(NAME server_grpc_test SOURCES grpc_server_test.cc serve_config_test.cc
-                 LIBS gyrocal::server_grpc gyrocal::api_grpc gyrocal::sim_lab gyrocal::storage)
+                 LIBS gyrocal::server_grpc gyrocal::api_grpc gyrocal::sim_lab gyrocal::storage
+                      gyrocal::hardware_testing)
 if(GYROCAL_BUILD_TESTS)
   target_include_directories(server_grpc_test PRIVATE ${PROJECT_SOURCE_DIR})  # server/test_rig.h
 endif()
