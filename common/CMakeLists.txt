@@ -9,3 +9,5 @@ gyrocal_add_test(NAME common_test
   SOURCES status_test.cc huge_buffer_test.cc executor_test.cc sample_view_test.cc
           utc_time_test.cc
   LIBS gyrocal::common)
+
+add_subdirectory(testing)

@@ -21,4 +21,4 @@ target_link_libraries(gyrocal_io_toml PUBLIC gyrocal::common tomlplusplus::tomlp
 gyrocal_add_test(NAME io_test
   SOURCES npy_test.cc py_literal_test.cc csv_test.cc data_file_test.cc writers_test.cc
           mapped_file_test.cc numpy_interop_test.cc
-  LIBS gyrocal::io)
+  LIBS gyrocal::io gyrocal::test_support)

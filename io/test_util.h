@@ -1,54 +1,16 @@
-// Test helpers for gyrocal::io: a scratch directory and whole-file byte I/O.
+// Test helpers for gyrocal::io, beside the scratch directory and byte I/O of
+// gyrocal/testing/files.h: resident bytes of a mapping, raw bytes of values.
 #pragma once
 
-#include <gtest/gtest.h>
-#include <stdlib.h>
-
+#include <cstddef>
 #include <cstdint>
-#include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <sstream>
 #include <string>
-#include <string_view>
 
-namespace gyrocal::io::testing {
+#include "gyrocal/testing/files.h"
 
-// A fresh directory under the gtest temporary directory, removed with its contents on
-// destruction.
-class ScratchDir {
- public:
-  ScratchDir() {
-    std::string tmpl = ::testing::TempDir() + "gyrocal_io_XXXXXX";
-    char* made = ::mkdtemp(tmpl.data());
-    if (made == nullptr) ADD_FAILURE() << "mkdtemp failed for " << tmpl;
-    path_ = tmpl;
-  }
-  ~ScratchDir() {
-    std::error_code ignored;
-    std::filesystem::remove_all(path_, ignored);
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-
-  const std::string& path() const { return path_; }
-  // path()/name
-  std::string File(std::string_view name) const { return path_ + "/" + std::string(name); }
-
- private:
-  std::string path_;
-};
-
-inline void WriteBytes(const std::string& path, std::string_view bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << "cannot write " << path;
-}
-
-inline std::string ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+namespace gyrocal::testing {
 
 // Resident bytes of the memory mapping that contains `address`, from /proc/self/smaps
 // (0 when there is no such mapping). Unlike the process RSS, allocations elsewhere do not
@@ -82,4 +44,4 @@ std::string RawBytes(const T* data, std::size_t n) {
   return std::string(reinterpret_cast<const char*>(data), n * sizeof(T));
 }
 
-}  // namespace gyrocal::io::testing
+}  // namespace gyrocal::testing

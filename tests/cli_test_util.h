@@ -1,16 +1,14 @@
-// Helpers for the CLI integration tests: a scratch directory per test, running the
-// gyrocal binary, the bad-input contract as a matcher, and fixture writers.
+// Helpers for the CLI integration tests: running the gyrocal binary, the bad-input
+// contract as a matcher, fixture writers, and a fixture with a scratch directory per test
+// (gyrocal/testing/files.h).
 #pragma once
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <stdlib.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
-#include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <span>
 #include <string>
@@ -18,11 +16,15 @@
 #include <vector>
 
 #include "gyrocal/io/writers.h"
+#include "gyrocal/testing/files.h"
 #include "tests/run_process.h"
 
 namespace gyrocal::clitest {
 
 using testing::ProcessResult;
+using testing::ReadBytes;
+using testing::ScratchDir;
+using testing::WriteBytes;
 
 // Longest a single gyrocal run may take. The largest run here (a 60000-sample synth and
 // its analysis) takes ~30 ms on a laptop; 60 s leaves three orders of magnitude for a
@@ -48,27 +50,6 @@ inline ProcessResult RunGyrocalLimited(const std::vector<std::string>& args) {
   sh.insert(sh.end(), args.begin(), args.end());
   return testing::RunProcess("/bin/sh", sh, kRunTimeout);
 }
-
-// A test's own directory under the gtest temporary directory, removed on destruction.
-class ScratchDir {
- public:
-  ScratchDir() {
-    std::string tmpl = ::testing::TempDir() + "gyrocal_cli_XXXXXX";
-    if (::mkdtemp(tmpl.data()) == nullptr) ADD_FAILURE() << "mkdtemp failed for " << tmpl;
-    path_ = tmpl;
-  }
-  ~ScratchDir() {
-    std::error_code ignored;
-    std::filesystem::remove_all(path_, ignored);
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-
-  std::string File(std::string_view name) const { return path_ + "/" + std::string(name); }
-
- private:
-  std::string path_;
-};
 
 // The bad-input contract of the issue: exit status exactly 2, nothing on stdout, and
 // exactly one line on stderr that starts with "gyrocal: error:" and whose text (without
@@ -120,17 +101,6 @@ inline std::vector<double> Numbers(const nlohmann::json& a) {
     v.push_back(x.get<double>());
   }
   return v;
-}
-
-inline void WriteBytes(const std::string& path, std::string_view bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << "cannot write " << path;
-}
-
-inline std::string ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
 // A .npy version 1.0 file with any `descr` (e.g. "<i4", ">f8") and shape literal (e.g.
