@@ -41,7 +41,7 @@ target_link_libraries(gyrocal_analysis_shock PUBLIC gyrocal_analysis_base
                       PRIVATE Ceres::ceres Eigen3::Eigen)
 gyrocal_add_test(NAME analysis_shock_test
                  SOURCES quadrature_test.cc differentiate_test.cc shock_test.cc
-                 LIBS gyrocal_analysis_shock Eigen3::Eigen)
+                 LIBS gyrocal_analysis_shock gyrocal::analysis_testing Eigen3::Eigen)
 
 # 8/16-position calibration with Earth rate and gravity.
 add_library(gyrocal_analysis_multiposition STATIC multiposition.cc multiposition_solver.cc
@@ -71,3 +71,4 @@ gyrocal_add_test(NAME analysis_allan_test
                  SOURCES taus_test.cc allan_kernel_test.cc allan_test.cc
                  LIBS gyrocal_analysis_allan)
 add_subdirectory(json)
+add_subdirectory(testing)

@@ -13,31 +13,16 @@
 #include <unsupported/Eigen/MatrixFunctions>
 #include <vector>
 
+#include "gyrocal/analysis/testing/half_sine.h"
+
 namespace gyrocal::analysis {
 namespace {
 
 using ::testing::HasSubstr;
 constexpr double kPi = std::numbers::pi;
 
-struct Pulse {
-  double start_s, width_s, peak_dps2;
-};
-
-double Angle(const Pulse& p, double t) {
-  const double tau = t - p.start_s, c = p.peak_dps2 * p.width_s / kPi;
-  if (tau <= 0) return 0;
-  if (tau >= p.width_s) return c * p.width_s + 2 * c * (tau - p.width_s);
-  return c * (tau - p.width_s / kPi * std::sin(kPi * tau / p.width_s));
-}
-double Rate(const Pulse& p, double t) {
-  const double tau = t - p.start_s, c = p.peak_dps2 * p.width_s / kPi;
-  if (tau <= 0) return 0;
-  return tau >= p.width_s ? 2 * c : c * (1 - std::cos(kPi * tau / p.width_s));
-}
-double Accel(const Pulse& p, double t) {
-  const double tau = t - p.start_s;
-  return tau > 0 && tau < p.width_s ? p.peak_dps2 * std::sin(kPi * tau / p.width_s) : 0;
-}
+// Angle, Rate and Accel of a pulse come with it (found by argument-dependent lookup).
+using Pulse = testing::HalfSinePulse;
 
 // Response of ω_n²/(s² + 2ζω_n s + ω_n²) to one pulse's rate, at sorted times t_i − delay:
 // exact, by the matrix exponential of the system augmented with the oscillator that

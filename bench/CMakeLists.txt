@@ -8,7 +8,8 @@ add_executable(sine_bench sine_bench.cc)
 target_link_libraries(sine_bench PRIVATE gyrocal::analysis benchmark::benchmark)
 
 add_executable(shock_bench shock_bench.cc)
-target_link_libraries(shock_bench PRIVATE gyrocal::analysis benchmark::benchmark)
+target_link_libraries(shock_bench PRIVATE gyrocal::analysis gyrocal::analysis_testing
+                                          benchmark::benchmark)
 
 add_executable(multiposition_bench multiposition_bench.cc)
 target_link_libraries(multiposition_bench PRIVATE gyrocal::analysis benchmark::benchmark)

@@ -11,6 +11,7 @@
 
 #include "gyrocal/analysis/quadrature.h"
 #include "gyrocal/analysis/shock.h"
+#include "gyrocal/analysis/testing/half_sine.h"
 
 namespace {
 
@@ -19,22 +20,8 @@ constexpr double kPi = std::numbers::pi;
 constexpr std::size_t kN = 100000;
 constexpr double kFs = 100000, kPitchDeg = 0.002;
 
-struct Pulse {
-  double start_s, width_s, peak_dps2;
-};
-const Pulse kPulses[] = {{0.2, 10e-3, 5000}, {0.6, 10e-3, -5000}};
-
-double Angle(const Pulse& p, double t) {
-  const double tau = t - p.start_s, c = p.peak_dps2 * p.width_s / kPi;
-  if (tau <= 0) return 0;
-  if (tau >= p.width_s) return c * p.width_s + 2 * c * (tau - p.width_s);
-  return c * (tau - p.width_s / kPi * std::sin(kPi * tau / p.width_s));
-}
-double Rate(const Pulse& p, double t) {
-  const double tau = t - p.start_s, c = p.peak_dps2 * p.width_s / kPi;
-  if (tau <= 0) return 0;
-  return tau >= p.width_s ? 2 * c : c * (1 - std::cos(kPi * tau / p.width_s));
-}
+using gyrocal::analysis::testing::HalfSinePulse;  // with its Angle and Rate
+const HalfSinePulse kPulses[] = {{0.2, 10e-3, 5000}, {0.6, 10e-3, -5000}};
 
 struct Record {
   std::vector<double> t, angle, ux, uy, output;
@@ -48,7 +35,7 @@ const Record& TheRecord() {
     for (std::size_t i = 0; i < kN; ++i) {
       const double t = static_cast<double>(i) / kFs;
       double th = 0, w = 0;
-      for (const Pulse& p : kPulses) th += Angle(p, t), w += Rate(p, t - 3e-4);
+      for (const HalfSinePulse& p : kPulses) th += Angle(p, t), w += Rate(p, t - 3e-4);
       const double ph = 2 * kPi * th / kPitchDeg;
       r.t.push_back(t);
       r.angle.push_back(th);

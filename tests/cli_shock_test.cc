@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "gyrocal/analysis/testing/half_sine.h"
 #include "tests/cli_test_util.h"
 
 namespace gyrocal::clitest {
@@ -21,17 +22,7 @@ constexpr double kPi = std::numbers::pi;
 constexpr double kFs = 100000, kWidth = 10e-3, kPeak = 5000, kStart = 0.05;
 constexpr double kGain = 0.5, kDelay = 3e-4;
 
-double Angle(double t) {
-  const double tau = t - kStart, c = kPeak * kWidth / kPi;
-  if (tau <= 0) return 0;
-  if (tau >= kWidth) return c * kWidth + 2 * c * (tau - kWidth);
-  return c * (tau - kWidth / kPi * std::sin(kPi * tau / kWidth));
-}
-double Rate(double t) {
-  const double tau = t - kStart, c = kPeak * kWidth / kPi;
-  if (tau <= 0) return 0;
-  return tau >= kWidth ? 2 * c : c * (1 - std::cos(kPi * tau / kWidth));
-}
+constexpr analysis::testing::HalfSinePulse kPulse{kStart, kWidth, kPeak};
 
 struct Columns {
   std::vector<double> t, angle, output;
@@ -41,8 +32,8 @@ Columns MakeColumns(std::size_t n = 20000) {
   for (std::size_t i = 0; i < n; ++i) {
     const double t = static_cast<double>(i) / kFs;
     c.t.push_back(t);
-    c.angle.push_back(Angle(t));
-    c.output.push_back(0.01 + kGain * Rate(t - kDelay));
+    c.angle.push_back(Angle(kPulse, t));
+    c.output.push_back(0.01 + kGain * Rate(kPulse, t - kDelay));
   }
   return c;
 }
@@ -110,8 +101,7 @@ TEST_F(ShockCliTest, NpyColumnsByPositionAndAccelerationDut) {
   const Columns c = MakeColumns();
   std::vector<double> data;
   for (std::size_t i = 0; i < c.t.size(); ++i) {
-    const double tau = c.t[i] - kDelay - kStart;
-    const double acc = tau > 0 && tau < kWidth ? kPeak * std::sin(kPi * tau / kWidth) : 0;
+    const double acc = Accel(kPulse, c.t[i] - kDelay);
     data.insert(data.end(), {c.t[i], c.angle[i], 2e-3 * acc});
   }
   const std::string path = File("shock.npy");
@@ -161,8 +151,8 @@ TEST_F(ShockCliTest, BadInputsGiveOneClearLine) {
   for (std::size_t i = 0; i < 400; ++i) {
     const double t = static_cast<double>(i) / 2000;
     slow.t.push_back(t);
-    slow.angle.push_back(Angle(t));
-    slow.output.push_back(Rate(t));
+    slow.angle.push_back(Angle(kPulse, t));
+    slow.output.push_back(Rate(kPulse, t));
   }
   EXPECT_THAT(RunGyrocal({"analyze", "shock", "--input", Csv(slow, "slow.csv")}),
               IsBadInput(HasSubstr("too short for the sample rate")));
