@@ -1,26 +1,42 @@
-#include "atomic_file.h"
+#include "gyrocal/io/atomic_file.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
 #include <utility>
 
-#include "os_error.h"
+#include "gyrocal/io/os_error.h"
 
-namespace gyrocal::io::internal {
+namespace gyrocal::io {
 
-Result<AtomicFileWriter> AtomicFileWriter::Create(std::string path) {
+namespace {
+
+// The directory that holds `path` (a path without a trailing '/').
+std::string ParentDirectory(const std::string& path) {
+  const std::size_t slash = path.rfind('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+
+}  // namespace
+
+Result<AtomicFileWriter> AtomicFileWriter::Create(std::string path, AtomicFileOptions options) {
   const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // A fresh file every time (O_EXCL after the unlink): O_CREAT keeps the mode of a file
+  // that exists, and a stale read-only temporary would refuse O_WRONLY.
+  ::unlink(tmp.c_str());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, options.mode);
   if (fd < 0) return ErrnoError(errno, "create", tmp);
-  return AtomicFileWriter(std::move(path), fd);
+  return AtomicFileWriter(std::move(path), fd, options.require_directory_sync);
 }
 
 AtomicFileWriter::AtomicFileWriter(AtomicFileWriter&& o) noexcept
     : path_(std::move(o.path_)),
       fd_(std::exchange(o.fd_, -1)),
+      require_directory_sync_(o.require_directory_sync_),
       committed_(std::exchange(o.committed_, true)) {}
 
 AtomicFileWriter::~AtomicFileWriter() {
@@ -68,15 +84,33 @@ Status AtomicFileWriter::Commit() {
     return s;
   }
   committed_ = true;
-  // Make the rename itself durable; failing here loses nothing that was promised.
-  const std::size_t slash = path_.rfind('/');
-  const std::string dir = slash == std::string::npos ? "." : path_.substr(0, slash + 1);
-  const int dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dir_fd >= 0) {
-    (void)::fsync(dir_fd);
-    ::close(dir_fd);
-  }
-  return Status::Ok();
+  // Make the rename itself durable. A caller that promises the file to others (the store
+  // inserts a row naming it) needs this to succeed; for the others the file is already
+  // complete under its name, and failing here would lose nothing that was promised.
+  Status synced = SyncDirectory(ParentDirectory(path_));
+  return require_directory_sync_ ? synced : Status::Ok();
 }
 
-}  // namespace gyrocal::io::internal
+Status WriteFileAtomically(const std::string& path, std::string_view bytes,
+                           AtomicFileOptions options) {
+  GYROCAL_ASSIGN_OR_RETURN(AtomicFileWriter w, AtomicFileWriter::Create(path, options));
+  GYROCAL_RETURN_IF_ERROR(w.Append(bytes));
+  return w.Commit();
+}
+
+Status CreateDirectoryDurably(const std::string& path) {
+  if (::mkdir(path.c_str(), 0755) == 0) return SyncDirectory(ParentDirectory(path));
+  if (errno == EEXIST) return Status::Ok();
+  return ErrnoError(errno, "create directory", path);
+}
+
+Status SyncDirectory(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return ErrnoError(errno, "open directory", path);
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  return rc == 0 ? Status::Ok() : ErrnoError(err, "fsync directory", path);
+}
+
+}  // namespace gyrocal::io

@@ -9,7 +9,7 @@
 #include <cerrno>
 #include <utility>
 
-#include "os_error.h"
+#include "gyrocal/io/os_error.h"
 
 namespace gyrocal::io {
 
@@ -52,13 +52,13 @@ Result<MappedFile> MappedFile::Open(const std::string& path, bool populate) {
   // O_NONBLOCK so that opening a FIFO by mistake returns (and is rejected below) instead
   // of waiting for a writer; it has no effect on regular files.
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
-  if (fd < 0) return internal::ErrnoError(errno, "open", path);
+  if (fd < 0) return ErrnoError(errno, "open", path);
   FdCloser closer(fd);
 
   struct stat st {};
-  if (::fstat(fd, &st) != 0) return internal::ErrnoError(errno, "stat", path);
+  if (::fstat(fd, &st) != 0) return ErrnoError(errno, "stat", path);
   // Linux opens a directory read-only without complaint; mmap would then fail obscurely.
-  if (S_ISDIR(st.st_mode)) return internal::ErrnoError(EISDIR, "open", path);
+  if (S_ISDIR(st.st_mode)) return ErrnoError(EISDIR, "open", path);
   if (!S_ISREG(st.st_mode)) {
     return InvalidArgumentError("cannot open '" + path + "': not a regular file");
   }
@@ -70,7 +70,7 @@ Result<MappedFile> MappedFile::Open(const std::string& path, bool populate) {
   const auto size = static_cast<std::size_t>(st.st_size);
   const int flags = MAP_PRIVATE | (populate ? MAP_POPULATE : 0);
   void* p = ::mmap(nullptr, size, PROT_READ, flags, fd, 0);
-  if (p == MAP_FAILED) return internal::ErrnoError(errno, "map", path);
+  if (p == MAP_FAILED) return ErrnoError(errno, "map", path);
   // Advisory: every reader in this library walks the file front to back.
   (void)::madvise(p, size, MADV_SEQUENTIAL);
   file.data_ = static_cast<const std::byte*>(p);

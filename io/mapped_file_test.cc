@@ -2,13 +2,11 @@
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
-#include <cstdlib>
 
-#include "os_error.h"
+#include "gyrocal/io/os_error.h"
 #include "test_util.h"
 
 namespace gyrocal::io {
@@ -85,17 +83,7 @@ TEST(MappedFileTest, UnreadableFileIsPermissionDenied) {
     if (!as_expected) std::fprintf(stderr, "got %s\n", f.status().ToString().c_str());
     return as_expected;
   };
-  if (::geteuid() != 0) {
-    EXPECT_TRUE(check());
-    return;
-  }
-  // Root reads any file whatever its mode: check as user "nobody", in a child process.
-  EXPECT_EXIT(
-      {
-        if (::setgid(65534) != 0 || ::setuid(65534) != 0) std::_Exit(2);
-        std::_Exit(check() ? 0 : 1);
-      },
-      ::testing::ExitedWithCode(0), "");
+  testing::ExpectTrueWithoutRoot(check);  // root reads any file whatever its mode
 }
 
 TEST(MappedFileTest, ErrnoMapsToCodes) {
@@ -106,8 +94,8 @@ TEST(MappedFileTest, ErrnoMapsToCodes) {
       {EISDIR, StatusCode::kInvalidArgument},  {ENOSPC, StatusCode::kResourceExhausted},
       {EEXIST, StatusCode::kAlreadyExists},    {EIO, StatusCode::kUnavailable},
   };
-  for (auto [err, code] : cases) EXPECT_EQ(internal::ErrnoError(err, "open", "p").code(), code);
-  EXPECT_EQ(internal::ErrnoError(EACCES, "open", "x.csv").message(),
+  for (auto [err, code] : cases) EXPECT_EQ(ErrnoError(err, "open", "p").code(), code);
+  EXPECT_EQ(ErrnoError(EACCES, "open", "x.csv").message(),
             "cannot open 'x.csv': Permission denied");
 }
 

@@ -1,10 +1,10 @@
-#include "os_error.h"
+#include "gyrocal/io/os_error.h"
 
 #include <cerrno>
 #include <cstring>
 #include <string>
 
-namespace gyrocal::io::internal {
+namespace gyrocal::io {
 
 namespace {
 
@@ -30,6 +30,8 @@ StatusCode CodeFor(int err) {
     case EEXIST:
       return StatusCode::kAlreadyExists;
     default:
+      // I/O errors, interrupted or busy calls, descriptor limits: none says that the
+      // request was wrong, and UNAVAILABLE is the code that callers retry.
       return StatusCode::kUnavailable;
   }
 }
@@ -50,4 +52,4 @@ Status ErrnoError(int err, std::string_view verb, std::string_view path) {
   return Status(CodeFor(err), std::move(message));
 }
 
-}  // namespace gyrocal::io::internal
+}  // namespace gyrocal::io

@@ -6,8 +6,8 @@
 #include <limits>
 #include <string_view>
 
-#include "atomic_file.h"
 #include "gyrocal/common/sample_view.h"
+#include "gyrocal/io/atomic_file.h"
 #include "npy.h"
 
 namespace gyrocal::io {
@@ -35,8 +35,7 @@ Status WriteNpyImpl(const std::string& path, std::span<const T> data,
                                 std::to_string(data.size()));
   }
   const ScalarType type = sizeof(T) == 8 ? ScalarType::kFloat64 : ScalarType::kFloat32;
-  GYROCAL_ASSIGN_OR_RETURN(internal::AtomicFileWriter out,
-                           internal::AtomicFileWriter::Create(path));
+  GYROCAL_ASSIGN_OR_RETURN(AtomicFileWriter out, AtomicFileWriter::Create(path));
   GYROCAL_RETURN_IF_ERROR(out.Append(internal::MakeNpyHeader(type, shape)));
   // The host is little-endian (static_assert in npy.cc), so the samples are '<' as they are.
   GYROCAL_RETURN_IF_ERROR(out.Append(
@@ -103,8 +102,7 @@ Status WriteNpy(const std::string& path, std::span<const float> data) {
 Status WriteCsv(const std::string& path, const std::vector<std::string>& names,
                 const std::vector<std::span<const double>>& columns) {
   GYROCAL_RETURN_IF_ERROR(CheckCsvArguments(path, names, columns));
-  GYROCAL_ASSIGN_OR_RETURN(internal::AtomicFileWriter out,
-                           internal::AtomicFileWriter::Create(path));
+  GYROCAL_ASSIGN_OR_RETURN(AtomicFileWriter out, AtomicFileWriter::Create(path));
   std::string buffer;
   buffer.reserve(kCsvFlushBytes + 4096);
   for (std::size_t c = 0; c < names.size(); ++c) {
@@ -133,9 +131,7 @@ Status WriteCsv(const std::string& path, const std::vector<std::string>& names,
 }
 
 Status WriteTextFile(const std::string& path, std::string_view text) {
-  GYROCAL_ASSIGN_OR_RETURN(internal::AtomicFileWriter w, internal::AtomicFileWriter::Create(path));
-  GYROCAL_RETURN_IF_ERROR(w.Append(text));
-  return w.Commit();
+  return WriteFileAtomically(path, text);
 }
 
 }  // namespace gyrocal::io

@@ -1,12 +1,15 @@
-// Test-only: a scratch directory per test and whole-file byte I/O, for the tests of every
-// layer. Failures are gtest failures of the calling test.
+// Test-only: a scratch directory per test, whole-file byte I/O and checks that need file
+// permissions to apply, for the tests of every layer. Failures are gtest failures of the
+// calling test.
 //
 // Thread-safety: a ScratchDir belongs to one test; the functions are safe on distinct paths.
 #pragma once
 
 #include <gtest/gtest.h>
 #include <stdlib.h>
+#include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -51,6 +54,24 @@ inline void WriteBytes(const std::string& path, std::string_view bytes) {
 inline std::string ReadBytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// Expects `check()` (-> bool, printing its own diagnostics to stderr) to return true where
+// permission bits apply: in this process, or when it runs as root (which bypasses them) in
+// a child process (a death test) as user and group "nobody", 65534. Whatever `check` opens
+// must then be reachable by "nobody" (a ScratchDir is 0700: chmod it 0755 first).
+template <typename Check>
+void ExpectTrueWithoutRoot(Check check) {
+  if (::geteuid() != 0) {
+    EXPECT_TRUE(check());
+    return;
+  }
+  EXPECT_EXIT(
+      {
+        if (::setgid(65534) != 0 || ::setuid(65534) != 0) std::_Exit(2);
+        std::_Exit(check() ? 0 : 1);
+      },
+      ::testing::ExitedWithCode(0), "");
 }
 
 }  // namespace gyrocal::testing

@@ -1,0 +1,127 @@
+// Durable writes (atomic_file.h) and the errno → Status map (os_error.h) that every file
+// error of io and the store carries.
+#include "gyrocal/io/atomic_file.h"
+
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <filesystem>
+#include <utility>
+
+#include "gyrocal/io/os_error.h"
+#include "test_util.h"
+
+namespace gyrocal::io {
+namespace {
+
+using testing::ReadBytes;
+using testing::ScratchDir;
+using testing::WriteBytes;
+
+mode_t Mode(const std::string& path) {
+  struct stat st {};
+  EXPECT_EQ(::stat(path.c_str(), &st), 0) << path;
+  return st.st_mode & 07777;
+}
+
+mode_t Umask() {
+  const mode_t m = ::umask(0);
+  ::umask(m);
+  return m;
+}
+
+TEST(ErrnoErrorTest, EveryErrnoOfTheTableHasItsCode) {
+  const std::pair<int, StatusCode> table[] = {
+      {ENOENT, StatusCode::kNotFound},          {ENOTDIR, StatusCode::kNotFound},
+      {EACCES, StatusCode::kPermissionDenied},  {EPERM, StatusCode::kPermissionDenied},
+      {EROFS, StatusCode::kPermissionDenied},   {EISDIR, StatusCode::kInvalidArgument},
+      {ELOOP, StatusCode::kInvalidArgument},    {ENAMETOOLONG, StatusCode::kInvalidArgument},
+      {EINVAL, StatusCode::kInvalidArgument},   {ENOSPC, StatusCode::kResourceExhausted},
+      {EDQUOT, StatusCode::kResourceExhausted}, {ENOMEM, StatusCode::kResourceExhausted},
+      {EFBIG, StatusCode::kResourceExhausted},  {EEXIST, StatusCode::kAlreadyExists},
+      {EIO, StatusCode::kUnavailable},          {EINTR, StatusCode::kUnavailable},
+      {EAGAIN, StatusCode::kUnavailable},       {EBUSY, StatusCode::kUnavailable},
+      {EMFILE, StatusCode::kUnavailable},
+  };
+  for (auto [err, code] : table) {
+    EXPECT_EQ(ErrnoError(err, "write", "p").code(), code) << err;
+  }
+  EXPECT_EQ(ErrnoError(ENOSPC, "write", "a.npy").message(),
+            "cannot write 'a.npy': No space left on device");
+}
+
+TEST(AtomicFileTest, WritesTheFileWithTheRequestedModeAndNoTemporary) {
+  ScratchDir dir;
+  const std::string path = dir.File("a.txt");
+  ASSERT_TRUE(WriteFileAtomically(path, "first").ok());
+  EXPECT_EQ(ReadBytes(path), "first");
+  EXPECT_EQ(Mode(path), 0644 & ~Umask());
+  AtomicFileOptions read_only;
+  read_only.mode = 0444;
+  read_only.require_directory_sync = true;
+  ASSERT_TRUE(WriteFileAtomically(path, "second", read_only).ok());  // replaces it
+  EXPECT_EQ(ReadBytes(path), "second");
+  EXPECT_EQ(Mode(path), 0444 & ~Umask());
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+}
+
+TEST(AtomicFileTest, AStaleTemporaryIsReplacedNotReused) {
+  // Left by a crash: read-only (a non-root writer could not open it for writing) and
+  // longer than the new content.
+  ScratchDir dir;
+  const std::string path = dir.File("a.txt");
+  WriteBytes(path + ".tmp", "stale bytes of an earlier run");
+  ASSERT_EQ(::chmod((path + ".tmp").c_str(), 0400), 0);
+  ASSERT_TRUE(WriteFileAtomically(path, "new").ok());
+  EXPECT_EQ(ReadBytes(path), "new");
+  EXPECT_EQ(Mode(path), 0644 & ~Umask());  // the requested mode, not the stale file's
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+}
+
+TEST(AtomicFileTest, AParentThatIsAFileIsNotFound) {
+  ScratchDir dir;
+  WriteBytes(dir.File("plain"), "x");
+  const std::string path = dir.File("plain/a.txt");
+  const Status s = WriteFileAtomically(path, "x");
+  EXPECT_EQ(s.code(), StatusCode::kNotFound);
+  EXPECT_EQ(s.message(), "cannot create '" + path + ".tmp': Not a directory");
+}
+
+TEST(AtomicFileTest, AReadOnlyDirectoryIsPermissionDenied) {
+  ScratchDir dir;
+  const std::string ro = dir.File("ro");
+  ASSERT_EQ(::mkdir(ro.c_str(), 0555), 0);
+  ASSERT_EQ(::chmod(dir.path().c_str(), 0755), 0);
+  ASSERT_EQ(::chmod(ro.c_str(), 0555), 0);  // whatever the umask
+  const std::string path = ro + "/a.txt";
+  testing::ExpectTrueWithoutRoot([&path] {
+    const Status s = WriteFileAtomically(path, "x");
+    const bool as_expected = s.code() == StatusCode::kPermissionDenied &&
+                             s.message() == "cannot create '" + path + ".tmp': Permission denied";
+    if (!as_expected) std::fprintf(stderr, "got %s\n", s.ToString().c_str());
+    return as_expected;
+  });
+}
+
+TEST(AtomicFileTest, DirectoriesAreCreatedOnceAndSynced) {
+  ScratchDir dir;
+  const std::string d = dir.File("d");
+  ASSERT_TRUE(CreateDirectoryDurably(d).ok());
+  EXPECT_TRUE(std::filesystem::is_directory(d));
+  EXPECT_TRUE(CreateDirectoryDurably(d).ok());  // exists: nothing to do
+  EXPECT_TRUE(SyncDirectory(d).ok());
+  WriteBytes(dir.File("plain"), "x");
+  const Status under_file = CreateDirectoryDurably(dir.File("plain/d"));
+  EXPECT_EQ(under_file.code(), StatusCode::kNotFound);
+  EXPECT_EQ(under_file.message(),
+            "cannot create directory '" + dir.File("plain/d") + "': Not a directory");
+  const Status missing = SyncDirectory(dir.File("none"));
+  EXPECT_EQ(missing.code(), StatusCode::kNotFound);
+  EXPECT_EQ(missing.message(),
+            "cannot open directory '" + dir.File("none") + "': No such file or directory");
+}
+
+}  // namespace
+}  // namespace gyrocal::io

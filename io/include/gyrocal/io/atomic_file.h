@@ -1,0 +1,77 @@
+// Durable file writes: the one implementation of the OS sequence that makes a file appear
+// under its final name complete or not at all (temporary, fsync, rename, fsync of the
+// directory), and of durable directory creation. The record writers (writers.h) and the
+// store's blob files (docs/storage.md, Blobs) are built on it.
+//
+// The bytes go to "<path>.tmp"; Commit() flushes them to disk, renames the temporary over
+// `path` and fsyncs the directory, so a crash or a failed write never leaves a half-written
+// file under the final name, and an existing file there is replaced only on success.
+//
+// Errors name the file and carry the codes of ErrnoError (os_error.h).
+//
+// Thread-safety: writers of distinct paths are independent; two writers of the same path
+// at once share the temporary name and must be serialised by the caller. An
+// AtomicFileWriter is move-only and not thread-safe.
+#pragma once
+
+#include <sys/types.h>
+
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "gyrocal/common/status.h"
+
+namespace gyrocal::io {
+
+struct AtomicFileOptions {
+  mode_t mode = 0644;  // permission bits of the new file (the umask applies)
+  // true: Commit fails when the directory cannot be fsynced after the rename (the file is
+  // then complete under its name, but a power loss could still undo the rename). false:
+  // that fsync is best effort.
+  bool require_directory_sync = false;
+};
+
+class AtomicFileWriter {
+ public:
+  // Creates "<path>.tmp" as a new file with options.mode; a temporary left there (by a
+  // crash, say) is removed first.
+  static Result<AtomicFileWriter> Create(std::string path, AtomicFileOptions options = {});
+
+  ~AtomicFileWriter();  // removes the temporary unless committed
+  AtomicFileWriter(AtomicFileWriter&& o) noexcept;
+  AtomicFileWriter& operator=(AtomicFileWriter&&) = delete;
+  AtomicFileWriter(const AtomicFileWriter&) = delete;
+  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
+
+  // Writes all of `bytes` (unbuffered: callers pass large blocks).
+  Status Append(std::string_view bytes);
+  // fsync, close, rename over the final path, then fsync the directory. On an error before
+  // the rename the temporary is removed and `path` is as it was.
+  Status Commit();
+
+ private:
+  AtomicFileWriter(std::string path, int fd, bool require_directory_sync)
+      : path_(std::move(path)), fd_(fd), require_directory_sync_(require_directory_sync) {}
+  std::string tmp_path() const { return path_ + ".tmp"; }
+  void Abandon();
+
+  std::string path_;
+  int fd_ = -1;  // -1 once closed
+  bool require_directory_sync_ = false;
+  bool committed_ = false;
+};
+
+// Create, Append(bytes), Commit.
+Status WriteFileAtomically(const std::string& path, std::string_view bytes,
+                           AtomicFileOptions options = {});
+
+// Creates the directory `path` (mode 0755, the umask applies) and fsyncs its parent, so
+// that the new entry survives a crash. OK when `path` exists already.
+Status CreateDirectoryDurably(const std::string& path);
+
+// fsyncs the directory `path`: the entries created, renamed or removed in it survive a
+// crash.
+Status SyncDirectory(const std::string& path);
+
+}  // namespace gyrocal::io
