@@ -8,11 +8,14 @@ add_library(gyrocal_storage STATIC
   sqlite_store.cc sqlite_stations.cc sqlite_jobs.cc sqlite_steps.cc sqlite_results.cc sqlite_verify.cc)
 add_library(gyrocal::storage ALIAS gyrocal_storage)
 target_include_directories(gyrocal_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# gyrocal::io: blob files are written with its durable writes and errno → Status map.
 target_link_libraries(gyrocal_storage PUBLIC gyrocal::common
-                      PRIVATE SQLite::SQLite3 OpenSSL::Crypto nlohmann_json::nlohmann_json)
+                      PRIVATE gyrocal::io SQLite::SQLite3 OpenSSL::Crypto
+                              nlohmann_json::nlohmann_json)
 
 # The Store suite (store_test_suite.h) instantiated for SQLite, plus SQLite-only tests
-# that reach under the store with raw SQL.
+# that reach under the store with raw SQL, and the blob files on their own.
 gyrocal_add_test(NAME storage_test
   SOURCES store_test_suite.cc store_jobs_test_suite.cc sqlite_store_test.cc canonical_test.cc
-  LIBS gyrocal::storage SQLite::SQLite3 Threads::Threads)
+          blob_files_test.cc
+  LIBS gyrocal::storage gyrocal::test_support SQLite::SQLite3 Threads::Threads)

@@ -17,10 +17,11 @@ bool IsHexHash(std::string_view hash);  // 64 lowercase hex digits
 std::string BlobPath(const std::string& root, std::string_view hash);
 
 // Writes `bytes` to BlobPath atomically: temporary file, fsync, rename, fsync of the
-// directory (and of every directory it had to create). Errors name the file.
+// directory (and of every directory it had to create), by gyrocal/io/atomic_file.h. Errors
+// name the file and carry the codes of the io errno map (gyrocal/io/os_error.h).
 Status WriteBlobFile(const std::string& root, std::string_view hash, std::string_view bytes);
 
-// The whole file. NOT_FOUND when it does not exist.
+// The whole file. NOT_FOUND when it does not exist; other errors as for WriteBlobFile.
 Result<std::string> ReadBlobFile(const std::string& root, std::string_view hash);
 
 struct FileDigest {

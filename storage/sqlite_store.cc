@@ -7,9 +7,9 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <nlohmann/json.hpp>
 
+#include "gyrocal/io/os_error.h"
 #include "gyrocal/storage/canonical.h"
 #include "gyrocal/storage/sqlite_store.h"
 #include "sqlite_schema.h"
@@ -21,8 +21,7 @@ std::string SqliteDbPath(const std::string& data_dir) { return data_dir + "/gyro
 Result<std::unique_ptr<Store>> OpenSqliteStore(const std::string& data_dir) {
   if (data_dir.empty()) return InvalidArgumentError("data directory: empty path");
   if (::mkdir(data_dir.c_str(), 0755) != 0 && errno != EEXIST) {
-    return NotFoundError("cannot create data directory '" + data_dir +
-                         "': " + std::strerror(errno));
+    return io::ErrnoError(errno, "create data directory", data_dir);
   }
   GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<internal::Db> db,
                            internal::Db::Open(SqliteDbPath(data_dir)));

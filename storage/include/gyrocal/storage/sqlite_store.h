@@ -1,6 +1,8 @@
 // SqliteStore: the embedded Store (docs/storage.md). One database file
 // "<data_dir>/gyrocal.db" (WAL, synchronous=FULL, foreign keys on, busy timeout 5 s) and
-// blob files under "<data_dir>/blobs/". Migrations run at Open.
+// blob files under "<data_dir>/blobs/". Migrations run at Open. Errors of the data
+// directory and the blob files carry the codes of the io errno map (gyrocal/io/os_error.h:
+// PERMISSION_DENIED, RESOURCE_EXHAUSTED, NOT_FOUND, ...).
 //
 // Thread-safety: all methods are safe from any thread; one connection is shared and
 // every call is serialised by a mutex (a single writer; write transactions use BEGIN
