@@ -1,16 +1,12 @@
-// Durable writes (atomic_file.h) and the errno → Status map (os_error.h) that every file
-// error of io and the store carries.
+// Durable writes (atomic_file.h), with the codes of the errno map (os_error.h) where the
+// OS refuses; the map itself is pinned in mapped_file_test.cc.
 #include "gyrocal/io/atomic_file.h"
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
-#include <cerrno>
-#include <cstdio>
 #include <filesystem>
-#include <utility>
 
-#include "gyrocal/io/os_error.h"
 #include "test_util.h"
 
 namespace gyrocal::io {
@@ -30,26 +26,6 @@ mode_t Umask() {
   const mode_t m = ::umask(0);
   ::umask(m);
   return m;
-}
-
-TEST(ErrnoErrorTest, EveryErrnoOfTheTableHasItsCode) {
-  const std::pair<int, StatusCode> table[] = {
-      {ENOENT, StatusCode::kNotFound},          {ENOTDIR, StatusCode::kNotFound},
-      {EACCES, StatusCode::kPermissionDenied},  {EPERM, StatusCode::kPermissionDenied},
-      {EROFS, StatusCode::kPermissionDenied},   {EISDIR, StatusCode::kInvalidArgument},
-      {ELOOP, StatusCode::kInvalidArgument},    {ENAMETOOLONG, StatusCode::kInvalidArgument},
-      {EINVAL, StatusCode::kInvalidArgument},   {ENOSPC, StatusCode::kResourceExhausted},
-      {EDQUOT, StatusCode::kResourceExhausted}, {ENOMEM, StatusCode::kResourceExhausted},
-      {EFBIG, StatusCode::kResourceExhausted},  {EEXIST, StatusCode::kAlreadyExists},
-      {EIO, StatusCode::kUnavailable},          {EINTR, StatusCode::kUnavailable},
-      {EAGAIN, StatusCode::kUnavailable},       {EBUSY, StatusCode::kUnavailable},
-      {EMFILE, StatusCode::kUnavailable},
-  };
-  for (auto [err, code] : table) {
-    EXPECT_EQ(ErrnoError(err, "write", "p").code(), code) << err;
-  }
-  EXPECT_EQ(ErrnoError(ENOSPC, "write", "a.npy").message(),
-            "cannot write 'a.npy': No space left on device");
 }
 
 TEST(AtomicFileTest, WritesTheFileWithTheRequestedModeAndNoTemporary) {
@@ -91,18 +67,10 @@ TEST(AtomicFileTest, AParentThatIsAFileIsNotFound) {
 
 TEST(AtomicFileTest, AReadOnlyDirectoryIsPermissionDenied) {
   ScratchDir dir;
-  const std::string ro = dir.File("ro");
-  ASSERT_EQ(::mkdir(ro.c_str(), 0555), 0);
-  ASSERT_EQ(::chmod(dir.path().c_str(), 0755), 0);
-  ASSERT_EQ(::chmod(ro.c_str(), 0555), 0);  // whatever the umask
-  const std::string path = ro + "/a.txt";
-  testing::ExpectTrueWithoutRoot([&path] {
-    const Status s = WriteFileAtomically(path, "x");
-    const bool as_expected = s.code() == StatusCode::kPermissionDenied &&
-                             s.message() == "cannot create '" + path + ".tmp': Permission denied";
-    if (!as_expected) std::fprintf(stderr, "got %s\n", s.ToString().c_str());
-    return as_expected;
-  });
+  const std::string path = testing::ReadOnlyDirectory(dir, "ro") + "/a.txt";
+  testing::ExpectErrorWithoutRoot([&path] { return WriteFileAtomically(path, "x"); },
+                                  StatusCode::kPermissionDenied,
+                                  "cannot create '" + path + ".tmp': Permission denied");
 }
 
 TEST(AtomicFileTest, DirectoriesAreCreatedOnceAndSynced) {

@@ -95,6 +95,16 @@ TEST(MappedFileTest, ErrnoMapsToCodes) {
       {EEXIST, StatusCode::kAlreadyExists},    {EIO, StatusCode::kUnavailable},
   };
   for (auto [err, code] : cases) EXPECT_EQ(ErrnoError(err, "open", "p").code(), code);
+  // The rest of the table in os_error.h.
+  const std::pair<int, StatusCode> rest[] = {
+      {EROFS, StatusCode::kPermissionDenied},   {ELOOP, StatusCode::kInvalidArgument},
+      {EINVAL, StatusCode::kInvalidArgument},   {ENAMETOOLONG, StatusCode::kInvalidArgument},
+      {EDQUOT, StatusCode::kResourceExhausted}, {ENOMEM, StatusCode::kResourceExhausted},
+      {EFBIG, StatusCode::kResourceExhausted},  {EINTR, StatusCode::kUnavailable},
+      {EAGAIN, StatusCode::kUnavailable},       {EBUSY, StatusCode::kUnavailable},
+      {EMFILE, StatusCode::kUnavailable},
+  };
+  for (auto [err, code] : rest) EXPECT_EQ(ErrnoError(err, "write", "p").code(), code) << err;
   EXPECT_EQ(ErrnoError(EACCES, "open", "x.csv").message(),
             "cannot open 'x.csv': Permission denied");
 }

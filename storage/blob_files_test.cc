@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <string>
 
@@ -55,19 +54,11 @@ TEST(BlobFilesTest, ARootThatIsAFileIsNotFound) {
 
 TEST(BlobFilesTest, AReadOnlyRootIsPermissionDenied) {
   ScratchDir dir;
-  const std::string root = dir.File("blobs");
-  ASSERT_EQ(::mkdir(root.c_str(), 0555), 0);
-  ASSERT_EQ(::chmod(dir.path().c_str(), 0755), 0);
-  ASSERT_EQ(::chmod(root.c_str(), 0555), 0);  // whatever the umask
-  const std::string d1 = root + "/" + Sha256Hex(kBytes).substr(0, 2);
-  gyrocal::testing::ExpectTrueWithoutRoot([&] {
-    const Status s = WriteBlobFile(root, Sha256Hex(kBytes), kBytes);
-    const bool as_expected =
-        s.code() == StatusCode::kPermissionDenied &&
-        s.message() == "cannot create directory '" + d1 + "': Permission denied";
-    if (!as_expected) std::fprintf(stderr, "got %s\n", s.ToString().c_str());
-    return as_expected;
-  });
+  const std::string root = gyrocal::testing::ReadOnlyDirectory(dir, "blobs");
+  const std::string hash = Sha256Hex(kBytes);
+  gyrocal::testing::ExpectErrorWithoutRoot(
+      [&] { return WriteBlobFile(root, hash, kBytes); }, StatusCode::kPermissionDenied,
+      "cannot create directory '" + root + "/" + hash.substr(0, 2) + "': Permission denied");
 }
 
 }  // namespace

@@ -7,8 +7,10 @@
 
 #include <gtest/gtest.h>
 #include <stdlib.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -72,6 +74,29 @@ void ExpectTrueWithoutRoot(Check check) {
         std::_Exit(check() ? 0 : 1);
       },
       ::testing::ExitedWithCode(0), "");
+}
+
+// ExpectTrueWithoutRoot for a call that must fail: `call()` returns a Status (anything with
+// code(), message() and ToString()) with `code` and exactly `message`.
+template <typename Call, typename Code>
+void ExpectErrorWithoutRoot(Call call, Code code, const std::string& message) {
+  ExpectTrueWithoutRoot([&] {
+    const auto s = call();
+    const bool as_expected = s.code() == code && s.message() == message;
+    if (!as_expected) std::fprintf(stderr, "got %s\n", s.ToString().c_str());
+    return as_expected;
+  });
+}
+
+// Creates the directory `name` in `dir` with mode 0555 (whatever the umask: no one but
+// root may create files in it) and opens `dir` to others (0755), for the checks above.
+// Returns its path.
+inline std::string ReadOnlyDirectory(const ScratchDir& dir, std::string_view name) {
+  const std::string path = dir.File(name);
+  EXPECT_EQ(::mkdir(path.c_str(), 0555), 0) << path;
+  EXPECT_EQ(::chmod(path.c_str(), 0555), 0) << path;
+  EXPECT_EQ(::chmod(dir.path().c_str(), 0755), 0) << dir.path();
+  return path;
 }
 
 }  // namespace gyrocal::testing
