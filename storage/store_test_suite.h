@@ -4,15 +4,14 @@
 #pragma once
 
 #include <gtest/gtest.h>
-#include <stdlib.h>
 
-#include <filesystem>
 #include <functional>
 #include <memory>
 #include <ostream>
 #include <string>
 
 #include "gyrocal/storage/store.h"
+#include "gyrocal/testing/files.h"
 
 namespace gyrocal::storage::testing {
 
@@ -35,25 +34,16 @@ inline Context Ctx(TimeUs now, std::string actor = "test") {
 
 class StoreTest : public ::testing::TestWithParam<StoreFactory> {
  protected:
-  void SetUp() override {
-    std::string tmpl = ::testing::TempDir() + "gyrocal_store_XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl.data()), nullptr);
-    dir_ = tmpl;
-    Reopen();
-  }
-  void TearDown() override {
-    store_.reset();
-    std::error_code ignored;
-    std::filesystem::remove_all(dir_, ignored);
-  }
+  void SetUp() override { Reopen(); }
+  void TearDown() override { store_.reset(); }
   void Reopen() {
     store_.reset();
-    auto s = GetParam().open(dir_);
+    auto s = GetParam().open(dir_.path());
     ASSERT_TRUE(s.ok()) << s.status();
     store_ = std::move(s).value();
   }
   Store& store() { return *store_; }
-  const std::string& dir() const { return dir_; }
+  const std::string& dir() const { return dir_.path(); }
 
   // A model with one spec limit and one DUT of it.
   std::int64_t MakeDut(const std::string& serial = "SN1");
@@ -64,7 +54,7 @@ class StoreTest : public ::testing::TestWithParam<StoreFactory> {
                       int priority, TimeUs at);
 
  private:
-  std::string dir_;
+  gyrocal::testing::ScratchDir dir_;  // declared first: outlives the store
   std::unique_ptr<Store> store_;
 };
 
