@@ -7,7 +7,8 @@ gyrocal_add_test(NAME cli_test
           cli_table_test.cc cli_synth_test.cc run_process_test.cc
           cli_sine_test.cc cli_shock_test.cc cli_multiposition_test.cc cli_sim_test.cc
           cli_verify_test.cc
-  LIBS gyrocal::io gyrocal::storage nlohmann_json::nlohmann_json)
+  LIBS gyrocal::io gyrocal::storage gyrocal::test_support gyrocal::analysis_testing
+       nlohmann_json::nlohmann_json)
 if(TARGET cli_test)
   target_include_directories(cli_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(cli_test PRIVATE GYROCAL_BINARY="$<TARGET_FILE:gyrocal>")
@@ -17,7 +18,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/recovery.cmake)
 
 # The Modbus register map driven by an independent (pymodbus) client.
 gyrocal_add_test(NAME modbus_third_party_test SOURCES modbus_third_party_test.cc run_process.cc
-  LIBS gyrocal::sim_lab)
+  LIBS gyrocal::sim_lab gyrocal::hardware_testing)
 if(TARGET modbus_third_party_test)
   target_include_directories(modbus_third_party_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(modbus_third_party_test PRIVATE
@@ -26,7 +27,7 @@ endif()
 
 # The simulated lab end to end against the analysis library (Modbus + DDS on loopback).
 gyrocal_add_test(NAME sim_lab_integration_test SOURCES sim_lab_integration_test.cc
-  LIBS gyrocal::sim_lab gyrocal::hardware gyrocal::analysis)
+  LIBS gyrocal::sim_lab gyrocal::hardware gyrocal::hardware_testing gyrocal::analysis)
 
 # The .proto files as a third-party contract: Python stubs from Debian's protoc + grpcio.
 add_test(NAME api_python_stubs
