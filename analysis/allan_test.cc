@@ -27,8 +27,8 @@ std::vector<double> Nbs1000() {
 const std::vector<double> kNbs10 = {892, 809, 823, 798, 671, 644, 883, 903, 677};
 
 // Published values carry 7 significant digits: rounding alone is up to 5e-7 of the last
-// digit's place relative to a leading digit of 1, i.e. < 5e-7 relative. The issue asks
-// for 1e-6 relative or better.
+// digit's place relative to a leading digit of 1, i.e. < 5e-7 relative. The requirement
+// is 1e-6 relative or better (docs/validation.md §1.1).
 constexpr double kPublishedRelTol = 1e-6;
 
 AllanOptions Options(const char* taus) {
@@ -82,8 +82,8 @@ TEST(AllanNbsTest, Stable32ConfidenceIntervalsOnPhaseDat) {
   // PHASE.DAT is the NBS 1000-point set as phase; Stable32 OADEV with its 68.3 % CI
   // (allantools tests/phasedat/phase_dat_oadev_octave.txt): AF 1 2.9223e-01
   // [2.8515e-01, 2.9987e-01]; AF 128 2.7674e-02 [2.3045e-02, 3.7027e-02]. White FM.
-  // The printed values have 5 digits (±5e-5/2.3 relative) and research/allan.md finds the
-  // Greenhall EDF reproduces them to 2e-4: tolerance 3e-4.
+  // The printed values have 5 digits (±5e-5/2.3 relative) and the Greenhall EDF
+  // reproduces them to 2e-4 (docs/validation.md §1.2): tolerance 3e-4.
   constexpr double kStable32RelTol = 3e-4;
   auto r = AnalyzeAllan(Nbs1000(), Options("octave"));
   ASSERT_TRUE(r.ok()) << r.status();

@@ -1,5 +1,5 @@
 // Differentiation and the zero-phase low-pass: exactness, response, edge behaviour,
-// half-sine peak bias (research/dynamic.md §3.3) and noise amplification.
+// half-sine peak bias (docs/methods.md §8.2) and noise amplification.
 #include "gyrocal/analysis/differentiate.h"
 
 #include <gtest/gtest.h>
@@ -91,7 +91,7 @@ TEST(DifferentiateTest, LowPassHasUnitDcGainMinusSixDbAtCutoffAndNoEdgeTransient
 }
 
 TEST(DifferentiateTest, HalfSinePeakBiasAtTenOverTIsBelowOnePpm) {
-  // research/dynamic.md §3.3: zero-phase 4th-order Butterworth at f_c = 10/T, < 1 ppm.
+  // docs/methods.md §8.2: zero-phase 4th-order Butterworth at f_c = 10/T, < 1 ppm.
   constexpr double kDt = 1e-5, kW = 5e-3, kA = 1000;
   std::vector<double> acc(4000);
   for (std::size_t i = 0; i < acc.size(); ++i) {
@@ -107,7 +107,8 @@ TEST(DifferentiateTest, HalfSinePeakBiasAtTenOverTIsBelowOnePpm) {
 TEST(DifferentiateTest, RateNoiseFollowsTheDifferentiatedWhiteNoiseFormula) {
   // White angle noise σ_θ → central differences → this filter: σ_ω² = (2π)² σ_θ²·(2/f_s)
   // ∫ f²|H|⁴ df, and for |H|² = 1/(1 + (f/f_c)⁸): ∫₀^∞ x²/(1 + x⁸)² dx =
-  // (5/8)(π/8)/sin(3π/8) = 0.2657 (the ideal low-pass's 1/3 in the note's formula).
+  // (5/8)(π/8)/sin(3π/8) = 0.2657 (the ideal low-pass's 1/3 in the formula of
+  // docs/validation.md §5.2).
   constexpr std::size_t kN = 400000;
   constexpr double kFs = 100000, kFc = 2000, kSigma = 1e-6;
   std::mt19937_64 rng(7);

@@ -7,7 +7,7 @@
 namespace gyrocal::analysis {
 namespace {
 
-// The check values of research/multiposition.md §1 are given to 8 decimals (rounded), so
+// The check values of docs/validation.md §6.1 are given to 8 decimals (rounded), so
 // the formula must reproduce them within half a unit of the last digit.
 constexpr double kCheckValueRounding = 0.5e-8;
 
@@ -20,7 +20,7 @@ TEST(EarthTest, NormalGravityCheckValues) {
 }
 
 // The linear free-air gradient 3.086e-6 s⁻² agrees with the series to a few µg below 1 km
-// (research §1): at 1000 m the quadratic term is 3h²/a²·γ ≈ 7e-7 m/s² and the latitude
+// (docs/validation.md §6.1): at 1000 m the quadratic term is 3h²/a²·γ ≈ 7e-7 m/s² and the latitude
 // dependence of the gradient ≈ 2e-9·h, so 5e-6 m/s² bounds both.
 TEST(EarthTest, HeightTermMatchesFreeAirGradient) {
   constexpr double kFreeAirGradient = 3.086e-6;  // m/s² per m
@@ -33,7 +33,7 @@ TEST(EarthTest, HeightTermMatchesFreeAirGradient) {
 }
 
 TEST(EarthTest, EarthRateComponents) {
-  // 15.0411 deg/h (research §1), to its 4 decimals.
+  // 15.0411 deg/h (docs/methods.md §9.2), to its 4 decimals.
   EXPECT_NEAR(kEarthRateDph, 15.0411, 0.5e-4);
   const std::array<double, 3> w = EarthRateEnuDph(45);
   EXPECT_EQ(w[0], 0);

@@ -19,7 +19,7 @@ using ::testing::HasSubstr;
 // ±1σ two-sided confidence, erf(1/√2).
 const double kOneSigma = std::erf(1 / std::sqrt(2.0));
 
-// NBS 1000-point set as phase: 1001 points (research/allan.md §1.1).
+// NBS 1000-point set as phase: 1001 points (docs/validation.md §1.1).
 constexpr std::int64_t kPhaseDatPoints = 1001;
 
 // Number of difference terms M = 1 + floor(S·(N − L)/m) of the estimator (for the checks
@@ -40,7 +40,7 @@ double Edf(int alpha, int d, std::int64_t m, std::int64_t n, bool overlapping, b
 // Greenhall–Riley EDF against published numbers.
 
 TEST(GreenhallEdf, PhaseDatOverlappingAllanMatchesPublishedEdf) {
-  // research/allan.md §5.1 (Greenhall EDF for PHASE.DAT OADEV, alpha = 0), printed with
+  // docs/validation.md §1.2 (Greenhall EDF for PHASE.DAT OADEV, alpha = 0), printed with
   // the digits below; each value must round to the printed one.
   struct Printed {
     std::int64_t m;
@@ -139,13 +139,13 @@ std::vector<Stable32Table> PhaseDatStable32Tables() {
 TEST(GreenhallEdf, PhaseDatIntervalsMatchStable32) {
   // The printed Sigma, MinSigma and MaxSigma carry 5 significant digits, i.e. up to
   // 5e-5 relative rounding each; the bound recomputed from the printed Sigma inherits
-  // Sigma's rounding, so rounding alone allows 1e-4. research/allan.md §2 quotes
-  // Greenhall EDF + chi-square matching Stable32 to 2e-4, which holds for every row with
+  // Sigma's rounding, so rounding alone allows 1e-4. Greenhall EDF + chi-square matches
+  // Stable32 to 2e-4 (docs/validation.md §1.2), which holds for every row with
   // edf < 100 (worst seen 1.6e-4).
   constexpr double kStable32SmallEdfRelTol = 2e-4;
   // For edf >= 100 Stable32's intervals are narrower than the exact chi-square ones by
   // 1.3e-4 to 4e-4 in every statistic (the same at AF 1, where the EDF is not in doubt:
-  // 782 for OADEV, research §5.1), as if its large-edf quantiles were approximate. This
+  // 782 for OADEV, docs/validation.md §1.2), as if its large-edf quantiles were approximate. This
   // is Stable32's, not the EDF's; allantools checks these files at 1e-3.
   constexpr double kStable32LargeEdfRelTol = 5e-4;
   constexpr double kLargeEdf = 100;
@@ -196,7 +196,7 @@ TEST(GreenhallEdf, NonOverlappingWhiteFmMatchesClosedForm) {
       }
     }
   }
-  // m = 1 is the same estimator as OADEV at m = 1: the 782 of research §5.1.
+  // m = 1 is the same estimator as OADEV at m = 1: the 782 of docs/validation.md §1.2.
   EXPECT_NEAR(WhiteFmNonOverlappingEdf(1, 999), 782.03, 0.005);
 }
 
@@ -317,7 +317,7 @@ TEST(GreenhallEdf, AsymptoticTablesMatchTheDiscreteEstimator) {
 }
 
 TEST(GreenhallEdf, OverlappingWhiteFmFollowsSp1065SimpleFormula) {
-  // SP 1065 Table 5 (research/allan.md §5.1), OADEV white FM:
+  // SP 1065 Table 5 (docs/validation.md §1.2), OADEV white FM:
   //   edf_s = [3(N−1)/(2m) − 2(N−2)/N]·4m²/(4m² + 5).
   // In the asymptotic branch (m >= 34) the Greenhall–Riley value is r/(2/3 − 1/(3r)),
   // r = (N − 2m)/m, i.e. 3r/2 + 3/4 + O(1/r). The two brackets differ by

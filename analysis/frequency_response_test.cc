@@ -18,7 +18,7 @@ using ::testing::HasSubstr;
 
 constexpr double kPi = std::numbers::pi;
 
-// Noiseless: rounding only (~1e-13, see sine_fit_test.cc); 1000× below the issue's
+// Noiseless: rounding only (~1e-13, see sine_fit_test.cc); 1000× below the required
 // sub-ppm / 1e-5° and far below any convention error (≥ 1e-3).
 constexpr double kNoiselessRel = 1e-9;
 constexpr double kNoiselessDeg = 1e-7;
@@ -74,14 +74,14 @@ TEST(FrequencyResponseTest, NoiselessChainFrom0p5HzTo1kHzEveryConversion) {
 }
 
 TEST(FrequencyResponseTest, DutClock50PpmOffIsHandledByTheFreeFrequencyFit) {
-  // research/dynamic.md §1.4: 2 s at 100 Hz, 3-parameter DUT fit → +1.8°, −139 ppm.
+  // docs/validation.md §4.2: 2 s at 100 Hz, 3-parameter DUT fit → +1.8°, −139 ppm.
   const double f = 100, lag = 12.5;
   const Chain c =
       MakeChain(f, 10000, 200, MotionQuantity::kAngle, MotionQuantity::kRate, 0.9, lag, 50e-6);
   SineResponseOptions o;
   Result<SineResponseResult> fixed = AnalyzeSineResponse(c.t, c.ref, c.out, f, o);
   ASSERT_TRUE(fixed.ok()) << fixed.status();
-  EXPECT_GT(std::abs(fixed->phase_lag_deg - lag), 1.0);  // the bias the issue is about
+  EXPECT_GT(std::abs(fixed->phase_lag_deg - lag), 1.0);  // the bias the free fit removes
   o.dut_free_frequency = true;
   Result<SineResponseResult> r = AnalyzeSineResponse(c.t, c.ref, c.out, f, o);
   ASSERT_TRUE(r.ok()) << r.status();
@@ -94,7 +94,7 @@ TEST(FrequencyResponseTest, DutClock50PpmOffIsHandledByTheFreeFrequencyFit) {
 
 TEST(FrequencyResponseTest, WholePeriodTrimmingRemovesHarmonicLeakage) {
   // 2 % 2nd + 1 % 3rd harmonic on the reference, 10.37 periods: −116 ppm untrimmed
-  // (research/dynamic.md §1.4); exactly 0 (to rounding) on 10 whole periods.
+  // (docs/validation.md §4.2); exactly 0 (to rounding) on 10 whole periods.
   const double f = 5, fs = 1000;
   Chain c = MakeChain(f, fs, 10.37, MotionQuantity::kRate, MotionQuantity::kRate, 1.0, 0);
   for (std::size_t i = 0; i < c.t.size(); ++i) {

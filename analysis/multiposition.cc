@@ -99,7 +99,7 @@ Status CheckOrientation(const std::vector<PositionMeans>& pos,
       return InvalidArgumentError(fmt::format(
           "position {} ({}): accelerometer {} reads {:+.4g} m/s², expected about {:+.4g} m/s² "
           "({}); the DUT is not oriented as position {} of the {}-position table "
-          "(DESIGN.md §3.1), or an axis is inverted",
+          "(docs/methods.md §9.1), or an axis is inverted",
           pos[k].position, PositionDescription(pos[k].position), kAxisName[i], meas, ref,
           wrong_sign ? "wrong sign of g" : "tolerance " + fmt::format("{:.3g}", tol) + " g",
           pos[k].position, PositionCount(scheme)));

@@ -1,7 +1,8 @@
 // Seeded Monte Carlo of the 16-position fit on simulated consumer-MEMS, tactical and
 // navigation-grade IMUs (hardware/sim ImuModel: white noise + first-order Gauss–Markov bias
 // instability running through the whole test, 100 Hz, 10 s settling + 120 s per stop), as
-// in research/multiposition.md §7. Per run the truth is a fresh draw of the grade.
+// in the reference Monte Carlo of docs/validation.md §6.2. Per run the truth is a fresh
+// draw of the grade.
 //
 // Two questions, each with its own statistics:
 // 1. Are the errors what the estimator's linear map predicts? The fit is θ̂ = A·y, so with
@@ -13,12 +14,12 @@
 //    output axis share noise and are correlated, so counting them all would make the band
 //    too narrow; counting rows only is conservative. 12 groups × 3 grades at α = 1e-4:
 //    a correct implementation fails with probability < 0.4 %.
-//    The fit's own reported σ assumes independent stops (σ_pos of research §3.7); the ratio
-//    σ_exact/σ_reported is printed and, for the biases, bounded by research §7's
-//    observation that the correlated instability makes errors 1.1–1.9× the
+//    The fit's own reported σ assumes independent stops (σ_pos, docs/methods.md §9.5); the
+//    ratio σ_exact/σ_reported is printed and, for the biases, bounded by the reference
+//    Monte Carlo's observation that the correlated instability makes errors 1.1–1.9× the
 //    independent-stop prediction (kMaxBiasInflation).
-// 2. Are the RMS errors near research §7's Monte Carlo? The note's own acceptance rule:
-//    RMS ≤ 1.5 × the MC RMS there (the upper end of each stated range).
+// 2. Are the RMS errors near the reference Monte Carlo's? Its acceptance rule:
+//    RMS ≤ 1.5 × its RMS (the upper end of each stated range).
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -38,12 +39,12 @@ constexpr int kRuns = 20;  // per grade
 constexpr double kLat = 45.0, kHeight = 100.0;
 constexpr double kSettleS = 10, kDwellS = 120;
 constexpr double kAlpha = 1e-4;          // two-sided, per group
-constexpr double kRmsRule = 1.5;         // research §7 "how to use", rule 1
-constexpr double kMaxBiasInflation = 2;  // research §7: 1.1–1.9×
+constexpr double kRmsRule = 1.5;         // docs/validation.md §6.2, acceptance rule
+constexpr double kMaxBiasInflation = 2;  // docs/validation.md §6.2: 1.1–1.9×
 constexpr double kMicroG = 1e-6 * kStandardGravityMps2;
 constexpr double kArcsec = M_PI / (180 * 3600);
 
-struct Target {  // research §7, upper end of each range (P16, 120 s/stop)
+struct Target {  // docs/validation.md §6.2, upper end of each range (16 positions, 120 s/stop)
   double acc_bias_ug, acc_sf_ppm, acc_misal_arcsec, acc_k2_ug_per_g2, gyro_bias_dph,
       gyro_g_dph_per_g;
 };
@@ -83,7 +84,7 @@ void RunGrade(sim::ImuGrade grade, const Target& target) {
   const double g = NormalGravityMps2(kLat, kHeight);
   const int n = 16;
   const sim::ImuGradeSpec spec = sim::GradeSpec(grade);
-  // σ_pos of research §3.7 (no RRW in the model): the σ a lab takes from the Allan
+  // σ_pos of docs/methods.md §9.5 (no RRW in the model): the σ a lab takes from the Allan
   // deviation at the dwell time.
   const double sa = std::hypot(spec.accel_noise_density_mps2_per_sqrt_hz / std::sqrt(kDwellS),
                                0.6643 * spec.accel_bias_instability_mps2);
@@ -143,7 +144,7 @@ void RunGrade(sim::ImuGrade grade, const Target& target) {
     o.height_m = kHeight;
     o.accel_sigma_mps2 = {sa, sa, sa};
     o.gyro_sigma_dph = {sg, sg, sg};
-    // research §7: gyro bias + G with M_g from a rate test (here: the truth).
+    // As the reference Monte Carlo: gyro bias + G with M_g from a rate test (here: the truth).
     o.gyro_scale_misalignment = GyroScaleMisalignmentMode::kFixed;
     o.gyro_scale_misalignment_fixed = t.gyro_scale_misalignment;
     Result<MultipositionResult> r = AnalyzeMultiposition(pos, o);
@@ -216,7 +217,7 @@ void RunGrade(sim::ImuGrade grade, const Target& target) {
   EXPECT_LE(gyr_bias.Rms(), kRmsRule * target.gyro_bias_dph);
   EXPECT_LE(gyr_g.Rms(), kRmsRule * target.gyro_g_dph_per_g);
   // Correlated instability: the reported (independent-stop) σ of the biases is low by at
-  // most the factor research §7 observed, and never high.
+  // most the factor the reference Monte Carlo observed, and never high.
   for (const Group* grp : {&acc_bias, &gyr_bias}) {
     EXPECT_GE(grp->Inflation(), 1.0) << grp->name;
     EXPECT_LE(grp->Inflation(), kMaxBiasInflation) << grp->name;
@@ -230,7 +231,7 @@ TEST(MultipositionMonteCarloTest, Tactical) {
   RunGrade(sim::ImuGrade::kTactical, {8, 10, 1.8, 11, 0.20, 0.33});
 }
 TEST(MultipositionMonteCarloTest, Navigation) {
-  // "≈" values of research §7 read as the upper end.
+  // "≈" values of docs/validation.md §6.2 read as the upper end.
   RunGrade(sim::ImuGrade::kNavigation, {1.0, 0.9, 0.2, 1.0, 0.0035, 0.007});
 }
 

@@ -14,7 +14,7 @@ namespace {
 
 using D = Direction;
 
-// DESIGN.md §3.1, row = position − 1. Positions 9–16 are 1–8 with E↔W and N↔S swapped
+// docs/methods.md §9.1, row = position − 1. Positions 9–16 are 1–8 with E↔W and N↔S swapped
 // (180° about Up); they are spelled out so the table reads like the contract.
 constexpr std::array<std::array<Direction, 3>, kMaxPosition> kTable = {{
     {D::kEast, D::kNorth, D::kUp},    // 1

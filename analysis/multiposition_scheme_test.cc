@@ -36,7 +36,7 @@ TEST(MultipositionSchemeTest, EveryPositionIsAProperRotation) {
 }
 
 TEST(MultipositionSchemeTest, TableMatchesDesign) {
-  // DESIGN.md §3.1, spelled as letters.
+  // docs/methods.md §9.1, spelled as letters.
   const char* kDesign[kMaxPosition] = {"ENU", "EUS", "ESD", "EDN", "NED", "UEN", "SEU", "DES",
                                        "WSU", "WUN", "WND", "WDS", "SWD", "UWS", "NWU", "DWN"};
   for (int p = 1; p <= kMaxPosition; ++p) {

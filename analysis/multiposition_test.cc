@@ -113,7 +113,7 @@ TEST(MultipositionTest, EightPositionReportsTheGyroScaleVersusGSensitivityConfus
       AnalyzeMultiposition(pos, Options(MultipositionScheme::kEightPosition));
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_FALSE(r->gyro.scale_misalignment_estimated);
-  // research §3.5: rank 15/21, i.e. two combinations per gyro axis.
+  // Rank 15/21 (docs/methods.md §9.7), i.e. two combinations per gyro axis.
   ASSERT_EQ(r->unidentifiable.size(), 6u);
   const Eigen::MatrixXd x = GyroDesign(*r);
   const std::vector<std::string> names = {"bias_dph", "scale_misalignment", "g_sensitivity"};

@@ -10,7 +10,7 @@
 namespace gyrocal::analysis::testing {
 
 struct StopTiming {
-  double settle_s = 10;  // discarded after each move (research §7)
+  double settle_s = 10;  // discarded after each move (docs/validation.md §6.2)
   double dwell_s = 120;  // averaged per stop
 };
 

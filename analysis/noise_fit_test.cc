@@ -22,7 +22,7 @@ constexpr int kK = static_cast<int>(NoiseTerm::kRateRandomWalk);
 constexpr int kR = static_cast<int>(NoiseTerm::kRateRamp);
 
 // Native units with rates in deg/s (noise_fit.h): Q deg, N deg/√s, B deg/s, K deg/s/√s,
-// R deg/s². Values from research/multiposition.md §6.3, tactical FOG column.
+// R deg/s². Values in the tactical ranges of docs/simulator.md "Gyro presets".
 constexpr double kDeg = 1.0;
 constexpr double kQuant = 1.5e-6 * 180 / std::numbers::pi * kDeg;  // 1.5 µrad per LSB
 constexpr double kArw = 0.02 / 60;                                 // 0.02 deg/√h

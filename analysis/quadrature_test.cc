@@ -1,5 +1,5 @@
 // Quadrature decoding: Heydemann imperfections corrected to the noise floor
-// (research/dynamic.md §2.2), sign conventions, and the errors.
+// (docs/validation.md §5.1), sign conventions, and the errors.
 #include "gyrocal/analysis/quadrature.h"
 
 #include <gmock/gmock.h>
@@ -16,7 +16,7 @@ namespace {
 using ::testing::HasSubstr;
 constexpr double kPi = std::numbers::pi;
 
-// Imperfections of the research note's table (5 % / −3 % offsets, 8 % gain mismatch, 4°).
+// The imperfection set of docs/validation.md §5.1 (5 % / −3 % offsets, 8 % gain mismatch, 4°).
 constexpr double kAmplitude = 1.3;
 constexpr QuadratureParams kTruth{.offset_x = 0.05 * kAmplitude,
                                   .offset_y = -0.03 * kAmplitude,
@@ -68,7 +68,7 @@ TEST(QuadratureTest, NoiseFreeImperfectionsAreRemovedExactly) {
         raw_max, std::abs(std::remainder(std::atan2(s.uy[i], s.ux[i]) - s.phase[i], 2 * kPi)));
   }
   EXPECT_LT(max_err, kNoiseFreeTol);
-  // The imperfections are large: uncorrected atan2 is ~0.1 rad off (the note: 113 mrad peak).
+  // The imperfections are large: uncorrected atan2 is ~0.1 rad off (113 mrad peak, §5.1).
   EXPECT_GT(raw_max, 0.05);
 }
 

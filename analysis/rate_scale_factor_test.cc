@@ -17,7 +17,7 @@ using ::testing::HasSubstr;
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
-// The IEEE 952-style log-spaced magnitudes of research/multiposition.md §4.2, deg/s.
+// The IEEE 952-style log-spaced magnitudes of docs/validation.md §3, deg/s.
 // Integers, so Σr, Σr², Σr³, Σr⁴ below are exact in double.
 const std::vector<double> kMagnitudesDps = {1, 2, 5, 10, 20, 50, 100, 200, 500, 1000};
 
@@ -212,7 +212,7 @@ TEST(RateScaleFactorTest, QuadraticTermMatchesClosedForm) {
   //  residual_i = c(Ω_i² − m2); nonlinearity = 1e6·|c|·max_j|r_j² − m2| / (|K|·r_max)
   //  K₊ = Σr(Kr + cr² − c·m2)/Σr² = K + cδ, K₋ = Σ(−r)(−Kr + cr² − c·m2)/Σr² = K − cδ,
   //       δ = (Σr³ − m2·Σr)/Σr²; asymmetry = 2cδ/K: even-order nonlinearity leaks into
-  //       the IEEE-style asymmetry (research §4.3).
+  //       the IEEE-style asymmetry (docs/methods.md §5).
   //  S(±r) = K ± cr ± B0/r; per-rate asymmetry = 100·|2cr + 2B0/r| / K.
   constexpr double kK = 10.0, kB0 = 3.0;
   constexpr double kC = kK * 20e-6 / 1000;  // 20 ppm of full-scale output at 1000 deg/s

@@ -1,4 +1,4 @@
-// Response-model fit: the Monte Carlo of research/dynamic.md §4.2 (every parameter within
+// Response-model fit: the Monte Carlo of docs/validation.md §4.3 (every parameter within
 // k·σ of its reported uncertainty, scatter matching the reported σ), model selection both
 // ways, bandwidth null + lower bound, wrapped phases, unweighted fits, and the errors.
 #include "gyrocal/analysis/response_model.h"
@@ -75,7 +75,7 @@ double Param(const ResponseModelResult& r, const std::string& name, bool unc = f
   return NAN;
 }
 
-// research/dynamic.md §4.2: 31 log-spaced points 1–1000 Hz, u = 0.1 % and 0.1°, truth
+// docs/validation.md §4.3: 31 log-spaced points 1–1000 Hz, u = 0.1 % and 0.1°, truth
 // f_n = 400 Hz, ζ = 0.55, τ = 0.6 ms; its Monte Carlo spread: S0 ±0.021 %, f_n ±0.126 Hz,
 // ζ ±0.00038, τ ±0.2 µs, f_3dB 485.01 ± 0.15 Hz, τ_g(0) ±0.36 µs.
 TEST(ResponseModelTest, MonteCarloRecoversLowPassWithinReportedUncertainty) {
@@ -111,15 +111,15 @@ TEST(ResponseModelTest, MonteCarloRecoversLowPassWithinReportedUncertainty) {
     EXPECT_NEAR(std::sqrt(e2[j] / kTrials) / (u[j] / kTrials), 1, kScatterTol) << names[j];
   }
   EXPECT_NEAR(std::sqrt(b_e2 / kTrials) / (b_u / kTrials), 1, kScatterTol);
-  // The reported σ agrees with research's Monte-Carlo spreads (themselves ±10 % at 200
+  // The reported σ agrees with the reference Monte-Carlo spreads (themselves ±10 % at 200
   // trials, so 2 × that sampling error plus ours).
   EXPECT_NEAR(u[1] / kTrials / 0.126, 1, 2 * kScatterTol);
   EXPECT_NEAR(b_u / kTrials / 0.15, 1, 2 * kScatterTol);
-  EXPECT_NEAR(truth.F3db(), 485.0, 0.05);  // the closed form against research's 485.01
+  EXPECT_NEAR(truth.F3db(), 485.0, 0.05);  // the closed form against the reference's 485.01
 }
 
 TEST(ResponseModelTest, PureDelayDataPicksTheDelayModel) {
-  // A FOG: flat magnitude, linear phase, 1175 µs (research/dynamic.md §4.1), 1–400 Hz:
+  // A FOG: flat magnitude, linear phase, 1175 µs (docs/validation.md §4.3), 1–400 Hz:
   // the lag reaches 169° and, wrapped, jumps — unwrapping must handle it.
   Truth fog{.s0 = 0.02, .tau = 1175e-6, .lowpass = false};
   const std::vector<double> f = LogSpaced(1, 400, 25);
@@ -158,7 +158,7 @@ TEST(ResponseModelTest, LowPassBeyondTheBandGivesNullBandwidthAndLowerBound) {
   EXPECT_FALSE(r->bandwidth_3db_hz.has_value());
   ASSERT_TRUE(r->bandwidth_lower_bound_hz.has_value());
   EXPECT_EQ(*r->bandwidth_lower_bound_hz, 200);
-  // τ_g(0) stays well determined (research: ±1.7 µs at this band).
+  // τ_g(0) stays well determined (docs/validation.md §4.3: ±1.7 µs at this band).
   const double tg0 = truth.tau + truth.zeta / (kPi * truth.fn);
   EXPECT_LE(std::abs(r->delay_s - tg0), kSigmaBound * r->delay_uncertainty_s);
   EXPECT_LT(r->delay_uncertainty_s, 5e-6);

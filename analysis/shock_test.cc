@@ -167,7 +167,7 @@ TEST_P(ShockWidthTest, PureDelayRateDutIsRecovered) {
   ASSERT_EQ(res->pulses.size(), 1u);
   const ShockPulse& q = res->pulses[0];
   // Width and start from the local half-sine fit of the filtered acceleration: its shape
-  // bias at k = 10 is ~1e-5 (research/dynamic.md §3.3, "−10 ppm"); 1e-4·T bounds it.
+  // bias at k = 10 is ~1e-5 (docs/validation.md §5.2, "−10 ppm"); 1e-4·T bounds it.
   EXPECT_NEAR(q.width_s, w, 1e-4 * w);
   EXPECT_NEAR(q.start_s, p.start_s, 1e-4 * w);
   EXPECT_NEAR(q.peak_reference, 2 * a * w / kPi, kNoiseFreeSensitivityTol * 2 * a * w / kPi);
@@ -177,7 +177,7 @@ TEST_P(ShockWidthTest, PureDelayRateDutIsRecovered) {
 }
 
 TEST_P(ShockWidthTest, SecondOrderPlusDelayRateDutIsRecovered) {
-  // 300 Hz, ζ = 0.7, 0.8 ms: research/dynamic.md §3.4's DUT.
+  // 300 Hz, ζ = 0.7, 0.8 ms: the reference DUT of docs/validation.md §5.3.
   const double w = GetParam(), a = 15000, delay = 8e-4, fn = 300, zeta = 0.7;
   const Pulse p{0.05 + 3 * w, w, a};
   Record r = Make({p}, kFs, 0.1 + 9 * w);
@@ -211,7 +211,7 @@ TEST_P(ShockWidthTest, SecondOrderPlusDelayRateDutIsRecovered) {
   const double cd_shape_s = dt * dt / 6 * kPi / w;
   const double cd_gain_error = std::pow(kPi * dt / w, 2) / 6;
   EXPECT_NEAR(q.delay_s, expected, kNoiseFreeDelayTolS + cd_shape_s + cd_gain_error * expected);
-  // The pulse dependence is real (research/dynamic.md §3.4: +21 µs at 5 ms in its setup;
+  // The pulse dependence is real (docs/validation.md §5.3: +21 µs at 5 ms in its setup;
   // +28 µs in this window): comparing with τ + 2ζ/ω_n would be wrong for short pulses.
   // It falls as the pulse spectrum (~1/T) moves below f_n: τ_g(f) − τ_g(0) ∝ (f/f_n)².
   if (w == 5e-3) {
@@ -288,7 +288,7 @@ TEST(ShockTest, SeveralPulsesOfDifferentWidthsAndSignsInOneRecord) {
 }
 
 TEST(ShockTest, NoisyRecordsScatterAsTheReportedUncertainties) {
-  // research/dynamic.md §3.4: 15000 deg/s², 5 ms, 0.01 deg/s DUT noise (±22 ppm, ±0.2 µs
+  // docs/validation.md §5.3: 15000 deg/s², 5 ms, 0.01 deg/s DUT noise (±22 ppm, ±0.2 µs
   // there), interferometer-grade angle noise 1e-7 deg.
   constexpr int kTrials = 24;
   const double w = 5e-3, a = 15000, delay = 8e-4;

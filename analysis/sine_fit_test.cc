@@ -21,7 +21,7 @@ constexpr double kDeg = 180.0 / kPi;
 
 // Noiseless records: the fit's own error is rounding — ~1e-13 relative over 10^5 samples
 // (Householder QR is backward stable; the phasor recurrence adds ≤ 64 ulps). These bounds
-// keep a 1000× margin below the requirement (sub-ppm, 1e-5°) and still fail on
+// keep a 1000× margin below the requirement (sub-ppm, 1e-5°) and still fail on
 // any modelling error (a wrong convention or a missed ω·t_c term is ≥ 1e-3).
 constexpr double kNoiselessAmplitudeRel = 1e-9;
 constexpr double kNoiselessPhaseDeg = 1e-7;
@@ -66,7 +66,7 @@ TEST(SineFitTest, NoiselessKnownFrequencyFrom0p5HzTo1kHz) {
 
 TEST(SineFitTest, DriftColumnRemovesLinearDrift) {
   // 5 % of the amplitude drift over the record: −1.5 % bias without the drift column
-  // (research/dynamic.md §1.4), exact recovery with it.
+  // (docs/validation.md §4.2), exact recovery with it.
   const double f = 7, fs = 1000, amp = 1;
   const std::size_t n = 10 * 1000 / 7;
   const double drift = 0.05 * amp / (static_cast<double>(n) / fs);
@@ -111,7 +111,7 @@ TEST(SineFitTest, NonUniformTimeStampsUseDirectEvaluation) {
   EXPECT_NEAR(PhaseErrorDeg(fit->phase_deg, 0.4), 0, kNoiselessPhaseDeg);
 }
 
-// Seeded Monte Carlo of research/dynamic.md §1.2: N = 4000, σ/A = 0.05, white noise.
+// Seeded Monte Carlo of docs/validation.md §4.1: N = 4000, σ/A = 0.05, white noise.
 // For whole periods the LS covariance is exactly the CRB: σ_A = √(2/N)·σ,
 // σ_φ = √(2/N)·σ/A. With M trials the sample standard deviation of the errors has a
 // relative standard deviation of 1/√(2(M − 1)) (χ² with M − 1 dof): 3.5 % at M = 400,
@@ -165,7 +165,7 @@ TEST(SineFitTest, FreeFrequencyRecoversClock50PpmOff) {
   EXPECT_GE(fit->iterations, 1);
   EXPECT_LE(fit->iterations, 10);
   EXPECT_EQ(fit->parameters, 4);
-  // The 3-parameter fit at the nominal frequency is biased by ~1.8° (dynamic.md §1.4).
+  // The 3-parameter fit at the nominal frequency is biased by ~1.8° (docs/validation.md §4.2).
   Result<SineFit> fixed = FitSineKnownFrequency(r.t, r.u, f_nominal);
   ASSERT_TRUE(fixed.ok());
   EXPECT_GT(std::abs(PhaseErrorDeg(fixed->phase_deg, 2.1)), 0.5);
@@ -181,7 +181,7 @@ TEST(SineFitTest, FreeFrequencyWithoutGuessFindsTheSpectralPeak) {
 }
 
 TEST(SineFitTest, FreeFrequencyConvergesFromOneAndAHalfPeriods) {
-  // research/dynamic.md §1.2: from the IpDFT start, Gauss–Newton converges at ≥ 1.5 cycles.
+  // docs/validation.md §4.1: from the IpDFT start, Gauss–Newton converges at ≥ 1.5 cycles.
   for (double periods : {1.6, 2.3, 3.7}) {
     SCOPED_TRACE(periods);
     const double f = 2, fs = 500;
@@ -199,7 +199,7 @@ TEST(SineFitTest, FreeFrequencyConvergesFromOneAndAHalfPeriods) {
 // Free-frequency Monte Carlo: the reported frequency and phase uncertainties cover the
 // scatter (same χ² argument as above: 4/√(2(M − 1)) = 20 % at M = 200), and the phase at
 // the record centre scatters about half as much as the phase at its start
-// (research/dynamic.md §1.2: 0.0268° vs 0.0515°).
+// (docs/validation.md §4.1: 0.0268° vs 0.0515°).
 TEST(SineFitTest, FreeFrequencyUncertaintiesCoverTheScatter) {
   constexpr int kTrials = 200;
   constexpr std::size_t kN = 4000;

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""A straightforward numpy implementation of the same OADEV formula (DESIGN.md §3.3),
+"""A straightforward numpy implementation of the same OADEV formula (docs/methods.md §1),
 the baseline the CLI is compared with in docs/performance.md.
 
 usage: numpy_oadev.py IN.npy RATE_HZ          (octave taus, prints tau adev)

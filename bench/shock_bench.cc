@@ -1,4 +1,4 @@
-// The angular-shock pipeline on one 10^5-sample record (issue 3 §6): 1 s at 100 kHz with
+// The angular-shock pipeline on one 10^5-sample record: 1 s at 100 kHz with
 // an accelerating and a braking 10 ms half-sine (5000 deg/s²), raw quadrature signals
 // (pitch 0.002 deg, Heydemann imperfections, 60 dB noise) and a rate DUT with a 0.3 ms
 // delay and noise. Numbers: docs/performance.md.

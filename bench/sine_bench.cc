@@ -71,7 +71,7 @@ void BM_SineResponseFreeFrequency(benchmark::State& state) {
 }
 BENCHMARK(BM_SineResponseFreeFrequency)->Unit(benchmark::kMillisecond);
 
-// research/dynamic.md §4.2: 31 points 1–1000 Hz, 0.1 % / 0.1° noise, both models fitted.
+// docs/validation.md §4.3: 31 points 1–1000 Hz, 0.1 % / 0.1° noise, both models fitted.
 void BM_ResponseModelFit31(benchmark::State& state) {
   std::mt19937_64 rng(2);
   std::normal_distribution<double> unit(0, 1);

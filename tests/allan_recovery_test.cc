@@ -1,4 +1,4 @@
-// Seeded recovery of the IEEE Std 952 noise terms by AnalyzeAllan (DESIGN.md §3.3):
+// Seeded recovery of the IEEE Std 952 noise terms by AnalyzeAllan (docs/methods.md §4):
 // records from the simulator with known coefficients, each estimate checked against its
 // own reported uncertainty.
 //
@@ -247,7 +247,7 @@ constexpr double kResolvableDither = 0.45;
 // Dither 1: the header's condition for a white quantization error (R_1/R_0 = 1.6e-9).
 constexpr double kWhiteErrorDither = 1.0;
 
-// 5: the "tactical" preset (research/multiposition.md §6.3 middles: N 0.05 deg/√h,
+// 5: the "tactical" preset (docs/simulator.md "Gyro presets": N 0.05 deg/√h,
 // B 0.3 deg/h Gauss–Markov sum over 0.1…1e4 s, K 0.3 deg/h/√h, 1.5 µrad pulses, 1.2 deg/h
 // bias) at 200 Hz instead of 400 Hz, so that 2^21 samples span 2.9 h within the budget.
 Scenario TacticalScenario() {

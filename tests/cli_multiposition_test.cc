@@ -1,8 +1,8 @@
-// `gyrocal analyze multiposition` from outside the binary: the JSON contract (issue 3 keys
-// and shapes), recovery of a known IMU from exact position means written as CSV and .npy,
-// the table, and the bad-input contract (exit 2, one line).
+// `gyrocal analyze multiposition` from outside the binary: the JSON contract (the keys and
+// shapes of docs/analysis-json.md), recovery of a known IMU from exact position means written as
+// CSV and .npy, the table, and the bad-input contract (exit 2, one line).
 //
-// The fixture restates DESIGN.md §3.1 (body axes in ENU per position) independently of the
+// The fixture restates docs/methods.md §9.1 (body axes in ENU per position) independently of the
 // analysis library, so a change of the table there breaks this test.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -27,7 +27,7 @@ constexpr double kLat = 45.0, kG = 9.80588922;  // WGS-84 normal gravity at 45°
 constexpr double kGn = 9.80665;
 constexpr double kOmegaDph = 7.292115e-5 * 180 / M_PI * 3600;
 
-// DESIGN.md §3.1 at heading 0: E, N, U, S, W, D as ENU vectors.
+// docs/methods.md §9.1 at heading 0: E, N, U, S, W, D as ENU vectors.
 V3 Dir(char c) {
   switch (c) {
     case 'E':

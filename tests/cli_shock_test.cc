@@ -1,4 +1,4 @@
-// gyrocal analyze shock from the outside: the JSON keys, an angle CSV, raw
+// gyrocal analyze shock from the outside: the JSON keys of docs/analysis-json.md, an angle CSV, raw
 // quadrature signals, a .npy by position, the table, and every bad-input path (exit 2,
 // one line).
 #include <gmock/gmock.h>

@@ -1,4 +1,4 @@
-// gyrocal analyze sine / analyze response from outside the binary: the JSON keys
+// gyrocal analyze sine / analyze response from outside the binary: the docs/analysis-json.md keys
 // with the values the fixtures were made with, the table, .npy by position, the DUT on
 // its own clock, and the bad-input contract (exit 2, one line).
 #include <gmock/gmock.h>

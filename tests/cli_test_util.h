@@ -70,7 +70,7 @@ class ScratchDir {
   std::string path_;
 };
 
-// The bad-input contract of the issue: exit status exactly 2, nothing on stdout, and
+// The bad-input contract (README.md, docs/cli.md): exit status exactly 2, nothing on stdout, and
 // exactly one line on stderr that starts with "gyrocal: error:" and whose text (without
 // the '\n') matches `message`.
 MATCHER_P(IsBadInput, message,

@@ -1,6 +1,6 @@
 // The simulated lab against the analysis library, end to end: commands over Modbus TCP,
 // samples over DDS (loopback), analysis of what arrived, compared with the simulator's
-// truth. These are the physics and DUT-model checks of issue 4 §4.
+// truth: the physics and DUT models of docs/simulator.md, seen through the wire contracts.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -307,7 +307,7 @@ TEST(SimLabIntegrationTest, StaticRecordAllanRecoversArwAndBiasInstability) {
               4.9 * b.uncertainty + 0.01 * gp.bias_instability_deg_per_h);
 }
 
-// Position table: the 16 positions of DESIGN.md §3.1 commanded through Modbus (angles from
+// Position table: the 16 positions of docs/methods.md §9.1 commanded through Modbus (angles from
 // the table's inverse kinematics), static dwells recorded over DDS, the multi-position fit
 // of the means recovers the simulated IMU's accelerometer and gyro error terms.
 TEST(SimLabIntegrationTest, SixteenPositionsOnThePositionTableRecoverTheImuModel) {

@@ -1,5 +1,5 @@
 // JSON of the multi-position result (docs/analysis-json.md, `analyze multiposition`).
-// Keys named by issue 3 (accelerometer.bias_mps2, ..., residuals) are the contract.
+// The keys (accelerometer.bias_mps2, ..., residuals) are the contract of that page.
 #include "gyrocal/analysis/earth.h"
 #include "gyrocal/analysis/multiposition.h"
 #include "gyrocal/analysis/result_json.h"

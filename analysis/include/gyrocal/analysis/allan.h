@@ -1,5 +1,5 @@
 // Overlapping Allan deviation of a static rate record, with confidence intervals and the
-// IEEE Std 952 noise terms. Definitions: DESIGN.md §3.3 and docs/methods.md.
+// IEEE Std 952 noise terms. Definitions: docs/methods.md §1–§4.
 //
 //   Phase: X_0 = 0, X_{k+1} = X_k + (y_k − ȳ)·τ0, k = 0..N−1 (M = N + 1 points),
 //          formed with compensated (Neumaier) summation.

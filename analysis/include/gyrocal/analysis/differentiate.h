@@ -1,5 +1,5 @@
 // Differentiation and zero-phase low-pass filtering of uniformly sampled records, for
-// angular shock (research/dynamic.md §3.3, docs/methods.md §8).
+// angular shock (docs/methods.md §8.2).
 //
 // Two differentiators, both exact for polynomials of degree ≤ 2:
 //   time domain  first derivative by central differences (x[i+1] − x[i−1])/(2Δt),

@@ -1,5 +1,5 @@
 // Reference inputs of static calibration: Earth rotation rate and WGS-84 normal gravity
-// (DESIGN.md §3.1, research/multiposition.md §1).
+// (docs/methods.md §9.2; constants and check values: docs/validation.md §6.1).
 //
 // Frames: ENU is the local-level frame East, North, Up at the site. Latitude is geodetic.
 //

@@ -1,5 +1,5 @@
-// Sensitivity and phase lag at one excitation frequency (ISO 16063-15 style): DESIGN.md
-// §3.4, docs/methods.md §7.
+// Sensitivity and phase lag at one excitation frequency (ISO 16063-15 style):
+// docs/methods.md §7.2.
 //
 // Both channels are fitted with the sine model of sine_fit.h over the same samples; the
 // reference (amplitude R_r, phase φ_r, in its own quantity) is converted to the quantity
@@ -13,7 +13,7 @@
 //
 // Whole periods: by default the record is trimmed at its end to the largest whole number
 // of periods of the nominal frequency (samples_used), which removes the leakage bias of
-// harmonics and drift (research/dynamic.md §1.4).
+// harmonics and drift (sizes: docs/validation.md §4.2).
 // DUT clock: with dut_free_frequency the DUT channel gets the 4-parameter fit (its own
 // frequency, started at the nominal one), the reference keeps the 3-parameter fit at the
 // nominal frequency; the fitted ratio gives the DUT clock offset.
@@ -56,7 +56,7 @@ Result<MotionQuantity> ParseMotionQuantity(std::string_view name);
 struct SineResponseOptions {
   MotionQuantity reference_quantity = MotionQuantity::kAngle;
   MotionQuantity dut_quantity = MotionQuantity::kRate;
-  // Fit options for both channels; the drift column is on by default (research §6).
+  // Fit options for both channels; the drift column is on by default (docs/methods.md §7.2).
   SineFitOptions fit = {.fit_drift = true};
   // Trim the record at its end to whole periods of the nominal frequency.
   bool trim_to_whole_periods = true;

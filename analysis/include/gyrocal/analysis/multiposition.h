@@ -1,6 +1,5 @@
 // 8- and 16-position calibration of an IMU (accelerometer and gyro triads) with Earth rate
-// and gravity as the references: DESIGN.md §3.1, research/multiposition.md §2–§3,
-// docs/methods.md §9.
+// and gravity as the references: docs/methods.md §9.
 //
 // Input: one row per position of the scheme (multiposition_scheme.h), the mean outputs of
 // the three accelerometers (m/s²) and three gyros (deg/h) over the dwell. The references
@@ -55,7 +54,7 @@ namespace gyrocal::analysis {
 
 // Mean outputs of one position.
 struct PositionMeans {
-  int position = 0;  // 1..16, DESIGN.md §3.1
+  int position = 0;  // 1..16, docs/methods.md §9.1
   Vec3 f_mps2{};     // mean accelerometer outputs x, y, z, m/s²
   Vec3 omega_dph{};  // mean gyro outputs x, y, z, deg/h
   // Standard deviations of the means (e.g. the Allan deviation at the dwell time,
@@ -83,7 +82,7 @@ struct MultipositionOptions {
   // Standard uncertainty of the measured gravity (gravimeter certificate), m/s².
   double gravity_uncertainty_mps2 = 0;
   // Standard uncertainty of normal gravity as local gravity, m/s²: 3e-4 m/s² = 30 mGal,
-  // the order of the free-air anomaly RMS over land (research/multiposition.md §1).
+  // the order of free-air gravity anomalies (docs/validation.md §6.1).
   double normal_gravity_uncertainty_mps2 = 3e-4;
   // Standard uncertainty of each table angle (leveling and positioning, each of the three
   // axes of every position, independent), rad; type B; 0 = not stated.

@@ -1,5 +1,5 @@
 // The IMU triad error models of the multi-position calibration, in both directions
-// (DESIGN.md §3.1, research/multiposition.md §2.1, docs/methods.md §9):
+// (docs/methods.md §9.3):
 //
 //   sensor model (truth → output)
 //     accelerometer  f̃ = b_a + (I + M_a)·f + K2 ∘ f²      (∘: element-wise; f² = f ∘ f)

@@ -1,4 +1,4 @@
-// The 8- and 16-position schemes of DESIGN.md §3.1 as data, and the reference inputs
+// The 8- and 16-position schemes of docs/methods.md §9.1 as data, and the reference inputs
 // (specific force and Earth rate in the DUT body frame) of each position.
 //
 // Frames. ENU = local East, North, Up. The body frame is the fixture/table frame of the

@@ -1,5 +1,4 @@
-// Quadrature decoding of encoder / interferometer signals: DESIGN.md §3.5,
-// research/dynamic.md §2, docs/methods.md §8.
+// Quadrature decoding of encoder / interferometer signals: docs/methods.md §8.1.
 //
 // Signal model (Heydemann parameterisation), Φ the encoder/interference phase:
 //   u_x = a·cos Φ + p
@@ -36,7 +35,7 @@ struct QuadratureParams {
 struct QuadratureFitOptions {
   // Minimum arc the data must cover, in signal periods (the unwrapped phase span / 2π
   // after correction). Below about one period the ellipse is poorly determined
-  // (research/dynamic.md §1.4: the fit fails below ~0.5 period).
+  // (below about half a period the fit fails outright: docs/validation.md §5.1).
   double min_arc_periods = 1.0;
   // Decoding refuses a wrapped phase step per sample larger than this (rad). A true step
   // ≥ π aliases to one of the opposite sign; a step this close to π means the fringe rate

@@ -1,4 +1,4 @@
-// Rate-table scale factor: DESIGN.md §3.2, docs/methods.md.
+// Rate-table scale factor: docs/methods.md §5.
 //
 // Input: one mean output U_i per rate step Ω_i (deg/s), both directions, each averaged
 // over whole revolutions; repeated rates allowed.

@@ -1,5 +1,5 @@
-// Frequency-response model fit over a set of (f, |H|, phase lag) points: DESIGN.md §3.4,
-// research/dynamic.md §4, docs/methods.md §7.
+// Frequency-response model fit over a set of (f, |H|, phase lag) points:
+// docs/methods.md §7.3.
 //
 // Candidate models (s = j2πf, ω_n = 2πf_n):
 //   "delay"           H = S0·e^{−sτ}

@@ -1,6 +1,6 @@
 // Half-sine angular shock: per-pulse width, peaks, peak-ratio sensitivity and delay.
-// DESIGN.md §3.5, research/dynamic.md §3, docs/methods.md §8 (the definitions below are
-// the contract; the doc derives them).
+// docs/methods.md §8.3–§8.5 (the definitions below are the contract; the doc derives
+// them).
 //
 // Input: one uniformly sampled record t_i (s), the reference table angle θ_i (deg; from
 // an encoder or decoded quadrature signals) and the DUT output u_i (DUT unit), with one
@@ -58,8 +58,8 @@ const char* ShockQuantityUnit(ShockQuantity q);
 
 struct ShockOptions {
   ShockQuantity dut_quantity = ShockQuantity::kRate;
-  // k in f_c = k/T (dimensionless). research/dynamic.md §3.3: peak bias −123 ppm at 5,
-  // < 1 ppm at 10; noise grows as k^2.5 for acceleration.
+  // k in f_c = k/T (dimensionless). Peak bias −123 ppm at 5, < 1 ppm at 10; noise grows as
+  // k^2.5 for acceleration (docs/methods.md §8.2).
   double cutoff_factor = 10;
   Differentiator differentiator = Differentiator::kCentralDifference;
   // Shortest pulse searched for, s. Detection low-passes the reference acceleration at

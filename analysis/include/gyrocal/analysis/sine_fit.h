@@ -1,4 +1,4 @@
-// Least-squares sine fits (IEEE Std 1057 / 1241): DESIGN.md §3.4, docs/methods.md §7.
+// Least-squares sine fits (IEEE Std 1057 / 1241): docs/methods.md §7.1.
 //
 // Model, with τ = t − t_c measured from the record's mean time t_c (centring keeps the
 // columns nearly orthogonal, whatever the t origin, e.g. epoch seconds):

@@ -1,4 +1,4 @@
-// Uncertainty budgets (DESIGN.md §3.6, GUM / JCGM 100:2008 §5, uncorrelated inputs).
+// Uncertainty budgets (docs/methods.md §10; GUM, JCGM 100:2008 §5, uncorrelated inputs).
 //
 // A budget belongs to one reported number y (its quantity name, unit and value). Each
 // component is one input quantity x_i with its standard uncertainty u(x_i) in its own
