@@ -1,5 +1,5 @@
 # gyrocal::sim_models — pure, seeded sensor and noise models of the simulated lab (no I/O).
-# The Modbus/DDS station simulator of a later issue builds on these.
+# The simulated lab (gyrocal::sim_lab below) and `gyrocal synth` build on these.
 add_library(gyrocal_sim_models STATIC
   random.cc noise.cc flicker_noise.cc bias_instability.cc rate_sensor.cc gyro_model.cc
   presets.cc imu_model.cc)
@@ -17,7 +17,7 @@ gyrocal_add_test(NAME sim_models_test
   SOURCES random_test.cc noise_test.cc flicker_noise_test.cc bias_instability_test.cc
           gyro_model_test.cc presets_test.cc
   LIBS gyrocal::sim_models Eigen3::Eigen)
-# IMU triad model of the multi-position calibration (issue 3).
+# IMU triad model of the multi-position calibration (docs/methods.md §9).
 gyrocal_add_test(NAME sim_imu_model_test SOURCES imu_model_test.cc
                  LIBS gyrocal::sim_models Eigen3::Eigen)
 

@@ -12,8 +12,8 @@ namespace {
 // τ/Tc at which a single Gauss–Markov Allan deviation peaks (root of dσ²/dτ = 0).
 constexpr double kPeakTauOverTc = 1.8926;
 // Correlation times extend this factor beyond the band on each side, so that the band's
-// edges are not the edges of the mixture's spectrum (research/multiposition.md §6.2:
-// "sum 2–4 GMs with log-spaced τ … then tune numerically").
+// edges are not the edges of the mixture's spectrum (docs/simulator.md "Noise
+// processes").
 constexpr double kBandExtension = 3.0;
 constexpr double kComponentsPerDecade = 2.0;
 constexpr double kFitPointsPerDecade = 40.0;

@@ -73,7 +73,7 @@ TEST(GyroModelTest, EachTermMatchesItsDefinition) {
   // Scale-factor error: slope K(1 + ε₀).
   auto sf = with([](GyroErrorParams& p) { p.scale_factor_error_ppm = 200; });
   EXPECT_NEAR((sf->MeanOutput(kR) - sf->MeanOutput(0)) / kR, kK * (1 + 200e-6), 4 * kEps * kK);
-  // Asymmetry per DESIGN.md §3.2: K± = (U(±Ω) − B)/(±Ω), (K₊ − K₋)/((K₊ + K₋)/2) = a.
+  // Asymmetry of the model: K± = (U(±Ω) − B)/(±Ω), (K₊ − K₋)/((K₊ + K₋)/2) = a.
   // Rounding: U carries ~eps·K·Ω, the difference K₊ − K₋ ≈ 50e-6·K, so ≈ 1e-11 relative.
   auto asym = with([](GyroErrorParams& p) { p.asymmetry_ppm = 50; });
   const double b = asym->MeanOutput(0);

@@ -170,17 +170,18 @@ std::string_view ImuGradeName(ImuGrade grade) {
   return "?";
 }
 
-// Truth scales: research/multiposition.md §7 "truth scale" column where it gives one
-// (accelerometer bias, SF, misalignment; gyro ARW and B); the rest from §6.3 (middle of
-// the range, geometric where it spans a decade). Accelerometer noise terms are chosen in
-// the §6.3 ranges so that the §7 "pred." accelerometer bias follows from σ_pos (§3.7).
+// Truth scales (docs/simulator.md "IMU grades"): [MC] those of the reference Monte Carlo
+// (docs/validation.md §6.2) where it gives one (accelerometer bias, SF, misalignment; gyro
+// ARW and B); the rest the middle of the grade's typical range (geometric where it spans a
+// decade). Accelerometer noise terms are chosen in their ranges so that the reference's
+// predicted accelerometer bias error follows from σ_pos (docs/methods.md §9.5).
 ImuGradeSpec GradeSpec(ImuGrade grade) {
   ImuGradeSpec s;
   switch (grade) {
     case ImuGrade::kConsumerMems:
-      s.accel_bias_mps2 = 30 * kMilliG;                        // §7 truth scale
-      s.accel_scale_factor = 0.01;                             // §7: 1 %
-      s.accel_misalignment_rad = 10e-3;                        // §7: 10 mrad
+      s.accel_bias_mps2 = 30 * kMilliG;                        // [MC]
+      s.accel_scale_factor = 0.01;                             // [MC] 1 %
+      s.accel_misalignment_rad = 10e-3;                        // [MC] 10 mrad
       s.accel_k2_per_mps2 = 1e-3 / kStandardGravityMps2;       // 1000 µg/g² (0.5 %FS class)
       s.gyro_bias_dph = 0.3 * 3600;                            // 0.1–1 deg/s after trim
       s.gyro_scale_factor = 0.01;                              // 0.1–3 %
@@ -188,13 +189,13 @@ ImuGradeSpec GradeSpec(ImuGrade grade) {
       s.gyro_g_sensitivity_dph_per_g = 0.03 * 3600;            // 0.01–0.1 deg/s/g
       s.accel_noise_density_mps2_per_sqrt_hz = 250 * kMicroG;  // 150–400 µg/√Hz
       s.accel_bias_instability_mps2 = 50 * kMicroG;            // 20–100 µg
-      s.gyro_arw_deg_per_sqrt_h = 0.3;                         // §7
-      s.gyro_bias_instability_dph = 5;                         // §7
+      s.gyro_arw_deg_per_sqrt_h = 0.3;                         // [MC]
+      s.gyro_bias_instability_dph = 5;                         // [MC]
       break;
     case ImuGrade::kTactical:
-      s.accel_bias_mps2 = 300 * kMicroG;                      // §7
-      s.accel_scale_factor = 300e-6;                          // §7
-      s.accel_misalignment_rad = 0.3e-3;                      // §7
+      s.accel_bias_mps2 = 300 * kMicroG;                      // [MC]
+      s.accel_scale_factor = 300e-6;                          // [MC]
+      s.accel_misalignment_rad = 0.3e-3;                      // [MC]
       s.accel_k2_per_mps2 = 30e-6 / kStandardGravityMps2;     // 10–50 µg/g²
       s.gyro_bias_dph = 1.5;                                  // 0.5–3 deg/h
       s.gyro_scale_factor = 300 * kPpm;                       // 100–500 ppm
@@ -202,13 +203,13 @@ ImuGradeSpec GradeSpec(ImuGrade grade) {
       s.gyro_g_sensitivity_dph_per_g = 0.3;                   // 0.1–1 deg/h/g
       s.accel_noise_density_mps2_per_sqrt_hz = 50 * kMicroG;  // 30–80 µg/√Hz
       s.accel_bias_instability_mps2 = 25 * kMicroG;           // 10–50 µg
-      s.gyro_arw_deg_per_sqrt_h = 0.05;                       // §7
-      s.gyro_bias_instability_dph = 0.5;                      // §7
+      s.gyro_arw_deg_per_sqrt_h = 0.05;                       // [MC]
+      s.gyro_bias_instability_dph = 0.5;                      // [MC]
       break;
     case ImuGrade::kNavigation:
-      s.accel_bias_mps2 = 25 * kMicroG;                        // §7
-      s.accel_scale_factor = 100e-6;                           // §7
-      s.accel_misalignment_rad = 0.1e-3;                       // §7
+      s.accel_bias_mps2 = 25 * kMicroG;                        // [MC]
+      s.accel_scale_factor = 100e-6;                           // [MC]
+      s.accel_misalignment_rad = 0.1e-3;                       // [MC]
       s.accel_k2_per_mps2 = 20e-6 / kStandardGravityMps2;      // 10–30 µg/g²
       s.gyro_bias_dph = 0.003;                                 // 0.002–0.005 deg/h
       s.gyro_scale_factor = 3 * kPpm;                          // 1–5 ppm
@@ -216,8 +217,8 @@ ImuGradeSpec GradeSpec(ImuGrade grade) {
       s.gyro_g_sensitivity_dph_per_g = 0.001;                  // ≤ 0.001 deg/h/g
       s.accel_noise_density_mps2_per_sqrt_hz = 7.5 * kMicroG;  // 5–10 µg/√Hz
       s.accel_bias_instability_mps2 = 3 * kMicroG;             // 1–5 µg
-      s.gyro_arw_deg_per_sqrt_h = 0.002;                       // §7
-      s.gyro_bias_instability_dph = 0.003;                     // §7
+      s.gyro_arw_deg_per_sqrt_h = 0.002;                       // [MC]
+      s.gyro_bias_instability_dph = 0.003;                     // [MC]
       break;
   }
   return s;

@@ -53,7 +53,8 @@ TEST(KinematicsTest, HeadingTurnsTheBaseClockwise) {
 TEST(KinematicsTest, ChainOfAxesTumblesTheDut) {
   // Inner axis along body x (horizontal, East), outer axis vertical. Inner +90° about
   // East turns body z (Up) to South: specific force +g now reads on body y... body y
-  // (North) turns to Up, so f_body = [0, g, 0] as in DESIGN.md position 2 (x E, y U, z S).
+  // (North) turns to Up, so f_body = [0, g, 0] as in position 2 of docs/methods.md §9.1
+  // (x E, y U, z S).
   const TableKinematics k = Make({{1, 0, 0}, {0, 0, 1}});
   const SensedInput s = k.Sense({AxisMotion{90, 0, 0}, AxisMotion{}});
   EXPECT_NEAR(s.f_mps2[1], k.gravity_mps2(), 1e-12);

@@ -133,7 +133,7 @@ TEST(GaussMarkovTest, VarianceAutocorrelationAndAllanVariance) {
 
 TEST(GaussMarkovAllanVarianceTest, PeakAndLimits) {
   // Peak of σ(τ)/σ at τ/Tc = 1.89262 with value 0.617364 (maximum of the closed form,
-  // computed independently; research/multiposition.md §6.2 rounds it to 0.617 at 1.89),
+  // computed independently; docs/simulator.md "Noise processes" quotes it),
   // located on a grid of step 1e-4, where the peak is flat to 1e-8.
   double best_x = 0, best = 0;
   for (double x = 1.5; x < 2.5; x += 1e-4) {

@@ -1,4 +1,4 @@
-// Test-only helpers: a naive overlapping Allan variance (DESIGN.md §3.3) and the simple
+// Test-only helpers: a naive overlapping Allan variance (docs/methods.md §1) and the simple
 // equivalent-degrees-of-freedom formulas of NIST SP 1065 Table 5, written out here so
 // that the noise models are checked independently of gyrocal::analysis.
 #pragma once

@@ -1,4 +1,4 @@
-// Acquisition: synchronized sample blocks from a station (DESIGN.md §4, docs/dds.md).
+// Acquisition: synchronized sample blocks from a station (docs/dds.md).
 //
 // A block is n_samples rows of every channel at the times t0_s + i·dt_s on the station's
 // clock (simulated time in the simulator). Channels are named with their unit; the names a

@@ -1,5 +1,5 @@
 // Turntable: what the server needs from a rate table, a multi-axis position table, an
-// angular vibration exciter or an angular shock table (DESIGN.md §4).
+// angular vibration exciter or an angular shock table (docs/modbus-register-map.md).
 //
 // Angles in degrees, rates in deg/s, angular accelerations in deg/s², frequencies in Hz,
 // durations in seconds, all about the table's own axes (axis 0 = the innermost axis that

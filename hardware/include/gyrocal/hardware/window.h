@@ -1,6 +1,6 @@
 // AcquireWindow: the measurement window of one step, selected from the stream's own
-// timestamps and state channels (DESIGN.md §4: the server never waits on wall-clock time for
-// data). Used by `gyrocal record` and the job procedures.
+// timestamps and state channels: the server never waits on wall-clock time for data
+// (docs/architecture.md §4). Used by `gyrocal record` and the job procedures.
 //
 // Sequence: the Acquisition's backlog is discarded (Acquisition::DiscardBacklog: only the
 // window's own samples must be contiguous), then blocks are read; once `pre_s` of station

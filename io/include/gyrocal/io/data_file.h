@@ -1,5 +1,5 @@
 // DataFile: a column-oriented record file, opened for reading by the offline tools and
-// (later) the file replay source.
+// the file replay source (hardware/file_replay.h).
 //
 // Formats (chosen by extension: ".npy" is NumPy, anything else is CSV):
 //   CSV  — first row is a header of column names; ',' separated (surrounding spaces and

@@ -2,7 +2,7 @@
 // DUT's own rate; each sample reads the DUT's sensed input (kinematics.h) through its
 // dynamics and error model.
 //
-// Dynamics (DESIGN.md §4; research/multiposition.md §6.1 step 3), applied to every input
+// Dynamics (docs/simulator.md "Physics"), applied to every input
 // the DUT senses (angular rate, specific force, angular acceleration):
 //   pure delay      the input is evaluated at t − delay_s (exact in a simulator: the station
 //                   keeps the input history at its physics rate and interpolates linearly);

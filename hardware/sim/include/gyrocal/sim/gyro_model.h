@@ -1,6 +1,6 @@
-// GyroModel: a single-axis rate gyro of the simulated lab, with the error terms of
-// DESIGN.md §4 and research/multiposition.md §6.1 that a rate table and a static record
-// can reveal. Parameters are in the customary datasheet units named in each field.
+// GyroModel: a single-axis rate gyro of the simulated lab, with the error terms that a rate
+// table and a static record can reveal (docs/simulator.md "DUT models"). Parameters are in the
+// customary datasheet units named in each field.
 //
 // Signal chain for sample k (t_k = k·dt, dt = 1/sample_rate_hz, Ω = true input rate):
 //   1. sensitivity   u = (1 + ε₀ ± a/2)·Ω + 10⁻⁶·[c₂·Ω²/FS + c₂ₐ·Ω|Ω|/FS + c₃·Ω³/FS²]
@@ -8,8 +8,9 @@
 //                    for Ω >= 0 and "−" for Ω < 0, FS = full_scale_dps and c₂, c₂ₐ, c₃
 //                    the nonlinearity_*_ppm_fs terms (each term equals c·10⁻⁶·FS at
 //                    Ω = FS: ppm of full scale of the nominal output K·FS).
-//   2. dynamics      none yet: u passes unchanged. Extension point for bandwidth and delay
-//                    (a later issue): a filter acting on u here, before bias and noise.
+//   2. dynamics      none in this class: u passes unchanged. In the simulated lab the DUT's
+//                    delay and low-pass act on the input before this model (SimDut,
+//                    dut.h); `gyrocal synth` records have none.
 //   3. bias + noise  e_k = b₀ + b_BI(t_k) + b_RRW(t_k) + R·t_k + n_k   (deg/s)
 //                    b₀ = bias_dps; b_BI bias instability B (model below); b_RRW a random
 //                    walk with steps K_rrw·sqrt(dt), b_RRW(0) = 0; R the rate ramp; n_k

@@ -1,5 +1,5 @@
 // ImuModel: a simulated IMU (accelerometer and gyro triads) with the static error model
-// of the multi-position calibration (DESIGN.md §3.1, research/multiposition.md §2.1, §6):
+// of the multi-position calibration (docs/methods.md §9.3, docs/simulator.md "IMU grades"):
 //
 //   accelerometer  f̃ = b_a + (I + M_a)·f + K2 ∘ f² + b_BI,a(t) + n_a
 //   gyro           ω̃ = b_g + (I + M_g)·ω + G·f/g_n + b_BI,g(t) + n_g
@@ -9,16 +9,16 @@
 // accelerometer, deg/√h for the gyro, σ_per_sample[deg/h] = 60·N/sqrt(dt)); b_BI a
 // first-order Gauss–Markov process (noise.h) with stationary σ = 1.0760·B and correlation
 // time tau_c_s, so that its Allan deviation peaks at 0.6643·B, the IEEE 952 floor of a
-// bias instability B, at τ = 1.8926·tau_c_s (research §6.2). The default tau_c_s puts
-// that peak at a 120 s dwell. The instability runs continuously from turn-on through
-// every stop and transition (one sample stream), as in a real test.
+// bias instability B, at τ = 1.8926·tau_c_s (docs/simulator.md "Noise processes"). The
+// default tau_c_s puts that peak at a 120 s dwell. The instability runs continuously from
+// turn-on through every stop and transition (one sample stream), as in a real test.
 //
 // Randomness: streams DeriveSeed(seed, s) (random.h): s = 0..2 accelerometer white x..z,
 // 3..5 accelerometer bias instability, 6..8 gyro white, 9..11 gyro bias instability
 // (stable numbering). Each stream draws one Gaussian per sample, also when its σ is 0.
 //
-// Grades: DrawImu() draws a random truth for a grade from research/multiposition.md §6.3
-// and §7 (the "truth scale" of §7 as 1σ of each error term; noise terms fixed per grade).
+// Grades: DrawImu() draws a random truth for a grade (docs/simulator.md "IMU grades": each
+// error term's scale as its 1σ; noise terms fixed per grade).
 //
 // Thread-safety: ImuModel is a value with mutable state; one object per thread.
 #pragma once

@@ -4,7 +4,7 @@
 // axis n−1 (outermost) is fixed to the base, axis 0 (innermost) carries the DUT. Each axis
 // turns about a unit vector given in its parent's frame at zero angle (the base frame for
 // the outermost axis); the base frame is ENU turned by the table heading A about Up
-// (clockwise seen from above, as in DESIGN.md §3.1). The DUT body frame is the innermost
+// (clockwise seen from above, as in docs/methods.md §9.1). The DUT body frame is the innermost
 // axis frame turned by the fixed mounting rotation. So
 //   R_enu_from_body = R_up(−A) · R(a_{n−1}, θ_{n−1}) · … · R(a_0, θ_0) · R_mount.
 //

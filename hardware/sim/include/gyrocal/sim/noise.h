@@ -95,8 +95,8 @@ double GaussMarkovAllanVariance(double sigma, double tau_c_s, double tau_s);
 // is sigma²·(1 − φ). Cost O(m), without cancellation (each term is small). m >= 1.
 double SampledGaussMarkovAllanVariance(double sigma, double tau_c_s, double dt_s, std::int64_t m);
 
-// Increment quantizer with residual carry-over (pulse output of an RLG/FOG, research/
-// multiposition.md §6.1 step 7). Quantum Q > 0 in the unit of the increments:
+// Increment quantizer with residual carry-over (pulse output of an RLG/FOG; docs/simulator.md
+// "Noise processes"). Quantum Q > 0 in the unit of the increments:
 //   q_k = Q·round((Δθ_k + r_{k−1})/Q),  r_k = Δθ_k + r_{k−1} − q_k,  r_{−1} = initial_residual,
 // round = half away from zero (std::round). Σq − ΣΔθ = r_{−1} − r_k and |r_k| <= Q/2, so
 // the output angle never drifts from the true angle by more than Q/2 (plus |r_{−1}|).

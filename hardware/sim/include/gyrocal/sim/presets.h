@@ -1,7 +1,7 @@
 // Named gyro presets: nominal devices of each grade for the simulated lab and the
-// `gyrocal synth` demo. Values are the middle of the ranges of research/
-// multiposition.md §6.3 (geometric middle where a range spans more than a factor 2);
-// presets.cc cites the source of each value.
+// `gyrocal synth` demo. Values are the middle of the grade's typical ranges (geometric
+// middle where a range spans more than a factor 2) unless required otherwise; every value
+// and its source: docs/simulator.md "Gyro presets".
 //
 //   "fog-analog"     single-axis FOG with analog output: mV, 6.6 mV/(deg/s), ±500 deg/s,
 //                    sensitivity sagging slightly at high rate

@@ -1,7 +1,8 @@
 // RateSensor: one simulated single-axis rate-sensor channel (a DUT axis), truth in,
-// output samples out. The simulated lab (Modbus turntables + DDS, a later issue) drives
-// any RateSensor with the table's true rate; a new DUT error model is one new class
-// implementing this interface (GyroModel, gyro_model.h, is the first).
+// output samples out. `gyrocal synth` drives a RateSensor with known rates; the simulated
+// lab mounts a GyroModel through SimDut (dut.h), which adds the DUT's dynamics. A new
+// single-axis error model is one new class implementing this interface (GyroModel,
+// gyro_model.h, is the only one so far).
 //
 // Time: sample k covers [t_k, t_k + dt) with t_k = k/sample_rate_hz() since turn-on;
 // Step() takes the mean true input rate over that interval and returns sample k.
@@ -18,7 +19,8 @@
 
 namespace gyrocal::sim {
 
-// One ground-truth parameter, for writing the truth next to a record (JSON later).
+// One ground-truth parameter, for writing the truth next to a record (`gyrocal synth
+// --truth` writes them as JSON).
 struct TruthEntry {
   std::string key;   // the parameter's field name, e.g. "arw_deg_per_sqrt_h"
   double value = 0;  // in `unit`

@@ -9,7 +9,7 @@
 // "table.mode" and "table.settled" [1]; then the DUT's channels. Rows are published in blocks
 // of block_samples (docs/dds.md).
 //
-// Quadrature signals (research/dynamic.md §2.1): Φ = 2π·θ/pitch,
+// Quadrature signals (docs/methods.md §8.1): Φ = 2π·θ/pitch,
 //   u_x = a·cos Φ + p + n_x,   u_y = (a/r)·sin(Φ + α) + q + n_y,
 // with white noise n of σ = noise_v.
 //
