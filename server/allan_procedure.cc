@@ -1,5 +1,5 @@
 // allan_variance: one static record of the given duration with the table at rest, then the
-// Allan analysis (DESIGN.md §3.3).
+// Allan analysis (docs/methods.md §1–§4).
 #include <fmt/format.h>
 
 #include <cmath>

@@ -1,6 +1,6 @@
 // frequency_response: one sine step per (frequency, amplitude) point on the vibration
 // exciter, the sine-approximation response of the DUT against the table angle at each,
-// then the response model over the points (DESIGN.md §3.4, docs/methods.md §7).
+// then the response model over the points (docs/methods.md §7).
 #include <fmt/format.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// multiposition: the 8- or 16-position scheme of DESIGN.md §3.1 on a three-axis position
+// multiposition: the 8- or 16-position scheme of docs/methods.md §9.1 on a three-axis position
 // table — one static dwell per position, the means of the IMU's six channels, then the
 // multi-position fit with Earth rate and gravity as the references (docs/methods.md §9).
 #include <fmt/format.h>

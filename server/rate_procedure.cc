@@ -1,5 +1,5 @@
-// rate_scale_factor: steps at ±each rate, each averaged over whole revolutions (DESIGN.md
-// §3.2), then the rate-table analysis.
+// rate_scale_factor: steps at ±each rate, each averaged over whole revolutions, then the
+// rate-table analysis (docs/methods.md §5).
 #include <fmt/format.h>
 
 #include <cmath>
@@ -39,7 +39,7 @@ class RateScaleFactorProcedure final : public Procedure {
     const RateStepSpec& s = specs_.at(static_cast<std::size_t>(index));
     hardware::WindowRequest req;
     // Whole revolutions: the Earth-rate components normal to the axis and the table's
-    // once-per-rev errors average out (research/multiposition.md §4.2).
+    // once-per-rev errors average out (docs/methods.md §5).
     req.duration_s = 360.0 * s.revolutions / std::abs(s.rate_dps);
     req.channels = {"table.axis0.rate", "dut." + channel_};
     return RunCommandedStep(ctx, index, plan_[static_cast<std::size_t>(index)].description,
@@ -107,7 +107,7 @@ Result<std::unique_ptr<Procedure>> MakeRateScaleFactor(const nlohmann::json& p,
   std::vector<RateStepSpec> specs;
   for (double r : rates) {
     // Enough whole revolutions for the minimum dwell; +r then −r so slow drift does not
-    // alias into asymmetry (research/multiposition.md §4.2).
+    // alias into asymmetry (docs/methods.md §5).
     const int revs =
         static_cast<int>(std::max(std::ceil(min_revs), std::ceil(min_dwell * r / 360)));
     specs.push_back({r, revs});

@@ -1,6 +1,6 @@
 // shock_delay: half-sine angular shocks on the shock table, each recorded from rest through
 // the end-rate plateau, then the peak-ratio sensitivity and the delay of every pulse
-// (DESIGN.md §3.5, docs/methods.md §8).
+// (docs/methods.md §8).
 //
 // The window of a step (wait_settled = false: the shock clears "settled" on purpose):
 //   before the command  pre_s = max(0.05 s, 5·T) — the analysis' before-plateau window ends

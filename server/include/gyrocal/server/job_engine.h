@@ -1,5 +1,5 @@
-// JobEngine: claims jobs from the Store and runs them on their stations (issue 5 §2,
-// research/server.md §1.3–1.4).
+// JobEngine: claims jobs from the Store and runs them on their stations (the life of a job,
+// the threads and the invariants: docs/architecture.md §3–§5).
 //
 // A claimed job: MakeProcedure(type, params, station) → for each step, either reuse its
 // checkpoint (a `done` step row whose blob decodes; a resumed job) or RunStep with retries,
@@ -10,9 +10,10 @@
 // of a completed job, not an error.
 //
 // Leases: the claim takes a lease of `lease_duration`; it is renewed after every step and,
-// while a step runs, every `heartbeat_period` (by a per-job monitor thread that also polls
-// the job for a cancel request every `poll_period` of real time — the one real-time wait in
-// the engine; every decision uses Clock). A renewal or a fenced write that fails ABORTED
+// while the job runs, every `heartbeat_period` (by a per-job monitor thread that also polls
+// the job for a cancel request every `poll_period` of real time). That polling, the idle
+// workers' `poll_period` and the lease sweeper's period are the engine's only real-time
+// waits; every decision uses Clock. A renewal or a fenced write that fails ABORTED
 // means another owner has the job: the engine stops the job at once and writes nothing
 // more, neither to the store nor to the table.
 //
