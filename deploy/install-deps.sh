@@ -16,6 +16,7 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   universal-ctags clang-format
   python3 python3-numpy python3-pymodbus python3-serial-asyncio python3-grpcio
+  time   # /usr/bin/time: peak memory in bench/allan_cli.sh (docs/performance.md)
 )
 
 missing=()
