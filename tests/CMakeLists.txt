@@ -61,6 +61,13 @@ add_test(NAME api_serve_restart
                  $<TARGET_FILE:gyrocal>)
 set_tests_properties(api_serve_restart PROPERTIES TIMEOUT 60 ENVIRONMENT "${GYROCAL_TEST_ENV}")
 
+# Every shell block of README.md and docs/*.md, run as pasted (docs/testing.md "The docs'
+# commands"), with this build as build/: gyrocal sim + gyrocal serve where a block needs them.
+add_test(NAME docs_commands
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/doc_commands_test.py
+                 ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(docs_commands PROPERTIES TIMEOUT 240 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+
 # Service-level crash and fault tests: gyrocal sim + gyrocal serve as child processes (kill -9
 # mid-job and restart; faults injected through the simulator's admin registers), real SQLite
 # in temp dirs, gRPC and Modbus on 127.0.0.1, DDS pinned to loopback. Label "service".
