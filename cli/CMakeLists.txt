@@ -10,7 +10,7 @@ target_include_directories(gyrocal_cli PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_CURR
 target_link_libraries(gyrocal_cli PUBLIC gyrocal::common
                       PRIVATE gyrocal::analysis gyrocal::analysis_json gyrocal::io
                               gyrocal::sim_models gyrocal::sim_lab gyrocal::hardware gyrocal::storage
-                              gyrocal::server_grpc gyrocal::serve_config gyrocal::api_grpc
+                              gyrocal::server gyrocal::server_grpc gyrocal::serve_config gyrocal::api_grpc
                               spdlog::spdlog fmt::fmt
                               nlohmann_json::nlohmann_json)
 

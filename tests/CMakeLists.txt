@@ -69,6 +69,12 @@ add_test(NAME docs_commands
                  ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(docs_commands PROPERTIES TIMEOUT 240 ENVIRONMENT "${GYROCAL_TEST_ENV}")
 
+# docs/architecture.md's layer tables against the library graph CMake builds (the targets
+# file is written by the top-level CMakeLists.txt at configure time).
+add_test(NAME docs_architecture
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/architecture_test.py
+                 ${PROJECT_SOURCE_DIR}/docs/architecture.md ${PROJECT_BINARY_DIR}/gyrocal_targets.txt)
+
 # Service-level crash and fault tests: gyrocal sim + gyrocal serve as child processes (kill -9
 # mid-job and restart; faults injected through the simulator's admin registers), real SQLite
 # in temp dirs, gRPC and Modbus on 127.0.0.1, DDS pinned to loopback. Label "service".
