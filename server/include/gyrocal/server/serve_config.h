@@ -62,8 +62,10 @@ Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string&
 // Default job types of a station kind (job_types.h StationKinds; empty for an unknown kind).
 std::vector<std::string> DefaultJobTypes(const std::string& kind);
 
-// Creates the configured stations and adds their certificates when missing (idempotent;
-// an existing station whose row differs from the config is logged, not changed).
+// Creates the configured stations and adds their certificates when missing (idempotent).
+// An existing station whose row differs from the config (kind, endpoint, job types as a
+// set, topic, grating pitch) is updated to the config, with an audit entry; when the store
+// refuses (a job is running or analyzing on it) the stored row is kept and a warning logged.
 Status ProvisionStations(storage::Store& store, const ServeConfig& config, Clock& clock);
 
 // The engine's stations: each table is connected once to read its capabilities. A station
