@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <condition_variable>
 
 #include "gyrocal/common/utc_time.h"
 #include "job_engine_internal.h"
@@ -16,26 +15,6 @@
 #endif
 
 namespace gyrocal::server {
-
-std::int64_t SystemClock::NowUs() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-bool SystemClock::SleepFor(std::chrono::microseconds d, std::stop_token stop) {
-  std::mutex m;
-  std::condition_variable_any cv;
-  std::unique_lock l(m);
-  return !cv.wait_for(l, stop, d, [] { return false; }) && !stop.stop_requested();
-}
-
-void WaitReal(std::stop_token stop, std::chrono::milliseconds d) {
-  std::mutex m;
-  std::condition_variable_any cv;
-  std::unique_lock l(m);
-  cv.wait_for(l, stop, d, [] { return false; });
-}
 
 std::chrono::microseconds BackoffDelay(const RetryPolicy& policy, int attempt,
                                        std::mt19937_64& rng) {
@@ -193,7 +172,7 @@ void JobEngine::Start() {
     workers_.emplace_back([this](std::stop_token st) {
       while (!st.stop_requested()) {
         Result<std::optional<std::int64_t>> r = RunOnce(st);
-        if (!r.ok() || !r->has_value()) WaitReal(st, options_.poll_period);
+        if (!r.ok() || !r->has_value()) clock_.WaitFor(nullptr, options_.poll_period, st);
       }
     });
   }
@@ -204,7 +183,7 @@ void JobEngine::Start() {
                std::chrono::duration_cast<std::chrono::milliseconds>(options_.lease_duration / 2));
   workers_.emplace_back([this, sweep](std::stop_token st) {
     while (!st.stop_requested()) {
-      WaitReal(st, sweep);
+      clock_.WaitFor(nullptr, sweep, st);
       if (!st.stop_requested()) (void)Recover();
     }
   });

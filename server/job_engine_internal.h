@@ -15,9 +15,6 @@
 
 namespace gyrocal::server {
 
-// Waits `d` of real time or until `stop`: the polling cadence of monitors and idle workers.
-void WaitReal(std::stop_token stop, std::chrono::milliseconds d);
-
 // A warning naming the steps between which the station's stream session changed (its
 // acquisition restarted mid-job), or "" when every step came from one session.
 std::string StreamRestartWarning(const std::vector<StepData>& steps);

@@ -408,16 +408,23 @@ TEST_F(JobEngineTest, CancelBetweenStepsEndsCancelledWithTheTableStopped) {
 
 TEST_F(JobEngineTest, CancelDuringAStepIsSeenWithinASecond) {
   const std::int64_t id = Submit(1e9, {{"rates_dps", {100}}, {"min_dwell_s", 2000}});
+  std::atomic<int> in_window{0};  // blocks of the current window so far (1 station s each)
+  on_block_ = [&](int n) { in_window = n; };
   auto e = Engine();
   std::thread t([&] { ASSERT_TRUE(e->RunOnce().ok()); });
-  for (int i = 0; i < 500 && !e->Progress(id); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // inside the 5 s window
-  const auto asked = std::chrono::steady_clock::now();
-  ASSERT_TRUE(store_->RequestCancel(id, {"operator:test", "", clock_.NowUs()}).ok());
+  // Inside the step's 2000 s window, with the job's monitor waiting on the engine's clock
+  // for its next poll (nothing else waits on it here).
+  ASSERT_TRUE(SystemClock::Instance().WaitFor(
+      [&] { return in_window.load() >= 10 && clock_.waiters() == 1; }, std::chrono::seconds(60)));
+  const std::int64_t asked_us = clock_.NowUs();
+  ASSERT_TRUE(store_->RequestCancel(id, {"operator:test", "", asked_us}).ok());
+  clock_.Advance(std::chrono::milliseconds(20));  // one poll_period: the monitor polls once
   t.join();
-  EXPECT_LT(std::chrono::steady_clock::now() - asked, std::chrono::seconds(1));
+  // Seen within a second of the engine's time (its first poll after the request), and
+  // during the step: the window stopped short and no step was checkpointed.
+  EXPECT_LT(clock_.NowUs() - asked_us, 1'000'000);
+  EXPECT_LT(in_window.load(), 2000);
+  EXPECT_TRUE(store_->ListJobSteps(id)->empty());
   EXPECT_EQ(Job(id).state, JobState::kCancelled);
   EXPECT_TRUE(TableStopped());
 }

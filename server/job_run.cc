@@ -110,7 +110,7 @@ bool JobEngine::Run::CancelRequested() {
 void JobEngine::Run::Monitor(std::stop_token st) {
   const auto heartbeat = engine_.options_.heartbeat_period.count();
   while (!st.stop_requested()) {
-    WaitReal(st, engine_.options_.poll_period);
+    engine_.clock_.WaitFor(nullptr, engine_.options_.poll_period, st);
     if (st.stop_requested()) return;
     if (CancelRequested()) stop_.request_stop();
     if (engine_.clock_.NowUs() - last_renew_us_ >= heartbeat) Renew();

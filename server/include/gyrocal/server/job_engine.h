@@ -11,10 +11,11 @@
 //
 // Leases: the claim takes a lease of `lease_duration`; it is renewed after every step and,
 // while a step runs, every `heartbeat_period` (by a per-job monitor thread that also polls
-// the job for a cancel request every `poll_period` of real time — the one real-time wait in
-// the engine; every decision uses Clock). A renewal or a fenced write that fails ABORTED
-// means another owner has the job: the engine stops the job at once and writes nothing
-// more, neither to the store nor to the table.
+// the job for a cancel request every `poll_period`). Every time and every wait of the engine
+// is the Clock's: with a ManualClock the monitor, idle workers and the lease sweeper poll only
+// as the test moves the clock, and a retry's backoff costs no real time (clock.h). A renewal
+// or a fenced write that fails ABORTED means another owner has the job: the engine stops the
+// job at once and writes nothing more, neither to the store nor to the table.
 //
 // Failures of a step: the table is stopped; UNAVAILABLE, DEADLINE_EXCEEDED, DATA_LOSS and
 // ABORTED are retried (a fresh table connection after UNAVAILABLE) after a capped
@@ -80,7 +81,7 @@ struct JobEngineOptions {
   std::string owner = "server";  // lease owner id; the audit actor is "engine:<owner>"
   std::chrono::microseconds lease_duration{std::chrono::seconds(60)};
   std::chrono::microseconds heartbeat_period{std::chrono::seconds(10)};
-  std::chrono::milliseconds poll_period{200};  // real time: cancel checks, idle workers
+  std::chrono::milliseconds poll_period{200};  // on the Clock: cancel checks, idle workers
   RetryPolicy retry;
   std::string software_version;     // empty: the build's version
   ProcedureFactory make_procedure;  // empty: MakeProcedure
