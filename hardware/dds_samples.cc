@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <map>
 #include <mutex>
 #include <random>
@@ -15,6 +16,7 @@ namespace gyrocal::hardware {
 namespace {
 
 constexpr int kHistoryDepth = 256;
+constexpr std::int64_t kWaitSliceUs = 20'000;
 
 Status DdsError(std::string_view what, dds_return_t rc) {
   return UnavailableError(fmt::format("DDS {}: {}", what, dds_strretcode(rc)));
@@ -176,7 +178,8 @@ class DdsAcquisition::Impl {
   }
 };
 
-Result<std::unique_ptr<DdsAcquisition>> DdsAcquisition::Create(std::string station, int domain_id) {
+Result<std::unique_ptr<DdsAcquisition>> DdsAcquisition::Create(std::string station, int domain_id,
+                                                               Clock& clock) {
   auto impl = std::make_unique<Impl>();
   GYROCAL_ASSIGN_OR_RETURN(impl->participant, Participant::Get(domain_id));
   GYROCAL_ASSIGN_OR_RETURN(impl->topic, CreateTopic(*impl->participant, station));
@@ -190,22 +193,20 @@ Result<std::unique_ptr<DdsAcquisition>> DdsAcquisition::Create(std::string stati
   const dds_return_t rc = dds_waitset_attach(impl->waitset, impl->readcond, impl->reader);
   if (rc < 0) return DdsError("attach read condition", rc);
   impl->station = std::move(station);
-  return std::unique_ptr<DdsAcquisition>(new DdsAcquisition(std::move(impl)));
+  return std::unique_ptr<DdsAcquisition>(new DdsAcquisition(std::move(impl), clock));
 }
 
-DdsAcquisition::DdsAcquisition(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+DdsAcquisition::DdsAcquisition(std::unique_ptr<Impl> impl, Clock& clock)
+    : impl_(std::move(impl)), clock_(clock) {}
 DdsAcquisition::~DdsAcquisition() = default;
 
 Status DdsAcquisition::WaitForPublisher(std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (true) {
+  const auto matched = [this] {
     dds_subscription_matched_status_t st{};
-    if (dds_get_subscription_matched_status(impl_->reader, &st) == 0 && st.current_count > 0) {
-      return Status();
-    }
-    if (std::chrono::steady_clock::now() >= end) break;
-    dds_sleepfor(DDS_MSECS(10));
-  }
+    return dds_get_subscription_matched_status(impl_->reader, &st) == 0 && st.current_count > 0;
+  };
+  // Matching has no waitable condition here: polled every 10 ms.
+  if (clock_.WaitFor(matched, timeout, {}, std::chrono::milliseconds(10))) return Status();
   return Status(StatusCode::kDeadlineExceeded,
                 fmt::format("no publisher of station {}'s samples within {} ms", impl_->station,
                             timeout.count()));
@@ -229,7 +230,8 @@ Result<SampleBlock> DdsAcquisition::Next(std::chrono::milliseconds timeout) {
     pending_.reset();
     return b;
   }
-  const auto end = std::chrono::steady_clock::now() + timeout;
+  const std::int64_t end_us =
+      clock_.SteadyNowUs() + std::chrono::duration_cast<std::chrono::microseconds>(timeout).count();
   while (true) {
     void* samples[1] = {nullptr};
     dds_sample_info_t info[1];
@@ -268,10 +270,12 @@ Result<SampleBlock> DdsAcquisition::Next(std::chrono::milliseconds timeout) {
       }
       return b;
     }
-    const auto now = std::chrono::steady_clock::now();
-    if (now >= end) break;
-    const auto left = std::chrono::duration_cast<std::chrono::nanoseconds>(end - now).count();
-    dds_waitset_wait(impl_->waitset, nullptr, 0, left);
+    const std::int64_t left_us = end_us - clock_.SteadyNowUs();
+    if (left_us <= 0) break;
+    // A block wakes the waitset at once; the slice only bounds how late a deadline on a
+    // clock that other threads move (a ManualClock) is noticed.
+    dds_waitset_wait(impl_->waitset, nullptr, 0,
+                     DDS_USECS(std::min<std::int64_t>(left_us, kWaitSliceUs)));
   }
   return Status(StatusCode::kDeadlineExceeded,
                 fmt::format("station {}: no sample block for {} ms (stream stalled after {} "

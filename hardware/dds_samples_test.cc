@@ -6,8 +6,10 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdlib>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace gyrocal::hardware {
@@ -95,6 +97,63 @@ TEST(DdsSamplesTest, AStalledStreamTimesOut) {
   EXPECT_EQ(r.status().code(), StatusCode::kDeadlineExceeded) << r.status();
   EXPECT_NE(r.status().message().find("no sample block for 100 ms"), std::string::npos);
   EXPECT_EQ((*sub)->WaitForPublisher(50ms).code(), StatusCode::kDeadlineExceeded);
+}
+
+// A ManualClock that counts the readings of its steady time, so that the test sees when the
+// reader has taken its deadline and when it looks at the clock again.
+class CountingClock final : public Clock {
+ public:
+  std::int64_t NowUs() override { return manual.NowUs(); }
+  std::int64_t SteadyNowUs() override {
+    ++reads;
+    return manual.SteadyNowUs();
+  }
+  bool SleepFor(std::chrono::microseconds d, std::stop_token stop) override {
+    return manual.SleepFor(d, std::move(stop));
+  }
+  bool WaitUntil(const std::function<bool()>& done, std::int64_t deadline_us, std::stop_token stop,
+                 std::chrono::microseconds poll) override {
+    return manual.WaitUntil(done, deadline_us, std::move(stop), poll);
+  }
+  ManualClock manual{0};
+  std::atomic<int> reads{0};
+};
+
+bool Eventually(const std::function<bool()>& done) {
+  return SystemClock::Instance().WaitFor(done, 30s, {}, 1ms);
+}
+
+TEST(DdsSamplesTest, AStallIsTimedOnTheAcquisitionsClock) {
+  const std::string st = Station("clock");
+  CountingClock clock;
+  auto sub = DdsAcquisition::Create(st, 0, clock);
+  ASSERT_TRUE(sub.ok()) << sub.status();
+  std::atomic<bool> done{false};
+  Status status;
+  std::int64_t returned_at = -1;
+  std::thread reader([&] {
+    status = (*sub)->Next(5s).status();
+    returned_at = clock.manual.NowUs();
+    done = true;
+  });
+  EXPECT_TRUE(Eventually([&] { return clock.reads.load() >= 1; }));  // its deadline: 5 s
+  clock.manual.Advance(4999ms);
+  const int seen = clock.reads.load();
+  EXPECT_TRUE(Eventually([&] { return clock.reads.load() > seen || done.load(); }));
+  EXPECT_FALSE(done.load());  // it saw 4.999 s and waits on
+  clock.manual.Advance(1ms);
+  reader.join();
+  EXPECT_EQ(status.code(), StatusCode::kDeadlineExceeded) << status;
+  EXPECT_NE(status.message().find("no sample block for 5000 ms"), std::string::npos) << status;
+  EXPECT_EQ(returned_at, 5'000'000);
+
+  // WaitForPublisher waits on the clock too: it ends when the clock passes its timeout.
+  Status waited;
+  std::thread matcher([&] { waited = (*sub)->WaitForPublisher(2s); });
+  EXPECT_TRUE(Eventually([&] { return clock.manual.waiters() == 1; }));
+  clock.manual.Advance(2s);
+  matcher.join();
+  EXPECT_EQ(waited.code(), StatusCode::kDeadlineExceeded) << waited;
 }
 
 TEST(DdsSamplesTest, RejectsBadStationIdsAndRaggedBlocks) {

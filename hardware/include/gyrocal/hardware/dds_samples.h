@@ -7,6 +7,10 @@
 // deploy/env.sh). One DDS participant per process and domain is shared by every publisher
 // and subscriber (auto participant indices are limited per host).
 //
+// DdsAcquisition measures its timeouts (Next's block timeout, WaitForPublisher) on the Clock
+// it was created with: on a ManualClock a stalled stream is DEADLINE_EXCEEDED once the test
+// has moved the clock past the timeout (blocks still arrive in real time).
+//
 // Thread-safety: a publisher may be used from one thread at a time; DdsAcquisition follows
 // the Acquisition contract (one consumer thread).
 #pragma once
@@ -19,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "gyrocal/common/clock.h"
 #include "gyrocal/common/status.h"
 #include "gyrocal/hardware/acquisition.h"
 
@@ -54,7 +59,9 @@ class DdsSamplePublisher {
 
 class DdsAcquisition final : public Acquisition {
  public:
-  static Result<std::unique_ptr<DdsAcquisition>> Create(std::string station, int domain_id = 0);
+  // `clock` must outlive the acquisition.
+  static Result<std::unique_ptr<DdsAcquisition>> Create(std::string station, int domain_id = 0,
+                                                        Clock& clock = SystemClock::Instance());
   ~DdsAcquisition() override;
   Result<SampleBlock> Next(std::chrono::milliseconds timeout) override;
   // Takes and drops every block in the reader's history, and restarts the sequence check.
@@ -65,8 +72,9 @@ class DdsAcquisition final : public Acquisition {
 
  private:
   class Impl;
-  explicit DdsAcquisition(std::unique_ptr<Impl> impl);
+  DdsAcquisition(std::unique_ptr<Impl> impl, Clock& clock);
   std::unique_ptr<Impl> impl_;
+  Clock& clock_;
   BlockSequenceChecker checker_;
   std::optional<SampleBlock> pending_;
 };

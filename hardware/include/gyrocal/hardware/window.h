@@ -39,6 +39,8 @@ struct WindowRequest {
   // command (the window starts at the first block, or at the first settled sample).
   std::function<Result<double>()> command;
   std::vector<std::string> channels;  // columns to keep (empty: all), in this order
+  // Longest wait for each block: Acquisition::Next's timeout, measured on the acquisition's
+  // clock (DdsAcquisition: the Clock it was created with).
   std::chrono::milliseconds block_timeout{5000};
   // Called from AcquireWindow's thread as the window fills, for windows of 60 station
   // seconds or more: after each tenth of the window, with the station seconds recorded and
