@@ -13,7 +13,7 @@
 namespace gyrocal::hardware {
 
 namespace rm = regmap;
-using Clock = std::chrono::steady_clock;
+using std::chrono::microseconds;
 
 Status ModbusTurntableOptions::Validate() const {
   if (host.empty() || port < 1 || port > 65535) {
@@ -28,6 +28,9 @@ Status ModbusTurntableOptions::Validate() const {
   if (reconnect_backoff_min.count() <= 0 || reconnect_backoff_max < reconnect_backoff_min) {
     return InvalidArgumentError("modbus: need 0 < reconnect_backoff_min <= reconnect_backoff_max");
   }
+  if (connect_timeout.count() < 0 || clock == nullptr) {
+    return InvalidArgumentError("modbus: need connect_timeout >= 0 and a clock");
+  }
   return Status();
 }
 
@@ -35,6 +38,7 @@ class ModbusTurntable::Impl {
  public:
   explicit Impl(ModbusTurntableOptions opt)
       : opt_(std::move(opt)),
+        clock_(*opt_.clock),
         endpoint_(fmt::format("{}:{}", opt_.host, opt_.port)),
         backoff_(opt_.reconnect_backoff_min) {}
 
@@ -168,15 +172,15 @@ class ModbusTurntable::Impl {
 
   Status EnsureConnectedLocked() {
     if (ctx_) return Status();
-    const Clock::time_point now = Clock::now();
-    if (now < next_attempt_) {
-      return UnavailableError(fmt::format(
-          "turntable at {} is disconnected; next reconnect attempt in {} ms", endpoint_,
-          std::chrono::duration_cast<std::chrono::milliseconds>(next_attempt_ - now).count()));
+    const std::int64_t now_us = clock_.SteadyNowUs();
+    if (now_us < next_attempt_us_) {
+      return UnavailableError(
+          fmt::format("turntable at {} is disconnected; next reconnect attempt in {} ms", endpoint_,
+                      (next_attempt_us_ - now_us) / 1000));
     }
     Status s = OpenLocked();
     if (!s.ok()) {
-      next_attempt_ = now + backoff_;
+      next_attempt_us_ = now_us + microseconds(backoff_).count();
       backoff_ = std::min(backoff_ * 2, opt_.reconnect_backoff_max);
       return s;
     }
@@ -220,17 +224,18 @@ class ModbusTurntable::Impl {
     return Status();
   }
 
+  // OpenLocked wrote a heartbeat already: each period on the clock writes the next one.
   void HeartbeatLoop(std::stop_token stop) {
     while (!stop.stop_requested()) {
-      {
-        std::lock_guard lock(mu_);
-        if (ctx_) static_cast<void>(WriteHeartbeatLocked());
-      }
-      std::this_thread::sleep_for(opt_.heartbeat_period);
+      clock_.WaitFor(nullptr, opt_.heartbeat_period, stop);
+      if (stop.stop_requested()) return;
+      std::lock_guard lock(mu_);
+      if (ctx_) static_cast<void>(WriteHeartbeatLocked());
     }
   }
 
   const ModbusTurntableOptions opt_;
+  Clock& clock_;
   const std::string endpoint_;
   std::mutex mu_;  // guards everything below (libmodbus contexts are not thread-safe)
   modbus_t* ctx_ = nullptr;
@@ -238,15 +243,33 @@ class ModbusTurntable::Impl {
   std::uint16_t seq_ = 0;
   std::uint16_t beat_ = 0;  // last heartbeat value written
   int connections_ = 0;
-  Clock::time_point next_attempt_{};
+  std::int64_t next_attempt_us_ = 0;  // on clock_'s steady time line
   std::chrono::milliseconds backoff_;
   std::jthread heartbeat_;
 };
 
 Result<std::unique_ptr<ModbusTurntable>> ModbusTurntable::Connect(ModbusTurntableOptions options) {
   GYROCAL_RETURN_IF_ERROR(options.Validate());
+  Clock& clock = *options.clock;
+  const std::int64_t start_us = clock.SteadyNowUs();
+  const std::int64_t deadline_us = start_us + microseconds(options.connect_timeout).count();
+  microseconds backoff = options.reconnect_backoff_min;
+  const microseconds backoff_max = options.reconnect_backoff_max;
   auto impl = std::make_unique<Impl>(std::move(options));
-  GYROCAL_RETURN_IF_ERROR(impl->Start());
+  for (int attempt = 1;; ++attempt) {
+    const Status s = impl->Start();
+    if (s.ok()) break;
+    const std::int64_t now_us = clock.SteadyNowUs();
+    if (s.code() != StatusCode::kUnavailable || now_us >= deadline_us) {
+      if (attempt == 1) return s;
+      return Status(s.code(), fmt::format("{} ({} attempts in {:g} s)", s.message(), attempt,
+                                          1e-6 * static_cast<double>(now_us - start_us)));
+    }
+    // Waited on the clock (not slept): the wait is for the table to come up, so a test with a
+    // ManualClock decides when the next attempt comes.
+    clock.WaitFor(nullptr, std::min(backoff, microseconds(deadline_us - now_us)));
+    backoff = std::min(backoff * 2, backoff_max);
+  }
   return std::unique_ptr<ModbusTurntable>(new ModbusTurntable(std::move(impl)));
 }
 

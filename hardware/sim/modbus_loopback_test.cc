@@ -4,11 +4,15 @@
 #include <modbus.h>
 
 #include <array>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <functional>
+#include <optional>
 #include <thread>
 
+#include "gyrocal/common/clock.h"
 #include "gyrocal/hardware/modbus_registers.h"
 #include "gyrocal/hardware/modbus_turntable.h"
 #include "gyrocal/sim/table_station.h"
@@ -35,10 +39,14 @@ hardware::Capabilities RateTable() {
   return c;
 }
 
-std::unique_ptr<sim::TableStation> StartStation(double speed = 20) {
+std::unique_ptr<sim::TableStation> StartStation(double speed = 20,
+                                                Clock& clock = SystemClock::Instance(),
+                                                int port = 0) {
   sim::TableStationOptions o;
   o.table.capabilities = RateTable();
   o.speed = speed;
+  o.clock = &clock;
+  o.port = port;
   Result<std::unique_ptr<sim::TableStation>> st = sim::TableStation::Start(o);
   EXPECT_TRUE(st.ok()) << st.status();
   return st.ok() ? *std::move(st) : nullptr;
@@ -51,6 +59,29 @@ hardware::ModbusTurntableOptions ClientOptions(int port) {
   o.reconnect_backoff_min = 50ms;
   o.reconnect_backoff_max = 200ms;
   return o;
+}
+
+// Polls `done` until it holds: a deadline of real time that only keeps a broken build from
+// hanging.
+bool Eventually(const std::function<bool()>& done) {
+  return SystemClock::Instance().WaitFor(done, 30s, {}, 1ms);
+}
+
+// Moves a station's ManualClock by `d` once its physics thread waits on it (the only waiter),
+// then waits until the physics has run up to the new time: the watchdog has seen it.
+void AdvanceStation(ManualClock& clock, sim::TableStation& station, std::chrono::microseconds d) {
+  ASSERT_TRUE(Eventually([&] { return clock.waiters() == 1; }));
+  const double target = station.sim_time_s() +
+                        1e-6 * static_cast<double>(d.count()) * station.speed() -
+                        1.5e-3;  // the remainder of one physics step (1 ms) may still be owed
+  clock.Advance(d);
+  ASSERT_TRUE(Eventually([&] { return station.sim_time_s() >= target; }));
+}
+
+// A port nothing listens on: a station's, closed again.
+int ClosedPort() {
+  auto station = StartStation();
+  return station ? station->port() : 0;
 }
 
 // Polls `pred` on the status until it holds or `wall` passes (the condition is about
@@ -230,14 +261,19 @@ TEST(ModbusLoopbackTest, SineShockMoveAndEmergencyStopOverTheWire) {
 TEST(ModbusLoopbackTest, FailsFastDuringBackoffWhenTheTableIsGone) {
   auto station = StartStation();
   ASSERT_TRUE(station);
-  auto table = hardware::ModbusTurntable::Connect(ClientOptions(station->port()));
+  // The client's backoff runs on a clock that only the test moves: it cannot elapse between
+  // the calls below however slowly they run.
+  ManualClock clock(0);
+  hardware::ModbusTurntableOptions o = ClientOptions(station->port());
+  o.clock = &clock;
+  auto table = hardware::ModbusTurntable::Connect(o);
   ASSERT_TRUE(table.ok()) << table.status();
   station.reset();  // the controller process dies
   Status s;
-  for (int i = 0; i < 50 && s.ok(); ++i) {
+  EXPECT_TRUE(Eventually([&] {
     s = (*table)->ReadStatus().status();
-    std::this_thread::sleep_for(5ms);
-  }
+    return !s.ok();
+  }));
   EXPECT_EQ(s.code(), StatusCode::kUnavailable) << s;
   // Reconnecting fails (connection refused) and arms the backoff: the next call within
   // reconnect_backoff_min (50 ms) fails without trying, and says when it will.
@@ -268,7 +304,8 @@ TEST(ModbusLoopbackTest, ConnectFailsClearlyWithoutAServer) {
 // motion command, sent the moment it connects, must not trip the watchdog: Connect() writes a
 // changed heartbeat before it returns.
 TEST(ModbusLoopbackTest, AClientConnectingAfterAStaleHeartbeatCanMoveAtOnce) {
-  auto station = StartStation(/*speed=*/1);
+  ManualClock station_clock(0);  // the station's time, watchdog included, moves as we say
+  auto station = StartStation(/*speed=*/1, station_clock);
   ASSERT_TRUE(station);
   modbus_t* ctx = modbus_new_tcp("127.0.0.1", station->port());
   ASSERT_NE(ctx, nullptr);
@@ -282,13 +319,24 @@ TEST(ModbusLoopbackTest, AClientConnectingAfterAStaleHeartbeatCanMoveAtOnce) {
       << modbus_strerror(errno);
   modbus_close(ctx);
   modbus_free(ctx);
-  // Losing its last client stops the table without a fault; then 1.3 s pass with no heartbeat.
-  std::this_thread::sleep_for(1300ms);
+  // Losing its last client stops the table without a fault (at rest within 0.06 s, before
+  // the watchdog's 1 s); then 1.3 s pass with no heartbeat.
+  ASSERT_TRUE(Eventually([&] {
+    TableMode m = TableMode::kRate;
+    station->WithController([&](sim::TableController& c) { m = c.mode(); });
+    return m != TableMode::kRate;
+  }));
+  AdvanceStation(station_clock, *station, 200ms);
+  AdvanceStation(station_clock, *station, 1100ms);
 
-  auto table = hardware::ModbusTurntable::Connect(ClientOptions(station->port()));
+  // The new client's own clock never moves: the only heartbeat it writes is Connect's.
+  ManualClock client_clock(0);
+  hardware::ModbusTurntableOptions o = ClientOptions(station->port());
+  o.clock = &client_clock;
+  auto table = hardware::ModbusTurntable::Connect(o);
   ASSERT_TRUE(table.ok()) << table.status();
   ASSERT_TRUE((*table)->HoldRate({0, 20, 500}).ok());
-  std::this_thread::sleep_for(300ms);  // the physics loop checks the watchdog every 0.5 ms
+  AdvanceStation(station_clock, *station, 300ms);  // the watchdog checks at the new time
   Result<hardware::TableStatus> st = (*table)->ReadStatus();
   ASSERT_TRUE(st.ok()) << st.status();
   EXPECT_EQ(st->fault, FaultCode::kNone) << st->fault_text;
@@ -297,9 +345,11 @@ TEST(ModbusLoopbackTest, AClientConnectingAfterAStaleHeartbeatCanMoveAtOnce) {
 }
 
 // A client that commands motion and then never writes the heartbeat (as a crashed server
-// would): the controller must stop the table by itself after 1 s of wall time.
+// would): the controller must stop the table by itself after 1 s of wall time (the
+// station's clock).
 TEST(ModbusLoopbackTest, ControllerStopsTheTableWhenTheHeartbeatStalls) {
-  auto station = StartStation(/*speed=*/1);
+  ManualClock clock(0);  // the station's wall time: its watchdog sees what we advance
+  auto station = StartStation(/*speed=*/1, clock);
   ASSERT_TRUE(station);
   modbus_t* ctx = modbus_new_tcp("127.0.0.1", station->port());
   ASSERT_NE(ctx, nullptr);
@@ -310,11 +360,11 @@ TEST(ModbusLoopbackTest, ControllerStopsTheTableWhenTheHeartbeatStalls) {
             rm::kCommandCount)
       << modbus_strerror(errno);
   std::array<std::uint16_t, rm::kStatusCount> st{};
-  std::this_thread::sleep_for(700ms);
+  AdvanceStation(clock, *station, 700ms);
   ASSERT_EQ(modbus_read_input_registers(ctx, rm::kInStatusBase, rm::kStatusCount, st.data()),
             rm::kStatusCount);
   EXPECT_EQ(rm::DecodeStatus(st, 1).mode, TableMode::kRate);  // 0.7 s < 1 s: still running
-  std::this_thread::sleep_for(600ms);
+  AdvanceStation(clock, *station, 600ms);
   ASSERT_EQ(modbus_read_input_registers(ctx, rm::kInStatusBase, rm::kStatusCount, st.data()),
             rm::kStatusCount);
   const hardware::TableStatus s = rm::DecodeStatus(st, 1);
@@ -330,6 +380,103 @@ TEST(ModbusLoopbackTest, ControllerStopsTheTableWhenTheHeartbeatStalls) {
   EXPECT_EQ(errno, EMBXILADD);
   modbus_close(ctx);
   modbus_free(ctx);
+}
+
+// The heartbeat thread writes one changed value per heartbeat_period of the client's clock,
+// after the one Connect writes.
+TEST(ModbusLoopbackTest, TheHeartbeatIsPacedByTheClientsClock) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  ManualClock clock(0);
+  hardware::ModbusTurntableOptions o = ClientOptions(station->port());
+  o.clock = &clock;
+  auto table = hardware::ModbusTurntable::Connect(o);
+  ASSERT_TRUE(table.ok()) << table.status();
+  const auto beat = [&] {
+    std::array<std::uint16_t, 1> r{};
+    station->WithController([&](sim::TableController& c) {
+      EXPECT_TRUE(c.ReadHoldingRegisters(rm::kHoldHeartbeat, r).ok());
+    });
+    return r[0];
+  };
+  ASSERT_TRUE(Eventually([&] { return clock.waiters() == 1; }));  // waits out its period
+  const std::uint16_t first = beat();
+  for (int k = 1; k <= 3; ++k) {
+    clock.Advance(o.heartbeat_period);
+    ASSERT_TRUE(Eventually([&] {
+      return beat() == static_cast<std::uint16_t>(first + k) && clock.waiters() == 1;
+    })) << "heartbeat "
+        << k;
+  }
+  clock.Advance(o.heartbeat_period / 2);  // half a period: none is due
+  ASSERT_TRUE(Eventually([&] { return clock.waiters() == 1; }));
+  EXPECT_EQ(beat(), static_cast<std::uint16_t>(first + 3));
+  clock.Advance(o.heartbeat_period / 2);
+  EXPECT_TRUE(Eventually([&] { return beat() == static_cast<std::uint16_t>(first + 4); }));
+}
+
+// connect_timeout: a table that starts listening after the client's first attempt is
+// connected at the next attempt, after one backoff of the client's clock.
+TEST(ModbusLoopbackTest, ConnectRetriesUntilTheTableListens) {
+  const int port = ClosedPort();
+  ASSERT_NE(port, 0);
+  ManualClock clock(0);
+  hardware::ModbusTurntableOptions o = ClientOptions(port);
+  o.clock = &clock;
+  o.connect_timeout = 10s;
+  std::optional<Result<std::unique_ptr<hardware::ModbusTurntable>>> table;
+  std::atomic<bool> done{false};
+  std::thread client([&] {
+    table = hardware::ModbusTurntable::Connect(o);
+    done = true;
+  });
+  // Refused: the client now waits out reconnect_backoff_min on its clock.
+  EXPECT_TRUE(Eventually([&] { return clock.waiters() == 1; }));
+  EXPECT_FALSE(done.load());
+  auto station = StartStation(20, SystemClock::Instance(), port);
+  clock.Advance(o.reconnect_backoff_min);
+  if (!Eventually([&] { return done.load(); })) clock.Advance(o.connect_timeout);  // unblock
+  client.join();
+  ASSERT_TRUE(station);
+  ASSERT_TRUE(table->ok()) << table->status();
+  EXPECT_EQ((**table)->connections(), 1);
+  EXPECT_EQ(clock.NowUs(), 50'000);  // one backoff
+  EXPECT_TRUE((**table)->ReadStatus().ok());
+}
+
+// connect_timeout: with nothing listening the client tries until its deadline (on its
+// clock), backing off 50, 100, 200, 200 ... ms, and says how long it tried.
+TEST(ModbusLoopbackTest, ConnectGivesUpAtItsTimeoutSayingHowLongItTried) {
+  const int port = ClosedPort();
+  ASSERT_NE(port, 0);
+  ManualClock clock(0);
+  hardware::ModbusTurntableOptions o = ClientOptions(port);
+  o.clock = &clock;
+  o.connect_timeout = 1s;
+  std::optional<Result<std::unique_ptr<hardware::ModbusTurntable>>> table;
+  std::atomic<bool> done{false};
+  std::thread client([&] {
+    table = hardware::ModbusTurntable::Connect(o);
+    done = true;
+  });
+  while (!done) {  // each time the client waits, its clock moves on by 50 ms
+    if (!Eventually([&] { return done.load() || clock.waiters() == 1; })) {
+      ADD_FAILURE() << "the client neither waits nor returns";
+      clock.Advance(o.connect_timeout);
+      break;
+    }
+    if (!done) clock.Advance(50ms);
+  }
+  client.join();
+  ASSERT_TRUE(table.has_value());
+  const Status& s = table->status();
+  EXPECT_EQ(s.code(), StatusCode::kUnavailable) << s;
+  EXPECT_NE(s.message().find("cannot connect to turntable at 127.0.0.1:" + std::to_string(port)),
+            std::string::npos)
+      << s;
+  // Attempts at 0, 50, 150, 350, 550, 750, 950 and 1000 ms.
+  EXPECT_NE(s.message().find("(8 attempts in 1 s)"), std::string::npos) << s;
+  EXPECT_EQ(clock.NowUs(), 1'000'000);
 }
 
 }  // namespace

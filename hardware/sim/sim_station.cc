@@ -189,9 +189,7 @@ Status SimStation::AdminWrite(int addr, std::span<const std::uint16_t> v, TableC
       return InvalidArgumentError(fmt::format("admin: block delay {} s", delay));
     }
     std::lock_guard lock(ready_mu_);
-    hold_until_ = std::chrono::steady_clock::now() +
-                  std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                      std::chrono::duration<double>(delay));
+    hold_until_us_ = config_.table.clock->SteadyNowUs() + std::llround(1e6 * delay);
   }
   return Status();
 }
@@ -200,7 +198,8 @@ void SimStation::Publish() {
   std::deque<Ready> batch;
   {
     std::lock_guard lock(ready_mu_);
-    if (std::chrono::steady_clock::now() < hold_until_) return;  // injected delay: queue grows
+    // Injected delay: the queue grows.
+    if (config_.table.clock->SteadyNowUs() < hold_until_us_) return;
     batch.swap(ready_);
   }
   for (Ready& r : batch) {

@@ -32,6 +32,7 @@ Status TableStationOptions::Validate() const {
                     speed, physics_step_s));
   }
   if (port < 0 || port > 65535) return InvalidArgumentError(fmt::format("bad port {}", port));
+  if (clock == nullptr) return InvalidArgumentError("station: no clock");
   return Status();
 }
 
@@ -39,7 +40,7 @@ TableStation::TableStation(TableStationOptions options)
     : options_(std::move(options)), controller_(options_.table) {}
 
 double TableStation::WallNow() const {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  return 1e-6 * static_cast<double>(options_.clock->SteadyNowUs());
 }
 
 Result<std::unique_ptr<TableStation>> TableStation::Start(TableStationOptions options) {
@@ -98,7 +99,8 @@ void TableStation::PhysicsLoop(std::stop_token stop) {
   double last_wall = WallNow();
   double owed_s = 0;  // simulated time still to run
   while (!stop.stop_requested()) {
-    std::this_thread::sleep_for(std::chrono::microseconds(500));
+    options_.clock->WaitFor(nullptr, std::chrono::microseconds(500), stop);
+    if (stop.stop_requested()) break;
     const double now = WallNow();
     const double elapsed = now - last_wall;
     last_wall = now;

@@ -2,8 +2,12 @@
 // register map of docs/modbus-register-map.md.
 //
 // Connection. Connect() opens the connection, checks the map's magic and version, reads the
-// capabilities once and starts the heartbeat thread, which writes a changed value to holding
-// register 0 every heartbeat_period. A failed request (timeout, reset, malformed response)
+// capabilities once, writes a changed heartbeat and starts the heartbeat thread, which writes
+// a changed value to holding register 0 every heartbeat_period after that. With
+// connect_timeout > 0 a first connection that fails UNAVAILABLE (nothing listens yet: a
+// station still starting) is tried again, reconnect_backoff_min doubling up to
+// reconnect_backoff_max apart, until connect_timeout has passed. A failed request (timeout,
+// reset, malformed response)
 // closes the connection; the next call reconnects, with exponential backoff between attempts
 // (reconnect_backoff_min doubling up to reconnect_backoff_max) — calls made during the
 // backoff fail fast with UNAVAILABLE. After a reconnect the first request is a stop: the
@@ -19,6 +23,10 @@
 // answers the write. Each block carries a new sequence number, so a retried block is never
 // executed twice.
 //
+// Time: the heartbeat period, the reconnect backoff and the first-connection retry are
+// measured and waited on `clock` (a ManualClock paces them in tests); response_timeout is
+// libmodbus's own socket timeout, in real time.
+//
 // Thread-safety: all methods are safe from any thread; requests are serialized on one
 // connection. The destructor commands a stop (best effort) and closes the connection.
 #pragma once
@@ -27,6 +35,7 @@
 #include <memory>
 #include <string>
 
+#include "gyrocal/common/clock.h"
 #include "gyrocal/common/status.h"
 #include "gyrocal/hardware/turntable.h"
 
@@ -40,6 +49,9 @@ struct ModbusTurntableOptions {
   std::chrono::milliseconds heartbeat_period{100};  // must be well under the 1 s watchdog
   std::chrono::milliseconds reconnect_backoff_min{100};
   std::chrono::milliseconds reconnect_backoff_max{5000};
+  // How long Connect() retries a first connection that fails UNAVAILABLE; 0: one attempt.
+  std::chrono::milliseconds connect_timeout{0};
+  Clock* clock = &SystemClock::Instance();  // must outlive the turntable
 
   Status Validate() const;
 };

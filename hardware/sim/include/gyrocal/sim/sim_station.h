@@ -111,7 +111,7 @@ class SimStation {
   };
   std::deque<Ready> ready_;
   std::uint64_t published_ = 0;
-  std::chrono::steady_clock::time_point hold_until_{};  // injected block delay
+  std::int64_t hold_until_us_ = 0;  // injected block delay, on config_.table.clock
 };
 
 }  // namespace gyrocal::sim

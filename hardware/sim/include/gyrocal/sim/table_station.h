@@ -1,10 +1,14 @@
 // TableStation: one simulated turntable station — a TableController driven by a simulated
 // clock (physics thread) and served over Modbus TCP on loopback (docs/modbus-register-map.md).
 //
-// Clock: simulated time advances at `speed` × wall time in fixed physics steps; at speed 1
-// it is real time. The heartbeat watchdog uses wall time (table_controller.h).
+// Clock: simulated time advances at `speed` × the time of `options.clock` in fixed physics
+// steps; at speed 1 on the SystemClock it is real time. The heartbeat watchdog uses that
+// clock's time unscaled (wall time, table_controller.h). The physics thread wakes every
+// 0.5 ms of that clock: on a ManualClock the station stands still until the test advances it.
+// Injected block delays (SimStation) are measured on it too.
 //
-// Modbus server: one thread, select() over the listening socket and every client; function
+// Modbus server: one thread, select() over the listening socket and every client (the port
+// accepts connections once Start() has returned); function
 // codes 03 (read holding), 04 (read input), 06 and 16 (write holding); anything else is
 // answered with exception 01. Addresses outside the map get exception 02, refused command
 // blocks exception 03. When the last client disconnects the table stops.
@@ -25,6 +29,7 @@
 #include <string>
 #include <thread>
 
+#include "gyrocal/common/clock.h"
 #include "gyrocal/common/status.h"
 #include "gyrocal/sim/table_controller.h"
 
@@ -38,10 +43,11 @@ inline constexpr int kAdminCount = 10;
 
 struct TableStationOptions {
   TableControllerConfig table;
-  std::string host = "127.0.0.1";  // the simulator listens on loopback only
-  int port = 0;                    // 0: any free port (see TableStation::port())
-  double speed = 1;                // simulated seconds per wall second (> 0)
-  double physics_step_s = 1e-3;    // simulated time per physics step
+  std::string host = "127.0.0.1";           // the simulator listens on loopback only
+  int port = 0;                             // 0: any free port (see TableStation::port())
+  double speed = 1;                         // simulated seconds per wall second (> 0)
+  double physics_step_s = 1e-3;             // simulated time per physics step
+  Clock* clock = &SystemClock::Instance();  // drives the physics and the watchdog; outlives us
   // Called on the physics thread under the station lock after every step (samplers).
   std::function<void(const TableController&)> on_step;
   // Called on the physics thread without the lock after each batch of steps (publishers).
