@@ -6,8 +6,7 @@
 
 #include <chrono>
 #include <cmath>
-#include <thread>
-
+#include "gyrocal/common/clock.h"
 #include "gyrocal/hardware/dds_samples.h"
 #include "gyrocal/hardware/modbus_turntable.h"
 #include "gyrocal/sim/presets.h"
@@ -92,13 +91,16 @@ TEST(AcquireWindowTest, ABacklogThatOverflowedBetweenWindowsIsNotALoss) {
   q.channels = {"dut.out"};
   Result<Window> first = AcquireWindow(*r.acq, q);
   ASSERT_TRUE(first.ok()) << first.status();
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // ~600 blocks: overflowed
+  // 600 blocks (30 station s) published while nobody reads: the history overflowed.
+  const std::uint64_t published = r.station->blocks_published();
+  ASSERT_TRUE(SystemClock::Instance().WaitFor(
+      [&] { return r.station->blocks_published() >= published + 600; }, 60s));
   Result<Window> second = AcquireWindow(*r.acq, q);
   ASSERT_TRUE(second.ok()) << second.status();
   EXPECT_EQ(second->rows, 200u);
   EXPECT_EQ(r.acq->checker().losses(), 0u);
   // Fresh data: the second window starts after the idle time, not inside the backlog.
-  EXPECT_GT(second->t0_s, first->t0_s + 20.0);  // 1.5 s wall ≈ 30 station s later
+  EXPECT_GT(second->t0_s, first->t0_s + 20.0);  // 600 blocks = 30 station s later
 }
 
 TEST(AcquireWindowTest, LongWindowsReportProgressEachTenth) {
@@ -147,11 +149,11 @@ TEST(AcquireWindowTest, LeavingSettledMidWindowAbortsAndStopCancels) {
   WindowRequest q;
   q.samples = 100000;  // 100 s of station time: the fault comes first
   q.command = Command(*r.table, [&] { return r.table->HoldRate({0, 20, 0}); });
-  std::jthread fault([&] {
-    std::this_thread::sleep_for(300ms);
+  // The fault strikes once the first tenth of the window is recorded.
+  q.on_progress = [&](double, double) {
     r.station->table().WithController(
         [](sim::TableController& c) { c.InjectFault(FaultCode::kDriveFault, "test"); });
-  });
+  };
   Result<Window> w = AcquireWindow(*r.acq, q);
   EXPECT_EQ(w.status().code(), StatusCode::kAborted) << w.status();
   EXPECT_NE(w.status().message().find("left its settled state"), std::string::npos);
