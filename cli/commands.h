@@ -145,6 +145,8 @@ struct RecordArgs {
   double duration_s = 0;      // station seconds recorded (after the command or settling)
   std::string select;         // "name=channel,..." (default: every channel, own names)
   std::string output;         // .csv or .npy; first column t
+  // Wall seconds to keep retrying the first Modbus connection (0: one attempt).
+  double connect_timeout_s = 5;
 };
 int RunRecord(const GlobalArgs& g, const RecordArgs& a);
 

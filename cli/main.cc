@@ -194,6 +194,8 @@ void AddRecord(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>&
   r->add_option("--select", rec.select,
                 "Columns to write as NAME=CHANNEL,... (default: every channel)");
   r->add_option("--output", rec.output, "Output file (.csv or .npy); first column t")->required();
+  r->add_option("--connect-timeout", rec.connect_timeout_s,
+                "Seconds to keep retrying the first connection to the station (default 5)");
   r->callback([&] { run = [&] { return gyrocal::cli::RunRecord(g, rec); }; });
 }
 

@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -60,6 +62,9 @@ Status Run(const RecordArgs& a) {
   if (!(a.duration_s > 0) || a.pre_s < 0) {
     return InvalidArgumentError("--duration must be > 0 s and --pre >= 0 s (simulated seconds)");
   }
+  if (!(a.connect_timeout_s >= 0 && a.connect_timeout_s <= 3600)) {
+    return InvalidArgumentError("--connect-timeout must be 0 to 3600 s (wall seconds)");
+  }
   if (!EndsWith(a.output, ".csv") && !EndsWith(a.output, ".npy")) {
     return InvalidArgumentError(fmt::format("--output {}: use a .csv or .npy file name", a.output));
   }
@@ -78,9 +83,12 @@ Status Run(const RecordArgs& a) {
   hardware::ModbusTurntableOptions mo;
   mo.host = a.host;
   mo.port = a.port;
+  // A station started just before this command may not listen yet: retried until then.
+  mo.connect_timeout = std::chrono::milliseconds(std::llround(1000 * a.connect_timeout_s));
   GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<hardware::ModbusTurntable> table,
                            hardware::ModbusTurntable::Connect(mo));
-  GYROCAL_RETURN_IF_ERROR(acq->WaitForPublisher(10s));
+  GYROCAL_RETURN_IF_ERROR(
+      acq->WaitForPublisher(std::max<std::chrono::milliseconds>(10s, mo.connect_timeout)));
 
   hardware::WindowRequest req;
   req.duration_s = a.duration_s;

@@ -262,7 +262,7 @@ Result<std::unique_ptr<ModbusTurntable>> ModbusTurntable::Connect(ModbusTurntabl
     const std::int64_t now_us = clock.SteadyNowUs();
     if (s.code() != StatusCode::kUnavailable || now_us >= deadline_us) {
       if (attempt == 1) return s;
-      return Status(s.code(), fmt::format("{} ({} attempts in {:g} s)", s.message(), attempt,
+      return Status(s.code(), fmt::format("{} ({} attempts in {:.3g} s)", s.message(), attempt,
                                           1e-6 * static_cast<double>(now_us - start_us)));
     }
     // Waited on the clock (not slept): the wait is for the table to come up, so a test with a

@@ -32,7 +32,7 @@ TEST_F(SimCliTest, LabRunsAndARecordingArrivesThroughModbusAndDds) {
     sim = RunGyrocal(
         {"sim", "--config", lab, "--speed", "20", "--duration", "4", "--truth-dir", File("truth")});
   });
-  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  // Started at once: record retries its first connection until the station listens.
   const std::string out = File("rec.csv");
   const ProcessResult rec =
       RunGyrocal({"record", "--station", station, "--port", std::to_string(port), "--hold-rate-dps",
@@ -79,6 +79,21 @@ TEST_F(SimCliTest, BadLabFilesAndRecordArgumentsAreOneLineErrors) {
                   "1", "--output", File("o.csv")});
   EXPECT_FALSE(r.ExitedWith(0));  // nothing listens there
   EXPECT_NE(r.err.find("cannot connect to turntable"), std::string::npos) << r.err;
+}
+
+TEST_F(SimCliTest, RecordRetriesItsFirstConnectionUntilItsConnectTimeout) {
+  ProcessResult r =
+      RunGyrocal({"record", "--station", "x", "--port", std::to_string(PortFor(2)), "--duration",
+                  "1", "--connect-timeout", "0.3", "--output", File("o.csv")});
+  EXPECT_TRUE(r.ExitedWith(1)) << ::testing::PrintToString(r);  // UNAVAILABLE
+  EXPECT_NE(r.err.find("cannot connect to turntable at 127.0.0.1:" + std::to_string(PortFor(2))),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find(" attempts in "), std::string::npos) << r.err;  // it did retry
+  r = RunGyrocal({"record", "--station", "x", "--port", "1", "--duration", "1", "--connect-timeout",
+                  "-1", "--output", File("o.csv")});
+  EXPECT_TRUE(r.ExitedWith(2)) << ::testing::PrintToString(r);
+  EXPECT_NE(r.err.find("--connect-timeout must be 0 to 3600 s"), std::string::npos) << r.err;
 }
 
 }  // namespace
