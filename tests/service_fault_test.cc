@@ -11,6 +11,7 @@
 #include <cmath>
 #include <thread>
 
+#include "gyrocal/common/clock.h"
 #include "tests/service_harness.h"
 
 namespace gyrocal::testing {
@@ -19,11 +20,10 @@ namespace {
 using std::chrono::milliseconds;
 using std::chrono::seconds;
 
-// At 20x a one-revolution step at 10 deg/s records 36 station s ≈ 1.8 s of wall time after
-// ~0.03 s of ramp and settling: a fault injected 0.4 s after the step starts lands inside
-// its window.
+// At 20x a one-revolution step at 10 deg/s records 36 station s ≈ 1.8 s of wall time from
+// the moment the table settles at the rate (~0.03 s after the command): a fault injected as
+// soon as the table reports settled lands inside the step's window.
 constexpr double kSpeed = 20;
-constexpr auto kIntoTheWindow = milliseconds(400);
 // |rate| of a table at rest after braking: far below 1 deg/s (the settle band is 1 mdeg/s +
 // 10 ppm; 0.05 deg/s allows for the cogging ripple of the simulated servo).
 constexpr double kRestRateDps = 0.05;
@@ -63,6 +63,19 @@ class ServiceFaultTest : public ::testing::Test {
     return "";
   }
 
+  // Returns once the table holds `rate_dps`, settled: the step's command has run and its
+  // window, which starts at the first settled sample, is recording.
+  void WaitUntilRecordingAt(double rate_dps) {
+    const bool recording = SystemClock::Instance().WaitFor(
+        [&] {
+          Result<hardware::TableStatus> t = h_.ReadTableStatus();
+          return t.ok() && t->mode == hardware::TableMode::kRate && t->axes.size() == 1 &&
+                 t->axes[0].settled && std::abs(t->axes[0].rate_dps - rate_dps) < 0.1;
+        },
+        seconds(20), {}, milliseconds(5));
+    ASSERT_TRUE(recording) << "the table never settled at " << rate_dps << " deg/s";
+  }
+
   // After the server stopped: the job's step rows.
   std::vector<storage::JobStep> Steps(const std::string& job_id) {
     auto store = h_.OpenStore();
@@ -86,7 +99,7 @@ class ServiceFaultTest : public ::testing::Test {
 TEST_F(ServiceFaultTest, ConnectionDropMidStepIsRetriedAndTheJobCompletes) {
   const std::string id = SubmitAndWaitForStep1("fault-drop");
   ASSERT_FALSE(id.empty());
-  std::this_thread::sleep_for(kIntoTheWindow);
+  ASSERT_NO_FATAL_FAILURE(WaitUntilRecordingAt(+10));  // step 1: +10 deg/s
   ASSERT_TRUE(h_.WriteAdmin(kAdminDropConnections, {1}).ok());
   Result<v1::Job> j = h_.WaitFinal(id, seconds(40));
   ASSERT_TRUE(j.ok()) << j.status();
@@ -108,7 +121,7 @@ TEST_F(ServiceFaultTest, ConnectionDropMidStepIsRetriedAndTheJobCompletes) {
 TEST_F(ServiceFaultTest, PersistentTableFaultFailsTheJobNamingStationAndFault) {
   const std::string id = SubmitAndWaitForStep1("fault-drive");
   ASSERT_FALSE(id.empty());
-  std::this_thread::sleep_for(kIntoTheWindow);
+  ASSERT_NO_FATAL_FAILURE(WaitUntilRecordingAt(+10));
   constexpr std::uint16_t kDriveFault = 5;  // register map §7
   ASSERT_TRUE(h_.WriteAdmin(kAdminRaiseFault, {kDriveFault}).ok());
   Result<v1::Job> j = h_.WaitFinal(id, seconds(40));
@@ -138,7 +151,7 @@ TEST_F(ServiceFaultTest, PersistentTableFaultFailsTheJobNamingStationAndFault) {
 TEST_F(ServiceFaultTest, SampleGapIsRetriedAsDataLossAndTheJobCompletes) {
   const std::string id = SubmitAndWaitForStep1("fault-gap");
   ASSERT_FALSE(id.empty());
-  std::this_thread::sleep_for(kIntoTheWindow);
+  ASSERT_NO_FATAL_FAILURE(WaitUntilRecordingAt(+10));
   // Drop the next 3 sample blocks (u32 at 904–905, high word first).
   ASSERT_TRUE(h_.WriteAdmin(kAdminDropBlocks, {0, 3}).ok());
   Result<v1::Job> j = h_.WaitFinal(id, seconds(40));
@@ -170,7 +183,7 @@ TEST_F(ServiceFaultTest, AStationRestartedMidJobIsRetriedAndTheResultSaysSo) {
     ASSERT_LT(std::chrono::steady_clock::now(), deadline) << "step 2 never started";
     std::this_thread::sleep_for(milliseconds(10));
   }
-  std::this_thread::sleep_for(kIntoTheWindow);
+  ASSERT_NO_FATAL_FAILURE(WaitUntilRecordingAt(-10));  // step 2: −10 deg/s
   ASSERT_TRUE(h_.sim()->Signal(SIGKILL));
   ASSERT_TRUE(h_.sim()->WaitExit(seconds(10)).has_value());
   Status st = h_.StartSim(kSpeed, h_.modbus_port());

@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "gyrocal/common/clock.h"
 #include "gyrocal/hardware/modbus_registers.h"
 #include "gyrocal/storage/sqlite_store.h"
 
@@ -30,6 +31,8 @@ namespace rm = hardware::regmap;
 namespace {
 
 constexpr auto kStartTimeout = std::chrono::seconds(20);
+// How long a first connection to a freshly started child is retried.
+constexpr auto kConnectTimeout = std::chrono::seconds(10);
 
 Status WriteFile(const std::string& path, const std::string& text) {
   std::ofstream f(path);
@@ -44,14 +47,21 @@ Status GrpcError(const std::string& what, const grpc::Status& s) {
       fmt::format("{}: gRPC {} {}", what, static_cast<int>(s.error_code()), s.error_message()));
 }
 
-// A Modbus TCP connection to the table, closed on destruction.
+// A Modbus TCP connection to the table, closed on destruction; a refused connection is
+// retried for kConnectTimeout (a simulator that was just restarted may not listen yet).
 class ModbusConn {
  public:
-  explicit ModbusConn(int port) : ctx_(modbus_new_tcp("127.0.0.1", port)) {
-    if (ctx_ && modbus_connect(ctx_) != 0) {
-      modbus_free(ctx_);
-      ctx_ = nullptr;
-    }
+  explicit ModbusConn(int port) : ctx_(nullptr) {
+    SystemClock::Instance().WaitFor(
+        [&] {
+          ctx_ = modbus_new_tcp("127.0.0.1", port);
+          if (ctx_ && modbus_connect(ctx_) != 0) {
+            modbus_free(ctx_);
+            ctx_ = nullptr;
+          }
+          return ctx_ != nullptr;
+        },
+        kConnectTimeout, {}, std::chrono::milliseconds(20));
     if (ctx_) modbus_set_response_timeout(ctx_, 2, 0);
   }
   ~ModbusConn() {
@@ -145,6 +155,10 @@ Status ServiceHarness::StartServer(const ServerSettings& s) {
   if (!m) return UnavailableError("gyrocal serve did not start: " + server_->err());
   address_ = (*m)[1];
   auto ch = grpc::CreateChannel(address_, grpc::InsecureChannelCredentials());
+  // The first RPCs must not fail fast on a channel still connecting: wait until it is up.
+  if (!ch->WaitForConnected(std::chrono::system_clock::now() + kConnectTimeout)) {
+    return UnavailableError("cannot connect to gyrocal serve at " + address_);
+  }
   catalog_ = v1::CatalogService::NewStub(ch);
   jobs_ = v1::JobService::NewStub(ch);
   results_ = v1::ResultService::NewStub(ch);

@@ -48,7 +48,8 @@ class ServiceHarness {
   // Starts `gyrocal sim` (a rate_table with a fog-analog gyro at 200 Hz, 50-sample blocks)
   // on Modbus port `port` (0: any free port). A running simulator is replaced.
   Status StartSim(double speed, int port = 0);
-  // Writes the server config and starts `gyrocal serve`; connects the stubs.
+  // Writes the server config and starts `gyrocal serve`; connects the stubs (waiting up to
+  // 10 s for the channel to connect).
   Status StartServer(const ServerSettings& s);
   BackgroundProcess* server() { return server_.get(); }
   BackgroundProcess* sim() { return sim_.get(); }
@@ -77,7 +78,7 @@ class ServiceHarness {
   Result<v1::Job> WaitFinal(const std::string& job_id, std::chrono::milliseconds timeout);
 
   // Modbus on a fresh connection each call (closed before returning, so the test is never
-  // the table's "last client").
+  // the table's "last client"); a refused connection is retried for up to 10 s.
   Result<hardware::TableStatus> ReadTableStatus();
   Status WriteAdmin(int address, const std::vector<std::uint16_t>& values);
 
