@@ -14,6 +14,7 @@
 #include "gyrocal/analysis/quadrature.h"
 #include "gyrocal/analysis/rate_scale_factor.h"
 #include "gyrocal/analysis/shock.h"
+#include "gyrocal/common/clock.h"
 #include "gyrocal/hardware/modbus_turntable.h"
 #include "gyrocal/hardware/window.h"
 #include "gyrocal/sim/imu_model.h"
@@ -75,6 +76,7 @@ Status Record(hardware::Acquisition& acq, Recording* rec, Until until) {
 // A single-axis rate table (500 deg/s, 500 deg/s², 200 Hz, 5 ms physics step) at the test
 // latitude, carrying a single-axis gyro of `preset` sampled at the station's rate. The
 // subscriber exists before the station starts, so it sees the stream from its first block.
+// The station runs on `clock`.
 struct GyroRateTable {
   sim::SimStationConfig config;
   sim::GyroErrorParams gyro;
@@ -83,7 +85,8 @@ struct GyroRateTable {
 };
 
 Result<GyroRateTable> StartGyroRateTable(const char* name, const char* preset, double speed,
-                                         std::size_t block_samples, std::uint64_t seed) {
+                                         std::size_t block_samples, std::uint64_t seed,
+                                         Clock& clock = SystemClock::Instance()) {
   GyroRateTable lab;
   sim::SimStationConfig& c = lab.config;
   c.id = Id(name);
@@ -95,6 +98,7 @@ Result<GyroRateTable> StartGyroRateTable(const char* name, const char* preset, d
   c.table.speed = speed;
   c.block_samples = block_samples;
   c.site.latitude_deg = kLatitudeDeg;
+  c.table.clock = &clock;
   GYROCAL_ASSIGN_OR_RETURN(lab.gyro, sim::GyroPreset(preset));
   lab.gyro.sample_rate_hz = c.sample_rate_hz;
   GYROCAL_ASSIGN_OR_RETURN(auto dut, sim::MakeSingleAxisGyroDut(lab.gyro, {}, 2, seed));
@@ -280,15 +284,28 @@ TEST(SimLabIntegrationTest, RateSweepRecoversScaleFactorNonlinearityAndAsymmetry
 // A static record from the position of rest: the Allan analysis of what arrived recovers the
 // simulated gyro's angle random walk and bias instability.
 TEST(SimLabIntegrationTest, StaticRecordAllanRecoversArwAndBiasInstability) {
-  // The recovery tests' tactical scenario at 200 Hz.
-  Result<GyroRateTable> lab = StartGyroRateTable("allan", "tactical", 5000, 1000, 6);
+  // The recovery tests' tactical scenario at 200 Hz. At 5000x the station publishes a
+  // 1000-sample block per millisecond, faster than a loaded machine may read; its clock
+  // therefore moves only while fewer than 64 blocks wait in the reader's 256-block history.
+  ManualClock clock(0);
+  Result<GyroRateTable> lab = StartGyroRateTable("allan", "tactical", 5000, 1000, 6, clock);
   ASSERT_TRUE(lab.ok()) << lab.status();
   const sim::GyroErrorParams& gp = lab->gyro;
   const sim::SimStationConfig& c = lab->config;
   hardware::DdsAcquisition* sub = lab->sub.get();
   constexpr std::size_t kSamples = std::size_t{1} << 21;  // 2.9 h at 200 Hz
   Recording rec;
-  ASSERT_TRUE(Record(*sub, &rec, [](const Recording& r) { return r.t_s.size() >= kSamples; }).ok());
+  const auto feed = [&](const Recording& r) {
+    const std::uint64_t taken = r.t_s.size() / c.block_samples;
+    while (r.t_s.size() < kSamples && lab->station->blocks_published() < taken + 64) {
+      // Once the physics waits on the clock it has published what the last move produced.
+      if (!SystemClock::Instance().WaitFor([&] { return clock.waiters() == 1; }, 30s, {}, 100us))
+        break;
+      clock.Advance(8ms);  // 40 station s: 8 blocks
+    }
+    return r.t_s.size() >= kSamples;
+  };
+  ASSERT_TRUE(Record(*sub, &rec, feed).ok());
   EXPECT_EQ(sub->checker().losses(), 0u);
   std::vector<double> y(rec.columns[rec.Column("dut.out")].begin(),
                         rec.columns[rec.Column("dut.out")].begin() + kSamples);
