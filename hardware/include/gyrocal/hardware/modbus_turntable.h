@@ -3,15 +3,14 @@
 //
 // Connection. Connect() opens the connection, checks the map's magic and version, reads the
 // capabilities once, writes a changed heartbeat and starts the heartbeat thread, which writes
-// a changed value to holding register 0 every heartbeat_period after that. With
-// connect_timeout > 0 a first connection that fails UNAVAILABLE (nothing listens yet: a
-// station still starting) is tried again, reconnect_backoff_min doubling up to
-// reconnect_backoff_max apart, until connect_timeout has passed. A failed request (timeout,
-// reset, malformed response)
-// closes the connection; the next call reconnects, with exponential backoff between attempts
-// (reconnect_backoff_min doubling up to reconnect_backoff_max) — calls made during the
-// backoff fail fast with UNAVAILABLE. After a reconnect the first request is a stop: the
-// controller stopped the table when the link dropped, and nothing resumes by itself.
+// a changed value to holding register 0 every heartbeat_period after that. A failed request
+// (timeout, reset, malformed response) closes the connection; the next call reconnects, with
+// exponential backoff between attempts (reconnect_backoff_min doubling up to
+// reconnect_backoff_max) — calls made during the backoff fail fast with UNAVAILABLE. After a
+// reconnect the first request is a stop: the controller stopped the table when the link
+// dropped, and nothing resumes by itself. With connect_timeout > 0, Connect() itself retries
+// a first connection that fails UNAVAILABLE (nothing listens yet: a station still starting)
+// with the same backoff until connect_timeout has passed.
 //
 // Errors: UNAVAILABLE for connection failures, timeouts and device-busy/failure exceptions
 // (retryable); DATA_LOSS for malformed responses; FAILED_PRECONDITION for a command the table
@@ -58,8 +57,8 @@ struct ModbusTurntableOptions {
 
 class ModbusTurntable final : public Turntable {
  public:
-  // UNAVAILABLE when the table cannot be reached; FAILED_PRECONDITION when it does not serve
-  // register map version 1.
+  // UNAVAILABLE when the table cannot be reached (after retries the message ends with
+  // "(N attempts in S s)"); FAILED_PRECONDITION when it does not serve register map version 1.
   static Result<std::unique_ptr<ModbusTurntable>> Connect(ModbusTurntableOptions options);
   ~ModbusTurntable() override;
   ModbusTurntable(const ModbusTurntable&) = delete;

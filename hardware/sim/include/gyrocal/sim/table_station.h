@@ -7,11 +7,11 @@
 // 0.5 ms of that clock: on a ManualClock the station stands still until the test advances it.
 // Injected block delays (SimStation) are measured on it too.
 //
-// Modbus server: one thread, select() over the listening socket and every client (the port
-// accepts connections once Start() has returned); function
+// Modbus server: one thread, select() over the listening socket and every client; function
 // codes 03 (read holding), 04 (read input), 06 and 16 (write holding); anything else is
 // answered with exception 01. Addresses outside the map get exception 02, refused command
-// blocks exception 03. When the last client disconnects the table stops.
+// blocks exception 03. When the last client disconnects the table stops. The port accepts
+// connections once Start() has returned.
 //
 // Fault injection (for tests and `gyrocal sim`): drop every connection, stall (the physics
 // and the controller's heartbeat counter freeze), answer every request with an exception.
@@ -43,11 +43,12 @@ inline constexpr int kAdminCount = 10;
 
 struct TableStationOptions {
   TableControllerConfig table;
-  std::string host = "127.0.0.1";           // the simulator listens on loopback only
-  int port = 0;                             // 0: any free port (see TableStation::port())
-  double speed = 1;                         // simulated seconds per wall second (> 0)
-  double physics_step_s = 1e-3;             // simulated time per physics step
-  Clock* clock = &SystemClock::Instance();  // drives the physics and the watchdog; outlives us
+  std::string host = "127.0.0.1";  // the simulator listens on loopback only
+  int port = 0;                    // 0: any free port (see TableStation::port())
+  double speed = 1;                // simulated seconds per wall second (> 0)
+  double physics_step_s = 1e-3;    // simulated time per physics step
+  // Drives the physics, the watchdog and injected delays; must outlive the station.
+  Clock* clock = &SystemClock::Instance();
   // Called on the physics thread under the station lock after every step (samplers).
   std::function<void(const TableController&)> on_step;
   // Called on the physics thread without the lock after each batch of steps (publishers).
