@@ -1,13 +1,17 @@
 // TableStation: one simulated turntable station — a TableController driven by a simulated
 // clock (physics thread) and served over Modbus TCP on loopback (docs/modbus-register-map.md).
 //
-// Clock: simulated time advances at `speed` × wall time in fixed physics steps; at speed 1
-// it is real time. The heartbeat watchdog uses wall time (table_controller.h).
+// Clock: simulated time advances at `speed` × the time of `options.clock` in fixed physics
+// steps; at speed 1 on the SystemClock it is real time. The heartbeat watchdog uses that
+// clock's time unscaled (wall time, table_controller.h). The physics thread wakes every
+// 0.5 ms of that clock: on a ManualClock the station stands still until the test advances it.
+// Injected block delays (SimStation) are measured on it too.
 //
 // Modbus server: one thread, select() over the listening socket and every client; function
 // codes 03 (read holding), 04 (read input), 06 and 16 (write holding); anything else is
 // answered with exception 01. Addresses outside the map get exception 02, refused command
-// blocks exception 03. When the last client disconnects the table stops.
+// blocks exception 03. When the last client disconnects the table stops. The port accepts
+// connections once Start() has returned.
 //
 // Fault injection (for tests and `gyrocal sim`): drop every connection, stall (the physics
 // and the controller's heartbeat counter freeze), answer every request with an exception.
@@ -25,6 +29,7 @@
 #include <string>
 #include <thread>
 
+#include "gyrocal/common/clock.h"
 #include "gyrocal/common/status.h"
 #include "gyrocal/sim/table_controller.h"
 
@@ -42,6 +47,8 @@ struct TableStationOptions {
   int port = 0;                    // 0: any free port (see TableStation::port())
   double speed = 1;                // simulated seconds per wall second (> 0)
   double physics_step_s = 1e-3;    // simulated time per physics step
+  // Drives the physics, the watchdog and injected delays; must outlive the station.
+  Clock* clock = &SystemClock::Instance();
   // Called on the physics thread under the station lock after every step (samplers).
   std::function<void(const TableController&)> on_step;
   // Called on the physics thread without the lock after each batch of steps (publishers).
