@@ -41,6 +41,14 @@ std::string TableRow(const std::string& text, const std::string& cell) {
   return text.substr(at, text.find('\n', at) - at);
 }
 
+// "`name`", as docs/api.md marks parameters and keys.
+std::string Code(std::string_view name) {
+  std::string s;
+  s.reserve(name.size() + 2);
+  s.append(1, '`').append(name).append(1, '`');
+  return s;
+}
+
 std::string Upper(std::string_view s) {
   std::string u(s);
   for (char& c : u) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
@@ -99,11 +107,11 @@ TEST(JobTypesTest, EveryTypeItsParametersAndMetricKeysAreDocumentedInApiMd) {
     ASSERT_FALSE(row.empty()) << "no row for the type in docs/api.md \"Jobs\"";
     const google::protobuf::Descriptor* d = t.params->GetDescriptor();
     for (int i = 0; i < d->field_count(); ++i) {
-      EXPECT_NE(row.find("`" + d->field(i)->name() + "`"), std::string::npos)
+      EXPECT_NE(row.find(Code(d->field(i)->name())), std::string::npos)
           << "parameter " << d->field(i)->name() << " is not in its row: " << row;
     }
     for (std::string_view key : t.metric_keys) {
-      EXPECT_NE(metrics.find("`" + std::string(key) + "`"), std::string::npos)
+      EXPECT_NE(metrics.find(Code(key)), std::string::npos)
           << "metric key " << key << " is not in docs/api.md \"Metric keys\"";
     }
   }
