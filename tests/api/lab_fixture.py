@@ -132,12 +132,11 @@ class Lab:
         self.address = m.group(1)
         self.serve = self.procs[-1]
 
-    def restart_serve(self, down_s=0):
-        """SIGTERM the server, wait `down_s`, start it again on the same data directory."""
+    def restart_serve(self):
+        """SIGTERM the server, wait for it to exit, start it again on the same data directory."""
         self.serve.send_signal(signal.SIGTERM)
         self.serve.wait(timeout=10)
         self.procs.remove(self.serve)
-        time.sleep(down_s)
         self._start_serve()
 
     def _start(self, name, args, pattern, timeout_s=15):
