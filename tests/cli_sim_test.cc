@@ -75,8 +75,9 @@ TEST_F(SimCliTest, BadLabFilesAndRecordArgumentsAreOneLineErrors) {
       {"record", "--station", "x", "--port", "1", "--duration", "1", "--output", File("o.txt")});
   EXPECT_TRUE(r.ExitedWith(2)) << ::testing::PrintToString(r);
   EXPECT_NE(r.err.find(".csv or .npy"), std::string::npos) << r.err;
+  // --connect-timeout 0: one attempt (the default retries for 5 s; the retry has its own test).
   r = RunGyrocal({"record", "--station", "x", "--port", std::to_string(PortFor(1)), "--duration",
-                  "1", "--output", File("o.csv")});
+                  "1", "--connect-timeout", "0", "--output", File("o.csv")});
   EXPECT_FALSE(r.ExitedWith(0));  // nothing listens there
   EXPECT_NE(r.err.find("cannot connect to turntable"), std::string::npos) << r.err;
 }
