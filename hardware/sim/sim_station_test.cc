@@ -62,8 +62,14 @@ TEST(SimStationTest, RateStepOverModbusArrivesOverDdsWithWholeRevolutions) {
   auto table = hardware::ModbusTurntable::Connect(mo);
   ASSERT_TRUE(table.ok()) << table.status();
   ASSERT_TRUE((*table)->HoldRate({0, 90, 500}).ok());
+  // When the command took effect, on the station's clock: samples up to then show the table
+  // at rest, settled there (blocks published before the command may still be queued).
+  Result<hardware::TableStatus> acked = (*table)->ReadStatus();
+  ASSERT_TRUE(acked.ok()) << acked.status();
+  const double t_command = acked->command_started_s();
 
-  // Collect until settled, then exactly 4 s of simulated time = one revolution at 90 deg/s.
+  // Collect from the first settled sample after the command, then exactly 4 s of simulated
+  // time = one revolution at 90 deg/s.
   std::vector<double> out, angle;
   double t_start = -1;
   std::size_t c_out = 0, c_settled = 0, c_angle = 0;
@@ -76,7 +82,9 @@ TEST(SimStationTest, RateStepOverModbusArrivesOverDdsWithWholeRevolutions) {
     EXPECT_EQ(b->channels[c_out].unit, "mV");
     for (std::size_t i = 0; i < b->n_samples; ++i) {
       const double t = b->t0_s + static_cast<double>(i) * b->dt_s;
-      if (t_start < 0 && b->column(c_settled)[i] == 1) t_start = t;
+      if (t_start < 0 && t > t_command + 0.5 * b->dt_s && b->column(c_settled)[i] == 1) {
+        t_start = t;
+      }
       if (t_start >= 0 && out.size() < 4000) {
         out.push_back(b->column(c_out)[i]);
         angle.push_back(b->column(c_angle)[i]);
