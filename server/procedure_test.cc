@@ -17,18 +17,21 @@ using testing::RunAll;
 using testing::SimContext;
 
 // The rate table of testing::RateTableConfig with a gyro of `preset` at `rate_hz`; `dut` is
-// the gyro's truth.
+// the gyro's truth. `paced`: the station's clock moves only as its stream is read
+// (testing::StartPacedRig), for records thousands of times faster than real time.
 struct Rig : testing::SimRig {
   sim::GyroErrorParams dut;
 };
 
-Rig Start(const char* tag, const char* preset, double rate_hz, double speed) {
+Rig Start(const char* tag, const char* preset, double rate_hz, double speed, bool paced = false) {
   Rig r;
   r.dut = *sim::GyroPreset(preset);
   r.dut.sample_rate_hz = rate_hz;
-  static_cast<testing::SimRig&>(r) =
-      testing::StartRig(testing::RateTableConfig(testing::StationId(tag), rate_hz, speed),
-                        sim::MakeSingleAxisGyroDut(r.dut, {}, 2, 17));
+  auto config = testing::RateTableConfig(testing::StationId(tag), rate_hz, speed);
+  auto dut = sim::MakeSingleAxisGyroDut(r.dut, {}, 2, 17);
+  static_cast<testing::SimRig&>(r) = paced
+                                         ? testing::StartPacedRig(std::move(config), std::move(dut))
+                                         : testing::StartRig(std::move(config), std::move(dut));
   return r;
 }
 
@@ -62,10 +65,10 @@ TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
 }
 
 TEST(ProcedureTest, AllanVarianceRecoversTheAngleRandomWalk) {
-  Rig r = Start("proc_allan", "tactical", 200, 5000);
+  Rig r = Start("proc_allan", "tactical", 200, 5000, /*paced=*/true);
   auto p = MakeProcedure("allan_variance", {{"duration_s", 3600}}, r.station);
   ASSERT_TRUE(p.ok()) << p.status();
-  SimContext ctx(*r.table, *r.acq);
+  SimContext ctx(*r.table, r.stream());
   Result<ProcedureOutput> out = RunAll(**p, ctx);
   ASSERT_TRUE(out.ok()) << out.status();
   const MetricValue* n = FindMetric(*out, "allan.arw_deg_per_sqrt_h");
@@ -83,11 +86,11 @@ TEST(ProcedureTest, AllanVarianceRecoversTheAngleRandomWalk) {
 // as at the full rate applies. A rate that does not divide the station's is refused before
 // anything is recorded.
 TEST(ProcedureTest, AllanVarianceAtALowerSampleRate) {
-  Rig r = Start("proc_allan_dec", "tactical", 200, 5000);
+  Rig r = Start("proc_allan_dec", "tactical", 200, 5000, /*paced=*/true);
   auto p =
       MakeProcedure("allan_variance", {{"duration_s", 3600}, {"sample_rate_hz", 50}}, r.station);
   ASSERT_TRUE(p.ok()) << p.status();
-  SimContext ctx(*r.table, *r.acq);
+  SimContext ctx(*r.table, r.stream());
   Result<ProcedureOutput> out = RunAll(**p, ctx);
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_EQ(out->analysis.at("decimation").at("factor"), 4);
