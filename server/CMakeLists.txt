@@ -29,7 +29,8 @@ gyrocal_add_test(NAME server_procedure_test SOURCES procedure_test.cc procedures
 
 # The job engine against a real SQLite store and a simulated station.
 gyrocal_add_test(NAME server_job_engine_test SOURCES job_engine_test.cc step_codec_test.cc
-                 LIBS gyrocal::server gyrocal::storage gyrocal::sim_lab gyrocal::hardware_testing)
+                 LIBS gyrocal::server gyrocal::storage gyrocal::sim_lab gyrocal::hardware_testing
+                      gyrocal::test_support)
 
 # The registry, job admission and verdicts (no station needed), and the server config.
 gyrocal_add_test(NAME server_core_test SOURCES job_types_test.cc verdicts_test.cc

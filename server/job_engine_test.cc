@@ -1,6 +1,7 @@
 // The job engine against a real SQLite store and a simulated station over loopback Modbus
 // and DDS. Time is a ManualClock; the table's own clock runs at `speed` × real time.
 #include "gyrocal/server/job_engine.h"
+#include "gyrocal/testing/files.h"
 
 #include <gtest/gtest.h>
 #include <stdlib.h>
@@ -94,10 +95,7 @@ class CountingProcedure final : public Procedure {
 class JobEngineTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/gyrocal_engine_XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
-    auto s = storage::OpenSqliteStore(dir_);
+    auto s = storage::OpenSqliteStore(scratch_.path());
     ASSERT_TRUE(s.ok()) << s.status();
     store_ = *std::move(s);
 
@@ -140,8 +138,6 @@ class JobEngineTest : public ::testing::Test {
     sim_.reset();
     acq_.reset();
     store_.reset();
-    std::error_code ec;
-    std::filesystem::remove_all(dir_, ec);
   }
 
   // A DUT of a model with the given limit on rate.scale_factor; returns the job id.
@@ -199,7 +195,7 @@ class JobEngineTest : public ::testing::Test {
   }
 
   static inline int seq_ = 0;
-  std::string dir_;
+  gyrocal::testing::ScratchDir scratch_;  // removed after the store closes (TearDown)
   std::unique_ptr<storage::Store> store_;
   std::unique_ptr<hardware::DdsAcquisition> acq_;
   std::unique_ptr<sim::SimStation> sim_;

@@ -1,6 +1,7 @@
 // The gRPC server in-process on 127.0.0.1:0 over a temp SQLite store and one simulated
 // rate table (Modbus + DDS on loopback), called through the generated C++ stubs.
 #include "gyrocal/server/grpc_server.h"
+#include "gyrocal/testing/files.h"
 
 #include <gmock/gmock.h>
 #include <grpcpp/grpcpp.h>
@@ -32,10 +33,7 @@ constexpr std::int64_t kDayUs = 86'400'000'000;
 class GrpcServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/gyrocal_grpc_XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
-    auto s = storage::OpenSqliteStore(dir_);
+    auto s = storage::OpenSqliteStore(scratch_.path());
     ASSERT_TRUE(s.ok()) << s.status();
     store_ = *std::move(s);
 
@@ -90,8 +88,6 @@ class GrpcServerTest : public ::testing::Test {
     engine_.reset();
     sim_.reset();
     store_.reset();
-    std::error_code ec;
-    std::filesystem::remove_all(dir_, ec);
   }
 
   std::unique_ptr<grpc::ClientContext> Ctx(const std::string& token) {
@@ -137,7 +133,7 @@ class GrpcServerTest : public ::testing::Test {
 
   static inline const std::string kOp = "op-token-123", kQa = "qa-token-123",
                                   kAdmin = "admin-token-123";
-  std::string dir_;
+  gyrocal::testing::ScratchDir scratch_;  // removed after the store closes (TearDown)
   SystemClock clock_;
   std::unique_ptr<storage::Store> store_;
   std::unique_ptr<sim::SimStation> sim_;
