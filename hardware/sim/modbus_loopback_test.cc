@@ -403,6 +403,19 @@ TEST(ModbusLoopbackTest, TheHeartbeatIsPacedByTheClientsClock) {
   EXPECT_TRUE(Eventually([&] { return beat() == static_cast<std::uint16_t>(first + 4); }));
 }
 
+// ModbusTurntable::Connect(o) on a thread of its own, so that the test can move the client's
+// clock while it retries; join `client` before reading `table`.
+struct BackgroundConnect {
+  explicit BackgroundConnect(const hardware::ModbusTurntableOptions& o)
+      : client([this, o] {
+          table = hardware::ModbusTurntable::Connect(o);
+          done = true;
+        }) {}
+  std::optional<Result<std::unique_ptr<hardware::ModbusTurntable>>> table;
+  std::atomic<bool> done{false};
+  std::thread client;
+};
+
 // connect_timeout: a table that starts listening after the client's first attempt is
 // connected at the next attempt, after one backoff of the client's clock.
 TEST(ModbusLoopbackTest, ConnectRetriesUntilTheTableListens) {
@@ -412,12 +425,8 @@ TEST(ModbusLoopbackTest, ConnectRetriesUntilTheTableListens) {
   hardware::ModbusTurntableOptions o = ClientOptions(port);
   o.clock = &clock;
   o.connect_timeout = 10s;
-  std::optional<Result<std::unique_ptr<hardware::ModbusTurntable>>> table;
-  std::atomic<bool> done{false};
-  std::thread client([&] {
-    table = hardware::ModbusTurntable::Connect(o);
-    done = true;
-  });
+  BackgroundConnect connect(o);
+  auto& [table, done, client] = connect;
   // Refused: the client now waits out reconnect_backoff_min on its clock.
   EXPECT_TRUE(Eventually([&] { return clock.waiters() == 1; }));
   EXPECT_FALSE(done.load());
@@ -441,12 +450,8 @@ TEST(ModbusLoopbackTest, ConnectGivesUpAtItsTimeoutSayingHowLongItTried) {
   hardware::ModbusTurntableOptions o = ClientOptions(port);
   o.clock = &clock;
   o.connect_timeout = 1s;
-  std::optional<Result<std::unique_ptr<hardware::ModbusTurntable>>> table;
-  std::atomic<bool> done{false};
-  std::thread client([&] {
-    table = hardware::ModbusTurntable::Connect(o);
-    done = true;
-  });
+  BackgroundConnect connect(o);
+  auto& [table, done, client] = connect;
   while (!done) {  // each time the client waits, its clock moves on by 50 ms
     if (!Eventually([&] { return done.load() || clock.waiters() == 1; })) {
       ADD_FAILURE() << "the client neither waits nor returns";
