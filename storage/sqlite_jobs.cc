@@ -341,44 +341,69 @@ Result<Job> SqliteStore::SetJobState(const Job& job, JobState to, const std::str
   return LoadJob(job.id);
 }
 
+Result<Job> SqliteStore::TransitionBody(std::int64_t job_id, const std::optional<JobFence>& fence,
+                                        JobState to, const std::string& message,
+                                        const Context& ctx) {
+  GYROCAL_ASSIGN_OR_RETURN(Job j, LoadJob(job_id));
+  if (fence) GYROCAL_RETURN_IF_ERROR(CheckFence(j, *fence, ctx.now_us));
+  if (!Allowed(j.state, to)) {
+    return FailedPreconditionError("job " + Id(job_id) + ": cannot go from " +
+                                   std::string(JobStateName(j.state)) + " to " +
+                                   std::string(JobStateName(to)));
+  }
+  if (Leased(j.state) && !fence) {
+    return AbortedError("job " + Id(job_id) + " is leased: a write needs the current fence");
+  }
+  return SetJobState(j, to, message, ctx, "transition_job");
+}
+
 Result<Job> SqliteStore::TransitionJob(std::int64_t job_id, const std::optional<JobFence>& fence,
                                        JobState to, const std::string& message,
                                        const Context& ctx) {
-  return Write([&]() -> Result<Job> {
-    GYROCAL_ASSIGN_OR_RETURN(Job j, LoadJob(job_id));
-    if (fence) GYROCAL_RETURN_IF_ERROR(CheckFence(j, *fence, ctx.now_us));
-    if (!Allowed(j.state, to)) {
-      return FailedPreconditionError("job " + Id(job_id) + ": cannot go from " +
-                                     std::string(JobStateName(j.state)) + " to " +
-                                     std::string(JobStateName(to)));
-    }
-    if (Leased(j.state) && !fence) {
-      return AbortedError("job " + Id(job_id) + " is leased: a write needs the current fence");
-    }
-    return SetJobState(j, to, message, ctx, "transition_job");
-  });
+  return Write([&]() -> Result<Job> { return TransitionBody(job_id, fence, to, message, ctx); });
+}
+
+Result<Job> SqliteStore::InterruptExpiredBody(std::int64_t job_id, std::int64_t epoch,
+                                              const Context& ctx) {
+  GYROCAL_ASSIGN_OR_RETURN(Job j, LoadJob(job_id));
+  if (j.epoch != epoch) {
+    return AbortedError("job " + Id(job_id) + ": epoch is " + std::to_string(j.epoch) + ", not " +
+                        std::to_string(epoch));
+  }
+  if (!Leased(j.state)) {
+    return FailedPreconditionError("job " + Id(job_id) + " is " +
+                                   std::string(JobStateName(j.state)) + ", not leased");
+  }
+  if (j.lease_expires_at_us > ctx.now_us) {
+    return FailedPreconditionError("job " + Id(job_id) + ": lease valid until " +
+                                   FormatUtcUs(j.lease_expires_at_us));
+  }
+  return SetJobState(
+      j, JobState::kInterrupted,
+      "lease of '" + j.lease_owner + "' expired at " + FormatUtcUs(j.lease_expires_at_us), ctx,
+      "interrupt_expired");
 }
 
 Result<Job> SqliteStore::InterruptExpired(std::int64_t job_id, std::int64_t epoch,
                                           const Context& ctx) {
+  return Write([&]() -> Result<Job> { return InterruptExpiredBody(job_id, epoch, ctx); });
+}
+
+Result<Job> SqliteStore::RequeueExpired(std::int64_t job_id, std::int64_t epoch,
+                                        const std::string& queued_message, const Context& ctx) {
   return Write([&]() -> Result<Job> {
-    GYROCAL_ASSIGN_OR_RETURN(Job j, LoadJob(job_id));
-    if (j.epoch != epoch) {
-      return AbortedError("job " + Id(job_id) + ": epoch is " + std::to_string(j.epoch) + ", not " +
-                          std::to_string(epoch));
-    }
-    if (!Leased(j.state)) {
-      return FailedPreconditionError("job " + Id(job_id) + " is " +
-                                     std::string(JobStateName(j.state)) + ", not leased");
-    }
-    if (j.lease_expires_at_us > ctx.now_us) {
-      return FailedPreconditionError("job " + Id(job_id) + ": lease valid until " +
-                                     FormatUtcUs(j.lease_expires_at_us));
-    }
-    return SetJobState(
-        j, JobState::kInterrupted,
-        "lease of '" + j.lease_owner + "' expired at " + FormatUtcUs(j.lease_expires_at_us), ctx,
-        "interrupt_expired");
+    GYROCAL_RETURN_IF_ERROR(InterruptExpiredBody(job_id, epoch, ctx).status());
+    return TransitionBody(job_id, std::nullopt, JobState::kQueued, queued_message, ctx);
+  });
+}
+
+Result<Job> SqliteStore::HandBackJob(std::int64_t job_id, const JobFence& fence,
+                                     const std::string& why, const std::string& queued_message,
+                                     const Context& ctx) {
+  return Write([&]() -> Result<Job> {
+    GYROCAL_RETURN_IF_ERROR(
+        TransitionBody(job_id, fence, JobState::kInterrupted, why, ctx).status());
+    return TransitionBody(job_id, std::nullopt, JobState::kQueued, queued_message, ctx);
   });
 }
 

@@ -85,9 +85,10 @@ Result<std::string> SqliteStore::GetBlob(const std::string& hash) {
   return bytes;
 }
 
-Result<StoredResult> SqliteStore::AddResult(const NewResult& r,
-                                            const std::optional<JobFence>& fence,
-                                            const Context& ctx) {
+namespace {
+
+// The checks of a new result that need no transaction; the verdicts as stored JSON.
+Result<std::string> CheckedVerdicts(const NewResult& r) {
   for (const json& j : {json::parse(r.summary_json, nullptr, false)}) {
     if (j.is_discarded() || !j.is_object()) {
       return InvalidArgumentError("summary_json: must be a JSON object");
@@ -111,104 +112,138 @@ Result<StoredResult> SqliteStore::AddResult(const NewResult& r,
   } catch (const json::exception&) {
     return InvalidArgumentError("verdicts: metric names and units must be UTF-8");
   }
+  return verdicts_text;
+}
+
+}  // namespace
+
+Result<StoredResult> SqliteStore::AddResult(const NewResult& r,
+                                            const std::optional<JobFence>& fence,
+                                            const Context& ctx) {
+  GYROCAL_ASSIGN_OR_RETURN(const std::string verdicts_text, CheckedVerdicts(r));
+  return Write(
+      [&]() -> Result<StoredResult> { return InsertResult(r, verdicts_text, fence, ctx); });
+}
+
+Result<StoredResult> SqliteStore::CompleteJob(const NewResult& r, const JobFence& fence,
+                                              const std::string& message, const Context& ctx) {
+  if (r.job_id == 0 || r.supersedes) {
+    return InvalidArgumentError("CompleteJob: the result must name its job and supersede none");
+  }
+  GYROCAL_ASSIGN_OR_RETURN(const std::string verdicts_text, CheckedVerdicts(r));
   return Write([&]() -> Result<StoredResult> {
-    std::int64_t model_id = 0;
-    {
-      GYROCAL_ASSIGN_OR_RETURN(auto d, db_->Prepare("SELECT model_id FROM duts WHERE id = ?"));
-      d->Bind(1, r.dut_id);
-      GYROCAL_ASSIGN_OR_RETURN(const bool row, d->Step());
-      if (!row) return NotFoundError("DUT " + std::to_string(r.dut_id) + " not found");
-      model_id = d->Int(0);
-    }
-    if (r.supersedes) {
-      GYROCAL_RETURN_IF_ERROR(LoadResult(*r.supersedes).status());
-    }
-    if (r.job_id != 0) {
-      GYROCAL_ASSIGN_OR_RETURN(Job j, LoadJob(r.job_id));
-      if (!r.supersedes) {
-        if (!fence) {
-          return FailedPreconditionError("a result for job " + std::to_string(r.job_id) +
-                                         " needs the job's fence");
-        }
-        GYROCAL_RETURN_IF_ERROR(CheckFence(j, *fence, ctx.now_us));
-      }
-    }
-    StoredResult s;
-    s.r = r;
-    s.created_at_us = ctx.now_us;
-    {
-      GYROCAL_ASSIGN_OR_RETURN(auto last, db_->Prepare("SELECT coalesce(max(id), 0) FROM "
-                                                       "results"));
-      GYROCAL_ASSIGN_OR_RETURN(const bool row, last->Step());
-      // Dense ids (rows are immutable), so the hash can cover the id.
-      s.id = (row ? last->Int(0) : 0) + 1;
-    }
-    s.content_hash = ResultContentHash(s);
-    GYROCAL_ASSIGN_OR_RETURN(
-        auto ins, db_->Prepare("INSERT INTO results(id, job_id, dut_id, summary_json, "
-                               "software_version, reference_certificate, verdicts_json, pass, "
-                               "supersedes, created_at_us, content_hash) VALUES "
-                               "(?,?,?,?,?,?,?,?,?,?,?)"));
-    ins->Bind(1, s.id);
-    if (r.job_id != 0) {
-      ins->Bind(2, r.job_id);
-    } else {
-      ins->BindNull(2);
-    }
-    GYROCAL_RETURN_IF_ERROR(ins->Bind(3, r.dut_id)
-                                .Bind(4, r.summary_json)
-                                .Bind(5, r.software_version)
-                                .Bind(6, r.reference_certificate)
-                                .Bind(7, verdicts_text)
-                                .Bind(8, r.pass ? 1 : 0)
-                                .Bind(9, r.supersedes)
-                                .Bind(10, ctx.now_us)
-                                .Bind(11, s.content_hash)
-                                .Run());
-    for (std::size_t i = 0; i < r.raw_blob_hashes.size(); ++i) {
-      GYROCAL_ASSIGN_OR_RETURN(auto b, db_->Prepare("INSERT INTO result_blobs(result_id, "
-                                                    "position, blob_hash) VALUES (?,?,?)"));
-      Status bs = b->Bind(1, s.id)
-                      .Bind(2, static_cast<std::int64_t>(i))
-                      .Bind(3, r.raw_blob_hashes[i])
-                      .Run();
-      if (bs.code() == StatusCode::kNotFound) {
-        return NotFoundError("blob " + r.raw_blob_hashes[i] + " not found");
-      }
-      GYROCAL_RETURN_IF_ERROR(bs);
-    }
-    for (const Metric& m : r.metrics) {
-      // The metric's own verdict, denormalised for trend queries (Verify checks it).
-      std::optional<std::int64_t> pass;
-      for (const Verdict& v : r.verdicts) {
-        if (v.metric == m.metric) pass = v.pass ? 1 : 0;
-      }
-      GYROCAL_ASSIGN_OR_RETURN(
-          auto mi, db_->Prepare("INSERT INTO metrics(result_id, dut_id, model_id, metric, value, "
-                                "unit, uncertainty, measured_at_us, pass) VALUES "
-                                "(?,?,?,?,?,?,?,?,?)"));
-      GYROCAL_RETURN_IF_ERROR(mi->Bind(1, s.id)
-                                  .Bind(2, r.dut_id)
-                                  .Bind(3, model_id)
-                                  .Bind(4, m.metric)
-                                  .Bind(5, m.value)
-                                  .Bind(6, m.unit)
-                                  .Bind(7, m.uncertainty)
-                                  .Bind(8, m.measured_at_us)
-                                  .Bind(9, pass)
-                                  .Run());
-    }
-    json details{{"content_hash", s.content_hash},
-                 {"job_id", r.job_id},
-                 {"dut_id", r.dut_id},
-                 {"pass", r.pass}};
-    if (r.supersedes) details["supersedes"] = *r.supersedes;
-    if (fence) details["epoch"] = fence->epoch;
-    GYROCAL_RETURN_IF_ERROR(Audit("add_result", "result", std::to_string(s.id),
-                                  details.dump(-1, ' ', false, json::error_handler_t::replace),
-                                  ctx));
+    GYROCAL_ASSIGN_OR_RETURN(StoredResult s, InsertResult(r, verdicts_text, fence, ctx));
+    GYROCAL_RETURN_IF_ERROR(
+        TransitionBody(r.job_id, fence, JobState::kCompleted, message, ctx).status());
     return s;
   });
+}
+
+Result<StoredResult> SqliteStore::InsertResult(const NewResult& r, const std::string& verdicts_text,
+                                               const std::optional<JobFence>& fence,
+                                               const Context& ctx) {
+  std::int64_t model_id = 0;
+  {
+    GYROCAL_ASSIGN_OR_RETURN(auto d, db_->Prepare("SELECT model_id FROM duts WHERE id = ?"));
+    d->Bind(1, r.dut_id);
+    GYROCAL_ASSIGN_OR_RETURN(const bool row, d->Step());
+    if (!row) return NotFoundError("DUT " + std::to_string(r.dut_id) + " not found");
+    model_id = d->Int(0);
+  }
+  if (r.supersedes) {
+    GYROCAL_RETURN_IF_ERROR(LoadResult(*r.supersedes).status());
+  }
+  if (r.job_id != 0) {
+    GYROCAL_ASSIGN_OR_RETURN(Job j, LoadJob(r.job_id));
+    if (!r.supersedes) {
+      // One result per job (migration 5 enforces it in the schema too).
+      GYROCAL_ASSIGN_OR_RETURN(auto had, db_->Prepare("SELECT id FROM results WHERE job_id = ? "
+                                                      "AND supersedes IS NULL"));
+      had->Bind(1, r.job_id);
+      GYROCAL_ASSIGN_OR_RETURN(const bool exists, had->Step());
+      if (exists) {
+        return AlreadyExistsError("job " + std::to_string(r.job_id) + " has a result already (" +
+                                  std::to_string(had->Int(0)) + "); a correction supersedes it");
+      }
+      if (!fence) {
+        return FailedPreconditionError("a result for job " + std::to_string(r.job_id) +
+                                       " needs the job's fence");
+      }
+      GYROCAL_RETURN_IF_ERROR(CheckFence(j, *fence, ctx.now_us));
+    }
+  }
+  StoredResult s;
+  s.r = r;
+  s.created_at_us = ctx.now_us;
+  {
+    GYROCAL_ASSIGN_OR_RETURN(auto last, db_->Prepare("SELECT coalesce(max(id), 0) FROM "
+                                                     "results"));
+    GYROCAL_ASSIGN_OR_RETURN(const bool row, last->Step());
+    // Dense ids (rows are immutable), so the hash can cover the id.
+    s.id = (row ? last->Int(0) : 0) + 1;
+  }
+  s.content_hash = ResultContentHash(s);
+  GYROCAL_ASSIGN_OR_RETURN(
+      auto ins, db_->Prepare("INSERT INTO results(id, job_id, dut_id, summary_json, "
+                             "software_version, reference_certificate, verdicts_json, pass, "
+                             "supersedes, created_at_us, content_hash) VALUES "
+                             "(?,?,?,?,?,?,?,?,?,?,?)"));
+  ins->Bind(1, s.id);
+  if (r.job_id != 0) {
+    ins->Bind(2, r.job_id);
+  } else {
+    ins->BindNull(2);
+  }
+  GYROCAL_RETURN_IF_ERROR(ins->Bind(3, r.dut_id)
+                              .Bind(4, r.summary_json)
+                              .Bind(5, r.software_version)
+                              .Bind(6, r.reference_certificate)
+                              .Bind(7, verdicts_text)
+                              .Bind(8, r.pass ? 1 : 0)
+                              .Bind(9, r.supersedes)
+                              .Bind(10, ctx.now_us)
+                              .Bind(11, s.content_hash)
+                              .Run());
+  for (std::size_t i = 0; i < r.raw_blob_hashes.size(); ++i) {
+    GYROCAL_ASSIGN_OR_RETURN(auto b, db_->Prepare("INSERT INTO result_blobs(result_id, "
+                                                  "position, blob_hash) VALUES (?,?,?)"));
+    Status bs =
+        b->Bind(1, s.id).Bind(2, static_cast<std::int64_t>(i)).Bind(3, r.raw_blob_hashes[i]).Run();
+    if (bs.code() == StatusCode::kNotFound) {
+      return NotFoundError("blob " + r.raw_blob_hashes[i] + " not found");
+    }
+    GYROCAL_RETURN_IF_ERROR(bs);
+  }
+  for (const Metric& m : r.metrics) {
+    // The metric's own verdict, denormalised for trend queries (Verify checks it).
+    std::optional<std::int64_t> pass;
+    for (const Verdict& v : r.verdicts) {
+      if (v.metric == m.metric) pass = v.pass ? 1 : 0;
+    }
+    GYROCAL_ASSIGN_OR_RETURN(
+        auto mi, db_->Prepare("INSERT INTO metrics(result_id, dut_id, model_id, metric, value, "
+                              "unit, uncertainty, measured_at_us, pass) VALUES "
+                              "(?,?,?,?,?,?,?,?,?)"));
+    GYROCAL_RETURN_IF_ERROR(mi->Bind(1, s.id)
+                                .Bind(2, r.dut_id)
+                                .Bind(3, model_id)
+                                .Bind(4, m.metric)
+                                .Bind(5, m.value)
+                                .Bind(6, m.unit)
+                                .Bind(7, m.uncertainty)
+                                .Bind(8, m.measured_at_us)
+                                .Bind(9, pass)
+                                .Run());
+  }
+  json details{{"content_hash", s.content_hash},
+               {"job_id", r.job_id},
+               {"dut_id", r.dut_id},
+               {"pass", r.pass}};
+  if (r.supersedes) details["supersedes"] = *r.supersedes;
+  if (fence) details["epoch"] = fence->epoch;
+  GYROCAL_RETURN_IF_ERROR(Audit("add_result", "result", std::to_string(s.id),
+                                details.dump(-1, ' ', false, json::error_handler_t::replace), ctx));
+  return s;
 }
 
 Result<StoredResult> SqliteStore::LoadResult(std::int64_t id) {

@@ -175,6 +175,17 @@ constexpr const char* kMigration4 = R"sql(
 CREATE INDEX jobs_by_dut ON jobs(dut_id, state);
 )sql";
 
+// Exactly-once results: a job has at most one result that supersedes none (a correction
+// names the result it supersedes). A trigger rather than a unique index, so that a store
+// already holding a duplicate (written before this migration) still migrates; gyrocal verify
+// reports such duplicates.
+constexpr const char* kMigration5 = R"sql(
+CREATE TRIGGER results_one_per_job BEFORE INSERT ON results
+WHEN NEW.job_id IS NOT NULL AND NEW.supersedes IS NULL AND EXISTS (
+  SELECT 1 FROM results WHERE job_id = NEW.job_id AND supersedes IS NULL)
+BEGIN SELECT RAISE(ABORT, 'a job has one result; a correction supersedes it'); END;
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -193,6 +204,7 @@ const std::vector<Migration>& Migrations() {
     m.push_back({2, "metric verdicts", kMigration2});
     m.push_back({3, "model manufacturer, display name and channels", kMigration3});
     m.push_back({4, "jobs by DUT", kMigration4});
+    m.push_back({5, "one result per job", kMigration5});
     return m;
   }();
   return kMigrations;

@@ -56,6 +56,10 @@ class SqliteStore final : public Store {
                             const std::string& message, const Context& ctx) override;
   Result<Job> InterruptExpired(std::int64_t job_id, std::int64_t epoch,
                                const Context& ctx) override;
+  Result<Job> RequeueExpired(std::int64_t job_id, std::int64_t epoch,
+                             const std::string& queued_message, const Context& ctx) override;
+  Result<Job> HandBackJob(std::int64_t job_id, const JobFence& fence, const std::string& why,
+                          const std::string& queued_message, const Context& ctx) override;
   Result<Job> RequestCancel(std::int64_t job_id, const Context& ctx) override;
   Status PutJobStep(const JobStep& step, const JobFence& fence, const Context& ctx) override;
   Result<std::vector<JobStep>> ListJobSteps(std::int64_t job_id) override;
@@ -65,6 +69,8 @@ class SqliteStore final : public Store {
   Result<BlobInfo> GetBlobInfo(const std::string& hash) override;
   Result<StoredResult> AddResult(const NewResult& result, const std::optional<JobFence>& fence,
                                  const Context& ctx) override;
+  Result<StoredResult> CompleteJob(const NewResult& result, const JobFence& fence,
+                                   const std::string& message, const Context& ctx) override;
   Result<StoredResult> GetResult(std::int64_t id) override;
   Result<std::vector<StoredResult>> ListResultsForJob(std::int64_t job_id) override;
   Result<std::vector<StoredResult>> ListResults(const ResultFilter& filter) override;
@@ -125,6 +131,14 @@ class SqliteStore final : public Store {
   Result<StoredResult> LoadResult(std::int64_t id);
   // SubmitJob's body, inside a Write (checked input).
   Result<SubmitOutcome> InsertJob(const NewJob& job, const Context& ctx);
+  // AddResult's body, inside a Write; `verdicts_text` is the checked verdicts JSON.
+  Result<StoredResult> InsertResult(const NewResult& r, const std::string& verdicts_text,
+                                    const std::optional<JobFence>& fence, const Context& ctx);
+  // InterruptExpired's body, inside a Write.
+  Result<Job> InterruptExpiredBody(std::int64_t job_id, std::int64_t epoch, const Context& ctx);
+  // TransitionJob's body, inside a Write.
+  Result<Job> TransitionBody(std::int64_t job_id, const std::optional<JobFence>& fence, JobState to,
+                             const std::string& message, const Context& ctx);
   Result<std::optional<ReferenceStandard>> LoadCurrentReference(const std::string& station_id,
                                                                 TimeUs now_us, std::string* why);
   // ABORTED unless `job` is running/analyzing under `fence` with an unexpired lease.

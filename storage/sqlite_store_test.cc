@@ -1,8 +1,10 @@
 // The Store suite on SQLite, and what only SQLite tests can do: reach under the store
 // with raw SQL (immutability triggers, tampering) and check the connection settings.
 #include <gmock/gmock.h>
+
 #include <sqlite3.h>
 #include <sys/stat.h>
+#include <cstdio>
 
 #include <atomic>
 #include <fstream>
@@ -87,10 +89,13 @@ class SqliteStoreTest : public StoreTest {
     ADD_FAILURE() << "no check " << check;
     return {};
   }
-  // Back from the version-4 shape to the version-2 one (migrations apply above the
+  // Back from the version-5 shape to the version-2 one (migrations apply above the
   // recorded maximum, so a test reshaping to an older version undoes the newer ones too).
   static void UndoMigrationThree(RawDb& raw) {
-    ASSERT_EQ(raw.Exec("DROP INDEX jobs_by_dut"), SQLITE_OK);  // migration 4 first
+    // The later migrations first: 5, then 4.
+    ASSERT_EQ(raw.Exec("DROP TRIGGER results_one_per_job"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 5"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("DROP INDEX jobs_by_dut"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 4"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DROP TABLE dut_model_channels"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("ALTER TABLE dut_models DROP COLUMN manufacturer"), SQLITE_OK);
@@ -251,6 +256,31 @@ TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
   EXPECT_EQ(store().GetDutModel(created->id)->channel_list,
             (std::vector<DutChannel>{{"gz", "deg/s"}}));
   EXPECT_TRUE(Problems("audit chain").empty());
+}
+
+// The schema refuses a second result of a job whatever writes it; a duplicate stored before
+// migration 5 (made here by lifting the trigger) is reported by Verify.
+TEST_P(SqliteStoreTest, OneResultPerJobIsEnforcedByTheSchemaAndVerified) {
+  const std::int64_t id = MakeResult();
+  const std::int64_t dut = store().GetResult(id)->r.dut_id;
+  ASSERT_TRUE(store().SubmitJob({"r1", "allan_variance", dut, "{}", 0, ""}, Ctx(kT0)).ok());
+  RawDb raw(dir());
+  const std::string copy =
+      "INSERT INTO results(id, job_id, dut_id, summary_json, software_version, "
+      "reference_certificate, verdicts_json, pass, supersedes, created_at_us, content_hash) "
+      "SELECT id + %d, 1, dut_id, summary_json, software_version, reference_certificate, "
+      "verdicts_json, pass, NULL, created_at_us, content_hash FROM results WHERE id = 1";
+  char sql[512];
+  std::snprintf(sql, sizeof sql, copy.c_str(), 10);
+  ASSERT_EQ(raw.Exec(sql), SQLITE_OK);  // the job's first result
+  std::snprintf(sql, sizeof sql, copy.c_str(), 11);
+  std::string err;
+  EXPECT_NE(raw.Exec(sql, &err), SQLITE_OK);
+  EXPECT_THAT(err, HasSubstr("a job has one result"));
+  ASSERT_EQ(raw.Exec("DROP TRIGGER results_one_per_job"), SQLITE_OK);
+  ASSERT_EQ(raw.Exec(sql), SQLITE_OK);
+  const auto problems = Problems("results");
+  EXPECT_THAT(problems, ::testing::Contains(HasSubstr("job 1 has several results (11, 12)")));
 }
 
 TEST_P(SqliteStoreTest, EditedOrMissingBlobFileIsDetected) {

@@ -175,6 +175,20 @@ Result<VerifyReport> SqliteStore::Verify() {
                                    ") has a verdict that differs from the result's");
       }
     }
+    {
+      // One result per job (a correction supersedes it): a second one is what a crash
+      // between storing a result and completing its job could leave before migration 5.
+      GYROCAL_ASSIGN_OR_RETURN(
+          auto q, db_->Prepare("SELECT job_id, group_concat(id, ', ') FROM results WHERE job_id "
+                               "IS NOT NULL AND supersedes IS NULL GROUP BY job_id HAVING "
+                               "count(*) > 1 ORDER BY job_id"));
+      while (true) {
+        GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+        if (!row) break;
+        results.problems.push_back("job " + std::to_string(q->Int(0)) + " has several results (" +
+                                   q->Text(1) + "); a job has one, a correction supersedes it");
+      }
+    }
     results.summary = std::to_string(ids.size()) + " results";
   }
   report.checks.push_back(std::move(results));

@@ -2,6 +2,7 @@
 // fencing, the state machine, concurrency.
 #include <gmock/gmock.h>
 
+#include <nlohmann/json.hpp>
 #include <set>
 #include <thread>
 
@@ -354,6 +355,129 @@ TEST_P(StoreTest, LifecycleCheckpointsStepsAndStoresTheResult) {
   EXPECT_EQ(job_actions,
             (std::vector<std::string>{"submit_job", "claim_job", "put_job_step", "put_job_step",
                                       "transition_job", "transition_job"}));
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
+}
+
+// The job's states in its audit entries, in order ("submit_job" has none).
+std::vector<std::string> JobStates(Store& s, std::int64_t job) {
+  std::vector<std::string> out;
+  const Result<std::vector<AuditEntry>> audit = s.ListAudit(0, 1000);
+  EXPECT_TRUE(audit.ok()) << audit.status();
+  if (!audit.ok()) return out;
+  for (const AuditEntry& e : *audit) {
+    if (e.entity_type != "job" || e.entity_id != std::to_string(job)) continue;
+    const auto d = nlohmann::json::parse(e.details_json, nullptr, false);
+    if (d.is_object() && d.contains("to")) out.push_back(d["to"].get<std::string>());
+  }
+  return out;
+}
+
+TEST_P(StoreTest, CompleteJobStoresTheResultAndCompletesInOneTransaction) {
+  const std::int64_t dut = MakeDut();
+  MakeStation("rt1", {"rate_scale_factor"});
+  const std::int64_t job = Submit(dut, "r1", "rate_scale_factor", 0, kT0);
+  auto c = Claim(store(), kT0 + 1);
+  ASSERT_TRUE(c.ok() && c->has_value());
+  const JobFence f = (*c)->fence();
+  NewResult r;
+  r.job_id = job;
+  r.dut_id = dut;
+  r.software_version = "0.1.0";
+  r.reference_certificate = "CERT-rt1";
+  r.pass = true;
+  r.metrics = {{"rate.bias", 0.5, "mV", 0.01, kT0 + 2}};
+  // Still running: the transition to completed is refused, and so is the result with it.
+  auto early = store().CompleteJob(r, f, "PASS", Ctx(kT0 + 2));
+  EXPECT_EQ(early.status().code(), StatusCode::kFailedPrecondition) << early.status();
+  EXPECT_TRUE(store().ListResultsForJob(job)->empty());
+  EXPECT_EQ(store().GetJob(job)->state, JobState::kRunning);
+  ASSERT_TRUE(store().TransitionJob(job, f, JobState::kAnalyzing, "", Ctx(kT0 + 3)).ok());
+  // A stale fence: ABORTED, nothing stored.
+  JobFence stale = f;
+  stale.epoch += 1;
+  EXPECT_EQ(store().CompleteJob(r, stale, "PASS", Ctx(kT0 + 4)).status().code(),
+            StatusCode::kAborted);
+  EXPECT_TRUE(store().ListResultsForJob(job)->empty());
+  auto done = store().CompleteJob(r, f, "PASS", Ctx(kT0 + 5));
+  ASSERT_TRUE(done.ok()) << done.status();
+  const Job j = *store().GetJob(job);
+  EXPECT_EQ(j.state, JobState::kCompleted);
+  EXPECT_EQ(j.message, "PASS");
+  ASSERT_EQ(store().ListResultsForJob(job)->size(), 1u);
+  EXPECT_EQ(store().ListResultsForJob(job)->at(0).id, done->id);
+  // A result without its job, or a correction, is not a job's end.
+  NewResult bad = r;
+  bad.job_id = 0;
+  EXPECT_EQ(store().CompleteJob(bad, f, "PASS", Ctx(kT0 + 6)).status().code(),
+            StatusCode::kInvalidArgument);
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
+}
+
+TEST_P(StoreTest, AJobHasOneResultAndACorrectionSupersedesIt) {
+  const std::int64_t dut = MakeDut();
+  MakeStation("rt1", {"rate_scale_factor"});
+  const std::int64_t job = Submit(dut, "r1", "rate_scale_factor", 0, kT0);
+  auto c = Claim(store(), kT0 + 1);
+  ASSERT_TRUE(c.ok() && c->has_value());
+  const JobFence f = (*c)->fence();
+  NewResult r;
+  r.job_id = job;
+  r.dut_id = dut;
+  r.software_version = "0.1.0";
+  r.reference_certificate = "CERT-rt1";
+  r.pass = true;
+  auto first = store().AddResult(r, f, Ctx(kT0 + 2));
+  ASSERT_TRUE(first.ok()) << first.status();
+  auto second = store().AddResult(r, f, Ctx(kT0 + 3));
+  EXPECT_EQ(second.status().code(), StatusCode::kAlreadyExists) << second.status();
+  EXPECT_THAT(second.status().message(), HasSubstr("has a result already"));
+  r.supersedes = first->id;
+  auto correction = store().AddResult(r, std::nullopt, Ctx(kT0 + 4));
+  ASSERT_TRUE(correction.ok()) << correction.status();
+  EXPECT_EQ(store().ListResultsForJob(job)->size(), 2u);
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
+}
+
+TEST_P(StoreTest, HandBackAndRequeueAreOneTransactionEach) {
+  const std::int64_t dut = MakeDut();
+  MakeStation("rt1", {"allan_variance"});
+  const std::int64_t job = Submit(dut, "r1", "allan_variance", 0, kT0);
+  auto c = Claim(store(), kT0 + 1);
+  ASSERT_TRUE(c.ok() && c->has_value());
+  JobFence stale = (*c)->fence();
+  stale.epoch += 1;
+  EXPECT_EQ(store().HandBackJob(job, stale, "stop", "queued", Ctx(kT0 + 2)).status().code(),
+            StatusCode::kAborted);
+  EXPECT_EQ(store().GetJob(job)->state, JobState::kRunning);
+  auto back = store().HandBackJob(job, (*c)->fence(), "the server stopped",
+                                  "queued to resume at its next unfinished step", Ctx(kT0 + 2));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->state, JobState::kQueued);
+  EXPECT_EQ(back->message, "queued to resume at its next unfinished step");
+  EXPECT_EQ(back->station_id, "rt1");  // it resumes on its station
+  EXPECT_EQ(JobStates(store(), job),
+            (std::vector<std::string>{"running", "interrupted", "queued"}));
+  // Expired lease: interrupted and queued again at once.
+  auto again = Claim(store(), kT0 + 3);
+  ASSERT_TRUE(again.ok() && again->has_value());
+  const std::int64_t epoch = (*again)->job.epoch;
+  EXPECT_EQ(store().RequeueExpired(job, epoch, "resume", Ctx(kT0 + 4)).status().code(),
+            StatusCode::kFailedPrecondition);  // the lease is still valid
+  EXPECT_EQ(store().RequeueExpired(job, epoch + 1, "resume", Ctx(kT0 + 4 + kLease)).status().code(),
+            StatusCode::kAborted);
+  auto requeued = store().RequeueExpired(job, epoch, "resume", Ctx(kT0 + 4 + kLease));
+  ASSERT_TRUE(requeued.ok()) << requeued.status();
+  EXPECT_EQ(requeued->state, JobState::kQueued);
+  EXPECT_EQ(requeued->message, "resume");
+  EXPECT_EQ(JobStates(store(), job),
+            (std::vector<std::string>{"running", "interrupted", "queued", "running", "interrupted",
+                                      "queued"}));
   auto report = store().Verify();
   ASSERT_TRUE(report.ok());
   EXPECT_TRUE(report->ok());

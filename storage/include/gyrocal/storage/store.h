@@ -154,6 +154,17 @@ class Store {
   // still valid; ABORTED when the epoch moved on.
   virtual Result<Job> InterruptExpired(std::int64_t job_id, std::int64_t epoch,
                                        const Context& ctx) = 0;
+  // InterruptExpired and then interrupted -> queued with `queued_message`, in one
+  // transaction (two audit entries): a crash between the two can no longer leave the job
+  // interrupted. Errors as InterruptExpired.
+  virtual Result<Job> RequeueExpired(std::int64_t job_id, std::int64_t epoch,
+                                     const std::string& queued_message, const Context& ctx) = 0;
+  // Hands a leased job back: running/analyzing -> interrupted (`why`) -> queued
+  // (`queued_message`) in one transaction (two audit entries), so it resumes at its next
+  // unfinished step. ABORTED: stale fence or lease expired.
+  virtual Result<Job> HandBackJob(std::int64_t job_id, const JobFence& fence,
+                                  const std::string& why, const std::string& queued_message,
+                                  const Context& ctx) = 0;
   // queued/interrupted -> cancelled now; running/analyzing: records the request
   // (cancel_requested_at_us) for the worker to act on. FAILED_PRECONDITION when terminal.
   virtual Result<Job> RequestCancel(std::int64_t job_id, const Context& ctx) = 0;
@@ -174,9 +185,16 @@ class Store {
   // job_id != 0 and no `supersedes`: the job must be leased with `fence` (ABORTED if
   // stale). With `supersedes`: the old result must exist (NOT_FOUND); no fence needed.
   // NOT_FOUND for unknown DUT or blob hashes.
+  // A job has at most one result that supersedes none (the schema refuses a second:
+  // ALREADY_EXISTS); a correction is a new result that names the one it supersedes.
   virtual Result<StoredResult> AddResult(const NewResult& result,
                                          const std::optional<JobFence>& fence,
                                          const Context& ctx) = 0;
+  // The end of a job that measured: AddResult(result, fence) (result.job_id is the job, no
+  // `supersedes`) and the job's analyzing -> completed transition with `message`, in one
+  // transaction, so a crash stores both or neither. Errors as AddResult and TransitionJob.
+  virtual Result<StoredResult> CompleteJob(const NewResult& result, const JobFence& fence,
+                                           const std::string& message, const Context& ctx) = 0;
   virtual Result<StoredResult> GetResult(std::int64_t id) = 0;
   virtual Result<std::vector<StoredResult>> ListResultsForJob(std::int64_t job_id) = 0;
   // Ascending id. INVALID_ARGUMENT: limit outside 1..1000.
