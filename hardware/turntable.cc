@@ -6,6 +6,10 @@
 
 namespace gyrocal::hardware {
 
+bool IsRestMode(TableMode mode) {
+  return mode == TableMode::kIdle || mode == TableMode::kFault || mode == TableMode::kEmergencyStop;
+}
+
 std::string_view TableModeName(TableMode mode) {
   switch (mode) {
     case TableMode::kIdle:

@@ -28,16 +28,23 @@ Result<AtomicFileWriter> AtomicFileWriter::Create(std::string path, AtomicFileOp
   // A fresh file every time (O_EXCL after the unlink): O_CREAT keeps the mode of a file
   // that exists, and a stale read-only temporary would refuse O_WRONLY.
   ::unlink(tmp.c_str());
+  if (options.fault) {
+    if (const int e = options.fault("create", tmp); e != 0) return ErrnoError(e, "create", tmp);
+  }
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, options.mode);
   if (fd < 0) return ErrnoError(errno, "create", tmp);
-  return AtomicFileWriter(std::move(path), fd, options.require_directory_sync);
+  return AtomicFileWriter(std::move(path), fd, std::move(options));
 }
 
 AtomicFileWriter::AtomicFileWriter(AtomicFileWriter&& o) noexcept
     : path_(std::move(o.path_)),
       fd_(std::exchange(o.fd_, -1)),
-      require_directory_sync_(o.require_directory_sync_),
+      options_(std::move(o.options_)),
       committed_(std::exchange(o.committed_, true)) {}
+
+int AtomicFileWriter::Fault(std::string_view call) const {
+  return options_.fault ? options_.fault(call, tmp_path()) : 0;
+}
 
 AtomicFileWriter::~AtomicFileWriter() {
   if (!committed_) Abandon();
@@ -52,6 +59,7 @@ void AtomicFileWriter::Abandon() {
 
 Status AtomicFileWriter::Append(std::string_view bytes) {
   GYROCAL_CHECK(fd_ >= 0, "AtomicFileWriter::Append after Commit");
+  if (const int e = Fault("write"); e != 0) return ErrnoError(e, "write", tmp_path());
   while (!bytes.empty()) {
     const ssize_t n = ::write(fd_, bytes.data(), bytes.size());
     if (n < 0) {
@@ -67,8 +75,8 @@ Status AtomicFileWriter::Commit() {
   GYROCAL_CHECK(fd_ >= 0, "AtomicFileWriter::Commit twice");
   // Without the fsync a power loss after the rename can leave an empty file under the
   // final name (the rename reaches the disk before the data).
-  if (::fsync(fd_) != 0) {
-    Status s = ErrnoError(errno, "write", tmp_path());
+  if (const int e = Fault("fsync"); e != 0 || ::fsync(fd_) != 0) {
+    Status s = ErrnoError(e != 0 ? e : errno, "write", tmp_path());
     Abandon();
     return s;
   }
@@ -78,8 +86,8 @@ Status AtomicFileWriter::Commit() {
     Abandon();
     return s;
   }
-  if (::rename(tmp_path().c_str(), path_.c_str()) != 0) {
-    Status s = ErrnoError(errno, "rename '" + tmp_path() + "' to", path_);
+  if (const int e = Fault("rename"); e != 0 || ::rename(tmp_path().c_str(), path_.c_str()) != 0) {
+    Status s = ErrnoError(e != 0 ? e : errno, "rename '" + tmp_path() + "' to", path_);
     Abandon();
     return s;
   }
@@ -88,7 +96,10 @@ Status AtomicFileWriter::Commit() {
   // inserts a row naming it) needs this to succeed; for the others the file is already
   // complete under its name, and failing here would lose nothing that was promised.
   Status synced = SyncDirectory(ParentDirectory(path_));
-  return require_directory_sync_ ? synced : Status::Ok();
+  if (const int e = Fault("fsync directory"); e != 0) {
+    synced = ErrnoError(e, "fsync directory", ParentDirectory(path_));
+  }
+  return options_.require_directory_sync ? synced : Status::Ok();
 }
 
 Status WriteFileAtomically(const std::string& path, std::string_view bytes,

@@ -27,26 +27,36 @@ std::chrono::microseconds BackoffDelay(const RetryPolicy& policy, int attempt,
   return std::chrono::microseconds(std::llround(u(rng)));
 }
 
-Status JobEngine::Slot::EnsureHardware() {
-  if (!table) {
-    if (!entry.make_table) return FailedPreconditionError("station has no table factory");
-    auto t = entry.make_table();
-    if (!t.ok()) return t.status().WithContext("connecting to the table");
-    table = *std::move(t);
-    // A table that lost its heartbeat while no server was connected (a crash, a restart, a
-    // dropped link) latched heartbeat_lost; that cause is gone now that this connection
-    // heartbeats, so the fault is cleared. Any other fault stays for an operator.
-    Result<hardware::TableStatus> st = table->ReadStatus();
-    if (st.ok() && st->mode == hardware::TableMode::kFault &&
-        st->fault == hardware::FaultCode::kHeartbeatLost) {
-      spdlog::warn("station {}: clearing the heartbeat_lost fault latched while disconnected",
-                   entry.context.station_id);
-      if (Status r = table->ResetFault(); !r.ok()) {
-        table.reset();
-        return r.WithContext("clearing the table's heartbeat_lost fault");
-      }
+Status JobEngine::Slot::EnsureTable() {
+  if (table) return Status::Ok();
+  if (!entry.make_table) return FailedPreconditionError("station has no table factory");
+  auto t = entry.make_table();
+  if (!t.ok()) {
+    std::lock_guard l(table_mu);
+    state.reachable = false;
+    state.problem = t.status().ToString();
+    return t.status().WithContext("connecting to the table");
+  }
+  std::shared_ptr<hardware::Turntable> fresh = *std::move(t);
+  // A table that lost its heartbeat while no server was connected (a crash, a restart, a
+  // dropped link) latched heartbeat_lost; that cause is gone now that this connection
+  // heartbeats, so the fault is cleared. Any other fault stays for an operator.
+  Result<hardware::TableStatus> st = fresh->ReadStatus();
+  if (st.ok() && st->mode == hardware::TableMode::kFault &&
+      st->fault == hardware::FaultCode::kHeartbeatLost) {
+    spdlog::warn("station {}: clearing the heartbeat_lost fault latched while disconnected",
+                 entry.context.station_id);
+    if (Status r = fresh->ResetFault(); !r.ok()) {
+      return r.WithContext("clearing the table's heartbeat_lost fault");
     }
   }
+  std::lock_guard l(table_mu);
+  table = std::move(fresh);
+  return Status::Ok();
+}
+
+Status JobEngine::Slot::EnsureHardware() {
+  GYROCAL_RETURN_IF_ERROR(EnsureTable());
   if (!acquisition) {
     if (!entry.make_acquisition) {
       return FailedPreconditionError("station has no acquisition factory");
@@ -56,6 +66,17 @@ Status JobEngine::Slot::EnsureHardware() {
     acquisition = *std::move(a);
   }
   return Status::Ok();
+}
+
+void JobEngine::Slot::DropTable() {
+  std::shared_ptr<hardware::Turntable> old;
+  std::lock_guard l(table_mu);
+  old.swap(table);  // destroyed (disconnected) after the lock is released
+}
+
+std::shared_ptr<hardware::Turntable> JobEngine::Slot::TableCopy() const {
+  std::lock_guard l(table_mu);
+  return table;
 }
 
 JobEngine::JobEngine(storage::Store& store, Clock& clock,
@@ -103,34 +124,55 @@ storage::Context JobEngine::Ctx(std::string reason) {
   return {"engine:" + options_.owner, std::move(reason), clock_.NowUs()};
 }
 
-Result<std::vector<std::int64_t>> JobEngine::Recover() {
+std::string JobEngine::StopStation(const std::string& station_id) {
+  auto it = slots_.find(station_id);
+  if (it == slots_.end()) return "station not served by this engine: its table was not stopped";
+  Slot& s = *it->second;
+  std::lock_guard l(s.mu);
+  Status st = s.EnsureHardware();
+  if (!s.table) return "stopping the table failed (" + st.ToString() + ")";
+  const std::string why = StopAndWaitForRest(*s.table, clock_, options_.rest_timeout_s);
+  return why.empty() ? "table stopped" : why;
+}
+
+Result<std::vector<std::int64_t>> JobEngine::Recover() { return RecoverJobs(true); }
+
+Result<std::vector<std::int64_t>> JobEngine::RecoverJobs(bool left_interrupted) {
   GYROCAL_ASSIGN_OR_RETURN(std::vector<storage::Job> expired, store_.ExpiredLeases(clock_.NowUs()));
   std::vector<std::int64_t> handled;
   for (const storage::Job& j : expired) {
-    auto in = store_.InterruptExpired(j.id, j.epoch,
-                                      Ctx("lease of owner '" + j.lease_owner + "' expired at " +
-                                          FormatUtcUs(j.lease_expires_at_us)));
-    if (!in.ok()) {
-      const StatusCode c = in.status().code();
+    // The table first, then the job: interrupted and queued in one transaction.
+    const std::string safe = StopStation(j.station_id);
+    auto q = store_.RequeueExpired(j.id, j.epoch,
+                                   "interrupted: the lease expired (" + safe +
+                                       "); queued to resume at its next unfinished step",
+                                   Ctx("lease of owner '" + j.lease_owner + "' expired at " +
+                                       FormatUtcUs(j.lease_expires_at_us)));
+    if (!q.ok()) {
+      const StatusCode c = q.status().code();
       if (c == StatusCode::kAborted || c == StatusCode::kFailedPrecondition) continue;
-      return in.status();
+      return q.status();
     }
-    std::string safe = "table stopped";
-    auto it = slots_.find(j.station_id);
-    if (it == slots_.end()) {
-      safe = "station not served by this engine: its table was not stopped";
-    } else {
-      Slot& s = *it->second;
-      std::lock_guard l(s.mu);
-      Status st = s.EnsureHardware();
-      if (st.ok()) st = s.table->Stop();
-      if (!st.ok()) safe = "stopping the table failed (" + st.ToString() + ")";
+    handled.push_back(j.id);
+  }
+  if (!left_interrupted) return handled;
+  // Jobs left interrupted on this engine's stations: handed back by a checkpoint that could
+  // not be written, or by an older server that crashed between interrupting and queueing.
+  storage::JobFilter f;
+  f.state = storage::JobState::kInterrupted;
+  f.limit = 1000;
+  GYROCAL_ASSIGN_OR_RETURN(std::vector<storage::Job> left, store_.ListJobs(f));
+  for (const storage::Job& j : left) {
+    if (slots_.find(j.station_id) == slots_.end()) continue;  // another server's station
+    const std::string safe = StopStation(j.station_id);
+    auto q = store_.TransitionJob(j.id, std::nullopt, storage::JobState::kQueued,
+                                  "interrupted (" + j.message + "); " + safe +
+                                      "; queued to resume at its next unfinished step",
+                                  Ctx("recovery at startup"));
+    if (!q.ok()) {
+      if (q.status().code() == StatusCode::kFailedPrecondition) continue;  // moved on
+      return q.status();
     }
-    GYROCAL_RETURN_IF_ERROR(store_.TransitionJob(j.id, std::nullopt, storage::JobState::kQueued,
-                                                 "interrupted: the lease expired (" + safe +
-                                                     "); queued to resume at its next "
-                                                     "unfinished step",
-                                                 Ctx("recovery")));
     handled.push_back(j.id);
   }
   return handled;
@@ -184,9 +226,63 @@ void JobEngine::Start() {
   workers_.emplace_back([this, sweep](std::stop_token st) {
     while (!st.stop_requested()) {
       clock_.WaitFor(nullptr, sweep, st);
-      if (!st.stop_requested()) (void)Recover();
+      if (!st.stop_requested()) (void)RecoverJobs(false);
     }
   });
+  if (options_.status_period.count() > 0) {
+    workers_.emplace_back([this](std::stop_token st) {
+      while (!st.stop_requested()) {
+        PollStations();
+        clock_.WaitFor(nullptr, options_.status_period, st);
+      }
+    });
+  }
+}
+
+void JobEngine::PollStations() {
+  for (const std::string& id : AvailableStations()) {
+    Slot& slot = *slots_.at(id);
+    std::shared_ptr<hardware::Turntable> table = slot.TableCopy();
+    if (!table) {
+      // No connection yet: make one unless a job or recovery holds the station (it connects
+      // itself). Held from then on, so the table is heartbeated from the server's start.
+      std::unique_lock l(slot.mu, std::try_to_lock);
+      if (!l.owns_lock()) continue;
+      if (!slot.EnsureTable().ok()) continue;  // EnsureTable noted the problem
+      table = slot.TableCopy();
+    }
+    Result<hardware::TableStatus> st = table->ReadStatus();
+    std::lock_guard l(slot.table_mu);
+    slot.state.read_at_us = clock_.NowUs();
+    slot.state.reachable = st.ok();
+    if (st.ok()) {
+      slot.state.status = *st;
+      slot.state.problem.clear();
+    } else {
+      slot.state.status.reset();
+      slot.state.problem = st.status().ToString();
+    }
+  }
+}
+
+std::vector<StationState> JobEngine::StationStates() const {
+  std::vector<StationState> out;
+  for (const auto& [id, slot] : slots_) {
+    std::lock_guard l(slot->table_mu);
+    StationState s = slot->state;
+    s.station_id = id;
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+std::optional<StationState> JobEngine::GetStationState(const std::string& station_id) const {
+  auto it = slots_.find(station_id);
+  if (it == slots_.end()) return std::nullopt;
+  std::lock_guard l(it->second->table_mu);
+  StationState s = it->second->state;
+  s.station_id = station_id;
+  return s;
 }
 
 void JobEngine::Stop() {

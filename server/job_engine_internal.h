@@ -19,13 +19,29 @@ namespace gyrocal::server {
 // acquisition restarted mid-job), or "" when every step came from one session.
 std::string StreamRestartWarning(const std::vector<StepData>& steps);
 
+// Commands stop and waits until the table reports rest, on the table's own (station) clock:
+// at most `timeout_s` of station time, polling its status; `clock` bounds the wait too (ten
+// times as long, in case the station's time stands still). "" when the table came to rest,
+// else why not, for the job's message.
+std::string StopAndWaitForRest(hardware::Turntable& table, Clock& clock, double timeout_s);
+
 struct JobEngine::Slot {
   StationEntry entry;
   std::mutex mu;  // held while a job (or recovery) uses the station
-  std::unique_ptr<hardware::Turntable> table;
+  // The table connection. Replaced only by the thread holding `mu`, under `table_mu`; the
+  // station poller reads the status through a copy taken under `table_mu`.
+  std::shared_ptr<hardware::Turntable> table;
   std::unique_ptr<hardware::Acquisition> acquisition;
-  // Creates whichever of table / acquisition is missing.
+  mutable std::mutex table_mu;
+  StationState state;  // guarded by table_mu: as the poller and the jobs last saw it
+
+  // Connects the table when there is none (holding `mu`).
+  Status EnsureTable();
+  // Creates whichever of table / acquisition is missing (holding `mu`).
   Status EnsureHardware();
+  // Drops the table connection (holding `mu`): the next EnsureTable connects afresh.
+  void DropTable();
+  std::shared_ptr<hardware::Turntable> TableCopy() const;
 };
 
 // One claimed job on its station, from claim to its end (job_run.cc).
@@ -48,6 +64,12 @@ class JobEngine::Run final : public ProcedureContext {
   Next Checkpoint(const StepData& d);
   Next Finish();
   Next OnStop();  // the job's stop was requested: lost lease, cancel or engine stop
+  // The table stopped and confirmed at rest (StopAndWaitForRest): "" when it is, else why
+  // not. Nothing for a job abandoned by the test hook (as if the process died).
+  std::string EndAtRest();
+  // A checkpoint that cannot be written: the table stopped, the job left interrupted with
+  // `why` (its checkpointed steps kept) until the next startup's recovery queues it again.
+  Next Suspend(const std::string& why);
   Next Fail(const std::string& message, int failed_step = -1);
   bool Renew();  // false: the lease is lost (stop requested, nothing more is written)
   bool Abort(const Status& s);  // true when `s` is ABORTED: marks the lease lost
@@ -65,6 +87,7 @@ class JobEngine::Run final : public ProcedureContext {
   std::stop_token engine_stop_;
   std::stop_source stop_;
   std::atomic<bool> lost_{false}, cancel_{false};
+  bool abandoned_ = false;  // the after_checkpoint hook simulated the process dying
   std::atomic<std::int64_t> last_renew_us_{0};
   std::unique_ptr<Procedure> proc_;
   std::vector<StepData> data_;

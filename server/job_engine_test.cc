@@ -4,8 +4,10 @@
 #include "gyrocal/testing/files.h"
 
 #include <gtest/gtest.h>
+
 #include <stdlib.h>
 #include <unistd.h>
+#include <cerrno>
 
 #include <atomic>
 #include <filesystem>
@@ -73,13 +75,14 @@ class BorrowedAcquisition final : public hardware::Acquisition {
 class CountingProcedure final : public Procedure {
  public:
   CountingProcedure(std::unique_ptr<Procedure> p, std::atomic<int>& n,
-                    const std::function<void(int)>& before)
-      : p_(std::move(p)), n_(n), before_(before) {}
+                    const std::function<void(int)>& before, const std::function<Status(int)>& fail)
+      : p_(std::move(p)), n_(n), before_(before), fail_(fail) {}
   std::string_view type() const override { return p_->type(); }
   const std::vector<StepPlan>& steps() const override { return p_->steps(); }
   Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
     ++n_;
     if (before_) before_(index);
+    if (fail_) GYROCAL_RETURN_IF_ERROR(fail_(index));
     return p_->RunStep(index, ctx);
   }
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& s) const override {
@@ -90,12 +93,17 @@ class CountingProcedure final : public Procedure {
   std::unique_ptr<Procedure> p_;
   std::atomic<int>& n_;
   const std::function<void(int)>& before_;
+  const std::function<Status(int)>& fail_;
 };
 
 class JobEngineTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    auto s = storage::OpenSqliteStore(scratch_.path());
+    storage::SqliteStoreOptions so;
+    so.blob_fault = [this](std::string_view call, const std::string& path) {
+      return blob_fault_ ? blob_fault_(call, path) : 0;
+    };
+    auto s = storage::OpenSqliteStore(scratch_.path(), std::move(so));
     ASSERT_TRUE(s.ok()) << s.status();
     store_ = *std::move(s);
 
@@ -171,7 +179,7 @@ class JobEngineTest : public ::testing::Test {
                               const StationContext& s) -> Result<std::unique_ptr<Procedure>> {
       GYROCAL_ASSIGN_OR_RETURN(auto inner, MakeProcedure(t, p, s));
       return std::unique_ptr<Procedure>(
-          new CountingProcedure(std::move(inner), run_steps_, before_step_));
+          new CountingProcedure(std::move(inner), run_steps_, before_step_, fail_step_));
     };
     StationEntry e;
     e.context = station_;
@@ -204,7 +212,15 @@ class JobEngineTest : public ::testing::Test {
   ManualClock clock_{kStartUs};
   std::atomic<int> run_steps_{0};
   std::function<void(int)> before_step_;  // runs before each RunStep (test hooks)
+  std::function<Status(int)> fail_step_;  // then: an error fails that step instead
   std::function<void(int)> on_block_;     // after each block of a window (BorrowedAcquisition)
+  // File-system faults of the blob files (SqliteStoreOptions::blob_fault): an errno, or 0.
+  std::function<int(std::string_view call, const std::string& path)> blob_fault_;
+  // The table idle (mode 0), not merely stopping: what a job's end must leave.
+  bool TableIdle() {
+    auto s = table_->ReadStatus();
+    return s.ok() && s->mode == hardware::TableMode::kIdle;
+  }
 };
 
 TEST_F(JobEngineTest, CompletesWithResultMetricsBlobsAndAudit) {
@@ -400,6 +416,105 @@ TEST_F(JobEngineTest, CancelBetweenStepsEndsCancelledWithTheTableStopped) {
   EXPECT_EQ(Job(id).state, JobState::kCancelled);
   EXPECT_EQ(run_steps_.load(), 1);
   EXPECT_TRUE(TableStopped());
+}
+
+// Every end of a job leaves the table idle by the time its final state is written: the
+// engine stops the table and waits for rest first (job_engine.h, "Safe at every end").
+TEST_F(JobEngineTest, EveryEndLeavesTheTableIdleBeforeTheFinalState) {
+  {
+    const std::int64_t id = Submit(1e9);
+    auto e = Engine();
+    ASSERT_TRUE(e->RunOnce().ok());
+    EXPECT_EQ(Job(id).state, JobState::kCompleted) << Job(id).message;
+    EXPECT_EQ(Job(id).message, "PASS");
+    EXPECT_TRUE(TableIdle());
+  }
+  {
+    const std::int64_t id = Submit(1e9, {{"rates_dps", {100}}}, "mV/(deg/s)");
+    JobEngineOptions o;
+    o.after_checkpoint = [this](std::int64_t job, int) {
+      EXPECT_TRUE(store_->RequestCancel(job, {"operator:test", "", clock_.NowUs()}).ok());
+      return true;
+    };
+    auto e = Engine(o);
+    ASSERT_TRUE(e->RunOnce().ok());
+    EXPECT_EQ(Job(id).state, JobState::kCancelled);
+    EXPECT_EQ(Job(id).message, "cancelled on request; the table was stopped");
+    EXPECT_TRUE(TableIdle());
+  }
+  {
+    // Step 2 fails while the table still turns at step 1's rate.
+    const std::int64_t id = Submit(1e9, {{"rates_dps", {100}}}, "mV/(deg/s)");
+    bool moving = false;
+    fail_step_ = [&](int index) {
+      if (index == 0) return Status();
+      auto st = table_->ReadStatus();
+      moving = st.ok() && st->mode == hardware::TableMode::kRate;
+      return InvalidArgumentError("injected");
+    };
+    auto e = Engine();
+    ASSERT_TRUE(e->RunOnce().ok());
+    EXPECT_TRUE(moving);
+    EXPECT_EQ(Job(id).state, JobState::kFailed) << Job(id).message;
+    EXPECT_TRUE(TableIdle());
+    fail_step_ = nullptr;
+  }
+}
+
+// A checkpoint write that fails (here the blob file's write fails ENOSPC twice) is tried
+// again: the job completes and its record holds every step.
+TEST_F(JobEngineTest, AFailedCheckpointWriteIsRetried) {
+  const std::int64_t id = Submit(1e9);
+  int failures = 0;
+  blob_fault_ = [&](std::string_view call, const std::string&) {
+    return call == "write" && failures++ < 2 ? ENOSPC : 0;
+  };
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_EQ(failures, 2 + 4);       // two injected, then one write per step
+  EXPECT_EQ(run_steps_.load(), 4);  // no step measured twice
+  EXPECT_EQ(store_->ListJobSteps(id)->size(), 4u);
+  EXPECT_TRUE(store_->Verify()->ok());
+}
+
+// A checkpoint that keeps failing (EIO from the disk) hands the job back, interrupted with a
+// message naming the error, its earlier steps kept; the next startup's recovery queues it,
+// and it resumes from its checkpoints once the disk works again.
+TEST_F(JobEngineTest, ACheckpointThatKeepsFailingSuspendsTheJobKeepingItsSteps) {
+  const std::int64_t id = Submit(1e9);
+  int blobs = 0;
+  blob_fault_ = [&](std::string_view call, const std::string&) {
+    if (call != "write") return 0;
+    return ++blobs > 1 ? EIO : 0;  // step 1's blob is written, nothing after
+  };
+  JobEngineOptions o;
+  o.checkpoint_attempts = 3;
+  auto e = Engine(o);
+  ASSERT_TRUE(e->RunOnce().ok());
+  storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kInterrupted) << j.message;
+  EXPECT_NE(j.message.find("checkpointing step 2 of 4"), std::string::npos) << j.message;
+  EXPECT_NE(j.message.find("failed 3 times"), std::string::npos) << j.message;
+  EXPECT_NE(j.message.find("Input/output error"), std::string::npos) << j.message;
+  EXPECT_NE(j.message.find("the table was stopped"), std::string::npos) << j.message;
+  EXPECT_TRUE(TableIdle());
+  ASSERT_EQ(store_->ListJobSteps(id)->size(), 1u);  // step 1's checkpoint is kept
+  EXPECT_TRUE(store_->ListResultsForJob(id)->empty());
+  // Still interrupted: nothing claims it before a restart's recovery.
+  EXPECT_FALSE(e->RunOnce()->has_value());
+  blob_fault_ = nullptr;  // the disk works again
+  auto recovered = e->Recover();
+  ASSERT_TRUE(recovered.ok()) << recovered.status();
+  EXPECT_EQ(*recovered, std::vector<std::int64_t>{id});
+  EXPECT_EQ(Job(id).state, JobState::kQueued);
+  const int measured = run_steps_.load();
+  ASSERT_TRUE(e->RunOnce().ok());
+  j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_EQ(run_steps_.load() - measured, 3);  // step 1 reused from its checkpoint
+  EXPECT_TRUE(store_->Verify()->ok());
 }
 
 TEST_F(JobEngineTest, CancelDuringAStepIsSeenWithinASecond) {

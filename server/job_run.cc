@@ -20,6 +20,32 @@ bool Retryable(StatusCode c) {
 
 }  // namespace
 
+std::string StopAndWaitForRest(hardware::Turntable& table, Clock& clock, double timeout_s) {
+  if (Status s = table.Stop(); !s.ok()) return "stopping the table failed (" + s.ToString() + ")";
+  std::string why;
+  std::optional<double> stopped_at_s;
+  const auto failsafe = std::chrono::microseconds(static_cast<std::int64_t>(10 * timeout_s * 1e6));
+  const bool decided = clock.WaitFor(
+      [&] {
+        Result<hardware::TableStatus> st = table.ReadStatus();
+        if (!st.ok()) {
+          why = "reading the table's status after the stop failed (" + st.status().ToString() + ")";
+          return true;
+        }
+        if (hardware::IsRestMode(st->mode)) {
+          why.clear();
+          return true;
+        }
+        if (!stopped_at_s) stopped_at_s = st->time_s;
+        why = fmt::format("the table did not come to rest within {:g} s of the stop (mode {})",
+                          timeout_s, hardware::TableModeName(st->mode));
+        return st->time_s - *stopped_at_s > timeout_s;
+      },
+      failsafe, {}, std::chrono::milliseconds(20));
+  if (!decided && why.empty()) why = "the table did not report rest";
+  return why;
+}
+
 std::string StreamRestartWarning(const std::vector<StepData>& steps) {
   std::string changes;
   const StepData* prev = nullptr;
@@ -100,6 +126,29 @@ void JobEngine::Run::StopTable() {
   (void)slot_.table->Stop();
 }
 
+std::string JobEngine::Run::EndAtRest() {
+  if (abandoned_) return "";
+  if (!slot_.table) {
+    const Status st = slot_.EnsureHardware();
+    if (!slot_.table) return "the table could not be reached to stop it (" + st.ToString() + ")";
+  }
+  std::string why =
+      StopAndWaitForRest(*slot_.table, engine_.clock_, engine_.options_.rest_timeout_s);
+  if (!why.empty()) spdlog::warn("job {}: {}", claimed_.job.id, why);
+  return why;
+}
+
+JobEngine::Run::Next JobEngine::Run::Suspend(const std::string& why) {
+  if (lost_) return Next::kEnded;
+  const std::string rest = EndAtRest();
+  (void)engine_.store_.TransitionJob(
+      claimed_.job.id, fence_, JobState::kInterrupted,
+      why + "; the steps checkpointed so far are kept and the job resumes when the server " +
+          "restarts; " + (rest.empty() ? "the table was stopped" : rest),
+      Ctx("checkpoint failed"));
+  return Next::kEnded;
+}
+
 bool JobEngine::Run::CancelRequested() {
   if (cancel_) return true;
   auto j = engine_.store_.GetJob(claimed_.job.id);
@@ -140,8 +189,10 @@ void JobEngine::Run::Execute() {
   hashes_.resize(static_cast<std::size_t>(n));
   progress_.steps = n;
   std::jthread monitor([this](std::stop_token st) { Monitor(st); });
-  if (RunSteps() == Next::kEnded) return;
-  Finish();
+  if (RunSteps() == Next::kContinue) Finish();
+  // Another owner has the job: nothing more goes to the store, but the table this server
+  // drives is left at rest.
+  if (lost_) EndAtRest();
 }
 
 JobEngine::Run::Next JobEngine::Run::RunSteps() {
@@ -224,7 +275,7 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
     }
     retries_ +=
         fmt::format("{}attempt {} failed: {}", retries_.empty() ? "" : "; ", attempt, s.ToString());
-    if (s.code() == StatusCode::kUnavailable) slot_.table.reset();  // reconnect next attempt
+    if (s.code() == StatusCode::kUnavailable) slot_.DropTable();  // reconnect next attempt
     std::chrono::microseconds delay;
     {
       std::lock_guard l(engine_.rng_mu_);
@@ -239,28 +290,51 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
 
 JobEngine::Run::Next JobEngine::Run::Checkpoint(const StepData& d) {
   const std::string bytes = EncodeStepData(d);
-  auto blob = engine_.store_.PutBlob(bytes, Ctx(fmt::format("step {} raw data", d.index)));
-  if (!blob.ok())
-    return Fail(
-        "storing the raw data of " + StepName(d.index) + " failed: " + blob.status().ToString(),
-        d.index);
-  storage::JobStep row;
-  row.job_id = claimed_.job.id;
-  row.index = d.index;
-  row.state = storage::StepState::kDone;
-  row.raw_blob_hash = blob->hash;
-  row.message = proc_->steps()[static_cast<std::size_t>(d.index)].description;
-  if (!retries_.empty()) row.message += " (retried: " + retries_ + ")";  // traceable retries
-  row.updated_at_us = engine_.clock_.NowUs();
-  Status st = engine_.store_.PutJobStep(row, fence_, Ctx("checkpoint"));
-  if (Abort(st)) return Next::kEnded;
-  if (!st.ok()) return Fail("checkpointing " + StepName(d.index) + " failed: " + st.ToString());
+  const int max_attempts = std::max(1, engine_.options_.checkpoint_attempts);
+  std::string hash;
+  for (int attempt = 1;; ++attempt) {
+    Status st;
+    auto blob = engine_.store_.PutBlob(bytes, Ctx(fmt::format("step {} raw data", d.index)));
+    if (blob.ok()) {
+      storage::JobStep row;
+      row.job_id = claimed_.job.id;
+      row.index = d.index;
+      row.state = storage::StepState::kDone;
+      row.raw_blob_hash = blob->hash;
+      row.message = proc_->steps()[static_cast<std::size_t>(d.index)].description;
+      if (!retries_.empty()) row.message += " (retried: " + retries_ + ")";  // traceable retries
+      row.updated_at_us = engine_.clock_.NowUs();
+      st = engine_.store_.PutJobStep(row, fence_, Ctx("checkpoint"));
+      if (Abort(st)) return Next::kEnded;
+      if (st.ok()) {
+        hash = blob->hash;
+        break;
+      }
+    } else {
+      st = blob.status();
+    }
+    // A busy database or a full or failing disk may pass: try again after a backoff; the
+    // step's data is kept in memory meanwhile.
+    spdlog::warn("job {}: checkpointing {} failed (attempt {} of {}): {}", claimed_.job.id,
+                 StepName(d.index), attempt, max_attempts, st.ToString());
+    if (attempt >= max_attempts) {
+      return Suspend(fmt::format("checkpointing {} failed {} times, last: {}", StepName(d.index),
+                                 attempt, st.ToString()));
+    }
+    std::chrono::microseconds delay;
+    {
+      std::lock_guard l(engine_.rng_mu_);
+      delay = BackoffDelay(engine_.options_.retry, attempt, engine_.rng_);
+    }
+    if (!engine_.clock_.SleepFor(delay, stop_.get_token()) || !Renew()) return OnStop();
+  }
   data_[static_cast<std::size_t>(d.index)] = d;
-  hashes_[static_cast<std::size_t>(d.index)] = blob->hash;
+  hashes_[static_cast<std::size_t>(d.index)] = hash;
   if (!Renew()) return Next::kEnded;
   if (engine_.options_.after_checkpoint &&
       !engine_.options_.after_checkpoint(claimed_.job.id, d.index)) {
-    lost_ = true;  // simulated death: write nothing more
+    lost_ = true;  // simulated death: write nothing more, command nothing
+    abandoned_ = true;
     stop_.request_stop();
     return Next::kEnded;
   }
@@ -269,29 +343,24 @@ JobEngine::Run::Next JobEngine::Run::Checkpoint(const StepData& d) {
 
 JobEngine::Run::Next JobEngine::Run::OnStop() {
   if (lost_) return Next::kEnded;
-  StopTable();
+  const std::string rest = EndAtRest();
+  const std::string stopped = rest.empty() ? "the table was stopped" : rest;
   if (CancelRequested()) {
     (void)engine_.store_.TransitionJob(claimed_.job.id, fence_, JobState::kCancelled,
-                                       "cancelled on request; the table was stopped",
-                                       Ctx("cancel"));
+                                       "cancelled on request; " + stopped, Ctx("cancel"));
     return Next::kEnded;
   }
   // The engine is stopping: hand the job back so it resumes at its next unfinished step.
-  auto r = engine_.store_.TransitionJob(claimed_.job.id, fence_, JobState::kInterrupted,
-                                        "the server stopped while the job ran; the table was "
-                                        "stopped",
-                                        Ctx("shutdown"));
-  if (r.ok()) {
-    (void)engine_.store_.TransitionJob(claimed_.job.id, std::nullopt, JobState::kQueued,
-                                       "queued to resume at its next unfinished step",
-                                       Ctx("shutdown"));
-  }
+  (void)engine_.store_.HandBackJob(claimed_.job.id, fence_,
+                                   "the server stopped while the job ran; " + stopped,
+                                   "queued to resume at its next unfinished step", Ctx("shutdown"));
   return Next::kEnded;
 }
 
-JobEngine::Run::Next JobEngine::Run::Fail(const std::string& message, int failed_step) {
+JobEngine::Run::Next JobEngine::Run::Fail(const std::string& why, int failed_step) {
   if (lost_) return Next::kEnded;
-  StopTable();
+  const std::string rest = EndAtRest();
+  const std::string message = rest.empty() ? why : why + "; " + rest;
   if (failed_step >= 0) {
     storage::JobStep row;
     row.job_id = claimed_.job.id;
@@ -309,6 +378,10 @@ JobEngine::Run::Next JobEngine::Run::Fail(const std::string& message, int failed
 JobEngine::Run::Next JobEngine::Run::Finish() {
   storage::Store& store = engine_.store_;
   const std::int64_t id = claimed_.job.id;
+  // The last step ends at rest: the table holds still before the analysis (which may take
+  // long) and the job's end.
+  const std::string rest = EndAtRest();
+  if (lost_) return Next::kEnded;
   auto an = store.TransitionJob(id, fence_, JobState::kAnalyzing, "", Ctx("analyze"));
   if (!an.ok())
     return Abort(an.status()) ? Next::kEnded : Fail("analysis: " + an.status().ToString());
@@ -367,15 +440,15 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
     res.pass = res.pass && v.pass;
     res.verdicts.push_back(v);
   }
-  auto stored = store.AddResult(res, fence_, Ctx("result"));
+  std::string msg = res.pass ? "PASS" : "FAIL: outside the spec limits: " + failed;
+  if (!rest.empty()) msg += "; " + rest;
+  // The result and the job's completion in one transaction: a crash keeps both or neither.
+  auto stored = store.CompleteJob(res, fence_, msg, Ctx("completed"));
   if (!stored.ok()) {
     return Abort(stored.status())
                ? Next::kEnded
                : Fail("storing the result failed: " + stored.status().ToString());
   }
-  const std::string msg = res.pass ? "PASS" : "FAIL: outside the spec limits: " + failed;
-  auto done = store.TransitionJob(id, fence_, JobState::kCompleted, msg, Ctx("completed"));
-  if (!done.ok()) Abort(done.status());
   return Next::kEnded;
 }
 

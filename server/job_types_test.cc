@@ -12,6 +12,8 @@
 #include <sstream>
 #include <string>
 
+#include "gyrocal/v1/catalog.pb.h"
+
 namespace gyrocal::server {
 namespace {
 
@@ -127,6 +129,13 @@ TEST(JobTypesTest, StationKindsDefaultToRegisteredTypes) {
     EXPECT_EQ(FindStationKind(k.name), &k);
   }
   EXPECT_EQ(FindStationKind("lathe"), nullptr);
+  // The API names the kinds as its StationKind enum, after the registry's names.
+  for (const StationKindInfo& k : StationKinds()) {
+    v1::StationKind e = v1::STATION_KIND_UNSPECIFIED;
+    EXPECT_TRUE(v1::StationKind_Parse("STATION_KIND_" + Upper(k.name), &e)) << k.name;
+  }
+  EXPECT_EQ(v1::StationKind_descriptor()->value_count(),
+            static_cast<int>(StationKinds().size()) + 1);  // + UNSPECIFIED
   EXPECT_EQ(StationKindList(), "rate_table, position_table, vibration_exciter or shock_table");
 }
 

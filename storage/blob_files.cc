@@ -54,7 +54,8 @@ std::string BlobPath(const std::string& root, std::string_view hash) {
          std::string(hash);
 }
 
-Status WriteBlobFile(const std::string& root, std::string_view hash, std::string_view bytes) {
+Status WriteBlobFile(const std::string& root, std::string_view hash, std::string_view bytes,
+                     const std::function<int(std::string_view, const std::string&)>& fault) {
   const std::string d1 = root + "/" + std::string(hash.substr(0, 2));
   const std::string d2 = d1 + "/" + std::string(hash.substr(2, 2));
   GYROCAL_RETURN_IF_ERROR(io::CreateDirectoryDurably(root));
@@ -65,6 +66,7 @@ Status WriteBlobFile(const std::string& root, std::string_view hash, std::string
   io::AtomicFileOptions o;
   o.mode = 0444;
   o.require_directory_sync = true;
+  o.fault = fault;
   return io::WriteFileAtomically(BlobPath(root, hash), bytes, o);
 }
 

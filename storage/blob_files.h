@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <string_view>
 
@@ -19,7 +20,10 @@ std::string BlobPath(const std::string& root, std::string_view hash);
 // Writes `bytes` to BlobPath atomically: temporary file, fsync, rename, fsync of the
 // directory (and of every directory it had to create), by gyrocal/io/atomic_file.h. Errors
 // name the file and carry the codes of the io errno map (gyrocal/io/os_error.h).
-Status WriteBlobFile(const std::string& root, std::string_view hash, std::string_view bytes);
+// `fault`: the test seam of io::AtomicFileOptions::fault (empty: none).
+Status WriteBlobFile(
+    const std::string& root, std::string_view hash, std::string_view bytes,
+    const std::function<int(std::string_view, const std::string&)>& fault = nullptr);
 
 // The whole file. NOT_FOUND when it does not exist; other errors as for WriteBlobFile.
 Result<std::string> ReadBlobFile(const std::string& root, std::string_view hash);

@@ -44,14 +44,14 @@ Result<BlobInfo> SqliteStore::PutBlob(std::string_view bytes, const Context& ctx
         BlobInfo info{hash, q->Int(0), q->Int(1)};
         // The row promises the file; rewrite it if it went missing (same content).
         if (!DigestFile(BlobPath(blob_root(), hash)).ok()) {
-          GYROCAL_RETURN_IF_ERROR(WriteBlobFile(blob_root(), hash, bytes));
+          GYROCAL_RETURN_IF_ERROR(WriteBlobFile(blob_root(), hash, bytes, blob_fault_));
         }
         return info;
       }
     }
     // The file is durable before the row commits: a crash in between leaves an orphan
     // file (harmless, rewritten by the next PutBlob), never a row without its file.
-    GYROCAL_RETURN_IF_ERROR(WriteBlobFile(blob_root(), hash, bytes));
+    GYROCAL_RETURN_IF_ERROR(WriteBlobFile(blob_root(), hash, bytes, blob_fault_));
     GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO blobs(hash, size_bytes, "
                                                     "created_at_us) VALUES (?,?,?)"));
     const auto size = static_cast<std::int64_t>(bytes.size());

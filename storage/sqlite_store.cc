@@ -18,7 +18,8 @@ namespace gyrocal::storage {
 
 std::string SqliteDbPath(const std::string& data_dir) { return data_dir + "/gyrocal.db"; }
 
-Result<std::unique_ptr<Store>> OpenSqliteStore(const std::string& data_dir) {
+Result<std::unique_ptr<Store>> OpenSqliteStore(const std::string& data_dir,
+                                               SqliteStoreOptions options) {
   if (data_dir.empty()) return InvalidArgumentError("data directory: empty path");
   if (::mkdir(data_dir.c_str(), 0755) != 0 && errno != EEXIST) {
     return io::ErrnoError(errno, "create data directory", data_dir);
@@ -26,6 +27,7 @@ Result<std::unique_ptr<Store>> OpenSqliteStore(const std::string& data_dir) {
   GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<internal::Db> db,
                            internal::Db::Open(SqliteDbPath(data_dir)));
   auto store = std::make_unique<internal::SqliteStore>(data_dir, std::move(db));
+  store->set_blob_fault(std::move(options.blob_fault));
   GYROCAL_RETURN_IF_ERROR(store->Migrate());
   return std::unique_ptr<Store>(std::move(store));
 }

@@ -21,6 +21,9 @@ class SqliteStore final : public Store {
   SqliteStore(std::string data_dir, std::unique_ptr<Db> db)
       : data_dir_(std::move(data_dir)), db_(std::move(db)) {}
   Status Migrate();
+  void set_blob_fault(std::function<int(std::string_view, const std::string&)> f) {
+    blob_fault_ = std::move(f);
+  }
 
   Result<DutModel> CreateDutModel(const DutModel& model, const Context& ctx) override;
   Result<DutModel> GetDutModel(std::int64_t id) override;
@@ -149,6 +152,7 @@ class SqliteStore final : public Store {
   std::string blob_root() const { return data_dir_ + "/blobs"; }
 
   std::string data_dir_;
+  std::function<int(std::string_view, const std::string&)> blob_fault_;  // SqliteStoreOptions
   std::mutex mu_;
   std::unique_ptr<Db> db_;
   // Group commit (Write): queued writes and whether a batch is being committed.

@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
 
 #include "adapter.h"
 #include "gyrocal/v1/catalog.grpc.pb.h"
@@ -12,8 +13,6 @@ namespace {
 using grpc::ServerContext;
 
 constexpr std::string_view kDutKinds[] = {"", "single_axis_gyro", "imu", "angular_accelerometer"};
-constexpr std::string_view kStationKinds[] = {"", "rate_table", "position_table",
-                                              "vibration_exciter", "shock_table"};
 
 Status CheckModelId(const std::string& id) {
   const bool ok = !id.empty() && id.size() <= 64 && std::all_of(id.begin(), id.end(), [](char c) {
@@ -77,8 +76,12 @@ void RefToProto(const storage::ReferenceStandard& r, v1::ReferenceStandard* out)
 Status StationToProto(State& st, const storage::Station& s, v1::Station* out) {
   out->set_station_id(s.id);
   out->set_name("stations/" + s.id);
-  for (int k = 1; k < 5; ++k) {
-    if (kStationKinds[k] == s.kind) out->set_kind(static_cast<v1::StationKind>(k));
+  // The registry's kind names are the enum's, without the prefix (job_types_test.cc).
+  if (FindStationKind(s.kind) != nullptr) {
+    std::string name = "STATION_KIND_";
+    for (char c : s.kind) name += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    v1::StationKind kind = v1::STATION_KIND_UNSPECIFIED;
+    if (v1::StationKind_Parse(name, &kind)) out->set_kind(kind);
   }
   out->set_modbus_endpoint(s.endpoint);
   const nlohmann::json caps = nlohmann::json::parse(s.capabilities_json, nullptr, false);
@@ -90,6 +93,16 @@ Status StationToProto(State& st, const storage::Station& s, v1::Station* out) {
   } else {
     GYROCAL_ASSIGN_OR_RETURN(auto refs, st.store.ListReferenceStandards(s.id));
     if (!refs.empty()) RefToProto(refs.front(), out->mutable_reference());
+  }
+  if (st.engine) {
+    if (std::optional<StationState> live = st.engine->GetStationState(s.id)) {
+      out->set_table_reachable(live->reachable);
+      out->set_table_problem(live->problem);
+      if (live->status) {
+        out->set_table_mode(std::string(hardware::TableModeName(live->status->mode)));
+        out->set_table_at_rest(hardware::IsRestMode(live->status->mode));
+      }
+    }
   }
   GYROCAL_ASSIGN_OR_RETURN(auto ready, st.store.Readiness(now));
   for (const storage::StationReadiness& r : ready) {

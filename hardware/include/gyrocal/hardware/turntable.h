@@ -42,6 +42,9 @@ enum class TableMode : std::uint16_t {
   kFault = 7,          // stopped by a fault (fault_code says which); needs ResetFault
 };
 std::string_view TableModeName(TableMode mode);
+// The modes in which no motion is commanded: idle, fault and emergency stop (a faulted
+// table brakes to rest and holds there). The state a job leaves its table in.
+bool IsRestMode(TableMode mode);
 
 // Why the controller stopped the table. Register-map numbers: never renumber.
 enum class FaultCode : std::uint16_t {

@@ -16,6 +16,7 @@
 
 #include <sys/types.h>
 
+#include <functional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -30,6 +31,11 @@ struct AtomicFileOptions {
   // then complete under its name, but a power loss could still undo the rename). false:
   // that fsync is best effort.
   bool require_directory_sync = false;
+  // Test seam for file-system faults: called before each OS call of the write ("create",
+  // "write", "fsync", "rename", "fsync directory") with the call's name and the file's path;
+  // a non-zero return is taken as that call's errno (ENOSPC, EIO, ...), and the call fails
+  // as the OS would have failed it. Empty: no faults.
+  std::function<int(std::string_view call, const std::string& path)> fault;
 };
 
 class AtomicFileWriter {
@@ -51,14 +57,16 @@ class AtomicFileWriter {
   Status Commit();
 
  private:
-  AtomicFileWriter(std::string path, int fd, bool require_directory_sync)
-      : path_(std::move(path)), fd_(fd), require_directory_sync_(require_directory_sync) {}
+  AtomicFileWriter(std::string path, int fd, AtomicFileOptions options)
+      : path_(std::move(path)), fd_(fd), options_(std::move(options)) {}
+  // The injected errno of `call`, or 0.
+  int Fault(std::string_view call) const;
   std::string tmp_path() const { return path_ + ".tmp"; }
   void Abandon();
 
   std::string path_;
   int fd_ = -1;  // -1 once closed
-  bool require_directory_sync_ = false;
+  AtomicFileOptions options_;
   bool committed_ = false;
 };
 

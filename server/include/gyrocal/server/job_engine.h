@@ -3,11 +3,18 @@
 //
 // A claimed job: MakeProcedure(type, params, station) → for each step, either reuse its
 // checkpoint (a `done` step row whose blob decodes; a resumed job) or RunStep with retries,
-// then PutBlob + PutJobStep (the checkpoint) before the next step → analyzing → Analyze →
-// AddResult (analysis JSON, metrics, software version, the station's certificate at claim
-// time, the steps' blob hashes in step order, one verdict per spec limit of the DUT's model
-// whose metric the job reports) → completed. A metric outside its limit is a FAIL verdict
-// of a completed job, not an error.
+// then PutBlob + PutJobStep (the checkpoint) before the next step → the table is stopped and
+// confirmed at rest → analyzing → Analyze → CompleteJob (in one transaction: the result with
+// the analysis JSON, metrics, software version, the station's certificate at claim time, the
+// steps' blob hashes in step order, one verdict per spec limit of the DUT's model whose
+// metric the job reports; and the transition to completed). A metric outside its limit is a
+// FAIL verdict of a completed job, not an error.
+//
+// Safe at every end: whenever a job leaves running or analyzing — completed, failed,
+// cancelled, handed back, or its lease lost — the engine commands stop and waits until the
+// table reports rest (mode idle, or its fault or emergency-stop mode) before it writes the
+// job's final state; when the table cannot be reached or does not come to rest within
+// `rest_timeout_s` of station time, the job's message says so.
 //
 // Leases: the claim takes a lease of `lease_duration`; it is renewed after every step and,
 // while the job runs, every `heartbeat_period` (by a per-job monitor thread that also polls
@@ -15,7 +22,7 @@
 // is the Clock's: with a ManualClock the monitor, idle workers and the lease sweeper poll only
 // as the test moves the clock, and a retry's backoff costs no real time (clock.h). A renewal
 // or a fenced write that fails ABORTED means another owner has the job: the engine stops the
-// job at once and writes nothing more, neither to the store nor to the table.
+// table and writes nothing more to the store.
 //
 // Failures of a step: the table is stopped; UNAVAILABLE, DEADLINE_EXCEEDED, DATA_LOSS and
 // ABORTED are retried (a fresh table connection after UNAVAILABLE) after a capped
@@ -24,11 +31,18 @@
 // names the step (number and description), the error, and the attempts made. The failed
 // step's row is written with state `failed` and that message.
 //
+// Checkpoints: a checkpoint write that fails (a busy database, a full or failing disk) is
+// retried after the same backoff, up to `checkpoint_attempts` times; when it keeps failing
+// the job is handed back (interrupted, then queued, with a message naming the error) and the
+// steps already checkpointed are kept: a storage fault never fails the job or throws the
+// recording away.
+//
 // Cancel: a Store::RequestCancel on a running job is seen between windows (before each
 // step) and by the monitor within `poll_period`, which requests stop on the token the
 // procedure's context hands to AcquireWindow; the table is stopped and the job ends
 // cancelled. Stop() of the engine while a job runs stops the table and hands the job
-// back: interrupted, then queued, so it resumes at its next unfinished step.
+// back (HandBackJob: interrupted, then queued, in one transaction), so it resumes at its next
+// unfinished step.
 //
 // Progress: kept in memory and read through Progress() (not written to the store: a
 // transition per activity would flood the audit log). The ETA is the sum of the plan's
@@ -82,7 +96,14 @@ struct JobEngineOptions {
   std::chrono::microseconds lease_duration{std::chrono::seconds(60)};
   std::chrono::microseconds heartbeat_period{std::chrono::seconds(10)};
   std::chrono::milliseconds poll_period{200};  // on the Clock: cancel checks, idle workers
+  // On the Clock: how often the station poller reads each table's status (and connects a
+  // table it has no connection to). 0: no poller (tests that drive RunOnce themselves).
+  std::chrono::milliseconds status_period{500};
   RetryPolicy retry;
+  // Station seconds a stopped table may take to report rest before the engine gives up
+  // waiting (and says so in the job's message).
+  double rest_timeout_s = 60;
+  int checkpoint_attempts = 5;      // tries of a checkpoint write before the job is handed back
   std::string software_version;     // empty: the build's version
   ProcedureFactory make_procedure;  // empty: MakeProcedure
   // Test hook, called after step `index` of a job was checkpointed and its lease renewed;
@@ -100,6 +121,16 @@ struct StationEntry {
   // False: the station's table could not be reached yet (its capabilities are unknown); the
   // engine claims no job for it until SetStationAvailable.
   bool available = true;
+};
+
+// A station's table as the engine last saw it (its station poller reads every table's
+// status every `status_period`; the jobs' own reads are not needed for it).
+struct StationState {
+  std::string station_id;
+  bool reachable = false;  // the engine holds a connection to the table that answers
+  std::optional<hardware::TableStatus> status;  // the last status read (when reachable)
+  std::int64_t read_at_us = 0;                  // Clock time of that read
+  std::string problem;  // why the table cannot be used now (connection error, owner), or ""
 };
 
 struct JobProgress {
@@ -122,10 +153,11 @@ class JobEngine {
   JobEngine(const JobEngine&) = delete;
   JobEngine& operator=(const JobEngine&) = delete;
 
-  // Startup recovery: every job whose lease has expired is interrupted, its station's table
-  // stopped, and the job queued again (it resumes at its next unfinished step). Returns
-  // the ids handled; store errors are returned (ABORTED for a job someone else moved on is
-  // skipped, not an error).
+  // Startup recovery: every job whose lease has expired, and every job left interrupted on
+  // a station this engine serves, has its station's table stopped and is queued again (it
+  // resumes at its next unfinished step; an expired lease is interrupted and queued in one
+  // transaction, RequeueExpired). Returns the ids handled; store errors are returned
+  // (ABORTED for a job someone else moved on is skipped, not an error).
   Result<std::vector<std::int64_t>> Recover();
 
   // Claims one job and runs it to its end (completed, failed, cancelled, or given up after
@@ -141,11 +173,18 @@ class JobEngine {
   // The stations the engine claims jobs for now.
   std::vector<std::string> AvailableStations() const;
 
-  // One worker thread per station, each claiming and running jobs until Stop(), and a lease
+  // One worker thread per station, each claiming and running jobs until Stop(), a lease
   // sweeper that runs Recover() every lease_duration / 2 (a job whose owner died inside its
-  // lease, e.g. kill -9 and a quick restart, resumes once the lease expires).
+  // lease, e.g. kill -9 and a quick restart, resumes once the lease expires), and the station
+  // poller (status_period): it connects every available station's table and holds that
+  // connection, so the table is heartbeated (and, with an owner id, owned) from the start.
   void Start();
   void Stop();
+
+  // Every station's table as last seen, by station id order; a station the poller has not
+  // read yet is not reachable and has no status.
+  std::vector<StationState> StationStates() const;
+  std::optional<StationState> GetStationState(const std::string& station_id) const;
 
   std::vector<JobProgress> Progress() const;
   std::optional<JobProgress> Progress(std::int64_t job_id) const;
@@ -154,8 +193,15 @@ class JobEngine {
   struct Slot;  // a station's entry, hardware and lock
   class Run;    // one claimed job
   Result<std::optional<std::int64_t>> RunOnce(std::stop_token stop);
+  // Recover(); `left_interrupted` false (the lease sweeper): expired leases only, so that a
+  // job suspended by a failing checkpoint is not retried in a loop before a restart.
+  Result<std::vector<std::int64_t>> RecoverJobs(bool left_interrupted);
+  // Stops the station's table and waits for rest (under its slot lock): "table stopped", or
+  // why not.
+  std::string StopStation(const std::string& station_id);
   storage::Context Ctx(std::string reason);
   void SetProgress(const JobProgress& p);
+  void PollStations();  // one round of the station poller
   void ClearProgress(std::int64_t job_id);
 
   storage::Store& store_;

@@ -11,17 +11,27 @@
 // SqliteStore per data directory per process; other processes may read (gyrocal verify).
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include "gyrocal/common/status.h"
 #include "gyrocal/storage/store.h"
 
 namespace gyrocal::storage {
 
+struct SqliteStoreOptions {
+  // Test seam for file-system faults in the blob files (io::AtomicFileOptions::fault): a
+  // non-zero return is the errno of that OS call (ENOSPC: RESOURCE_EXHAUSTED, EIO:
+  // UNAVAILABLE, as gyrocal/io/os_error.h maps them). Empty: none.
+  std::function<int(std::string_view call, const std::string& path)> blob_fault;
+};
+
 // Creates `data_dir` (one level) when missing, opens or creates the database, and applies
 // pending migrations. FAILED_PRECONDITION when the database is newer than this binary.
-Result<std::unique_ptr<Store>> OpenSqliteStore(const std::string& data_dir);
+Result<std::unique_ptr<Store>> OpenSqliteStore(const std::string& data_dir,
+                                               SqliteStoreOptions options = {});
 
 // The database file inside a data directory.
 std::string SqliteDbPath(const std::string& data_dir);
