@@ -74,6 +74,19 @@ void JobEngine::Slot::DropTable() {
   old.swap(table);  // destroyed (disconnected) after the lock is released
 }
 
+void JobEngine::Slot::NoteStatus(const Result<hardware::TableStatus>& st, std::int64_t now_us) {
+  std::lock_guard l(table_mu);
+  state.read_at_us = now_us;
+  state.reachable = st.ok();
+  if (st.ok()) {
+    state.status = *st;
+    state.problem.clear();
+  } else {
+    state.status.reset();
+    state.problem = st.status().ToString();
+  }
+}
+
 std::shared_ptr<hardware::Turntable> JobEngine::Slot::TableCopy() const {
   std::lock_guard l(table_mu);
   return table;
@@ -132,6 +145,7 @@ std::string JobEngine::StopStation(const std::string& station_id) {
   Status st = s.EnsureHardware();
   if (!s.table) return "stopping the table failed (" + st.ToString() + ")";
   const std::string why = StopAndWaitForRest(*s.table, clock_, options_.rest_timeout_s);
+  s.NoteStatus(s.table->ReadStatus(), clock_.NowUs());
   return why.empty() ? "table stopped" : why;
 }
 
@@ -251,17 +265,7 @@ void JobEngine::PollStations() {
       if (!slot.EnsureTable().ok()) continue;  // EnsureTable noted the problem
       table = slot.TableCopy();
     }
-    Result<hardware::TableStatus> st = table->ReadStatus();
-    std::lock_guard l(slot.table_mu);
-    slot.state.read_at_us = clock_.NowUs();
-    slot.state.reachable = st.ok();
-    if (st.ok()) {
-      slot.state.status = *st;
-      slot.state.problem.clear();
-    } else {
-      slot.state.status.reset();
-      slot.state.problem = st.status().ToString();
-    }
+    slot.NoteStatus(table->ReadStatus(), clock_.NowUs());
   }
 }
 

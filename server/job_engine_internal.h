@@ -42,6 +42,8 @@ struct JobEngine::Slot {
   // Drops the table connection (holding `mu`): the next EnsureTable connects afresh.
   void DropTable();
   std::shared_ptr<hardware::Turntable> TableCopy() const;
+  // Records a status read (or its failure) as the station's state at `now_us`.
+  void NoteStatus(const Result<hardware::TableStatus>& status, std::int64_t now_us);
 };
 
 // One claimed job on its station, from claim to its end (job_run.cc).

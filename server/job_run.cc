@@ -135,6 +135,8 @@ std::string JobEngine::Run::EndAtRest() {
   std::string why =
       StopAndWaitForRest(*slot_.table, engine_.clock_, engine_.options_.rest_timeout_s);
   if (!why.empty()) spdlog::warn("job {}: {}", claimed_.job.id, why);
+  // The station's state as the job leaves it, before the final state is written.
+  slot_.NoteStatus(slot_.table->ReadStatus(), engine_.clock_.NowUs());
   return why;
 }
 

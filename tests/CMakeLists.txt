@@ -56,6 +56,12 @@ add_test(NAME api_late_station
                  $<TARGET_FILE:gyrocal>)
 set_tests_properties(api_late_station PROPERTIES TIMEOUT 90 ENVIRONMENT "${GYROCAL_TEST_ENV}")
 
+# Every end of every job type leaves its table at rest (mode register read over Modbus).
+add_test(NAME api_table_at_rest
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/table_at_rest_test.py
+                 $<TARGET_FILE:gyrocal> ${PROJECT_SOURCE_DIR}/api)
+set_tests_properties(api_table_at_rest PROPERTIES TIMEOUT 240 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+
 # One gyrocal serve per data directory; a restart applies station changes of the config.
 add_test(NAME api_serve_restart
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/serve_restart_test.py

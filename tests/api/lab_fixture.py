@@ -35,10 +35,13 @@ class Station:
     """One simulated station, configured identically in the lab and the server file."""
 
     def __init__(self, sid, kind="rate_table", job_types=("rate_scale_factor",),
-                 certificate="CERT-1", sample_rate_hz=200, block_samples=50):
+                 certificate="CERT-1", sample_rate_hz=200, block_samples=50, server_extra=""):
         self.id, self.kind, self.job_types = sid, kind, list(job_types)
         self.certificate, self.port = certificate, free_port()
         self.sample_rate_hz, self.block_samples = sample_rate_hz, block_samples
+        # More keys of the station's [[station]] table in the server file, e.g.
+        # 'grating_pitch_deg = 0.1\n'.
+        self.server_extra = server_extra
 
     def lab_toml(self):
         dut = ('[station.dut]\nmodel = "gyro"\npreset = "fog-analog"\n'
@@ -52,6 +55,7 @@ class Station:
         types = ", ".join(f'"{t}"' for t in self.job_types)
         return (f'[[station]]\nid = "{self.id}"\nkind = "{self.kind}"\n'
                 f'modbus = "127.0.0.1:{self.port}"\njob_types = [{types}]\n'
+                + self.server_extra +
                 f'[station.certificate]\nnumber = "{self.certificate}"\nissuer = "lab"\n'
                 'calibrated_on = 2020-01-01\ndue_on = 2100-01-01\n'
                 'relative_uncertainty = 1e-5\n\n')
@@ -59,7 +63,7 @@ class Station:
 
 class Lab:
     def __init__(self, binary, stations=None, tokens=None, speed=50, prefix="gyrocal_lab_",
-                 server_port=0, tls=False):
+                 server_port=0, tls=False, server_extra=""):
         self.binary = binary
         self.stations = stations or [Station(f"st_{os.getpid()}")]
         # role -> token (8+ characters); the audit user is "<role>:test".
@@ -71,6 +75,8 @@ class Lab:
         # clients verify it with self.ca_cert.
         self.tls = tls
         self.ca_cert = None
+        # More tables of the server file, e.g. '[site]\nlatitude_deg = 52\n'.
+        self.server_extra = server_extra
         self.tmp = tempfile.mkdtemp(prefix=prefix)
         self.data_dir = os.path.join(self.tmp, "data")
         self.address = None
@@ -108,7 +114,7 @@ class Lab:
                                check=True, capture_output=True)
                 # Relative to the config file's folder (docs/server.md).
                 f.write('tls_cert = "cert.pem"\ntls_key = "key.pem"\n')
-            f.write("\n")
+            f.write("\n" + self.server_extra + "\n")
             for role, token in self.tokens.items():
                 f.write(f'[[token]]\ntoken = "{token}"\nuser = "{role}:test"\nrole = "{role}"\n')
             f.write("\n" + "".join(s.server_toml() for s in self.stations))
