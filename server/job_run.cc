@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "gyrocal/common/failpoint.h"
 #include "gyrocal/server/step_codec.h"
 #include "job_engine_internal.h"
 
@@ -298,6 +299,7 @@ JobEngine::Run::Next JobEngine::Run::Checkpoint(const StepData& d) {
     Status st;
     auto blob = engine_.store_.PutBlob(bytes, Ctx(fmt::format("step {} raw data", d.index)));
     if (blob.ok()) {
+      Failpoint("engine.checkpoint");  // the step's blob stored, its step row not yet
       storage::JobStep row;
       row.job_id = claimed_.job.id;
       row.index = d.index;
@@ -395,6 +397,7 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
     progress_.eta_s = 0;
     Publish();
   }
+  Failpoint("engine.analysis");  // analyzing, nothing of the result stored yet
   auto out = proc_->Analyze(data_);
   if (!out.ok()) return Fail("the analysis of the steps' data failed: " + out.status().ToString());
   if (std::string w = StreamRestartWarning(data_); !w.empty()) {

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "blob_files.h"
+#include "gyrocal/common/failpoint.h"
 #include "gyrocal/storage/canonical.h"
 #include "sqlite_store_impl.h"
 
@@ -52,6 +53,7 @@ Result<BlobInfo> SqliteStore::PutBlob(std::string_view bytes, const Context& ctx
     // The file is durable before the row commits: a crash in between leaves an orphan
     // file (harmless, rewritten by the next PutBlob), never a row without its file.
     GYROCAL_RETURN_IF_ERROR(WriteBlobFile(blob_root(), hash, bytes, blob_fault_));
+    Failpoint("store.put_blob");  // the file durable, its row not yet committed
     GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO blobs(hash, size_bytes, "
                                                     "created_at_us) VALUES (?,?,?)"));
     const auto size = static_cast<std::int64_t>(bytes.size());
@@ -133,6 +135,7 @@ Result<StoredResult> SqliteStore::CompleteJob(const NewResult& r, const JobFence
   GYROCAL_ASSIGN_OR_RETURN(const std::string verdicts_text, CheckedVerdicts(r));
   return Write([&]() -> Result<StoredResult> {
     GYROCAL_ASSIGN_OR_RETURN(StoredResult s, InsertResult(r, verdicts_text, fence, ctx));
+    Failpoint("store.complete_job");  // the result inserted, the transaction not committed
     GYROCAL_RETURN_IF_ERROR(
         TransitionBody(r.job_id, fence, JobState::kCompleted, message, ctx).status());
     return s;

@@ -62,6 +62,13 @@ add_test(NAME api_table_at_rest
                  $<TARGET_FILE:gyrocal> ${PROJECT_SOURCE_DIR}/api)
 set_tests_properties(api_table_at_rest PROPERTIES TIMEOUT 240 ENVIRONMENT "${GYROCAL_TEST_ENV}")
 
+# The crash campaign, short: a five-job plan, gyrocal serve killed at each failpoint and at
+# 5 random instants (docs/reliability.md; bench/crash_campaign.sh runs the long one).
+add_test(NAME api_crash_campaign
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/crash_campaign.py
+                 $<TARGET_FILE:gyrocal> ${PROJECT_SOURCE_DIR}/api --kills 5 --seed 1)
+set_tests_properties(api_crash_campaign PROPERTIES TIMEOUT 300 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+
 # One gyrocal serve per data directory; a restart applies station changes of the config.
 add_test(NAME api_serve_restart
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/serve_restart_test.py

@@ -132,9 +132,22 @@ class Lab:
         self.sim.wait(timeout=10)
         self.procs.remove(self.sim)
 
-    def _start_serve(self):
+    def kill_serve(self):
+        """SIGKILL the server (as a crash would) and reap it; a server that already died (a
+        failpoint) is only reaped."""
+        if self.serve.poll() is None:
+            self.serve.kill()
+        self.serve.wait(timeout=10)
+        self.procs.remove(self.serve)
+
+    def start_serve(self, env_extra=None):
+        """Starts the server again on the same data directory, with more environment."""
+        self._start_serve(env_extra)
+
+    def _start_serve(self, env_extra=None):
         server = os.path.join(self.tmp, "server.toml")
-        m = self._start("serve", ["serve", "--config", server], r"listening on (\S+)")
+        m = self._start("serve", ["serve", "--config", server], r"listening on (\S+)",
+                        env_extra=env_extra)
         self.address = m.group(1)
         self.serve = self.procs[-1]
 
@@ -145,9 +158,10 @@ class Lab:
         self.procs.remove(self.serve)
         self._start_serve()
 
-    def _start(self, name, args, pattern, timeout_s=15):
+    def _start(self, name, args, pattern, timeout_s=15, env_extra=None):
+        env = dict(self.env, **(env_extra or {}))
         p = subprocess.Popen([self.binary] + args, stdout=subprocess.PIPE,
-                             stderr=subprocess.STDOUT, text=True, env=self.env)
+                             stderr=subprocess.STDOUT, text=True, env=env)
         self.procs.append(p)
         log = self.logs.setdefault(name, [])
         deadline = time.time() + timeout_s
