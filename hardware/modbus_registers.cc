@@ -23,6 +23,8 @@ std::string_view CommandResultName(CommandResult r) {
       return "unsupported_mode";
     case CommandResult::kInvalidValue:
       return "invalid_value";
+    case CommandResult::kNotOwner:
+      return "not_owner";
   }
   return "unknown";
 }
@@ -36,20 +38,23 @@ std::uint32_t GetU32(std::span<const std::uint16_t, 2> r) {
   return (std::uint32_t{r[0]} << 16) | r[1];
 }
 
+void PutU64(std::uint64_t v, std::span<std::uint16_t, 4> r) {
+  for (int i = 0; i < 4; ++i) r[i] = static_cast<std::uint16_t>(v >> (48 - 16 * i));
+}
+
+std::uint64_t GetU64(std::span<const std::uint16_t, 4> r) {
+  std::uint64_t u = 0;
+  for (int i = 0; i < 4; ++i) u = (u << 16) | r[i];
+  return u;
+}
+
 void PutF32(float v, std::span<std::uint16_t, 2> r) { PutU32(std::bit_cast<std::uint32_t>(v), r); }
 
 float GetF32(std::span<const std::uint16_t, 2> r) { return std::bit_cast<float>(GetU32(r)); }
 
-void PutF64(double v, std::span<std::uint16_t, 4> r) {
-  const auto u = std::bit_cast<std::uint64_t>(v);
-  for (int i = 0; i < 4; ++i) r[i] = static_cast<std::uint16_t>(u >> (48 - 16 * i));
-}
+void PutF64(double v, std::span<std::uint16_t, 4> r) { PutU64(std::bit_cast<std::uint64_t>(v), r); }
 
-double GetF64(std::span<const std::uint16_t, 4> r) {
-  std::uint64_t u = 0;
-  for (int i = 0; i < 4; ++i) u = (u << 16) | r[i];
-  return std::bit_cast<double>(u);
-}
+double GetF64(std::span<const std::uint16_t, 4> r) { return std::bit_cast<double>(GetU64(r)); }
 
 void PutString(std::string_view s, std::span<std::uint16_t> r) {
   for (std::size_t i = 0; i < r.size(); ++i) {
@@ -121,9 +126,10 @@ Result<Capabilities> DecodeCapabilities(std::span<const std::uint16_t, kIdentity
         "not a gyrocal turntable register map: input register 0 is 0x{:04X}, expected 0x{:04X}",
         id[kInMagic], kMagic));
   }
-  if (id[kInMapVersion] != kMapVersion) {
-    return FailedPreconditionError(fmt::format("register map version {} is not supported (need {})",
-                                               id[kInMapVersion], kMapVersion));
+  if (id[kInMapVersion] < kMinMapVersion || id[kInMapVersion] > kMapVersion) {
+    return FailedPreconditionError(
+        fmt::format("register map version {} is not supported (need {} to {})", id[kInMapVersion],
+                    kMinMapVersion, kMapVersion));
   }
   const int axes = id[kInAxisCount];
   if (axes < 1 || axes > kMaxAxes) {
@@ -131,6 +137,7 @@ Result<Capabilities> DecodeCapabilities(std::span<const std::uint16_t, kIdentity
         fmt::format("table reports {} axes; the register map allows 1 to {}", axes, kMaxAxes));
   }
   Capabilities caps;
+  caps.map_version = id[kInMapVersion];
   caps.mode_support = id[kInModeSupport];
   caps.has_quadrature_output = (id[kInOutputs] & 1u) != 0;
   caps.vendor = GetString(id.subspan(kInVendor, 16));
@@ -174,6 +181,8 @@ void EncodeStatus(const TableStatus& st, const StatusExtra& extra,
   PutF64(st.time_s, At<4>(r, kStTime));
   PutString(st.fault_text, r.subspan(kStFaultText, 16));
   PutF64(st.command_time_s, At<4>(r, kStCommandTime));
+  PutU64(st.owner_id, At<4>(r, kStOwnerId));
+  PutF32(static_cast<float>(st.lease_left_s), At<2>(r, kStLeaseLeft));
   for (std::size_t k = 0; k < st.axes.size() && k < kMaxAxes; ++k) {
     const std::span<std::uint16_t> b = r.subspan(kStAxisBase + k * kStAxisStride, kStAxisStride);
     PutF64(st.axes[k].angle_deg, At<4>(b, kAxAngle));
@@ -193,6 +202,8 @@ TableStatus DecodeStatus(std::span<const std::uint16_t, kStatusCount> r, int axe
   st.time_s = GetF64(CAt<4>(r, kStTime));
   st.fault_text = GetString(r.subspan(kStFaultText, 16));
   st.command_time_s = GetF64(CAt<4>(r, kStCommandTime));
+  st.owner_id = GetU64(CAt<4>(r, kStOwnerId));
+  st.lease_left_s = GetF32(CAt<2>(r, kStLeaseLeft));
   const int n = std::clamp(axes, 0, kMaxAxes);
   st.axes.resize(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) {
@@ -230,6 +241,29 @@ CommandBlock DecodeCommand(std::span<const std::uint16_t, kCommandCount> r) {
   c.p3 = GetF64(CAt<4>(r, kCmdP3));
   c.seq = r[kCmdSeq];
   return c;
+}
+
+void EncodeOwnedCommand(const CommandBlock& c, std::uint64_t owner_id,
+                        std::span<std::uint16_t, kOwnedCommandCount> r) {
+  EncodeCommand(c, r.first<kCommandCount>());
+  PutU64(owner_id, At<4>(r, kHoldOwnerId - kHoldCommandBase));
+}
+
+void EncodeLease(const LeaseBlock& b, std::span<std::uint16_t, kLeaseCount> r) {
+  std::fill(r.begin(), r.end(), 0);
+  PutU64(b.owner_id, At<4>(r, kLeaseOwnerId));
+  r[kLeaseHeartbeat] = b.heartbeat;
+  r[kLeaseCommand] = static_cast<std::uint16_t>(b.command);
+  PutF32(static_cast<float>(b.lease_s), At<2>(r, kLeaseSeconds));
+}
+
+LeaseBlock DecodeLease(std::span<const std::uint16_t, kLeaseCount> r) {
+  LeaseBlock b;
+  b.owner_id = GetU64(CAt<4>(r, kLeaseOwnerId));
+  b.heartbeat = r[kLeaseHeartbeat];
+  b.command = static_cast<LeaseCommand>(r[kLeaseCommand]);
+  b.lease_s = GetF32(CAt<2>(r, kLeaseSeconds));
+  return b;
 }
 
 }  // namespace gyrocal::hardware::regmap

@@ -165,6 +165,61 @@ TEST(RegisterCodecTest, CommandRoundTrip) {
   EXPECT_EQ(d.seq, 7);
 }
 
+// Version 2 adds to version 1: a client still reads a version-1 table (without a lease).
+TEST(RegisterCodecTest, VersionOneTablesStillDecode) {
+  std::array<std::uint16_t, kIdentityCount> id{};
+  std::array<std::uint16_t, kLimitsCount> lim{};
+  EncodeCapabilities(ThreeAxisTable(), id, lim);
+  EXPECT_EQ(id[kInMapVersion], 2);
+  Result<Capabilities> caps = DecodeCapabilities(id, lim);
+  ASSERT_TRUE(caps.ok()) << caps.status();
+  EXPECT_EQ(caps->map_version, 2);
+  id[kInMapVersion] = 1;
+  caps = DecodeCapabilities(id, lim);
+  ASSERT_TRUE(caps.ok()) << caps.status();
+  EXPECT_EQ(caps->map_version, 1);
+  id[kInMapVersion] = 0;
+  EXPECT_EQ(DecodeCapabilities(id, lim).status().code(), StatusCode::kFailedPrecondition);
+}
+
+// docs/modbus-register-map.md §1 (u64), §4 (232–237), §5.1 (25–32).
+TEST(RegisterCodecTest, OwnerLeaseRegistersAreBigEndian) {
+  std::array<std::uint16_t, 4> u{};
+  PutU64(0x0123456789ABCDEFull, u);
+  EXPECT_EQ(u, (std::array<std::uint16_t, 4>{0x0123, 0x4567, 0x89AB, 0xCDEF}));
+  EXPECT_EQ(GetU64(u), 0x0123456789ABCDEFull);
+
+  std::array<std::uint16_t, kLeaseCount> lease{};
+  EncodeLease({0xFEDCBA9876543210ull, 7, LeaseCommand::kRenew, 3.0}, lease);
+  EXPECT_EQ(lease, (std::array<std::uint16_t, kLeaseCount>{0xFEDC, 0xBA98, 0x7654, 0x3210, 7, 3,
+                                                           0x4040, 0x0000}));
+  const LeaseBlock d = DecodeLease(lease);
+  EXPECT_EQ(d.owner_id, 0xFEDCBA9876543210ull);
+  EXPECT_EQ(d.heartbeat, 7);
+  EXPECT_EQ(d.command, LeaseCommand::kRenew);
+  EXPECT_EQ(d.lease_s, 3.0);
+
+  std::array<std::uint16_t, kOwnedCommandCount> owned{};
+  EncodeOwnedCommand({CommandCode::kStop, 0, 0, 0, 0, 9}, 0xABCD, owned);
+  EXPECT_EQ(owned[kCmdSeq], 9);
+  EXPECT_EQ(owned[kHoldOwnerId - kHoldCommandBase + 3], 0xABCD);
+  EXPECT_EQ(kHoldCommandBase + kOwnedCommandCount, kHoldLeaseBase + kLeaseHeartbeat);
+
+  TableStatus st;
+  st.owner_id = 0xFEDCBA9876543210ull;
+  st.lease_left_s = 2.5;
+  std::array<std::uint16_t, kStatusCount> r{};
+  EncodeStatus(st, {}, r);
+  EXPECT_EQ(kInStatusBase + kStOwnerId, 232);
+  EXPECT_EQ(r[kStOwnerId], 0xFEDC);
+  EXPECT_EQ(kInStatusBase + kStLeaseLeft, 236);
+  const TableStatus back = DecodeStatus(r, 1);
+  EXPECT_EQ(back.owner_id, st.owner_id);
+  EXPECT_EQ(back.lease_left_s, 2.5);
+  EXPECT_EQ(FormatOwnerId(0xC0FFEE), "0x0000000000c0ffee");
+  EXPECT_EQ(CommandResultName(CommandResult::kNotOwner), "not_owner");
+}
+
 TEST(RegisterCodecTest, StatusFitsOneReadRequest) {
   // Modbus limits one read to 125 registers; the status and the limits are one read each.
   static_assert(kStatusCount <= 125);
@@ -172,6 +227,7 @@ TEST(RegisterCodecTest, StatusFitsOneReadRequest) {
   static_assert(kIdentityCount <= 125);
   // The command block is one write-multiple request (limit 123 registers).
   static_assert(kCommandCount <= 123);
+  static_assert(kOwnedCommandCount <= 123 && kLeaseCount <= 123);
   EXPECT_EQ(kInStatusBase + kStatusCount, 288);
 }
 

@@ -59,6 +59,8 @@ bool TableStatus::all_settled() const {
   return !axes.empty();
 }
 
+std::string FormatOwnerId(std::uint64_t owner_id) { return fmt::format("0x{:016x}", owner_id); }
+
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586476925;

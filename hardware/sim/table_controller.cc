@@ -214,7 +214,17 @@ void TableController::Advance(double dt_s) {
   }
 }
 
+// A lapsed lease stops the table as the watchdog does: the owner is gone.
+void TableController::Tick(double wall_time_s) {
+  wall_now_s_ = std::max(wall_now_s_, wall_time_s);
+  if (LeaseLive() && wall_now_s_ >= lease_expiry_wall_s_) {
+    owner_id_ = 0;
+    if (IsMotion(mode_)) InjectFault(FaultCode::kHeartbeatLost, "owner lease lapsed");
+  }
+}
+
 void TableController::CheckWatchdog(double wall_time_s) {
+  Tick(wall_time_s);
   if (!watchdog_armed_ || !IsMotion(mode_)) return;
   if (wall_time_s - last_heartbeat_wall_s_ > config_.heartbeat_timeout_s) {
     InjectFault(FaultCode::kHeartbeatLost,
@@ -222,7 +232,9 @@ void TableController::CheckWatchdog(double wall_time_s) {
   }
 }
 
-void TableController::OnAllClientsDisconnected() {
+void TableController::OnAllClientsDisconnected() { StopIfMoving(); }
+
+void TableController::StopIfMoving() {
   if (IsMotion(mode_) && mode_ != TableMode::kStopping) StopAll(TableMode::kStopping);
 }
 
@@ -241,6 +253,8 @@ hardware::TableStatus TableController::GetStatus() const {
   st.command_seq_ack = command_seq_ack_;
   st.time_s = time_s_;
   st.command_time_s = command_time_s_;
+  st.owner_id = owner_id_;
+  st.lease_left_s = lease_left_s();
   for (std::size_t k = 0; k < axes_.size(); ++k) {
     const Axis& a = axes_[k];
     double angle = a.state.angle_deg;

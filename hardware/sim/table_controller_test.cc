@@ -277,5 +277,184 @@ TEST(TableControllerTest, DisconnectStopsAndLimitedTravelFaults) {
   EXPECT_EQ(x.GetStatus().fault, FaultCode::kPositionLimit);
 }
 
+// ---- the owner lease (docs/modbus-register-map.md §9), through the registers ----
+
+Status WriteLease(TableController& t, std::uint64_t owner, std::uint16_t beat,
+                  rm::LeaseCommand command, double lease_s, double wall_s) {
+  std::array<std::uint16_t, rm::kLeaseCount> r{};
+  rm::EncodeLease({owner, beat, command, lease_s}, r);
+  return t.WriteHoldingRegisters(rm::kHoldLeaseBase, r, wall_s);
+}
+
+Status WriteOwned(TableController& t, const rm::CommandBlock& b, std::uint64_t owner,
+                  double wall_s) {
+  std::array<std::uint16_t, rm::kOwnedCommandCount> r{};
+  rm::EncodeOwnedCommand(b, owner, r);
+  return t.WriteHoldingRegisters(rm::kHoldCommandBase, r, wall_s);
+}
+
+Status WriteUnowned(TableController& t, const rm::CommandBlock& b, double wall_s) {
+  std::array<std::uint16_t, rm::kCommandCount> r{};
+  rm::EncodeCommand(b, r);
+  return t.WriteHoldingRegisters(rm::kHoldCommandBase, r, wall_s);
+}
+
+constexpr std::uint64_t kOwnerA = 0xA11CE;
+constexpr std::uint64_t kOwnerB = 0xB0B;
+
+TEST(TableControllerLeaseTest, AClaimStartsAnEpochAndRefusesEveryOtherSender) {
+  TableController t(Config(RateTableCaps()));
+  // Before any lease: version 1, a block under no owner id runs.
+  ASSERT_TRUE(WriteUnowned(t, Cmd(rm::CommandCode::kHoldRate, 10, 200, 0, 5), 0).ok());
+  Simulate(t, 0.2);
+  ASSERT_TRUE(WriteLease(t, kOwnerA, 1, rm::LeaseCommand::kClaim, 3, 0.1).ok());
+  hardware::TableStatus st = t.GetStatus();
+  EXPECT_EQ(st.owner_id, kOwnerA);
+  EXPECT_DOUBLE_EQ(st.lease_left_s, 3);
+  EXPECT_EQ(st.command_seq_ack, 0u);  // the owner's sequence starts afresh
+  EXPECT_EQ(st.command_time_s, 0);
+  EXPECT_EQ(t.mode(), TableMode::kStopping);  // the motion of the earlier epoch stops
+
+  std::array<std::uint16_t, rm::kLeaseCount> lease_before{};
+  ASSERT_TRUE(t.ReadHoldingRegisters(rm::kHoldLeaseBase, lease_before).ok());
+  EXPECT_EQ(WriteLease(t, kOwnerB, 1, rm::LeaseCommand::kClaim, 3, 0.2).code(),
+            StatusCode::kFailedPrecondition);
+  EXPECT_EQ(WriteLease(t, kOwnerB, 1, rm::LeaseCommand::kRelease, 3, 0.2).code(),
+            StatusCode::kFailedPrecondition);
+  std::array<std::uint16_t, rm::kLeaseCount> lease_after{};
+  ASSERT_TRUE(t.ReadHoldingRegisters(rm::kHoldLeaseBase, lease_after).ok());
+  EXPECT_EQ(lease_after, lease_before);  // refused requests are not stored
+  EXPECT_EQ(t.owner_id(), kOwnerA);
+
+  // Blocks under no owner id or another's, and heartbeats on register 0: refused.
+  const Status unowned = WriteUnowned(t, Cmd(rm::CommandCode::kHoldRate, -10, 0, 0, 1), 0.3);
+  EXPECT_EQ(unowned.code(), StatusCode::kFailedPrecondition) << unowned;
+  EXPECT_NE(unowned.message().find("owned by 0x00000000000a11ce"), std::string::npos) << unowned;
+  std::array<std::uint16_t, rm::kStatusCount> regs{};
+  ASSERT_TRUE(t.ReadInputRegisters(rm::kInStatusBase, regs).ok());
+  rm::StatusExtra extra;
+  st = rm::DecodeStatus(regs, 1, &extra);
+  EXPECT_EQ(extra.command_result, rm::CommandResult::kNotOwner);
+  EXPECT_EQ(st.owner_id, kOwnerA);  // and the status names the owner
+  EXPECT_NEAR(st.lease_left_s, 2.8, 1e-6);
+  EXPECT_EQ(WriteOwned(t, Cmd(rm::CommandCode::kStop, 0, 0, 0, 1), kOwnerB, 0.3).code(),
+            StatusCode::kFailedPrecondition);
+  EXPECT_EQ(
+      t.WriteHoldingRegisters(rm::kHoldHeartbeat, std::array<std::uint16_t, 1>{9}, 0.3).code(),
+      StatusCode::kFailedPrecondition);
+  EXPECT_EQ(t.GetStatus().command_seq_ack, 0u);
+
+  // The owner's block runs, with seq 1 of its epoch.
+  ASSERT_TRUE(WriteOwned(t, Cmd(rm::CommandCode::kHoldRate, 20, 200, 0, 1), kOwnerA, 0.4).ok());
+  EXPECT_EQ(t.mode(), TableMode::kRate);
+  EXPECT_EQ(t.GetStatus().command_seq_ack, 1u);
+  // A claim by the owner again is a renewal: same epoch.
+  ASSERT_TRUE(WriteLease(t, kOwnerA, 2, rm::LeaseCommand::kClaim, 3, 0.5).ok());
+  EXPECT_EQ(t.GetStatus().command_seq_ack, 1u);
+  EXPECT_EQ(t.mode(), TableMode::kRate);
+}
+
+TEST(TableControllerLeaseTest, OnlyTheOwnersChangedRenewalFeedsTheWatchdog) {
+  for (const bool renew : {false, true}) {
+    SCOPED_TRACE(renew ? "the owner renews" : "only others beat");
+    TableController t(Config(RateTableCaps()));
+    ASSERT_TRUE(WriteLease(t, kOwnerA, 1, rm::LeaseCommand::kClaim, 10, 0).ok());
+    ASSERT_TRUE(WriteOwned(t, Cmd(rm::CommandCode::kHoldRate, 20, 200, 0, 1), kOwnerA, 0).ok());
+    for (const double wall : {0.3, 0.6, 0.9}) {
+      EXPECT_FALSE(t.WriteHoldingRegisters(
+                        rm::kHoldHeartbeat,
+                        std::array<std::uint16_t, 1>{static_cast<std::uint16_t>(wall * 10)}, wall)
+                       .ok());
+      EXPECT_FALSE(WriteLease(t, kOwnerB, 7, rm::LeaseCommand::kRenew, 10, wall).ok());
+      // Without a change the owner's renewal is accepted but is no sign of a live owner.
+      const auto beat = static_cast<std::uint16_t>(renew ? wall * 10 : 1);
+      EXPECT_TRUE(WriteLease(t, kOwnerA, beat, rm::LeaseCommand::kRenew, 10, wall).ok());
+    }
+    t.CheckWatchdog(1.05);
+    if (renew) {
+      EXPECT_EQ(t.mode(), TableMode::kRate);
+      EXPECT_NEAR(t.lease_left_s(), 9.85, 1e-9);
+    } else {
+      EXPECT_EQ(t.mode(), TableMode::kFault);
+      EXPECT_EQ(t.GetStatus().fault, FaultCode::kHeartbeatLost);
+      EXPECT_NEAR(t.lease_left_s(), 8.95, 1e-9);  // the unchanged renewals did not extend it
+    }
+  }
+}
+
+TEST(TableControllerLeaseTest, ALapsedLeaseStopsTheTableAndFreesIt) {
+  TableController t(Config(RateTableCaps()));
+  ASSERT_TRUE(WriteLease(t, kOwnerA, 1, rm::LeaseCommand::kClaim, 0.5, 0).ok());
+  ASSERT_TRUE(WriteOwned(t, Cmd(rm::CommandCode::kHoldRate, 20, 200, 0, 1), kOwnerA, 0).ok());
+  ASSERT_TRUE(WriteLease(t, kOwnerA, 2, rm::LeaseCommand::kRenew, 0.5, 0.3).ok());
+  t.CheckWatchdog(0.79);
+  EXPECT_EQ(t.owner_id(), kOwnerA);
+  EXPECT_EQ(t.mode(), TableMode::kRate);
+  t.CheckWatchdog(0.81);
+  EXPECT_EQ(t.owner_id(), 0u);
+  EXPECT_EQ(t.lease_left_s(), 0);
+  EXPECT_EQ(t.mode(), TableMode::kFault);
+  EXPECT_EQ(t.GetStatus().fault, FaultCode::kHeartbeatLost);
+  EXPECT_EQ(t.GetStatus().fault_text, "owner lease lapsed");
+  // The old owner's renewal and blocks are refused: its lease is gone.
+  EXPECT_EQ(WriteLease(t, kOwnerA, 3, rm::LeaseCommand::kRenew, 0.5, 0.82).code(),
+            StatusCode::kFailedPrecondition);
+  const Status s = WriteOwned(t, Cmd(rm::CommandCode::kStop, 0, 0, 0, 2), kOwnerA, 0.82);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s;
+  EXPECT_NE(s.message().find("holds no live lease"), std::string::npos) << s;
+  // Another owner takes it: a new epoch.
+  ASSERT_TRUE(WriteLease(t, kOwnerB, 1, rm::LeaseCommand::kClaim, 3, 0.85).ok());
+  EXPECT_EQ(t.owner_id(), kOwnerB);
+  EXPECT_EQ(t.GetStatus().command_seq_ack, 0u);
+}
+
+TEST(TableControllerLeaseTest, AnotherClientsEmergencyStopRunsOutsideTheOwnersSequence) {
+  TableController t(Config(RateTableCaps()));
+  ASSERT_TRUE(WriteLease(t, kOwnerA, 1, rm::LeaseCommand::kClaim, 3, 0).ok());
+  ASSERT_TRUE(WriteOwned(t, Cmd(rm::CommandCode::kHoldRate, 20, 200, 0, 1), kOwnerA, 0).ok());
+  // Its seq equals the owner's last: it runs all the same, and the ack stays the owner's.
+  ASSERT_TRUE(WriteUnowned(t, Cmd(rm::CommandCode::kEmergencyStop, 0, 0, 0, 1), 0.1).ok());
+  EXPECT_EQ(t.mode(), TableMode::kEmergencyStop);
+  EXPECT_EQ(t.GetStatus().command_seq_ack, 1u);
+  Simulate(t, 0.2);
+  ASSERT_TRUE(WriteOwned(t, Cmd(rm::CommandCode::kResetFault, 0, 0, 0, 2), kOwnerA, 0.3).ok());
+  EXPECT_EQ(t.mode(), TableMode::kIdle);
+  EXPECT_EQ(t.GetStatus().command_seq_ack, 2u);
+}
+
+TEST(TableControllerLeaseTest, ReleaseStopsAMovingTableAndBadLeaseRequestsAreRefused) {
+  TableController t(Config(RateTableCaps()));
+  ASSERT_TRUE(WriteLease(t, kOwnerA, 1, rm::LeaseCommand::kClaim, 3, 0).ok());
+  ASSERT_TRUE(WriteOwned(t, Cmd(rm::CommandCode::kHoldRate, 20, 200, 0, 1), kOwnerA, 0).ok());
+  ASSERT_TRUE(WriteLease(t, kOwnerA, 2, rm::LeaseCommand::kRelease, 3, 0.1).ok());
+  EXPECT_EQ(t.owner_id(), 0u);
+  EXPECT_EQ(t.mode(), TableMode::kStopping);
+  EXPECT_EQ(t.GetStatus().fault, FaultCode::kNone);
+  ASSERT_TRUE(WriteLease(t, kOwnerB, 1, rm::LeaseCommand::kRelease, 3, 0.1).ok());  // nothing
+  // Free again: version 1 (a block under no owner id runs, continuing the sequence).
+  ASSERT_TRUE(WriteUnowned(t, Cmd(rm::CommandCode::kStop, 0, 0, 0, 2), 0.2).ok());
+  EXPECT_EQ(t.GetStatus().command_seq_ack, 2u);
+
+  EXPECT_EQ(WriteLease(t, 0, 1, rm::LeaseCommand::kClaim, 3, 0.3).code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(WriteLease(t, kOwnerA, 1, rm::LeaseCommand::kClaim, 0.05, 0.3).code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(WriteLease(t, kOwnerA, 1, rm::LeaseCommand::kClaim, 4000, 0.3).code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(WriteLease(t, kOwnerA, 1, static_cast<rm::LeaseCommand>(9), 3, 0.3).code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(WriteLease(t, kOwnerA, 1, rm::LeaseCommand::kRenew, 3, 0.3).code(),
+            StatusCode::kFailedPrecondition);  // nothing to renew
+  // Shapes: a part of the owner id, or the lease tail without its owner id.
+  EXPECT_EQ(
+      t.WriteHoldingRegisters(rm::kHoldOwnerId + 1, std::array<std::uint16_t, 2>{1, 2}, 0.3).code(),
+      StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      t.WriteHoldingRegisters(rm::kHoldOwnerId + 4, std::array<std::uint16_t, 4>{1, 1, 0, 0}, 0.3)
+          .code(),
+      StatusCode::kInvalidArgument);
+  EXPECT_EQ(t.owner_id(), 0u);
+}
+
 }  // namespace
 }  // namespace gyrocal::sim

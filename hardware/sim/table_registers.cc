@@ -29,7 +29,72 @@ CommandResult FromCheck(const gyrocal::Status& s) {
 
 }  // namespace
 
-CommandResult TableController::Check(const CommandBlock& b, std::string* why) const {
+bool TableController::Authorised(std::uint64_t owner, CommandCode code, std::string* why) const {
+  // Anyone may stop a table in an emergency; its sequence stays the owner's (Execute).
+  if (code == CommandCode::kEmergencyStop) return true;
+  if (LeaseLive() && owner != owner_id_) {
+    *why = fmt::format("owned by {}", hardware::FormatOwnerId(owner_id_));
+    return false;
+  }
+  if (!LeaseLive() && owner != 0) {
+    *why = fmt::format("{} holds no live lease", hardware::FormatOwnerId(owner));
+    return false;
+  }
+  return true;
+}
+
+double TableController::lease_left_s() const {
+  return LeaseLive() ? std::max(0.0, lease_expiry_wall_s_ - wall_now_s_) : 0.0;
+}
+
+gyrocal::Status TableController::Lease(const rm::LeaseBlock& b, double wall_time_s) {
+  Tick(wall_time_s);
+  if (b.owner_id == 0) return InvalidArgumentError("lease: owner id 0 names nobody");
+  const bool mine = LeaseLive() && owner_id_ == b.owner_id;
+  const std::string owner = hardware::FormatOwnerId(owner_id_);
+  bool counts = false;  // a heartbeat of the owner: feeds the watchdog, extends the lease
+  switch (b.command) {
+    case rm::LeaseCommand::kClaim:
+    case rm::LeaseCommand::kRenew:
+      if (!(b.lease_s >= rm::kMinLeaseS && b.lease_s <= rm::kMaxLeaseS)) {
+        return InvalidArgumentError(fmt::format("lease: {} s is outside [{}, {}] s", b.lease_s,
+                                                rm::kMinLeaseS, rm::kMaxLeaseS));
+      }
+      if (LeaseLive() && !mine) return FailedPreconditionError("lease: owned by " + owner);
+      if (!LeaseLive() && b.command == rm::LeaseCommand::kRenew) {
+        return FailedPreconditionError("lease: renew without a live lease");
+      }
+      if (!LeaseLive()) {  // a new epoch: the owner's sequence starts afresh, at rest
+        owner_id_ = b.owner_id;
+        command_seq_ack_ = 0;
+        command_time_s_ = 0;
+        StopIfMoving();
+        counts = true;
+      } else {
+        counts = b.heartbeat != holding_[rm::kHoldLeaseBase + rm::kLeaseHeartbeat];
+      }
+      if (counts) {
+        lease_expiry_wall_s_ = wall_now_s_ + b.lease_s;
+        last_heartbeat_wall_s_ = wall_time_s;
+      }
+      break;
+    case rm::LeaseCommand::kRelease:
+      if (LeaseLive() && !mine) return FailedPreconditionError("lease: owned by " + owner);
+      if (mine) {
+        owner_id_ = 0;
+        StopIfMoving();
+      }
+      break;
+    default:
+      return InvalidArgumentError(
+          fmt::format("lease: unknown lease command {}", static_cast<int>(b.command)));
+  }
+  rm::EncodeLease(b, std::span(holding_).subspan<rm::kHoldLeaseBase, rm::kLeaseCount>());
+  return gyrocal::Status();
+}
+
+CommandResult TableController::Check(const CommandBlock& b, std::uint64_t owner,
+                                     std::string* why) const {
   const hardware::Capabilities& caps = config_.capabilities;
   auto refuse = [&](CommandResult r, std::string text) {
     *why = std::move(text);
@@ -41,6 +106,7 @@ CommandResult TableController::Check(const CommandBlock& b, std::string* why) co
     return refuse(CommandResult::kUnknownCommand,
                   fmt::format("unknown command {}", static_cast<int>(b.code)));
   }
+  if (!Authorised(owner, b.code, why)) return CommandResult::kNotOwner;
   if (!motion) {
     const bool moving = std::any_of(axes_.begin(), axes_.end(),
                                     [](const Axis& a) { return a.state.ref_rate_dps != 0; });
@@ -84,17 +150,24 @@ CommandResult TableController::Check(const CommandBlock& b, std::string* why) co
   return FromCheck(s);
 }
 
-gyrocal::Status TableController::Execute(const CommandBlock& b, double wall_time_s) {
+gyrocal::Status TableController::Execute(const CommandBlock& b, double wall_time_s,
+                                         std::uint64_t owner) {
+  Tick(wall_time_s);
   std::string why;
-  const CommandResult r = Check(b, &why);
+  const CommandResult r = Check(b, owner, &why);
   command_result_ = r;
   if (r != CommandResult::kOk) {
-    return r == CommandResult::kOutOfLimits     ? OutOfRangeError(why)
-           : r == CommandResult::kNotAllowedNow ? FailedPreconditionError(why)
-                                                : InvalidArgumentError(why);
+    return r == CommandResult::kOutOfLimits ? OutOfRangeError(why)
+           : r == CommandResult::kNotAllowedNow || r == CommandResult::kNotOwner
+               ? FailedPreconditionError(why)
+               : InvalidArgumentError(why);
   }
-  command_seq_ack_ = b.seq;
-  command_time_s_ = time_s_;
+  // Another client's emergency stop runs outside the owner's epoch: the owner's sequence
+  // (and so its next block) is untouched.
+  if (!(LeaseLive() && owner != owner_id_)) {
+    command_seq_ack_ = b.seq;
+    command_time_s_ = time_s_;
+  }
   const int k = b.axis;
   const std::size_t ku = b.axis;
   if (b.code == CommandCode::kMoveTo || b.code == CommandCode::kHoldRate ||
@@ -257,17 +330,51 @@ gyrocal::Status TableController::WriteHoldingRegisters(int addr, std::span<const
     return OutOfRangeError(fmt::format("holding registers {}..{} are outside 0..{}", addr, end - 1,
                                        rm::kHoldingCount - 1));
   }
-  const std::uint16_t old_heartbeat = holding_[rm::kHoldHeartbeat];
-  std::copy(v.begin(), v.end(), holding_.begin() + addr);
-  if (addr <= rm::kHoldHeartbeat && end > rm::kHoldHeartbeat &&
-      holding_[rm::kHoldHeartbeat] != old_heartbeat) {
-    last_heartbeat_wall_s_ = wall_time_s;
+  const auto covers = [&](int a) { return addr <= a && end > a; };
+  const auto covers_all = [&](int from, int count) { return addr <= from && end >= from + count; };
+  constexpr int kLeaseTail = rm::kHoldLeaseBase + rm::kLeaseHeartbeat;  // 29–32
+  if (addr < rm::kHoldOwnerId + 4 && end > rm::kHoldOwnerId && !covers_all(rm::kHoldOwnerId, 4)) {
+    return InvalidArgumentError("holding registers 25–28 (owner id) are written all four at once");
+  }
+  if (addr < rm::kHoldingCount && end > kLeaseTail &&
+      !covers_all(rm::kHoldLeaseBase, rm::kLeaseCount)) {
+    return InvalidArgumentError("holding registers 29–32 are written with 25–32 in one request");
+  }
+  Tick(wall_time_s);
+  std::array<std::uint16_t, rm::kHoldingCount> next = holding_;
+  std::copy(v.begin(), v.end(), next.begin() + addr);
+  const std::uint64_t owner =
+      covers(rm::kHoldOwnerId)
+          ? rm::GetU64(std::span<const std::uint16_t>(next).subspan<rm::kHoldOwnerId, 4>())
+          : 0;
+  if (LeaseLive() && covers(rm::kHoldHeartbeat)) {
+    return FailedPreconditionError(
+        fmt::format("heartbeat: owned by {}; the owner's heartbeat is its lease renewal",
+                    hardware::FormatOwnerId(owner_id_)));
+  }
+  if (covers(rm::kHoldLeaseBase + rm::kLeaseCommand)) {
+    GYROCAL_RETURN_IF_ERROR(Lease(
+        rm::DecodeLease(
+            std::span<const std::uint16_t>(next).subspan<rm::kHoldLeaseBase, rm::kLeaseCount>()),
+        wall_time_s));
   }
   constexpr int kSeqAddr = rm::kHoldCommandBase + rm::kCmdSeq;
-  if (addr <= kSeqAddr && end > kSeqAddr && holding_[kSeqAddr] != command_seq_ack_) {
-    const CommandBlock b =
-        rm::DecodeCommand(std::span(holding_).subspan<rm::kHoldCommandBase, rm::kCommandCount>());
-    return Execute(b, wall_time_s);
+  const CommandBlock b = rm::DecodeCommand(
+      std::span<const std::uint16_t>(next).subspan<rm::kHoldCommandBase, rm::kCommandCount>());
+  std::string why;
+  if (covers(kSeqAddr) && !Authorised(owner, b.code, &why)) {
+    command_result_ = CommandResult::kNotOwner;
+    return FailedPreconditionError(why);
+  }
+  const std::uint16_t old_heartbeat = holding_[rm::kHoldHeartbeat];
+  holding_ = next;
+  if (covers(rm::kHoldHeartbeat) && holding_[rm::kHoldHeartbeat] != old_heartbeat) {
+    last_heartbeat_wall_s_ = wall_time_s;
+  }
+  // Another client's emergency stop runs whatever its seq: the seq acknowledged is the owner's.
+  const bool foreign_stop = LeaseLive() && owner != owner_id_;
+  if (covers(kSeqAddr) && (holding_[kSeqAddr] != command_seq_ack_ || foreign_stop)) {
+    return Execute(b, wall_time_s, owner);
   }
   return gyrocal::Status();
 }

@@ -165,6 +165,9 @@ int TableStation::HandleRequest(const std::uint8_t* pdu, int pdu_len, modbus_map
     return MODBUS_EXCEPTION_ILLEGAL_FUNCTION;
   }
   std::lock_guard lock(mu_);
+  // The lease and the watchdog at this request's time, so that a lapse the physics thread
+  // has not seen yet is applied before the request (and the status it reads is current).
+  controller_.CheckWatchdog(WallNow());
   if (admin && function != MODBUS_FC_READ_INPUT_REGISTERS) {
     if (write) {
       for (std::size_t i = 0; i < values.size(); ++i) {

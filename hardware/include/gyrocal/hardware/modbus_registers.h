@@ -20,8 +20,10 @@
 
 namespace gyrocal::hardware::regmap {
 
-inline constexpr std::uint16_t kMagic = 0x4743;  // "GC"
-inline constexpr std::uint16_t kMapVersion = 1;
+inline constexpr std::uint16_t kMagic = 0x4743;       // "GC"
+inline constexpr std::uint16_t kMapVersion = 2;       // what this code serves and speaks
+inline constexpr std::uint16_t kMinMapVersion = 1;    // the oldest map a client still drives
+inline constexpr std::uint16_t kLeaseMapVersion = 2;  // the first map with the owner lease
 inline constexpr int kMaxAxes = 3;
 
 // ---- input registers (function code 04, read-only) ----
@@ -62,6 +64,8 @@ inline constexpr int kStClientHeartbeat = 7;  // u16 last client heartbeat value
 inline constexpr int kStTime = 8;             // f64 station time, s
 inline constexpr int kStFaultText = 12;       // string, 16 registers
 inline constexpr int kStCommandTime = 28;     // f64 station time the last command was accepted
+inline constexpr int kStOwnerId = 32;         // u64 holder of the live lease, 0: none (v2)
+inline constexpr int kStLeaseLeft = 36;       // f32 s until the lease lapses, 0: none (v2)
 inline constexpr int kStAxisBase = 40;        // + 16·axis, relative to kInStatusBase
 inline constexpr int kStAxisStride = 16;
 inline constexpr int kAxAngle = 0;     // f64 deg, [0, 360) on a continuous axis
@@ -80,7 +84,21 @@ inline constexpr int kCmdP2 = 6;             // f64
 inline constexpr int kCmdP3 = 10;            // f64
 inline constexpr int kCmdSeq = 14;           // u16: a new value executes the block
 inline constexpr int kCommandCount = 15;
-inline constexpr int kHoldingCount = kHoldCommandBase + kCommandCount;  // 25
+// Version 2: the owner id follows the command block, so that one FC16 request of 19
+// registers (10–28) carries a block and the owner it is sent under; the lease block is the
+// owner id plus 29–32, one FC16 request of 8 registers (25–32).
+inline constexpr int kHoldOwnerId = 25;  // u64: the owner id of the request that writes it
+inline constexpr int kOwnedCommandCount = kCommandCount + 4;  // 10–28
+inline constexpr int kHoldLeaseBase = kHoldOwnerId;           // the lease block
+inline constexpr int kLeaseOwnerId = 0;                       // u64
+inline constexpr int kLeaseHeartbeat = 4;                     // u16: changed at every request
+inline constexpr int kLeaseCommand = 5;                       // u16 LeaseCommand
+inline constexpr int kLeaseSeconds = 6;                       // f32 s
+inline constexpr int kLeaseCount = 8;
+inline constexpr int kHoldingCount = kHoldLeaseBase + kLeaseCount;  // 33
+// The lease times a controller accepts, s (docs/modbus-register-map.md §9).
+inline constexpr double kMinLeaseS = 0.1;
+inline constexpr double kMaxLeaseS = 3600;
 
 // Numbers on the wire: never renumber.
 enum class CommandCode : std::uint16_t {
@@ -103,12 +121,24 @@ enum class CommandResult : std::uint16_t {
   kNotAllowedNow = 4,  // e.g. a motion command while in fault or emergency stop
   kUnsupportedMode = 5,
   kInvalidValue = 6,  // non-finite or negative magnitude
+  kNotOwner = 7,      // another owner holds the lease, or the sender's lease is not live (v2)
 };
 std::string_view CommandResultName(CommandResult r);
+
+// The lease block's command (holding register kHoldLeaseBase + kLeaseCommand). Numbers on
+// the wire: never renumber.
+enum class LeaseCommand : std::uint16_t {
+  kNone = 0,
+  kClaim = 1,    // take a free lease (a new epoch) or renew the sender's own
+  kRelease = 2,  // give the sender's lease up
+  kRenew = 3,    // the owner's heartbeat: renew the sender's live lease, refused otherwise
+};
 
 // ---- value codecs (big-endian registers) ----
 void PutU32(std::uint32_t v, std::span<std::uint16_t, 2> r);
 std::uint32_t GetU32(std::span<const std::uint16_t, 2> r);
+void PutU64(std::uint64_t v, std::span<std::uint16_t, 4> r);
+std::uint64_t GetU64(std::span<const std::uint16_t, 4> r);
 void PutF32(float v, std::span<std::uint16_t, 2> r);
 float GetF32(std::span<const std::uint16_t, 2> r);
 void PutF64(double v, std::span<std::uint16_t, 4> r);
@@ -122,7 +152,8 @@ std::string GetString(std::span<const std::uint16_t> r);
 // identity: kIdentityCount registers from kInMagic; limits: kLimitsCount from kInLimitsBase.
 void EncodeCapabilities(const Capabilities& caps, std::span<std::uint16_t, kIdentityCount> identity,
                         std::span<std::uint16_t, kLimitsCount> limits);
-// INVALID_ARGUMENT / FAILED_PRECONDITION when the magic, version or axis count is wrong.
+// INVALID_ARGUMENT / FAILED_PRECONDITION when the magic, version (kMinMapVersion to
+// kMapVersion: every version adds to the one before) or axis count is wrong.
 Result<Capabilities> DecodeCapabilities(std::span<const std::uint16_t, kIdentityCount> identity,
                                         std::span<const std::uint16_t, kLimitsCount> limits);
 
@@ -145,5 +176,17 @@ struct CommandBlock {
 };
 void EncodeCommand(const CommandBlock& c, std::span<std::uint16_t, kCommandCount> r);
 CommandBlock DecodeCommand(std::span<const std::uint16_t, kCommandCount> r);
+// The block followed by the owner id it is sent under (holding registers 10–28).
+void EncodeOwnedCommand(const CommandBlock& c, std::uint64_t owner_id,
+                        std::span<std::uint16_t, kOwnedCommandCount> r);
+
+struct LeaseBlock {
+  std::uint64_t owner_id = 0;
+  std::uint16_t heartbeat = 0;
+  LeaseCommand command = LeaseCommand::kNone;
+  double lease_s = 0;  // sent as f32
+};
+void EncodeLease(const LeaseBlock& b, std::span<std::uint16_t, kLeaseCount> r);
+LeaseBlock DecodeLease(std::span<const std::uint16_t, kLeaseCount> r);
 
 }  // namespace gyrocal::hardware::regmap

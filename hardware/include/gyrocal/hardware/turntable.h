@@ -87,6 +87,9 @@ struct Capabilities {
   std::uint16_t mode_support = 0;      // ModeBit set
   bool has_quadrature_output = false;  // raw encoder quadrature on the acquisition stream
   std::vector<AxisLimits> axes;        // size = number of axes (1..3)
+  // The register map version the table serves (docs/modbus-register-map.md §2); 2 and up
+  // have the owner lease. 0: not read from a table (a Capabilities built in code).
+  std::uint16_t map_version = 0;
 
   bool Supports(ModeBit bit) const { return (mode_support & bit) != 0; }
 };
@@ -111,9 +114,17 @@ struct TableStatus {
   // status read after a command may come when its motion has already started).
   double command_started_s() const { return command_time_s > 0 ? command_time_s : time_s; }
   std::vector<AxisStatus> axes;
+  // The owner lease (docs/modbus-register-map.md §9): the id of the client holding the
+  // table's live lease, 0 when nobody holds it (and always 0 from a version-1 table), and
+  // the time left until it lapses unless renewed, s (0 without a lease).
+  std::uint64_t owner_id = 0;
+  double lease_left_s = 0;
 
   bool all_settled() const;
 };
+
+// An owner id as messages print it: "0x" and 16 hex digits.
+std::string FormatOwnerId(std::uint64_t owner_id);
 
 // Commands. Each names its axis; values are checked against Capabilities::axes[axis].
 struct MoveToCommand {

@@ -1,10 +1,11 @@
 // TableController: the simulated turntable controller — servo physics plus the register
-// map behaviour of docs/modbus-register-map.md (command checks, heartbeat watchdog, faults).
+// map behaviour of docs/modbus-register-map.md (command checks, heartbeat watchdog, faults,
+// the owner lease).
 // The Modbus TCP station server calls it under its lock; tests drive it directly.
 //
 // Time. Physics runs on the station's simulated clock (Advance(dt_s)); the heartbeat
-// watchdog runs on wall-clock time passed in by the caller (a stalled link is a real-time
-// event: at --speed 100 a 100 ms heartbeat period is 10 simulated seconds). Nothing here
+// watchdog and the owner lease run on wall-clock time passed in by the caller (a stalled link is a
+// real-time event: at --speed 100 a 100 ms heartbeat period is 10 simulated seconds). Nothing here
 // reads a clock.
 //
 // Motion model per axis. A reference trajectory θ_r(t) is built from exact segments
@@ -71,18 +72,39 @@ class TableController {
   Status ReadHoldingRegisters(int addr, std::span<std::uint16_t> out) const;
   // Applies a write of holding registers. OUT_OF_RANGE: address outside the map (exception
   // 02); INVALID_ARGUMENT / FAILED_PRECONDITION: a refused command block (exception 03,
-  // command_result set). A write covering the command block's `seq` register with a new
-  // value executes the block. `wall_time_s` timestamps heartbeat changes.
+  // command_result set), a refused lease block, a heartbeat or a request of the wrong shape
+  // while a lease is live (exception 03). A write covering the command block's `seq`
+  // register with a new value executes the block; one covering the lease command executes
+  // the lease block. The request's owner is the owner id it writes (registers 25–28, all
+  // four), else none (docs/modbus-register-map.md §9); a request refused for its owner is
+  // not stored. `wall_time_s` timestamps heartbeat changes and times the lease.
   Status WriteHoldingRegisters(int addr, std::span<const std::uint16_t> values, double wall_time_s);
 
   // ---- commands (what the command block executes; also for direct use in tests) ----
-  Status Execute(const hardware::regmap::CommandBlock& block, double wall_time_s);
+  // `owner`: the owner id the block was sent under (0: none). While a lease is live only its
+  // owner's blocks (and anyone's emergency stop) execute; a block under an owner id needs
+  // that owner's live lease. Otherwise FAILED_PRECONDITION, command_result not_owner.
+  Status Execute(const hardware::regmap::CommandBlock& block, double wall_time_s,
+                 std::uint64_t owner = 0);
+
+  // ---- the owner lease (docs/modbus-register-map.md §9) ----
+  // Applies a lease block: claim (a free lease starts a new epoch: command_seq_ack and
+  // command_time_s restart at 0 and a moving table stops), renew, release (a moving table
+  // stops). A claim or renew counts as a heartbeat and extends the lease when it starts an
+  // epoch or its heartbeat differs from the last accepted one. FAILED_PRECONDITION: another
+  // owner holds the lease, or a renew without the sender's live lease; INVALID_ARGUMENT:
+  // owner id 0, a lease time outside [kMinLeaseS, kMaxLeaseS], an unknown lease command.
+  Status Lease(const hardware::regmap::LeaseBlock& block, double wall_time_s);
+  // The holder of the live lease (0: none) and its time left at the last wall time seen.
+  std::uint64_t owner_id() const { return owner_id_; }
+  double lease_left_s() const;
 
   // ---- time ----
   // Advances the simulated clock and the physics by dt_s (> 0).
   void Advance(double dt_s);
-  // Stops the table with fault heartbeat_lost when the heartbeat has not changed for more
-  // than heartbeat_timeout_s of wall time while the table is not idle.
+  // Lapses an owner lease whose time has passed (a table in motion then stops with fault
+  // heartbeat_lost), then stops the table with fault heartbeat_lost when the heartbeat has
+  // not changed for more than heartbeat_timeout_s of wall time while the table is not idle.
   void CheckWatchdog(double wall_time_s);
   // The last client went away: stop (not a fault).
   void OnAllClientsDisconnected();
@@ -123,10 +145,18 @@ class TableController {
   // Angle at which the axis comes to rest when braking now at the axis limit.
   double RestAngle(int axis) const;
   void StopAll(hardware::TableMode then_mode);
+  // Modes 1–4 enter stopping (no fault); stopping, idle, fault and emergency stop stay.
+  void StopIfMoving();
+  // Keeps the latest wall time (lease_left_s) and lapses the lease when its time has passed.
+  void Tick(double wall_time_s);
+  bool LeaseLive() const { return owner_id_ != 0; }
+  // Whether a block with this code, sent under `owner`, may run now (see Execute); `why` says
+  // why not.
+  bool Authorised(std::uint64_t owner, hardware::regmap::CommandCode code, std::string* why) const;
   void AdvanceReference(Axis& a, double dt_s);
   void UpdateSettled(Axis& a, double dt_s);
   hardware::regmap::CommandResult Check(const hardware::regmap::CommandBlock& b,
-                                        std::string* why) const;
+                                        std::uint64_t owner, std::string* why) const;
 
   TableControllerConfig config_;
   std::vector<Axis> axes_;
@@ -143,6 +173,9 @@ class TableController {
   std::array<std::uint16_t, hardware::regmap::kHoldingCount> holding_{};
   double last_heartbeat_wall_s_ = 0;
   bool watchdog_armed_ = false;
+  std::uint64_t owner_id_ = 0;  // holder of the live lease; 0: none
+  double lease_expiry_wall_s_ = 0;
+  double wall_now_s_ = 0;  // the latest wall time passed in
 };
 
 }  // namespace gyrocal::sim

@@ -2,16 +2,19 @@
 // clock (physics thread) and served over Modbus TCP on loopback (docs/modbus-register-map.md).
 //
 // Clock: simulated time advances at `speed` × the time of `options.clock` in fixed physics
-// steps; at speed 1 on the SystemClock it is real time. The heartbeat watchdog uses that
-// clock's time unscaled (wall time, table_controller.h). The physics thread wakes every
-// 0.5 ms of that clock: on a ManualClock the station stands still until the test advances it.
+// steps; at speed 1 on the SystemClock it is real time. The heartbeat watchdog and the owner
+// lease use that clock's time unscaled (wall time, table_controller.h). The physics thread
+// wakes every 0.5 ms of that clock: on a ManualClock the station stands still until the test
+// advances it.
 // Injected block delays (SimStation) are measured on it too.
 //
 // Modbus server: one thread, select() over the listening socket and every client; function
 // codes 03 (read holding), 04 (read input), 06 and 16 (write holding); anything else is
 // answered with exception 01. Addresses outside the map get exception 02, refused command
-// blocks exception 03. When the last client disconnects the table stops. The port accepts
-// connections once Start() has returned.
+// blocks exception 03 (so are lease blocks, heartbeats and command blocks refused for their
+// owner, register map §9). When the last client disconnects the table stops; an owner lease
+// outlives its connection and lapses on its own time. The port accepts connections once
+// Start() has returned.
 //
 // Fault injection (for tests and `gyrocal sim`): drop every connection, stall (the physics
 // and the controller's heartbeat counter freeze), answer every request with an exception.
