@@ -3,9 +3,11 @@
 #include <fmt/format.h>
 #include <modbus.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <mutex>
+#include <random>
 #include <thread>
 
 #include "gyrocal/hardware/modbus_registers.h"
@@ -31,6 +33,13 @@ Status ModbusTurntableOptions::Validate() const {
   if (connect_timeout.count() < 0 || clock == nullptr) {
     return InvalidArgumentError("modbus: need connect_timeout >= 0 and a clock");
   }
+  // Each heartbeat renews the lease; the controller takes 0.1 s to 1 h (register map §9).
+  const auto min_lease =
+      std::max<std::chrono::milliseconds>(2 * heartbeat_period, std::chrono::milliseconds(100));
+  if (owner_id != 0 && (owner_lease < min_lease || owner_lease > std::chrono::hours(1))) {
+    return InvalidArgumentError(
+        "modbus: owner_lease must be from max(2 x heartbeat_period, 100 ms) to 1 h");
+  }
   return Status();
 }
 
@@ -47,6 +56,8 @@ class ModbusTurntable::Impl {
     if (heartbeat_.joinable()) heartbeat_.join();
     std::lock_guard lock(mu_);
     if (ctx_) static_cast<void>(SendLocked(rm::CommandBlock{rm::CommandCode::kStop}, "stop"));
+    // After the stop: the next owner finds the table at rest, and need not wait out the lease.
+    if (ctx_ && owned_) static_cast<void>(WriteLeaseLocked(rm::LeaseCommand::kRelease, "release"));
     Drop();
   }
 
@@ -69,9 +80,7 @@ class ModbusTurntable::Impl {
   Result<TableStatus> ReadStatus() {
     std::lock_guard lock(mu_);
     GYROCAL_RETURN_IF_ERROR(EnsureConnectedLocked());
-    std::array<std::uint16_t, rm::kStatusCount> r{};
-    GYROCAL_RETURN_IF_ERROR(ReadInputLocked(rm::kInStatusBase, r, "read status"));
-    return rm::DecodeStatus(r, static_cast<int>(caps_.axes.size()));
+    return ReadStatusLocked();
   }
 
   Status Send(rm::CommandBlock block, std::string_view what) {
@@ -131,7 +140,37 @@ class ModbusTurntable::Impl {
     return Status();
   }
 
+  Result<TableStatus> ReadStatusLocked(rm::StatusExtra* extra = nullptr) {
+    std::array<std::uint16_t, rm::kStatusCount> r{};
+    GYROCAL_RETURN_IF_ERROR(ReadInputLocked(rm::kInStatusBase, r, "read status"));
+    return rm::DecodeStatus(r, static_cast<int>(caps_.axes.size()), extra);
+  }
+
+  // "owned by 0x… (lease S s left)", from a status just read.
+  std::string OwnerText(const TableStatus& st) const {
+    if (st.owner_id == 0) {
+      return fmt::format("{} holds no live lease (it lapsed or was released; nobody holds it now)",
+                         FormatOwnerId(opt_.owner_id));
+    }
+    return fmt::format("owned by {} (lease {:.1f} s left)", FormatOwnerId(st.owner_id),
+                       st.lease_left_s);
+  }
+
+  // A heartbeat or lease block the controller refused (exception 03) while another owner
+  // holds the table: says who. `refused` otherwise (or when the status cannot be read).
+  Status OwnedError(Status refused) {
+    Result<TableStatus> st = ReadStatusLocked();
+    if (!st.ok() || st->owner_id == 0 || st->owner_id == opt_.owner_id) return refused;
+    return FailedPreconditionError(fmt::format("turntable at {} is {}", endpoint_, OwnerText(*st)));
+  }
+
   Status OpenLocked() {
+    Status s = OpenStepsLocked();
+    if (!s.ok()) Drop();  // half-open: the next call starts again
+    return s;
+  }
+
+  Status OpenStepsLocked() {
     Drop();
     ctx_ = modbus_new_tcp(opt_.host.c_str(), opt_.port);
     if (!ctx_)
@@ -156,6 +195,12 @@ class ModbusTurntable::Impl {
       return caps.status().WithContext(endpoint_);
     }
     caps_ = *std::move(caps);
+    if (opt_.owner_id != 0 && caps_.map_version < rm::kLeaseMapVersion) {
+      return FailedPreconditionError(fmt::format(
+          "turntable at {} serves register map version {}, which has no owner lease; connect "
+          "without an owner id to drive it unclaimed",
+          endpoint_, caps_.map_version));
+    }
     // Continue the controller's sequence so our first block is never mistaken for a repeat.
     std::array<std::uint16_t, rm::kStatusCount> st{};
     GYROCAL_RETURN_IF_ERROR(ReadInputLocked(rm::kInStatusBase, st, "read status"));
@@ -163,8 +208,9 @@ class ModbusTurntable::Impl {
     // A fresh heartbeat before anything else: the controller may have seen none since the
     // previous client vanished, and a motion command sent on a stale heartbeat trips its 1 s
     // watchdog at once (register map §8). Start from the value it last saw so this one changes.
+    // An owner's heartbeat is its claim (§9), which also restarts the sequence of a new epoch.
     beat_ = st[rm::kStClientHeartbeat];
-    GYROCAL_RETURN_IF_ERROR(WriteHeartbeatLocked());
+    GYROCAL_RETURN_IF_ERROR(opt_.owner_id != 0 ? ClaimLocked() : WriteHeartbeatLocked());
     ++connections_;
     backoff_ = opt_.reconnect_backoff_min;
     return Status();
@@ -191,20 +237,27 @@ class ModbusTurntable::Impl {
   Status SendLocked(rm::CommandBlock block, std::string_view what) {
     if (++seq_ == 0) seq_ = 1;
     block.seq = seq_;
-    std::array<std::uint16_t, rm::kCommandCount> r{};
-    rm::EncodeCommand(block, r);
-    if (modbus_write_registers(ctx_, rm::kHoldCommandBase, rm::kCommandCount, r.data()) ==
-        rm::kCommandCount) {
-      return Status();
-    }
+    // An owner sends the block and its owner id in one request (register map §9).
+    std::array<std::uint16_t, rm::kOwnedCommandCount> r{};
+    rm::EncodeOwnedCommand(block, opt_.owner_id, r);
+    const int n = opt_.owner_id != 0 ? rm::kOwnedCommandCount : rm::kCommandCount;
+    if (modbus_write_registers(ctx_, rm::kHoldCommandBase, n, r.data()) == n) return Status();
     const int e = errno;
     Status s = ErrnoStatus(what);
     if (e != EMBXILVAL || !ctx_) return s;
     // Refused: fetch the controller's reason.
-    std::array<std::uint16_t, rm::kStatusCount> st{};
-    if (!ReadInputLocked(rm::kInStatusBase, st, "read status").ok()) return s;
     rm::StatusExtra extra;
-    const TableStatus ts = rm::DecodeStatus(st, static_cast<int>(caps_.axes.size()), &extra);
+    Result<TableStatus> read = ReadStatusLocked(&extra);
+    if (!read.ok()) return s;
+    const TableStatus& ts = *read;
+    // Ours no more: the lease lapsed (and maybe another owner took it). Without an owner id:
+    // somebody holds it.
+    if (opt_.owner_id != 0 ? ts.owner_id != opt_.owner_id
+                           : extra.command_result == rm::CommandResult::kNotOwner) {
+      owned_ = false;  // the heartbeat claims it again once it is free
+      return FailedPreconditionError(
+          fmt::format("table at {} refused {}: not_owner: {}", endpoint_, what, OwnerText(ts)));
+    }
     std::string reason =
         fmt::format("table at {} refused {}: {} (mode {}", endpoint_, what,
                     rm::CommandResultName(extra.command_result), TableModeName(ts.mode));
@@ -219,18 +272,66 @@ class ModbusTurntable::Impl {
 
   Status WriteHeartbeatLocked() {
     if (modbus_write_register(ctx_, rm::kHoldHeartbeat, ++beat_) != 1) {
-      return ErrnoStatus("heartbeat");
+      const int e = errno;
+      Status s = ErrnoStatus("heartbeat");
+      // Refused: a live lease of another owner (register map §9).
+      return e == EMBXILVAL && ctx_ ? OwnedError(s) : s;
     }
     return Status();
   }
 
-  // OpenLocked wrote a heartbeat already: each period on the clock writes the next one.
+  // One lease block under our owner id, with a changed heartbeat (a renewal counts only
+  // then). A refusal (exception 03) reads who holds the table.
+  Status WriteLeaseLocked(rm::LeaseCommand command, std::string_view what) {
+    std::array<std::uint16_t, rm::kLeaseCount> r{};
+    const double lease_s = 1e-3 * static_cast<double>(opt_.owner_lease.count());
+    rm::EncodeLease({opt_.owner_id, ++lease_beat_, command, lease_s}, r);
+    if (modbus_write_registers(ctx_, rm::kHoldLeaseBase, rm::kLeaseCount, r.data()) ==
+        rm::kLeaseCount) {
+      return Status();
+    }
+    const int e = errno;
+    Status s = ErrnoStatus(what);
+    if (e == EMBXILVAL) owned_ = false;
+    return e == EMBXILVAL && ctx_ ? OwnedError(s) : s;
+  }
+
+  // Takes the lease (or renews ours). From here on only we move the controller's sequence
+  // (0 when the claim started a new epoch), so we continue from what it reports.
+  Status ClaimLocked() {
+    GYROCAL_RETURN_IF_ERROR(WriteLeaseLocked(rm::LeaseCommand::kClaim, "claim"));
+    owned_ = true;
+    GYROCAL_ASSIGN_OR_RETURN(const TableStatus st, ReadStatusLocked());
+    seq_ = static_cast<std::uint16_t>(st.command_seq_ack);
+    return Status();
+  }
+
+  // The owner's heartbeat: renew while we hold the lease; once it is lost, claim it again
+  // each period (it succeeds when the lease is free).
+  void OwnerHeartbeatLocked() {
+    if (owned_) {
+      const Status renewed = WriteLeaseLocked(rm::LeaseCommand::kRenew, "renew lease");
+      if (renewed.ok() || owned_ || !ctx_) return;  // only a refusal clears owned_
+    }
+    static_cast<void>(ClaimLocked());
+  }
+
+  // OpenLocked wrote a heartbeat already: each period on the clock writes the next one. An
+  // owner also reconnects a dropped link here, so that its lease is renewed while it lives.
   void HeartbeatLoop(std::stop_token stop) {
     while (!stop.stop_requested()) {
       clock_.WaitFor(nullptr, opt_.heartbeat_period, stop);
       if (stop.stop_requested()) return;
       std::lock_guard lock(mu_);
-      if (ctx_) static_cast<void>(WriteHeartbeatLocked());
+      if (opt_.owner_id == 0) {
+        if (ctx_) static_cast<void>(WriteHeartbeatLocked());
+        continue;
+      }
+      if (!ctx_) {
+        static_cast<void>(EnsureConnectedLocked());  // claims, then stops (as any reconnect)
+        continue;
+      }
+      OwnerHeartbeatLocked();
     }
   }
 
@@ -241,7 +342,9 @@ class ModbusTurntable::Impl {
   modbus_t* ctx_ = nullptr;
   Capabilities caps_;
   std::uint16_t seq_ = 0;
-  std::uint16_t beat_ = 0;  // last heartbeat value written
+  std::uint16_t beat_ = 0;        // last heartbeat value written (holding register 0)
+  std::uint16_t lease_beat_ = 0;  // last lease-block heartbeat written
+  bool owned_ = false;            // our claim was accepted and no refusal since
   int connections_ = 0;
   std::int64_t next_attempt_us_ = 0;  // on clock_'s steady time line
   std::chrono::milliseconds backoff_;
@@ -271,6 +374,12 @@ Result<std::unique_ptr<ModbusTurntable>> ModbusTurntable::Connect(ModbusTurntabl
     backoff = std::min(backoff * 2, backoff_max);
   }
   return std::unique_ptr<ModbusTurntable>(new ModbusTurntable(std::move(impl)));
+}
+
+std::uint64_t RandomOwnerId() {
+  std::random_device rd;
+  const std::uint64_t id = (std::uint64_t{rd()} << 32) ^ rd();
+  return id != 0 ? id : 1;
 }
 
 ModbusTurntable::ModbusTurntable(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}

@@ -472,5 +472,231 @@ TEST(ModbusLoopbackTest, ConnectGivesUpAtItsTimeoutSayingHowLongItTried) {
   EXPECT_EQ(clock.NowUs(), 1'000'000);
 }
 
+// ---- one owner per table (docs/modbus-register-map.md §9) ----
+
+hardware::ModbusTurntableOptions OwnerOptions(int port, std::uint64_t owner,
+                                              Clock& clock = SystemClock::Instance()) {
+  hardware::ModbusTurntableOptions o = ClientOptions(port);
+  o.owner_id = owner;
+  o.clock = &clock;
+  return o;
+}
+
+// A station whose time (its watchdog and the lease included) moves only as the test says,
+// and an owner on a clock of its own that nobody moves: after Connect's claim it renews
+// nothing, as a hung or stalled server would.
+struct StalledOwnerRig {
+  explicit StalledOwnerRig(std::uint64_t owner_id)
+      : station(StartStation(/*speed=*/1, station_clock)),
+        owner(station ? hardware::ModbusTurntable::Connect(
+                            OwnerOptions(station->port(), owner_id, owner_clock))
+                      : Result<std::unique_ptr<hardware::ModbusTurntable>>(
+                            UnavailableError("no station"))) {}
+  ManualClock station_clock{0};
+  ManualClock owner_clock{0};
+  std::unique_ptr<sim::TableStation> station;
+  Result<std::unique_ptr<hardware::ModbusTurntable>> owner;
+};
+
+// A raw libmodbus connection: any other Modbus client.
+struct RawClient {
+  explicit RawClient(int port) : ctx(modbus_new_tcp("127.0.0.1", port)) {
+    if (ctx != nullptr && modbus_connect(ctx) != 0) {
+      modbus_free(ctx);
+      ctx = nullptr;
+    }
+  }
+  ~RawClient() {
+    if (ctx == nullptr) return;
+    modbus_close(ctx);
+    modbus_free(ctx);
+  }
+  RawClient(const RawClient&) = delete;
+  RawClient& operator=(const RawClient&) = delete;
+  modbus_t* ctx;
+};
+
+TEST(ModbusLoopbackTest, TheOwnerLeaseOutlastsTwoHeartbeats) {
+  hardware::ModbusTurntableOptions o;
+  o.owner_lease = 1ms;
+  EXPECT_TRUE(o.Validate().ok());  // no owner id: no lease
+  o.owner_id = 7;
+  EXPECT_EQ(o.Validate().code(), StatusCode::kInvalidArgument);
+  o.owner_lease = 200ms;  // 2 × heartbeat_period
+  EXPECT_TRUE(o.Validate().ok());
+  o.owner_lease = 2h;
+  EXPECT_EQ(o.Validate().code(), StatusCode::kInvalidArgument);
+  o.owner_lease = hardware::ModbusTurntableOptions{}.owner_lease;
+  EXPECT_TRUE(o.Validate().ok());
+  EXPECT_EQ(o.owner_lease, 3s);
+}
+
+TEST(ModbusLoopbackTest, ASecondClientIsRefusedAndTheRefusalNamesTheOwner) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  auto owner = hardware::ModbusTurntable::Connect(OwnerOptions(station->port(), 0xA11CE));
+  ASSERT_TRUE(owner.ok()) << owner.status();
+  Result<hardware::TableStatus> st = (*owner)->ReadStatus();
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->owner_id, 0xA11CEu);
+  EXPECT_GT(st->lease_left_s, 0);  // 3 s, renewed by every heartbeat
+  EXPECT_LE(st->lease_left_s, 3);
+
+  // Another owner, and a client claiming nothing (its heartbeat is refused): both named.
+  for (const std::uint64_t other : {std::uint64_t{0xB0B}, std::uint64_t{0}}) {
+    auto second = hardware::ModbusTurntable::Connect(OwnerOptions(station->port(), other));
+    ASSERT_FALSE(second.ok());
+    const Status& s = second.status();
+    EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s;
+    EXPECT_NE(s.message().find("turntable at 127.0.0.1:" + std::to_string(station->port()) +
+                               " is owned by 0x00000000000a11ce (lease "),
+              std::string::npos)
+        << s;
+    EXPECT_NE(s.message().find(" s left)"), std::string::npos) << s;
+  }
+  ASSERT_TRUE((*owner)->HoldRate({0, 20, 0}).ok());
+  station->WithController([](sim::TableController& c) {
+    EXPECT_EQ(c.mode(), TableMode::kRate);
+    EXPECT_EQ(c.owner_id(), 0xA11CEu);
+  });
+}
+
+// A hung owner: after Connect's claim its heartbeat never comes again (its clock does not
+// move). Another client writes heartbeats all along; they are refused and do not count, so
+// the controller's watchdog stops the table after 1 s as if nobody were there.
+TEST(ModbusLoopbackTest, AnotherClientsHeartbeatDoesNotKeepTheTableAliveForASilentOwner) {
+  StalledOwnerRig rig(0x0E);
+  ASSERT_TRUE(rig.station);
+  auto& [station_clock, owner_clock, station, owner] = rig;
+  ASSERT_TRUE(owner.ok()) << owner.status();
+  ASSERT_TRUE((*owner)->HoldRate({0, 30, 0}).ok());
+  RawClient other(station->port());
+  ASSERT_NE(other.ctx, nullptr);
+  std::uint16_t beat = 100;
+  for (const auto step : {300ms, 300ms, 300ms}) {
+    AdvanceStation(station_clock, *station, step);
+    EXPECT_EQ(modbus_write_register(other.ctx, rm::kHoldHeartbeat, ++beat), -1);
+    EXPECT_EQ(errno, EMBXILVAL);
+  }
+  Result<hardware::TableStatus> st = (*owner)->ReadStatus();
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->mode, TableMode::kRate);  // 0.9 s: not yet
+  AdvanceStation(station_clock, *station, 200ms);
+  st = (*owner)->ReadStatus();
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->mode, TableMode::kFault);
+  EXPECT_EQ(st->fault, FaultCode::kHeartbeatLost) << st->fault_text;
+}
+
+// The owner stalls (its clock stands still) past its lease: the lease lapses and another
+// owner takes the table; the old owner's next command is refused naming the new one. Once
+// the new owner is gone, the old one's heartbeat claims the table again (a new epoch).
+TEST(ModbusLoopbackTest, ALapsedLeaseFreesTheTableForAnotherOwner) {
+  StalledOwnerRig rig(0xA);
+  ASSERT_TRUE(rig.station);
+  auto& [station_clock, a_clock, station, a] = rig;
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE((*a)->Stop().ok());  // at rest: the lapse faults nothing
+  auto refused = hardware::ModbusTurntable::Connect(OwnerOptions(station->port(), 0xB));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("owned by 0x000000000000000a (lease 3.0 s left)"),
+            std::string::npos)
+      << refused.status();
+
+  AdvanceStation(station_clock, *station, 3100ms);  // A's lease (3 s) lapses
+  station->WithController([](sim::TableController& c) { EXPECT_EQ(c.owner_id(), 0u); });
+  auto b = hardware::ModbusTurntable::Connect(OwnerOptions(station->port(), 0xB));
+  ASSERT_TRUE(b.ok()) << b.status();
+  const Status s = (*a)->MoveTo({0, 180, 0, 0});
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s;
+  EXPECT_NE(s.message().find("not_owner: owned by 0x000000000000000b (lease "), std::string::npos)
+      << s;
+  ASSERT_TRUE((*b)->HoldRate({0, 10, 0}).ok());
+  Result<hardware::TableStatus> st = (*b)->ReadStatus();
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->owner_id, 0xBu);
+  EXPECT_EQ(st->command_seq_ack, 1u);  // B's epoch: its own sequence
+  EXPECT_EQ(st->mode, TableMode::kRate);
+
+  b->reset();  // stops and releases
+  ASSERT_TRUE(Eventually([&] { return a_clock.waiters() == 1; }));
+  a_clock.Advance(100ms);  // A's next heartbeat finds the lease free and claims it
+  ASSERT_TRUE(Eventually([&] {
+    std::uint64_t owner = 0;
+    station->WithController([&](sim::TableController& c) { owner = c.owner_id(); });
+    return owner == 0xA;
+  }));
+  ASSERT_TRUE((*a)->MoveTo({0, 180, 0, 0}).ok());
+  station->WithController([](sim::TableController& c) {
+    EXPECT_EQ(c.mode(), TableMode::kPosition);
+    EXPECT_EQ(c.GetStatus().command_seq_ack, 1u);  // A's new epoch
+  });
+}
+
+// An owner's life: a dropped link is reconnected by its heartbeat thread (no call needed)
+// and claimed again, a renewal of the lease it still holds; the destructor stops the table
+// and then releases the lease, so that the next owner need not wait for it to lapse.
+TEST(ModbusLoopbackTest, AnOwnerKeepsItsLeaseAcrossADroppedLinkAndReleasesItAtTheEnd) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  auto a = hardware::ModbusTurntable::Connect(OwnerOptions(station->port(), 0xA));
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE((*a)->HoldRate({0, 50, 0}).ok());
+  station->DropConnections();
+  ASSERT_TRUE(Eventually([&] { return (*a)->connections() == 2; }));
+  Result<hardware::TableStatus> st = (*a)->ReadStatus();
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->owner_id, 0xAu);
+  EXPECT_TRUE(st->mode == TableMode::kStopping || st->mode == TableMode::kIdle)
+      << hardware::TableModeName(st->mode);
+  EXPECT_TRUE((*a)->HoldRate({0, -20, 0}).ok());
+  auto b = hardware::ModbusTurntable::Connect(OwnerOptions(station->port(), 0xB));
+  EXPECT_EQ(b.status().code(), StatusCode::kFailedPrecondition) << b.status();
+
+  st = (*a)->ReadStatus();
+  ASSERT_TRUE(st.ok()) << st.status();
+  a->reset();
+  station->WithController([&](sim::TableController& c) {
+    EXPECT_TRUE(c.mode() == TableMode::kStopping || c.mode() == TableMode::kIdle)
+        << hardware::TableModeName(c.mode());
+    EXPECT_EQ(c.GetStatus().command_seq_ack, st->command_seq_ack + 1);  // its stop, accepted
+    EXPECT_EQ(c.owner_id(), 0u);                                        // then the release
+    EXPECT_EQ(c.GetStatus().fault, FaultCode::kNone);
+  });
+  b = hardware::ModbusTurntable::Connect(OwnerOptions(station->port(), 0xB));
+  EXPECT_TRUE(b.ok()) << b.status();
+}
+
+// The old sequence collision: another client writes a block whose `seq` is the one the
+// owner sends next. Before the owner lease, that block executed, the owner's stop was taken
+// for a repeat and skipped, and Stop() reported success with the table still turning.
+TEST(ModbusLoopbackTest, TheOwnersStopIsNeverSkippedWhateverAnotherClientSends) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  hardware::ModbusTurntableOptions o = ClientOptions(station->port());
+  o.owner_id = 0x5EED;
+  auto owner = hardware::ModbusTurntable::Connect(o);
+  ASSERT_TRUE(owner.ok()) << owner.status();
+  ASSERT_TRUE((*owner)->HoldRate({0, 50, 0}).ok());
+  RawClient other(station->port());
+  ASSERT_NE(other.ctx, nullptr);
+  std::array<std::uint16_t, rm::kStatusCount> st{};
+  ASSERT_EQ(modbus_read_input_registers(other.ctx, rm::kInStatusBase, rm::kStatusCount, st.data()),
+            rm::kStatusCount);
+  const auto next = static_cast<std::uint16_t>(st[rm::kStCommandSeqAck] + 1);
+  std::array<std::uint16_t, rm::kCommandCount> block{};
+  rm::EncodeCommand({rm::CommandCode::kHoldRate, 0, -30, 0, 0, next}, block);
+  static_cast<void>(
+      modbus_write_registers(other.ctx, rm::kHoldCommandBase, rm::kCommandCount, block.data()));
+  const Status stop = (*owner)->Stop();
+  TableMode mode = TableMode::kRate;
+  station->WithController([&](sim::TableController& c) { mode = c.mode(); });
+  if (stop.ok()) {
+    EXPECT_TRUE(mode == TableMode::kStopping || mode == TableMode::kIdle)
+        << "Stop() reported success, the table is in " << hardware::TableModeName(mode);
+  }
+  EXPECT_TRUE(stop.ok()) << stop;
+}
+
 }  // namespace
 }  // namespace gyrocal

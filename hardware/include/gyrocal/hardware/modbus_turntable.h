@@ -22,6 +22,23 @@
 // answers the write. Each block carries a new sequence number, so a retried block is never
 // executed twice.
 //
+// Owner lease (register map version 2, docs/modbus-register-map.md §9). With an owner_id,
+// Connect() claims the table under that id after reading its status (the claim is the first
+// heartbeat), the heartbeat thread renews the claim every heartbeat_period instead of
+// writing holding register 0 (and reconnects a dropped link itself, so the lease is kept
+// while the turntable lives), and every command block carries the owner id. The controller
+// then executes no other client's block (but an emergency stop) and counts no other
+// heartbeat, and the sequence numbers are this owner's alone: a command, Stop() included,
+// is executed or fails, never skipped as a repeat. A claim that another owner's live lease
+// refuses fails FAILED_PRECONDITION "turntable at HOST:PORT is owned by 0x… (lease S s
+// left)"; a command refused because the lease was lost (it lapsed while this process
+// stalled, and another owner took it) fails FAILED_PRECONDITION "… not_owner: owned by 0x…
+// (lease S s left)". A lost lease is claimed again at the next heartbeat once it is free
+// (a new epoch: the sequence continues from the controller's). On reconnect the table is
+// claimed again before the stop. The destructor releases the lease after its stop. Without
+// an owner_id (version-1 behaviour) nothing is claimed: the table is driven while nobody
+// holds its lease, and its sequence is shared with any other client that does the same.
+//
 // Time: the heartbeat period, the reconnect backoff and the first-connection retry are
 // measured and waited on `clock` (a ManualClock paces them in tests); response_timeout is
 // libmodbus's own socket timeout, in real time.
@@ -31,6 +48,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -50,15 +68,28 @@ struct ModbusTurntableOptions {
   std::chrono::milliseconds reconnect_backoff_max{5000};
   // How long Connect() retries a first connection that fails UNAVAILABLE; 0: one attempt.
   std::chrono::milliseconds connect_timeout{0};
+  // The owner id this client claims the table under (a random 64-bit id per process, e.g.
+  // the server's instance id); 0: claim nothing (version-1 behaviour).
+  std::uint64_t owner_id = 0;
+  // The lease time asked for: without a renewal for this long the controller stops the
+  // table and frees the lease. Renewed by every heartbeat; from max(2 × heartbeat_period,
+  // 100 ms) to 1 h.
+  std::chrono::milliseconds owner_lease{3000};
   Clock* clock = &SystemClock::Instance();  // must outlive the turntable
 
   Status Validate() const;
 };
 
+// A random owner id (never 0), for a client with no id of its own (gyrocal record: one per
+// run).
+std::uint64_t RandomOwnerId();
+
 class ModbusTurntable final : public Turntable {
  public:
   // UNAVAILABLE when the table cannot be reached (after retries the message ends with
-  // "(N attempts in S s)"); FAILED_PRECONDITION when it does not serve register map version 1.
+  // "(N attempts in S s)"); FAILED_PRECONDITION when it serves no register map version this
+  // client speaks (1 and 2; 2 with an owner_id), or when another owner holds its lease (the
+  // message names the owner and its lease time left, see above).
   static Result<std::unique_ptr<ModbusTurntable>> Connect(ModbusTurntableOptions options);
   ~ModbusTurntable() override;
   ModbusTurntable(const ModbusTurntable&) = delete;
