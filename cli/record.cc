@@ -85,8 +85,13 @@ Status Run(const RecordArgs& a) {
   mo.port = a.port;
   // A station started just before this command may not listen yet: retried until then.
   mo.connect_timeout = std::chrono::milliseconds(std::llround(1000 * a.connect_timeout_s));
+  // One owner per table (docs/modbus-register-map.md §9): claimed for this run, released at
+  // the end; a table another owner holds is refused, naming it (docs/simulator.md).
+  mo.owner_id = hardware::RandomOwnerId();
   GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<hardware::ModbusTurntable> table,
                            hardware::ModbusTurntable::Connect(mo));
+  spdlog::info("record: claimed the table at {} as owner {}", table->endpoint(),
+               hardware::FormatOwnerId(mo.owner_id));
   GYROCAL_RETURN_IF_ERROR(
       acq->WaitForPublisher(std::max<std::chrono::milliseconds>(10s, mo.connect_timeout)));
 

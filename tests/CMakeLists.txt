@@ -8,7 +8,7 @@ gyrocal_add_test(NAME cli_test
           cli_sine_test.cc cli_shock_test.cc cli_multiposition_test.cc cli_sim_test.cc
           cli_verify_test.cc
   LIBS gyrocal::io gyrocal::storage gyrocal::test_support gyrocal::analysis_testing
-       nlohmann_json::nlohmann_json)
+       gyrocal::sim_lab gyrocal::hardware_testing nlohmann_json::nlohmann_json)
 if(TARGET cli_test)
   target_include_directories(cli_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(cli_test PRIVATE GYROCAL_BINARY="$<TARGET_FILE:gyrocal>")

@@ -7,7 +7,10 @@
 #include <fstream>
 #include <thread>
 
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/io/data_file.h"
+#include "gyrocal/sim/table_station.h"
 #include "tests/cli_test_util.h"
 
 namespace gyrocal::clitest {
@@ -95,6 +98,32 @@ TEST_F(SimCliTest, RecordRetriesItsFirstConnectionUntilItsConnectTimeout) {
                   "-1", "--output", File("o.csv")});
   EXPECT_TRUE(r.ExitedWith(2)) << ::testing::PrintToString(r);
   EXPECT_NE(r.err.find("--connect-timeout must be 0 to 3600 s"), std::string::npos) << r.err;
+}
+
+// One owner per table (docs/simulator.md): a table another client holds is not touched;
+// record says who holds it, in one line.
+TEST_F(SimCliTest, RecordIsRefusedWhileAnotherOwnerHoldsTheTable) {
+  sim::TableStationOptions so;
+  so.table.capabilities = hardware::testing::RateTable(500, 250);
+  Result<std::unique_ptr<sim::TableStation>> station = sim::TableStation::Start(so);
+  ASSERT_TRUE(station.ok()) << station.status();
+  hardware::ModbusTurntableOptions mo;
+  mo.port = (*station)->port();
+  mo.owner_id = 0xC0FFEE;
+  auto owner = hardware::ModbusTurntable::Connect(mo);
+  ASSERT_TRUE(owner.ok()) << owner.status();
+  ASSERT_TRUE((*owner)->HoldRate({0, 20, 0}).ok());
+  const ProcessResult r =
+      RunGyrocal({"record", "--station", "x", "--port", std::to_string((*station)->port()),
+                  "--hold-rate-dps", "-50", "--duration", "1", "--output", File("o.csv")});
+  EXPECT_THAT(r, IsBadInput(::testing::HasSubstr(
+                     "turntable at 127.0.0.1:" + std::to_string((*station)->port()) +
+                     " is owned by 0x0000000000c0ffee (lease ")))
+      << ::testing::PrintToString(r);
+  (*station)->WithController([](sim::TableController& c) {
+    EXPECT_EQ(c.mode(), hardware::TableMode::kRate);  // the owner's motion, untouched
+    EXPECT_EQ(c.owner_id(), 0xC0FFEEu);
+  });
 }
 
 }  // namespace
