@@ -161,7 +161,6 @@ def owner_lease(c, rate):
         beat += 1
         w = c.write_registers(25, lease_block(owner, beat, 3, 3.0), slave=1)
         check(not w.isError(), "renew accepted: %s" % w)
-        time.sleep(0.05)
     st = c.read_input_registers(200, 88, slave=1).registers
     check(st[0] == 2 and st[1] == 0, "still in rate mode without a fault (mode %d)" % st[0])
 
