@@ -50,7 +50,11 @@ class AllanVarianceProcedure final : public Procedure {
 
   Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
     if (sample_rate_hz_ > 0) {
-      // Check the requested rate against the stream before recording, not after.
+      // Check the requested rate against the stream before recording, not after. This read
+      // comes before AcquireWindow drops the backlog, so it drops it itself: after an idle
+      // spell the reader's history has overflowed, which is no loss of this record's data
+      // (Acquisition::DiscardBacklog), but the first block read would report it as one.
+      ctx.acquisition().DiscardBacklog();
       GYROCAL_ASSIGN_OR_RETURN(hardware::SampleBlock b,
                                ctx.acquisition().Next(std::chrono::milliseconds(5000)));
       GYROCAL_RETURN_IF_ERROR(DecimationFactor(1.0 / b.dt_s, sample_rate_hz_).status());

@@ -109,6 +109,33 @@ TEST(ProcedureTest, AllanVarianceAtALowerSampleRate) {
       << step.status();
 }
 
+// A decimated Allan job on a station whose stream nobody read for a while (the station was
+// idle between jobs): the reader's history (256 blocks) overflowed, which is no loss of the
+// record's data, so the first attempt must succeed (docs/architecture.md §5, "sample loss is
+// never silent": a window starts a new continuity run).
+TEST(ProcedureTest, DecimatedAllanAfterAnIdleStationLosesNoAttempt) {
+  Rig r = Start("proc_allan_idle", "tactical", 200, 5000, /*paced=*/true);
+  ASSERT_NE(r.paced, nullptr);
+  SimContext ctx(*r.table, r.stream());
+  // An earlier job read the stream: its continuity run has started.
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(r.stream().Next(std::chrono::seconds(5)).ok());
+  // Idle: the station publishes 400 blocks that nobody reads.
+  const std::uint64_t idle_until = r.sim->blocks_published() + 400;
+  const auto block_us = std::chrono::microseconds(1'000'000 * 200 / 200 / 5000);
+  while (r.sim->blocks_published() < idle_until) {
+    ASSERT_TRUE(SystemClock::Instance().WaitFor([&] { return r.clock->waiters() >= 1; },
+                                                std::chrono::seconds(30), {},
+                                                std::chrono::microseconds(100)));
+    r.clock->Advance(block_us * 8);
+  }
+  auto p =
+      MakeProcedure("allan_variance", {{"duration_s", 600}, {"sample_rate_hz", 50}}, r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  Result<StepData> step = (*p)->RunStep(0, ctx);
+  ASSERT_TRUE(step.ok()) << step.status();
+  EXPECT_EQ(step->window.rows, 600u * 200u);
+}
+
 TEST(ProcedureTest, ParametersAndStationsAreValidated) {
   StationContext st;
   st.station_id = "s1";
