@@ -62,6 +62,13 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
       if (remaining == 0) {
         remaining = static_cast<std::size_t>(std::max(1LL, std::llround(req.duration_s / b->dt_s)));
       }
+      if (req.max_record_samples > 0 && pre_rows + remaining > req.max_record_samples) {
+        return InvalidArgumentError(
+            fmt::format("the window needs {} samples ({:g} s at station {}'s {:g} Hz), more than "
+                        "max_record_samples {}",
+                        pre_rows + remaining, static_cast<double>(pre_rows + remaining) * b->dt_s,
+                        b->station, 1 / b->dt_s, req.max_record_samples));
+      }
       if (req.channels.empty()) {
         for (std::size_t c = 0; c < nc; ++c) picks.push_back(c);
       } else {

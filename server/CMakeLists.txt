@@ -2,8 +2,9 @@
 # per job type), job admission, verdicts and the job engine. It reads the API's params
 # messages (gyrocal::api_proto) but includes no gRPC header: the gRPC adapter is in grpc/,
 # the server config in gyrocal::serve_config (docs/architecture.md).
-add_library(gyrocal_server STATIC job_types.cc procedure.cc rate_procedure.cc allan_procedure.cc
-            multiposition_procedure.cc frequency_response_procedure.cc shock_procedure.cc)
+add_library(gyrocal_server STATIC job_types.cc job_limits.cc procedure.cc rate_procedure.cc
+            allan_procedure.cc multiposition_procedure.cc frequency_response_procedure.cc
+            shock_procedure.cc)
 add_library(gyrocal::server ALIAS gyrocal_server)
 # What every API adapter shares: admission checks, verdicts, queued jobs' waiting reasons.
 target_sources(gyrocal_server PRIVATE job_admission.cc verdicts.cc waiting_reasons.cc)

@@ -6,7 +6,9 @@
 
 #include "gyrocal/analysis/allan.h"
 #include "gyrocal/analysis/result_json.h"
+#include "gyrocal/common/check.h"
 #include "gyrocal/server/procedure.h"
+#include "gyrocal/v1/jobs.pb.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {
@@ -38,12 +40,13 @@ Result<std::size_t> DecimationFactor(double station_hz, double requested_hz) {
 class AllanVarianceProcedure final : public Procedure {
  public:
   AllanVarianceProcedure(double duration_s, analysis::TauSpec taus, std::string channel,
-                         double sample_rate_hz)
+                         double sample_rate_hz, std::int64_t max_record_samples)
       : duration_s_(duration_s),
         taus_(std::move(taus)),
         channel_(std::move(channel)),
-        sample_rate_hz_(sample_rate_hz) {
-    plan_.push_back({fmt::format("static record, {:g} s", duration_s), duration_s + 2});
+        sample_rate_hz_(sample_rate_hz),
+        max_record_samples_(static_cast<std::size_t>(max_record_samples)) {
+    plan_.push_back({fmt::format("static record, {:g} s", duration_s), duration_s + 2, duration_s});
   }
   std::string_view type() const override { return kType; }
   const std::vector<StepPlan>& steps() const override { return plan_; }
@@ -62,6 +65,7 @@ class AllanVarianceProcedure final : public Procedure {
     hardware::WindowRequest req;
     req.duration_s = duration_s_;
     req.channels = {"dut." + channel_};
+    req.max_record_samples = max_record_samples_;
     // Stop brings the table to rest; the window starts once it reports settled.
     return RunCommandedStep(ctx, index, plan_[0].description, std::move(req),
                             [&] { return ctx.table().Stop(); }, {{"duration_s", duration_s_}});
@@ -113,6 +117,7 @@ class AllanVarianceProcedure final : public Procedure {
   analysis::TauSpec taus_;
   std::string channel_;
   double sample_rate_hz_;  // 0: the station's rate
+  std::size_t max_record_samples_;
   std::vector<StepPlan> plan_;
 };
 
@@ -133,7 +138,20 @@ Result<std::unique_ptr<Procedure>> MakeAllanVariance(const nlohmann::json& p,
   if (!taus.ok()) return taus.status().WithContext("allan_variance: taus");
   GYROCAL_ASSIGN_OR_RETURN(std::string channel, params::String(p, kType, "channel", "out"));
   GYROCAL_ASSIGN_OR_RETURN(double rate, params::Number(p, kType, "sample_rate_hz", 0, 0, 1e7));
-  return std::unique_ptr<Procedure>(new AllanVarianceProcedure(duration, *taus, channel, rate));
+  if (st.sample_rate_hz > 0) {
+    // The station's rate is known (docs/server.md "Startup"): a rate that does not divide it
+    // is a bad request now, not a failure when the job runs.
+    Result<std::size_t> k = DecimationFactor(st.sample_rate_hz, rate);
+    if (!k.ok()) return InvalidArgumentError(k.status().message());
+  }
+  return std::unique_ptr<Procedure>(
+      new AllanVarianceProcedure(duration, *taus, channel, rate, st.limits.max_record_samples));
+}
+
+PlannedSteps AllanVarianceSteps(const google::protobuf::Message& params) {
+  GYROCAL_CHECK(google::protobuf::DynamicCastToGenerated<v1::AllanVarianceParams>(&params),
+                "allan_variance: not an AllanVarianceParams message");
+  return {1, "one record"};
 }
 
 }  // namespace gyrocal::server

@@ -8,7 +8,9 @@
 #include "gyrocal/analysis/frequency_response.h"
 #include "gyrocal/analysis/response_model.h"
 #include "gyrocal/analysis/result_json.h"
+#include "gyrocal/common/check.h"
 #include "gyrocal/server/procedure.h"
+#include "gyrocal/v1/jobs.pb.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {
@@ -38,17 +40,19 @@ const char* QuantityUnit(analysis::MotionQuantity q) {
 class FrequencyResponseProcedure final : public Procedure {
  public:
   FrequencyResponseProcedure(std::vector<SinePoint> points, double periods, std::string channel,
-                             analysis::MotionQuantity quantity, double reference_rel_u)
+                             analysis::MotionQuantity quantity, double reference_rel_u,
+                             std::int64_t max_record_samples)
       : points_(std::move(points)),
         periods_(periods),
         channel_(std::move(channel)),
         quantity_(quantity),
-        reference_rel_u_(reference_rel_u) {
+        reference_rel_u_(reference_rel_u),
+        max_record_samples_(static_cast<std::size_t>(max_record_samples)) {
     for (const SinePoint& p : points_) {
       // Start-up to steady state is a few periods on the exciter (its own settled flag).
       plan_.push_back({fmt::format("sine {:g} Hz, {:g} deg, {:g} periods", p.frequency_hz,
                                    p.amplitude_deg, periods_),
-                       (periods_ + 5) / p.frequency_hz + 1});
+                       (periods_ + 5) / p.frequency_hz + 1, periods_ / p.frequency_hz});
     }
   }
   std::string_view type() const override { return kType; }
@@ -59,6 +63,7 @@ class FrequencyResponseProcedure final : public Procedure {
     hardware::WindowRequest req;
     req.duration_s = periods_ / p.frequency_hz;
     req.channels = {"table.axis0.angle", "dut." + channel_};
+    req.max_record_samples = max_record_samples_;
     return RunCommandedStep(ctx, index, plan_[static_cast<std::size_t>(index)].description,
                             std::move(req),
                             [&] {
@@ -118,6 +123,7 @@ class FrequencyResponseProcedure final : public Procedure {
   std::string channel_;
   analysis::MotionQuantity quantity_;
   double reference_rel_u_;
+  std::size_t max_record_samples_;
   std::vector<StepPlan> plan_;
 };
 
@@ -137,8 +143,11 @@ Result<std::unique_ptr<Procedure>> MakeFrequencyResponse(const nlohmann::json& p
         "frequency_response: points must be an array of at least 2 {frequency_hz, "
         "amplitude_deg} (the model needs 2 frequencies)");
   }
+  const std::size_t n_points = p.at("points").size();
+  GYROCAL_RETURN_IF_ERROR(
+      CheckStepCount(kType, n_points, fmt::format("{} points", n_points), st.limits));
   std::vector<SinePoint> points;
-  for (std::size_t i = 0; i < p.at("points").size(); ++i) {
+  for (std::size_t i = 0; i < n_points; ++i) {
     const nlohmann::json& e = p.at("points")[i];
     const std::string where = fmt::format("{}: points[{}]", kType, i);
     GYROCAL_RETURN_IF_ERROR(params::OnlyKeys(e, where, {"frequency_hz", "amplitude_deg"}));
@@ -160,7 +169,15 @@ Result<std::unique_ptr<Procedure>> MakeFrequencyResponse(const nlohmann::json& p
   Result<analysis::MotionQuantity> quantity = analysis::ParseMotionQuantity(q);
   if (!quantity.ok()) return quantity.status().WithContext("frequency_response: dut_quantity");
   return std::unique_ptr<Procedure>(new FrequencyResponseProcedure(
-      std::move(points), periods, channel, *quantity, st.reference_relative_uncertainty));
+      std::move(points), periods, channel, *quantity, st.reference_relative_uncertainty,
+      st.limits.max_record_samples));
+}
+
+PlannedSteps FrequencyResponseSteps(const google::protobuf::Message& params) {
+  const auto* p = google::protobuf::DynamicCastToGenerated<v1::FrequencyResponseParams>(&params);
+  GYROCAL_CHECK(p != nullptr, "frequency_response: not a FrequencyResponseParams message");
+  const auto n = static_cast<std::uint64_t>(p->points_size());
+  return {n, fmt::format("{} points", n)};
 }
 
 }  // namespace gyrocal::server

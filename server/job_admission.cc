@@ -37,7 +37,7 @@ Status CheckRunnable(storage::Store& store, std::int64_t now_us,
       continue;
     }
     nlohmann::json p = WithStationParams(type, *a, *params);
-    Result<std::unique_ptr<Procedure>> proc = type.make(p, a->context);
+    Result<std::unique_ptr<Procedure>> proc = MakeProcedure(type.name, p, a->context);
     if (!proc.ok()) {
       if (proc.status().code() == StatusCode::kInvalidArgument && !invalid) {
         invalid = proc.status().WithContext("job");

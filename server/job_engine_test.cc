@@ -311,6 +311,23 @@ TEST_F(JobEngineTest, ResumesAfterACrashReusingCheckpointedSteps) {
   EXPECT_TRUE(store_->Verify()->ok());
 }
 
+// Stored parameters beyond the job limits (stored by an older server, or before [limits]
+// was lowered) are refused by the procedure the engine builds: the job fails naming the limit
+// before any step runs.
+TEST_F(JobEngineTest, StoredParametersBeyondTheJobLimitsFailBeforeAnyStep) {
+  const std::int64_t id = Submit(1e9, {{"rates_dps", std::vector<double>(1001, 100)}});
+  auto e = Engine();
+  ASSERT_EQ(*e->RunOnce(), id);
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kFailed) << j.message;
+  EXPECT_NE(j.message.find("rate_scale_factor: 1001 rates × 2 directions make 2002 steps, more "
+                           "than max_steps_per_job 2000"),
+            std::string::npos)
+      << j.message;
+  EXPECT_EQ(run_steps_.load(), 0);
+  EXPECT_TRUE(store_->ListJobSteps(id)->empty());
+}
+
 TEST_F(JobEngineTest, AnEngineClaimsOnlyForItsOwnStations) {
   const std::int64_t id = Submit(1e9);
   JobEngine none(*store_, clock_, {}, {});  // serves no station

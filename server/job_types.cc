@@ -23,6 +23,12 @@ Result<std::unique_ptr<Procedure>> MakeFrequencyResponse(const nlohmann::json& p
                                                          const StationContext& station);
 Result<std::unique_ptr<Procedure>> MakeShockDelay(const nlohmann::json& params,
                                                   const StationContext& station);
+// Their step counters (JobTypeInfo::count_steps), beside the factories.
+PlannedSteps MultipositionSteps(const google::protobuf::Message& params);
+PlannedSteps RateScaleFactorSteps(const google::protobuf::Message& params);
+PlannedSteps AllanVarianceSteps(const google::protobuf::Message& params);
+PlannedSteps FrequencyResponseSteps(const google::protobuf::Message& params);
+PlannedSteps ShockDelaySteps(const google::protobuf::Message& params);
 
 namespace {
 
@@ -36,6 +42,7 @@ std::vector<JobTypeInfo> BuildJobTypes() {
       .spec_field = v1::JobSpec::kMultipositionFieldNumber,
       .params = &v1::MultipositionParams::default_instance(),
       .make = MakeMultiposition,
+      .count_steps = MultipositionSteps,
       .channel_param = "channels",
       .default_channels = {"ax", "ay", "az", "gx", "gy", "gz"},
       .metric_keys = {"accel.bias_{x,y,z}_mps2", "accel.scale_misalignment_{ij}",
@@ -50,6 +57,7 @@ std::vector<JobTypeInfo> BuildJobTypes() {
       .spec_field = v1::JobSpec::kRateScaleFactorFieldNumber,
       .params = &v1::RateScaleFactorParams::default_instance(),
       .make = MakeRateScaleFactor,
+      .count_steps = RateScaleFactorSteps,
       .channel_param = "channel",
       .default_channels = {"out"},
       .metric_keys = {"rate.scale_factor", "rate.bias", "rate.nonlinearity_ppm",
@@ -63,6 +71,7 @@ std::vector<JobTypeInfo> BuildJobTypes() {
       .spec_field = v1::JobSpec::kAllanVarianceFieldNumber,
       .params = &v1::AllanVarianceParams::default_instance(),
       .make = MakeAllanVariance,
+      .count_steps = AllanVarianceSteps,
       .channel_param = "channel",
       .default_channels = {"out"},
       .metric_keys = {"allan.quantization_deg", "allan.arw_deg_per_sqrt_h",
@@ -77,6 +86,7 @@ std::vector<JobTypeInfo> BuildJobTypes() {
       .spec_field = v1::JobSpec::kFrequencyResponseFieldNumber,
       .params = &v1::FrequencyResponseParams::default_instance(),
       .make = MakeFrequencyResponse,
+      .count_steps = FrequencyResponseSteps,
       .channel_param = "channel",
       .default_channels = {"out"},
       .metric_keys = {"response.dc_sensitivity", "response.delay_s", "response.bandwidth_3db_hz"},
@@ -89,6 +99,7 @@ std::vector<JobTypeInfo> BuildJobTypes() {
       .spec_field = v1::JobSpec::kShockDelayFieldNumber,
       .params = &v1::ShockDelayParams::default_instance(),
       .make = MakeShockDelay,
+      .count_steps = ShockDelaySteps,
       .channel_param = "channel",
       .default_channels = {"out"},
       .metric_keys = {"shock.sensitivity", "shock.delay_s", "shock.sensitivity_w{T_ms}ms",
@@ -232,7 +243,9 @@ Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
     return InvalidArgumentError(
         fmt::format("unknown job type '{}' (available: {})", type, fmt::join(names, ", ")));
   }
-  return t->make(params, station);
+  GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<Procedure> p, t->make(params, station));
+  GYROCAL_RETURN_IF_ERROR(CheckPlanLimits(t->name, p->steps(), station));
+  return p;
 }
 
 bool MetricKeyMatches(std::string_view pattern, std::string_view key) {
@@ -270,7 +283,59 @@ nlohmann::json ParamsMessageToJson(const google::protobuf::Message& params) {
   return nlohmann::json::parse(text);
 }
 
-Result<SpecParams> ParamsFromSpec(const v1::JobSpec& spec) {
+namespace {
+
+// The sizes of `m`'s set fields, at `where` ("job.<type>"), against the limits of
+// CheckParamsLimits; a repeated field's elements are read only once its count is within them.
+Status CheckSizes(const google::protobuf::Message& m, const std::string& where,
+                  const JobLimits& limits) {
+  const google::protobuf::Reflection* r = m.GetReflection();
+  std::vector<const google::protobuf::FieldDescriptor*> fields;
+  r->ListFields(m, &fields);
+  for (const google::protobuf::FieldDescriptor* f : fields) {
+    const std::string at = where + "." + f->name();
+    const int n = f->is_repeated() ? r->FieldSize(m, f) : 1;
+    if (f->is_repeated() && n > limits.max_steps_per_job) {
+      return InvalidArgumentError(
+          fmt::format("{}: {} entries, more than max_steps_per_job {} (no parameter list of a "
+                      "job is longer than its plan)",
+                      at, n, limits.max_steps_per_job));
+    }
+    const bool is_string = f->type() == google::protobuf::FieldDescriptor::TYPE_STRING;
+    if (!is_string && f->cpp_type() != google::protobuf::FieldDescriptor::CPPTYPE_MESSAGE) {
+      continue;  // numbers have no size
+    }
+    for (int i = 0; i < n; ++i) {
+      const std::string item = f->is_repeated() ? fmt::format("{}[{}]", at, i) : at;
+      if (is_string) {
+        std::string scratch;
+        const std::string& v = f->is_repeated() ? r->GetRepeatedStringReference(m, f, i, &scratch)
+                                                : r->GetStringReference(m, f, &scratch);
+        if (v.size() > kMaxParamStringChars) {
+          return InvalidArgumentError(
+              fmt::format("{}: {} characters, more than the {} a string parameter may hold", item,
+                          v.size(), kMaxParamStringChars));
+        }
+      } else {
+        GYROCAL_RETURN_IF_ERROR(CheckSizes(
+            f->is_repeated() ? r->GetRepeatedMessage(m, f, i) : r->GetMessage(m, f), item, limits));
+      }
+    }
+  }
+  return Status();
+}
+
+}  // namespace
+
+Status CheckParamsLimits(const JobTypeInfo& type, const google::protobuf::Message& params,
+                         const JobLimits& limits) {
+  const std::string where = fmt::format("job.{}", type.name);
+  const PlannedSteps n = type.count_steps(params);
+  GYROCAL_RETURN_IF_ERROR(CheckStepCount(where, n.steps, n.how, limits));
+  return CheckSizes(params, where, limits);
+}
+
+Result<SpecParams> ParamsFromSpec(const v1::JobSpec& spec, const JobLimits& limits) {
   const JobTypeInfo* t = FindJobType(spec.type());
   if (!t) {
     return InvalidArgumentError(fmt::format("job.type is required ({})", JobTypeList(true)));
@@ -283,7 +348,9 @@ Result<SpecParams> ParamsFromSpec(const v1::JobSpec& spec) {
     return InvalidArgumentError(
         fmt::format("job.params: type {} takes job.{}", t->name, field->name()));
   }
-  return SpecParams{t, ParamsMessageToJson(r->GetMessage(spec, field))};
+  const google::protobuf::Message& params = r->GetMessage(spec, field);
+  GYROCAL_RETURN_IF_ERROR(CheckParamsLimits(*t, params, limits));
+  return SpecParams{t, ParamsMessageToJson(params)};
 }
 
 google::protobuf::Message* MutableSpecParams(const JobTypeInfo& type, v1::JobSpec* spec) {

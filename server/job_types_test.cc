@@ -72,6 +72,7 @@ TEST(JobTypesTest, EveryEntryIsCompleteAndMatchesTheProto) {
     ASSERT_NE(t.params, nullptr);
     EXPECT_EQ(f->message_type(), t.params->GetDescriptor());
     EXPECT_NE(t.make, nullptr);
+    EXPECT_NE(t.count_steps, nullptr);
     EXPECT_TRUE(t.channel_param == "channel" || t.channel_param == "channels") << t.channel_param;
     EXPECT_NE(t.params->GetDescriptor()->FindFieldByName(std::string(t.channel_param)), nullptr)
         << "the channel parameter is not a field of the params message";
@@ -181,36 +182,36 @@ TEST(JobTypesTest, ParamsToJsonUsesProtoNamesAndLeavesDefaultsOut) {
   p->add_rates_dps(10);
   p->add_rates_dps(100.5);
   p->set_min_dwell_s(36);
-  Result<SpecParams> j = ParamsFromSpec(spec);
+  Result<SpecParams> j = ParamsFromSpec(spec, JobLimits{});
   ASSERT_TRUE(j.ok()) << j.status();
   EXPECT_EQ(j->type, FindJobType("rate_scale_factor"));
   EXPECT_EQ(j->params, (nlohmann::json{{"rates_dps", {10, 100.5}}, {"min_dwell_s", 36}}));
   // An unset member is the type's parameters at their defaults.
   spec.clear_rate_scale_factor();
-  j = ParamsFromSpec(spec);
+  j = ParamsFromSpec(spec, JobLimits{});
   ASSERT_TRUE(j.ok()) << j.status();
   EXPECT_EQ(j->params, nlohmann::json::object());
   // Nested messages keep only what is set.
   v1::JobSpec fr;
   fr.set_type(v1::JOB_TYPE_FREQUENCY_RESPONSE);
   fr.mutable_frequency_response()->add_points()->set_frequency_hz(5);
-  j = ParamsFromSpec(fr);
+  j = ParamsFromSpec(fr, JobLimits{});
   ASSERT_TRUE(j.ok()) << j.status();
   EXPECT_EQ(j->params, (nlohmann::json{{"points", {{{"frequency_hz", 5}}}}}));
 }
 
 TEST(JobTypesTest, ParamsFromSpecRefusesAMissingTypeOrAnotherTypesParams) {
   v1::JobSpec spec;
-  Result<SpecParams> j = ParamsFromSpec(spec);
+  Result<SpecParams> j = ParamsFromSpec(spec, JobLimits{});
   ASSERT_EQ(j.status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(j.status().message(),
             "job.type is required (JOB_TYPE_MULTIPOSITION, JOB_TYPE_RATE_SCALE_FACTOR, "
             "JOB_TYPE_ALLAN_VARIANCE, JOB_TYPE_FREQUENCY_RESPONSE or JOB_TYPE_SHOCK_DELAY)");
   spec.set_type(static_cast<v1::JobType>(99));
-  EXPECT_EQ(ParamsFromSpec(spec).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(ParamsFromSpec(spec, JobLimits{}).status().code(), StatusCode::kInvalidArgument);
   spec.set_type(v1::JOB_TYPE_ALLAN_VARIANCE);
   spec.mutable_shock_delay()->set_repeats(2);
-  j = ParamsFromSpec(spec);
+  j = ParamsFromSpec(spec, JobLimits{});
   ASSERT_EQ(j.status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(j.status().message(), "job.params: type allan_variance takes job.allan_variance");
 }
@@ -243,7 +244,7 @@ TEST(JobTypesTest, StoredParametersReadBackIntoTheMessage) {
   av->set_taus("log:100");
   av->set_channel("gx");
   for (const v1::JobSpec& in : {spec, shock, allan}) {
-    Result<SpecParams> j = ParamsFromSpec(in);
+    Result<SpecParams> j = ParamsFromSpec(in, JobLimits{});
     ASSERT_TRUE(j.ok()) << j.status();
     v1::JobSpec out;
     out.set_type(in.type());
@@ -258,6 +259,115 @@ TEST(JobTypesTest, StoredParametersReadBackIntoTheMessage) {
   ASSERT_EQ(out.params_case(), v1::JobSpec::kRateScaleFactor);
   EXPECT_EQ(out.rate_scale_factor().rates_dps_size(), 1);
   EXPECT_EQ(out.rate_scale_factor().rates_dps(0), 10.0);
+}
+
+// A station that runs every job type: three axes with position, rate, sine and shock modes.
+StationContext EveryModeStation() {
+  StationContext st;
+  st.station_id = "all";
+  st.capabilities.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate |
+                                 hardware::kSupportsSine | hardware::kSupportsShock;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 500;
+  a.max_accel_dps2 = 2e6;
+  a.sine_min_hz = 0.5;
+  a.sine_max_hz = 500;
+  a.sine_max_amplitude_deg = 5;
+  a.shock_max_peak_dps2 = 20000;
+  a.shock_min_width_s = 0.005;
+  a.shock_max_width_s = 0.15;
+  st.capabilities.axes = {a, a, a};
+  st.latitude_deg = 45;
+  return st;
+}
+
+// What admission counts on the message (count_steps) is what the procedure plans.
+TEST(JobTypesTest, StepCountersAgreeWithThePlans) {
+  std::vector<v1::JobSpec> specs(7);
+  specs[0].mutable_multiposition()->set_dwell_s(10);
+  specs[1].mutable_multiposition()->set_dwell_s(10);
+  specs[1].mutable_multiposition()->set_positions(8);
+  for (double r : {10, 20, 50}) specs[2].mutable_rate_scale_factor()->add_rates_dps(r);
+  specs[3].mutable_allan_variance()->set_duration_s(60);
+  for (double f : {1, 2, 5, 10}) {
+    v1::SinePoint* p = specs[4].mutable_frequency_response()->add_points();
+    p->set_frequency_hz(f);
+    p->set_amplitude_deg(0.5);
+  }
+  for (double w : {0.01, 0.02}) {
+    v1::ShockPoint* p = specs[5].mutable_shock_delay()->add_pulses();
+    p->set_width_s(w);
+    p->set_peak_dps2(1000);
+  }
+  specs[6] = specs[5];
+  specs[6].mutable_shock_delay()->set_repeats(5);
+  const JobTypeInfo* types[] = {FindJobType("multiposition"),      FindJobType("multiposition"),
+                                FindJobType("rate_scale_factor"),  FindJobType("allan_variance"),
+                                FindJobType("frequency_response"), FindJobType("shock_delay"),
+                                FindJobType("shock_delay")};
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    specs[i].set_type(types[i]->proto_type);
+    Result<SpecParams> p = ParamsFromSpec(specs[i], JobLimits{});
+    ASSERT_TRUE(p.ok()) << p.status();
+    auto proc = MakeProcedure(p->type->name, p->params, EveryModeStation());
+    ASSERT_TRUE(proc.ok()) << proc.status();
+    const google::protobuf::Message& m = specs[i].GetReflection()->GetMessage(
+        specs[i], v1::JobSpec::descriptor()->FindFieldByNumber(p->type->spec_field));
+    EXPECT_EQ(p->type->count_steps(m).steps, (*proc)->steps().size()) << specs[i].DebugString();
+  }
+}
+
+// Counts and sizes are checked on the message, before it is converted, naming the limit.
+TEST(JobTypesTest, ParamsBeyondTheLimitsAreRefusedBeforeTheConversion) {
+  JobLimits limits;
+  limits.max_steps_per_job = 10;
+  v1::JobSpec shock;
+  shock.set_type(v1::JOB_TYPE_SHOCK_DELAY);
+  for (int i = 0; i < 4; ++i) shock.mutable_shock_delay()->add_pulses()->set_width_s(0.01);
+  Result<SpecParams> j = ParamsFromSpec(shock, limits);  // 4 × the default 3 repeats
+  ASSERT_EQ(j.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(j.status().message(),
+            "job.shock_delay: 4 pulses × 3 repeats make 12 steps, more than max_steps_per_job 10");
+  shock.mutable_shock_delay()->set_repeats(2);
+  EXPECT_TRUE(ParamsFromSpec(shock, limits).ok());
+
+  v1::JobSpec mp;
+  mp.set_type(v1::JOB_TYPE_MULTIPOSITION);
+  j = ParamsFromSpec(mp, limits);  // 16 positions by default
+  ASSERT_EQ(j.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(j.status().message(),
+            "job.multiposition: 16 positions make 16 steps, more than max_steps_per_job 10");
+  mp.mutable_multiposition()->set_positions(8);
+  for (int i = 0; i < 11; ++i) mp.mutable_multiposition()->add_channels("gx");
+  j = ParamsFromSpec(mp, limits);
+  ASSERT_EQ(j.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(j.status().message(),
+            "job.multiposition.channels: 11 entries, more than max_steps_per_job 10 (no "
+            "parameter list of a job is longer than its plan)");
+  mp.mutable_multiposition()->clear_channels();
+  for (int i = 0; i < 6; ++i) mp.mutable_multiposition()->add_channels(i == 3 ? "g" : "a");
+  mp.mutable_multiposition()->set_channels(3, std::string(kMaxParamStringChars + 1, 'g'));
+  j = ParamsFromSpec(mp, limits);
+  ASSERT_EQ(j.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(j.status().message(),
+            "job.multiposition.channels[3]: 1025 characters, more than the 1024 a string "
+            "parameter may hold");
+  mp.mutable_multiposition()->set_channels(3, std::string(kMaxParamStringChars, 'g'));
+  EXPECT_TRUE(ParamsFromSpec(mp, limits).ok());
+
+  v1::JobSpec rate;
+  rate.set_type(v1::JOB_TYPE_RATE_SCALE_FACTOR);
+  for (int i = 0; i < 6; ++i) rate.mutable_rate_scale_factor()->add_rates_dps(10);
+  j = ParamsFromSpec(rate, limits);
+  ASSERT_EQ(j.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(j.status().message(),
+            "job.rate_scale_factor: 6 rates × 2 directions make 12 steps, more than "
+            "max_steps_per_job 10");
+  v1::JobSpec fr;
+  fr.set_type(v1::JOB_TYPE_FREQUENCY_RESPONSE);
+  for (int i = 0; i < 11; ++i) fr.mutable_frequency_response()->add_points();
+  EXPECT_EQ(ParamsFromSpec(fr, limits).status().message(),
+            "job.frequency_response: 11 points make 11 steps, more than max_steps_per_job 10");
 }
 
 }  // namespace

@@ -9,8 +9,10 @@
 
 #include "gyrocal/analysis/multiposition.h"
 #include "gyrocal/analysis/result_json.h"
+#include "gyrocal/common/check.h"
 #include "gyrocal/hardware/orientation.h"
 #include "gyrocal/server/procedure.h"
+#include "gyrocal/v1/jobs.pb.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {
@@ -47,7 +49,7 @@ class MultipositionProcedure final : public Procedure {
       }
       plan_.push_back({fmt::format("position {} ({}), dwell {:g} s", s.position,
                                    analysis::PositionDescription(s.position), dwell_s_),
-                       move_s + settle_s_ + dwell_s_ + 1});
+                       move_s + settle_s_ + dwell_s_ + 1, settle_s_ + dwell_s_});
     }
   }
   std::string_view type() const override { return kType; }
@@ -60,6 +62,7 @@ class MultipositionProcedure final : public Procedure {
     // (Analyze drops it): the DUT's thermal and mechanical transients of the move.
     req.duration_s = settle_s_ + dwell_s_;
     for (const std::string& c : channels_) req.channels.push_back("dut." + c);
+    req.max_record_samples = static_cast<std::size_t>(station_.limits.max_record_samples);
     return RunCommandedStep(
         ctx, index, plan_[static_cast<std::size_t>(index)].description, std::move(req),
         [&]() -> Status {
@@ -198,6 +201,9 @@ Result<std::unique_ptr<Procedure>> MakeMultiposition(const nlohmann::json& p,
   if (n != std::floor(n) || !scheme.ok()) {
     return InvalidArgumentError(fmt::format("{}: positions must be 8 or 16, got {}", kType, n));
   }
+  const int n_positions = analysis::PositionCount(*scheme);
+  GYROCAL_RETURN_IF_ERROR(
+      CheckStepCount(kType, n_positions, fmt::format("{} positions", n_positions), st.limits));
   GYROCAL_ASSIGN_OR_RETURN(double dwell,
                            params::Number(p, kType, "dwell_s", std::nan(""), 1, 86400));
   if (std::isnan(dwell)) return InvalidArgumentError("multiposition: dwell_s is required");
@@ -214,7 +220,7 @@ Result<std::unique_ptr<Procedure>> MakeMultiposition(const nlohmann::json& p,
     channels = c.get<std::vector<std::string>>();
   }
   std::vector<PositionSpec> specs;
-  for (int pos = 1; pos <= analysis::PositionCount(*scheme); ++pos) {
+  for (int pos = 1; pos <= n_positions; ++pos) {
     GYROCAL_ASSIGN_OR_RETURN(
         std::vector<double> angles,
         hardware::ZxzTableAngles(kChain, st.heading_deg,
@@ -231,6 +237,14 @@ Result<std::unique_ptr<Procedure>> MakeMultiposition(const nlohmann::json& p,
   }
   return std::unique_ptr<Procedure>(new MultipositionProcedure(*scheme, std::move(specs), dwell,
                                                                settle, std::move(channels), st));
+}
+
+PlannedSteps MultipositionSteps(const google::protobuf::Message& params) {
+  const auto* p = google::protobuf::DynamicCastToGenerated<v1::MultipositionParams>(&params);
+  GYROCAL_CHECK(p != nullptr, "multiposition: not a MultipositionParams message");
+  // 8 or 16 (0: 16); another count is the procedure's to refuse.
+  const std::uint64_t n = p->positions() == 8 ? 8 : 16;
+  return {n, fmt::format("{} positions", n)};
 }
 
 }  // namespace gyrocal::server

@@ -163,5 +163,74 @@ TEST(ProcedureTest, ParametersAndStationsAreValidated) {
   EXPECT_EQ(MakeProcedure("warp_drive", {}, st).status().code(), StatusCode::kInvalidArgument);
 }
 
+// The engine builds procedures from stored parameters too: the procedures refuse a plan
+// beyond the job limits themselves (docs/server.md, [limits]), counting steps before they
+// expand them.
+TEST(ProcedureTest, PlansBeyondTheJobLimitsAreRefused) {
+  StationContext st;
+  st.station_id = "s1";
+  st.capabilities.mode_support = hardware::kSupportsRate | hardware::kSupportsShock;
+  hardware::AxisLimits a;
+  a.max_rate_dps = 500;
+  a.max_accel_dps2 = 500;
+  a.shock_max_peak_dps2 = 20000;
+  a.shock_min_width_s = 0.005;
+  a.shock_max_width_s = 0.15;
+  st.capabilities.axes = {a};
+  nlohmann::json pulses = nlohmann::json::array();
+  for (int i = 0; i < 700; ++i) pulses.push_back({{"width_s", 0.01}, {"peak_dps2", 1000}});
+  auto shock = MakeProcedure("shock_delay", {{"pulses", pulses}}, st);
+  EXPECT_EQ(shock.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      shock.status().message(),
+      "shock_delay: 700 pulses × 3 repeats make 2100 steps, more than max_steps_per_job 2000");
+  auto rates =
+      MakeProcedure("rate_scale_factor", {{"rates_dps", std::vector<double>(1001, 1)}}, st);
+  EXPECT_EQ(rates.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(rates.status().message().find("max_steps_per_job 2000"), std::string::npos);
+
+  auto allan = MakeProcedure("allan_variance", {{"duration_s", 3 * 86400}}, st);
+  EXPECT_EQ(allan.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(allan.status().message(),
+            "allan_variance: the plan takes 259202 s of station time, more than "
+            "max_job_duration_s 172800");
+  st.limits.max_job_duration_s = 4 * 86400;
+  EXPECT_TRUE(MakeProcedure("allan_variance", {{"duration_s", 3 * 86400}}, st).ok());
+
+  // With the station's rate known, a step's samples too.
+  st.sample_rate_hz = 1000;
+  allan = MakeProcedure("allan_variance", {{"duration_s", 3 * 86400}}, st);
+  EXPECT_EQ(allan.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(allan.status().message(),
+            "allan_variance: step 1 (static record, 259200 s) records 259200000 samples (259200 s "
+            "at station s1's 1000 Hz), more than max_record_samples 200000000");
+  auto decimated =
+      MakeProcedure("allan_variance", {{"duration_s", 60}, {"sample_rate_hz", 300}}, st);
+  EXPECT_EQ(decimated.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(
+      decimated.status().message().find("300 is not the station's 1000 Hz divided by a whole"),
+      std::string::npos)
+      << decimated.status();
+  EXPECT_TRUE(
+      MakeProcedure("allan_variance", {{"duration_s", 60}, {"sample_rate_hz", 250}}, st).ok());
+}
+
+// A station whose rate was unknown when the job was built: its window stops at
+// max_record_samples before recording anything.
+TEST(ProcedureTest, AWindowBeyondMaxRecordSamplesIsRefusedBeforeRecording) {
+  Rig r = Start("proc_allan_limit", "tactical", 200, 5000, /*paced=*/true);
+  r.station.limits.max_record_samples = 1000;
+  ASSERT_EQ(r.station.sample_rate_hz, 0);
+  auto p = MakeProcedure("allan_variance", {{"duration_s", 60}}, r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  SimContext ctx(*r.table, r.stream());
+  Result<StepData> step = (*p)->RunStep(0, ctx);
+  ASSERT_EQ(step.status().code(), StatusCode::kInvalidArgument) << step.status();
+  EXPECT_NE(step.status().message().find("the window needs 12000 samples (60 s at station "),
+            std::string::npos)
+      << step.status();
+  EXPECT_NE(step.status().message().find("more than max_record_samples 1000"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace gyrocal::server

@@ -6,7 +6,9 @@
 
 #include "gyrocal/analysis/rate_scale_factor.h"
 #include "gyrocal/analysis/result_json.h"
+#include "gyrocal/common/check.h"
 #include "gyrocal/server/procedure.h"
+#include "gyrocal/v1/jobs.pb.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {
@@ -14,6 +16,10 @@ namespace gyrocal::server {
 namespace {
 
 constexpr std::string_view kType = "rate_scale_factor";
+
+std::string RatesTimesDirections(std::uint64_t rates) {
+  return fmt::format("{} rates × 2 directions", rates);
+}
 
 struct RateStepSpec {
   double rate_dps = 0;
@@ -23,13 +29,16 @@ struct RateStepSpec {
 class RateScaleFactorProcedure final : public Procedure {
  public:
   RateScaleFactorProcedure(std::vector<RateStepSpec> specs, std::string channel, bool polynomial,
-                           double max_accel)
-      : specs_(std::move(specs)), channel_(std::move(channel)), polynomial_(polynomial) {
+                           double max_accel, std::int64_t max_record_samples)
+      : specs_(std::move(specs)),
+        channel_(std::move(channel)),
+        polynomial_(polynomial),
+        max_record_samples_(static_cast<std::size_t>(max_record_samples)) {
     for (const RateStepSpec& s : specs_) {
       const double dwell = 360.0 * s.revolutions / std::abs(s.rate_dps);
       plan_.push_back(
           {fmt::format("hold {:+g} deg/s for {} revolution(s)", s.rate_dps, s.revolutions),
-           dwell + 2 * std::abs(s.rate_dps) / max_accel + 1.0});
+           dwell + 2 * std::abs(s.rate_dps) / max_accel + 1.0, dwell});
     }
   }
   std::string_view type() const override { return kType; }
@@ -42,6 +51,7 @@ class RateScaleFactorProcedure final : public Procedure {
     // once-per-rev errors average out (docs/methods.md §5).
     req.duration_s = 360.0 * s.revolutions / std::abs(s.rate_dps);
     req.channels = {"table.axis0.rate", "dut." + channel_};
+    req.max_record_samples = max_record_samples_;
     return RunCommandedStep(ctx, index, plan_[static_cast<std::size_t>(index)].description,
                             std::move(req),
                             [&] {
@@ -81,6 +91,7 @@ class RateScaleFactorProcedure final : public Procedure {
   std::vector<RateStepSpec> specs_;
   std::string channel_;
   bool polynomial_;
+  std::size_t max_record_samples_;
   std::vector<StepPlan> plan_;
 };
 
@@ -97,6 +108,10 @@ Result<std::unique_ptr<Procedure>> MakeRateScaleFactor(const nlohmann::json& p,
                     st.station_id, kType));
   }
   const hardware::AxisLimits& ax = st.capabilities.axes[0];
+  if (p.contains("rates_dps") && p.at("rates_dps").is_array()) {
+    const std::size_t n = p.at("rates_dps").size();
+    GYROCAL_RETURN_IF_ERROR(CheckStepCount(kType, 2 * n, RatesTimesDirections(n), st.limits));
+  }
   GYROCAL_ASSIGN_OR_RETURN(std::vector<double> rates,
                            params::Numbers(p, kType, "rates_dps", 0, ax.max_rate_dps));
   GYROCAL_ASSIGN_OR_RETURN(double min_revs,
@@ -113,8 +128,15 @@ Result<std::unique_ptr<Procedure>> MakeRateScaleFactor(const nlohmann::json& p,
     specs.push_back({r, revs});
     specs.push_back({-r, revs});
   }
-  return std::unique_ptr<Procedure>(
-      new RateScaleFactorProcedure(std::move(specs), channel, poly, ax.max_accel_dps2));
+  return std::unique_ptr<Procedure>(new RateScaleFactorProcedure(
+      std::move(specs), channel, poly, ax.max_accel_dps2, st.limits.max_record_samples));
+}
+
+PlannedSteps RateScaleFactorSteps(const google::protobuf::Message& params) {
+  const auto* p = google::protobuf::DynamicCastToGenerated<v1::RateScaleFactorParams>(&params);
+  GYROCAL_CHECK(p != nullptr, "rate_scale_factor: not a RateScaleFactorParams message");
+  const auto n = static_cast<std::uint64_t>(p->rates_dps_size());
+  return {2 * n, RatesTimesDirections(n)};
 }
 
 }  // namespace gyrocal::server

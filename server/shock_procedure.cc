@@ -13,13 +13,16 @@
 // Repeats alternate the pulse sign so the angle of a limited-travel axis stays bounded.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <map>
 
 #include "gyrocal/analysis/result_json.h"
 #include "gyrocal/analysis/shock.h"
+#include "gyrocal/common/check.h"
 #include "gyrocal/server/procedure.h"
+#include "gyrocal/v1/jobs.pb.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {
@@ -28,6 +31,11 @@ namespace {
 
 constexpr std::string_view kType = "shock_delay";
 constexpr double kPlateauRecordS = 0.15;
+constexpr int kDefaultRepeats = 3;
+
+std::string PulsesTimesRepeats(std::uint64_t pulses, std::uint64_t repeats) {
+  return fmt::format("{} pulses × {} repeats", pulses, repeats);
+}
 
 struct PulseSpec {
   double width_s = 0;
@@ -38,16 +46,17 @@ class ShockDelayProcedure final : public Procedure {
  public:
   ShockDelayProcedure(std::vector<PulseSpec> specs, std::string channel,
                       analysis::ShockQuantity quantity, bool quadrature, double pitch_deg,
-                      double reference_rel_u)
+                      double reference_rel_u, std::int64_t max_record_samples)
       : specs_(std::move(specs)),
         channel_(std::move(channel)),
         quantity_(quantity),
         quadrature_(quadrature),
         pitch_deg_(pitch_deg),
-        reference_rel_u_(reference_rel_u) {
+        reference_rel_u_(reference_rel_u),
+        max_record_samples_(static_cast<std::size_t>(max_record_samples)) {
     for (const PulseSpec& s : specs_) {
       plan_.push_back({fmt::format("shock {:+g} deg/s^2, {:g} ms", s.peak_dps2, s.width_s * 1e3),
-                       PreS(s) + s.width_s + 0.2 + 1});
+                       PreS(s) + s.width_s + 0.2 + 1, PreS(s) + s.width_s + kPlateauRecordS});
     }
   }
   std::string_view type() const override { return kType; }
@@ -59,6 +68,7 @@ class ShockDelayProcedure final : public Procedure {
     req.wait_settled = false;
     req.pre_s = PreS(s);
     req.duration_s = s.width_s + kPlateauRecordS;
+    req.max_record_samples = max_record_samples_;
     if (quadrature_) {
       req.channels = {"encoder.ux", "encoder.uy", "dut." + channel_};
     } else {
@@ -155,6 +165,7 @@ class ShockDelayProcedure final : public Procedure {
   bool quadrature_;
   double pitch_deg_;
   double reference_rel_u_;
+  std::size_t max_record_samples_;
   std::vector<StepPlan> plan_;
 };
 
@@ -173,10 +184,15 @@ Result<std::unique_ptr<Procedure>> MakeShockDelay(const nlohmann::json& p,
     return InvalidArgumentError(
         "shock_delay: pulses must be a non-empty array of {width_s, peak_dps2}");
   }
-  GYROCAL_ASSIGN_OR_RETURN(double repeats, params::Number(p, kType, "repeats", 3, 1, 1000));
+  GYROCAL_ASSIGN_OR_RETURN(double repeats,
+                           params::Number(p, kType, "repeats", kDefaultRepeats, 1, 1000));
   if (repeats != std::floor(repeats)) {
     return InvalidArgumentError("shock_delay: repeats must be a whole number");
   }
+  const std::size_t n_pulses = p.at("pulses").size();
+  const auto n_repeats = static_cast<std::uint64_t>(repeats);
+  GYROCAL_RETURN_IF_ERROR(CheckStepCount(kType, n_pulses * n_repeats,
+                                         PulsesTimesRepeats(n_pulses, n_repeats), st.limits));
   std::vector<PulseSpec> specs;
   for (std::size_t i = 0; i < p.at("pulses").size(); ++i) {
     const nlohmann::json& e = p.at("pulses")[i];
@@ -214,8 +230,18 @@ Result<std::unique_ptr<Procedure>> MakeShockDelay(const nlohmann::json& p,
         fmt::format("shock_delay: grating_pitch_deg is required (station {} has quadrature output)",
                     st.station_id));
   }
-  return std::unique_ptr<Procedure>(new ShockDelayProcedure(
-      std::move(specs), channel, quantity, quadrature, pitch, st.reference_relative_uncertainty));
+  return std::unique_ptr<Procedure>(
+      new ShockDelayProcedure(std::move(specs), channel, quantity, quadrature, pitch,
+                              st.reference_relative_uncertainty, st.limits.max_record_samples));
+}
+
+PlannedSteps ShockDelaySteps(const google::protobuf::Message& params) {
+  const auto* p = google::protobuf::DynamicCastToGenerated<v1::ShockDelayParams>(&params);
+  GYROCAL_CHECK(p != nullptr, "shock_delay: not a ShockDelayParams message");
+  // A repeats outside [1, 1000] is the procedure's to refuse; it plans at least one.
+  const std::uint64_t repeats = p->repeats() == 0 ? kDefaultRepeats : std::max(1, p->repeats());
+  const auto pulses = static_cast<std::uint64_t>(p->pulses_size());
+  return {pulses * repeats, PulsesTimesRepeats(pulses, repeats)};
 }
 
 }  // namespace gyrocal::server

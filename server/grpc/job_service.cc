@@ -43,7 +43,7 @@ class Jobs final : public v1::JobService::Service {
         return InvalidArgumentError("request_id is required (a UUID, at most 128 characters)");
       }
       const v1::JobSpec& spec = req->job();
-      GYROCAL_ASSIGN_OR_RETURN(SpecParams p, ParamsFromSpec(spec));
+      GYROCAL_ASSIGN_OR_RETURN(SpecParams p, ParamsFromSpec(spec, st_.options.limits));
       GYROCAL_ASSIGN_OR_RETURN(std::int64_t dut, ParseId("job.dut_id", spec.dut_id()));
       GYROCAL_RETURN_IF_ERROR(Admit(dut, *p.type, &p.params));
       storage::NewJob j;
@@ -79,7 +79,7 @@ class Jobs final : public v1::JobService::Service {
         if (!spec.dut_id().empty() && spec.dut_id() != req->dut_id()) {
           return InvalidArgumentError(where + ".dut_id must be empty or equal dut_id");
         }
-        Result<SpecParams> p = ParamsFromSpec(spec);
+        Result<SpecParams> p = ParamsFromSpec(spec, st_.options.limits);
         if (!p.ok()) return p.status().WithContext(where);
         GYROCAL_RETURN_IF_ERROR(Admit(dut, *p->type, &p->params).WithContext(where));
         storage::NewJob j;

@@ -13,8 +13,8 @@
 //     state), and the table must stay settled through the window (else ABORTED: retry);
 //   - without: the pre_s rows before the acknowledgement plus `samples` rows after it.
 // Errors: DATA_LOSS / DEADLINE_EXCEEDED from the stream (the window is unusable: retry),
-// CANCELLED when `stop` is requested, INVALID_ARGUMENT for a missing channel, and whatever
-// `command` returns.
+// CANCELLED when `stop` is requested, INVALID_ARGUMENT for a missing channel or a window
+// beyond max_record_samples, and whatever `command` returns.
 //
 // Thread-safety: uses `acquisition` from the calling thread only.
 #pragma once
@@ -39,6 +39,10 @@ struct WindowRequest {
   // command (the window starts at the first block, or at the first settled sample).
   std::function<Result<double>()> command;
   std::vector<std::string> channels;  // columns to keep (empty: all), in this order
+  // > 0: the most rows (pre_s rows included) the window may hold. A window that would need
+  // more, at the rate of the stream's first block, is INVALID_ARGUMENT before anything is
+  // recorded (the server's max_record_samples, docs/server.md).
+  std::size_t max_record_samples = 0;
   // Longest wait for each block: Acquisition::Next's timeout, measured on the acquisition's
   // clock (DdsAcquisition: the Clock it was created with).
   std::chrono::milliseconds block_timeout{5000};

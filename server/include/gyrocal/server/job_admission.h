@@ -1,11 +1,12 @@
 // Job admission: the checks a job passes before it is queued, shared by every API adapter
 // (SubmitJob and SubmitPlan of the gRPC API; docs/api.md "Server behaviour").
 //
-//   1. ParamsFromSpec (job_types.h): the type and its parameters from the request.
+//   1. ParamsFromSpec (job_types.h): the type and its parameters from the request, once
+//      their counts and sizes are within the server's job limits (CheckParamsLimits).
 //   2. CheckRunnable: some station the store lists for the type is reachable, accepts the
-//      parameters (its procedure validates them against the station's capabilities) and is
-//      certified; the parameters the station supplies are added (the shock table's
-//      grating_pitch_deg).
+//      parameters (its procedure validates them against the station's capabilities, its
+//      sample rate and the job limits: MakeProcedure) and is certified; the parameters the
+//      station supplies are added (the shock table's grating_pitch_deg).
 //   3. CheckDutChannels: the channels the job analyses are channels of the DUT's model.
 //
 // Thread-safety: the functions read the store (thread-safe) and their arguments only.

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "gyrocal/common/status.h"
+#include "gyrocal/server/job_limits.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/v1/jobs.pb.h"
 
@@ -32,6 +33,8 @@ namespace gyrocal::server {
 // cannot run it, and why).
 using ProcedureMaker = Result<std::unique_ptr<Procedure>> (*)(const nlohmann::json& params,
                                                               const StationContext& station);
+// The steps a params message of the type plans, from its counts alone (job_limits.h).
+using StepCounter = PlannedSteps (*)(const google::protobuf::Message& params);
 
 struct JobTypeInfo {
   // The type's name in the store, the server config, the CLI and the analysis JSON; also
@@ -42,6 +45,9 @@ struct JobTypeInfo {
   // The params message (its default instance): the schema of the type's parameters.
   const google::protobuf::Message* params = nullptr;
   ProcedureMaker make = nullptr;
+  // Counts the steps of its params message without expanding anything (`<Type>Steps` in the
+  // procedure's file, beside `make`): admission's first check (CheckParamsLimits).
+  StepCounter count_steps = nullptr;
   // The DUT channels the job analyses, as on the stream without "dut.": the parameter that
   // names them (a string "channel" or an array "channels") and the channels when it is
   // absent.
@@ -96,14 +102,25 @@ std::vector<std::string> DutChannels(const JobTypeInfo& type, const nlohmann::js
 // The JSON parameters of a params message (protobuf's JSON mapping, proto field names,
 // defaults left out).
 nlohmann::json ParamsMessageToJson(const google::protobuf::Message& params);
+// OK when a params message of `type` is within `limits` by its counts and sizes alone, so
+// that it may be converted and its procedure built: the steps it plans (count_steps) are at
+// most max_steps_per_job, no repeated field (at any depth) holds more entries than
+// max_steps_per_job (no parameter list of a job is longer than its plan; a multi-position
+// job's six channels), and no string holds more than kMaxParamStringChars characters.
+// Otherwise INVALID_ARGUMENT "job.<type>[.<field>]: ..." naming the limit. Reads the counts
+// of the message's set fields and, only once they are within the limits, its elements.
+Status CheckParamsLimits(const JobTypeInfo& type, const google::protobuf::Message& params,
+                         const JobLimits& limits);
+
 // The type and JSON parameters of a JobSpec: INVALID_ARGUMENT when the type is unset or
-// unknown ("job.type is required (...)") or another oneof member than the type's is set
-// ("job.params: type X takes job.Y"). An unset member is the type's params at their defaults.
+// unknown ("job.type is required (...)"), another oneof member than the type's is set
+// ("job.params: type X takes job.Y") or the params are beyond `limits` (CheckParamsLimits,
+// checked before the conversion). An unset member is the type's params at their defaults.
 struct SpecParams {
   const JobTypeInfo* type = nullptr;
   nlohmann::json params;
 };
-Result<SpecParams> ParamsFromSpec(const ::gyrocal::v1::JobSpec& spec);
+Result<SpecParams> ParamsFromSpec(const ::gyrocal::v1::JobSpec& spec, const JobLimits& limits);
 // The type's member of spec's `params` oneof, set (and cleared) for writing.
 google::protobuf::Message* MutableSpecParams(const JobTypeInfo& type, ::gyrocal::v1::JobSpec* spec);
 // Sets spec's params member from stored JSON parameters. Keys the message does not have

@@ -21,6 +21,7 @@
 #include "gyrocal/hardware/acquisition.h"
 #include "gyrocal/hardware/turntable.h"
 #include "gyrocal/hardware/window.h"
+#include "gyrocal/server/job_limits.h"
 
 namespace gyrocal::server {
 
@@ -36,11 +37,18 @@ struct StationContext {
   std::string certificate;  // reference standard certificate number
   // Relative standard uncertainty of the reference rate/angle scale (certificate, k = 1).
   double reference_relative_uncertainty = 0;
+  // The station's sample rate as its stream publishes it (station Hz), read when the server
+  // reached the station (docs/server.md "Startup"); 0: unknown, and what depends on it
+  // (Allan's sample_rate_hz, max_record_samples) is checked when the step starts instead.
+  double sample_rate_hz = 0;
+  // The server's job limits ([limits] in the server config, job_limits.h).
+  JobLimits limits;
 };
 
 struct StepPlan {
   std::string description;  // for progress: "hold +100 deg/s, 2 revolutions"
   double estimated_s = 0;   // station time the step takes (moves, settling, window)
+  double record_s = 0;      // station time its window records (rows: record_s × the rate)
 };
 
 // One step's raw data: what the engine checkpoints.
@@ -93,9 +101,17 @@ class Procedure {
 // its parameters (the JSON form of the type's params message, docs/api.md), validated
 // against the station: INVALID_ARGUMENT naming the field and the rule (or an unknown type,
 // listing the types), FAILED_PRECONDITION when the station cannot run it (and why).
+// The plan is then checked against the station's limits (CheckPlanLimits).
 Result<std::unique_ptr<Procedure>> MakeProcedure(std::string_view type,
                                                  const nlohmann::json& params,
                                                  const StationContext& station);
+
+// OK when a plan of `type` stays within station.limits (job_limits.h): at most
+// max_steps_per_job steps, at most max_job_duration_s of station time in all, and, when the
+// station's sample rate is known, at most max_record_samples rows per step's window.
+// Otherwise INVALID_ARGUMENT naming the limit, the plan's value and the limit's.
+Status CheckPlanLimits(std::string_view type, const std::vector<StepPlan>& steps,
+                       const StationContext& station);
 
 // A command followed by a status read: returns the station time of the acknowledgement, as
 // hardware::WindowRequest::command wants it.

@@ -19,6 +19,7 @@
 #include "gyrocal/server/clock.h"
 #include "gyrocal/server/job_admission.h"
 #include "gyrocal/server/job_engine.h"
+#include "gyrocal/server/job_limits.h"
 #include "gyrocal/storage/store.h"
 
 namespace gyrocal::server {
@@ -30,6 +31,9 @@ struct GrpcServerOptions {
   // PEM certificate chain and private key: both set → TLS only; both empty → plaintext.
   std::string tls_cert_pem, tls_key_pem;
   std::chrono::milliseconds watch_period{100};  // WatchJob polling
+  // The job limits a request's parameters are checked against before they are converted
+  // (ParamsFromSpec, job_types.h); the server config's [limits].
+  JobLimits limits;
 };
 
 class GrpcServer {
