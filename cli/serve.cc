@@ -82,12 +82,14 @@ void ProbeStations(std::stop_token stop, const server::ServeConfig& cfg,
         ++id;
         continue;
       }
+      const double rate_hz = server::ReadSampleRateOrUnknown(*s);
       server::StationContext ctx;
       {
         std::lock_guard l(live.mu);
         for (server::ApiStation& a : live.api) {
           if (a.context.station_id != *id) continue;
           a.context.capabilities = *caps;
+          a.context.sample_rate_hz = rate_hz;
           a.reachable = true;
           ctx = a.context;
         }
@@ -137,6 +139,7 @@ Status Run(const ServeArgs& a) {
   server::GrpcServerOptions so;
   so.address = cfg.address;
   so.tokens = cfg.tokens;
+  so.limits = cfg.limits;
   so.tls_cert_pem = cfg.tls_cert_pem;
   so.tls_key_pem = cfg.tls_key_pem;
   auto live = std::make_shared<LiveStations>();

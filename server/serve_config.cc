@@ -162,6 +162,20 @@ Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string&
     c.retry.initial_backoff = std::chrono::microseconds(static_cast<std::int64_t>(init * 1e6));
     c.retry.max_backoff = std::chrono::microseconds(static_cast<std::int64_t>(max * 1e6));
   }
+  if (const toml::table* t = top.Table("limits")) {
+    Reader r(*t, src, "limits");
+    JobLimits& l = c.limits;
+    GYROCAL_RETURN_IF_ERROR(r.Integer("max_steps_per_job", &l.max_steps_per_job));
+    GYROCAL_RETURN_IF_ERROR(
+        r.Require(l.max_steps_per_job >= 1, "max_steps_per_job", "must be >= 1"));
+    GYROCAL_RETURN_IF_ERROR(r.Number("max_job_duration_s", &l.max_job_duration_s));
+    GYROCAL_RETURN_IF_ERROR(
+        r.Require(l.max_job_duration_s > 0, "max_job_duration_s", "must be > 0"));
+    GYROCAL_RETURN_IF_ERROR(r.Integer("max_record_samples", &l.max_record_samples));
+    GYROCAL_RETURN_IF_ERROR(
+        r.Require(l.max_record_samples >= 1, "max_record_samples", "must be >= 1"));
+    GYROCAL_RETURN_IF_ERROR(r.Finish());
+  }
   bool latitude_given = false;
   if (const toml::table* t = top.Table("site")) {
     Reader r(*t, src, "site");

@@ -109,5 +109,37 @@ TEST(ServeConfigTest, ErrorsNameFileLineAndKey) {
       << e.status();
 }
 
+// [limits]: documented defaults (docs/server.md), each key settable, bad values named.
+TEST(ServeConfigTest, LimitsHaveDefaultsAndAreChecked) {
+  auto c = ParseServeConfig(kGood, "s.toml");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->limits.max_steps_per_job, 2000);
+  EXPECT_EQ(c->limits.max_job_duration_s, 48 * 3600.0);
+  EXPECT_EQ(c->limits.max_record_samples, 200'000'000);
+  c = ParseServeConfig(
+      "[limits]\nmax_steps_per_job = 50\nmax_job_duration_s = 3600\n"
+      "max_record_samples = 1_000_000\n",
+      "s.toml");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->limits.max_steps_per_job, 50);
+  EXPECT_EQ(c->limits.max_job_duration_s, 3600.0);
+  EXPECT_EQ(c->limits.max_record_samples, 1'000'000);
+  auto e = ParseServeConfig("[limits]\nmax_steps_per_job = 0\n", "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("s.toml:2"), std::string::npos) << e.status();
+  EXPECT_NE(e.status().message().find("limits.max_steps_per_job"), std::string::npos) << e.status();
+  e = ParseServeConfig("[limits]\nmax_job_duration_s = -1\n", "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("limits.max_job_duration_s"), std::string::npos)
+      << e.status();
+  e = ParseServeConfig("[limits]\nmax_record_samples = 1.5\n", "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("limits.max_record_samples"), std::string::npos)
+      << e.status();
+  e = ParseServeConfig("[limits]\nmax_steps = 10\n", "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("limits.max_steps"), std::string::npos) << e.status();
+}
+
 }  // namespace
 }  // namespace gyrocal::server

@@ -73,12 +73,47 @@ Status ProvisionStations(storage::Store& store, const ServeConfig& config, Clock
   return Status();
 }
 
+namespace {
+
+// The DDS station name of a configured topic (DdsAcquisition adds the prefix again).
+std::string DdsStation(const ServeStation& s) {
+  constexpr std::string_view kPrefix = "gyrocal_samples_";
+  std::string station = s.topic;
+  if (station.rfind(kPrefix, 0) == 0) station = station.substr(kPrefix.size());
+  return station;
+}
+
+}  // namespace
+
 Result<hardware::Capabilities> ReadStationCapabilities(const ServeStation& s) {
   hardware::ModbusTurntableOptions mo;
   mo.host = s.modbus_host;
   mo.port = s.modbus_port;
   GYROCAL_ASSIGN_OR_RETURN(auto t, hardware::ModbusTurntable::Connect(mo));
   return t->GetCapabilities();
+}
+
+Result<double> ReadStationSampleRate(const ServeStation& s, std::chrono::milliseconds timeout) {
+  GYROCAL_ASSIGN_OR_RETURN(auto acq, hardware::DdsAcquisition::Create(DdsStation(s)));
+  GYROCAL_RETURN_IF_ERROR(acq->WaitForPublisher(timeout));
+  GYROCAL_ASSIGN_OR_RETURN(hardware::SampleBlock b, acq->Next(timeout));
+  if (!(b.dt_s > 0)) {
+    return DataLossError(fmt::format("station {}: a sample block with dt_s {}", s.id, b.dt_s));
+  }
+  return 1 / b.dt_s;
+}
+
+double ReadSampleRateOrUnknown(const ServeStation& s) {
+  Result<double> rate = ReadStationSampleRate(s);
+  if (!rate.ok()) {
+    spdlog::warn(
+        "station {}: sample rate unknown ({}); its jobs' sample_rate_hz and max_record_samples "
+        "are checked when their steps start",
+        s.id, rate.status().ToString());
+    return 0;
+  }
+  spdlog::info("station {}: samples at {:g} Hz", s.id, *rate);
+  return *rate;
 }
 
 ServeStations ConnectStations(const ServeConfig& config) {
@@ -93,6 +128,7 @@ ServeStations ConnectStations(const ServeConfig& config) {
     ctx.height_m = config.height_m;
     ctx.heading_deg = config.heading_deg;
     ctx.gravity_mps2 = config.gravity_mps2;
+    ctx.limits = config.limits;
     if (s.certificate) {
       ctx.certificate = s.certificate->number;
       ctx.reference_relative_uncertainty = s.certificate->relative_uncertainty;
@@ -104,6 +140,7 @@ ServeStations ConnectStations(const ServeConfig& config) {
       ctx.capabilities = *caps;
       api.reachable = true;
       spdlog::info("station {}: {} at {}:{}", s.id, caps->model, s.modbus_host, s.modbus_port);
+      ctx.sample_rate_hz = ReadSampleRateOrUnknown(s);
     } else {
       spdlog::warn(
           "station {}: cannot read capabilities from {}:{} ({}); it takes no jobs until it "
@@ -113,9 +150,6 @@ ServeStations ConnectStations(const ServeConfig& config) {
     }
     api.context = ctx;
     out.api.push_back(api);
-    std::string dds_station = s.topic;
-    constexpr std::string_view kPrefix = "gyrocal_samples_";
-    if (dds_station.rfind(kPrefix, 0) == 0) dds_station = dds_station.substr(kPrefix.size());
     StationEntry e;
     e.context = ctx;
     e.available = caps.ok();
@@ -123,7 +157,8 @@ ServeStations ConnectStations(const ServeConfig& config) {
       GYROCAL_ASSIGN_OR_RETURN(auto t, hardware::ModbusTurntable::Connect(mo));
       return std::unique_ptr<hardware::Turntable>(std::move(t));
     };
-    e.make_acquisition = [dds_station]() -> Result<std::unique_ptr<hardware::Acquisition>> {
+    e.make_acquisition = [dds_station =
+                              DdsStation(s)]() -> Result<std::unique_ptr<hardware::Acquisition>> {
       GYROCAL_ASSIGN_OR_RETURN(auto a, hardware::DdsAcquisition::Create(dds_station));
       return std::unique_ptr<hardware::Acquisition>(std::move(a));
     };

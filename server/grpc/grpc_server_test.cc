@@ -51,10 +51,11 @@ class GrpcServerTest : public ::testing::Test {
     ss.kind = "rate_table";
     ss.modbus_port = sim_->modbus_port();
     ss.topic = "gyrocal_samples_" + c.id;
-    ss.job_types = {"rate_scale_factor"};
+    ss.job_types = job_types_;
     const std::int64_t now = clock_.NowUs();
     ss.certificate = ServeCertificate{"CERT-1", "lab", now - kDayUs, now + 365 * kDayUs, 1e-5};
     cfg.stations = {ss};
+    cfg.limits = limits_;
     ASSERT_TRUE(ProvisionStations(*store_, cfg, clock_).ok());
     ASSERT_TRUE(ProvisionStations(*store_, cfg, clock_).ok());  // idempotent
     ServeStations stations = ConnectStations(cfg);
@@ -71,6 +72,7 @@ class GrpcServerTest : public ::testing::Test {
     o.tokens = {{"op-token-123", "alice", "operator"},
                 {"qa-token-123", "quinn", "qa"},
                 {"admin-token-123", "root", "admin"}};
+    o.limits = limits_;
     auto srv = GrpcServer::Start(
         *store_, engine_.get(), clock_, [this] { return api_stations_; }, o);
     ASSERT_TRUE(srv.ok()) << srv.status();
@@ -133,6 +135,10 @@ class GrpcServerTest : public ::testing::Test {
 
   static inline const std::string kOp = "op-token-123", kQa = "qa-token-123",
                                   kAdmin = "admin-token-123";
+  // The server config's [limits] and the station's job types (a derived fixture may set them
+  // in its constructor).
+  JobLimits limits_;
+  std::vector<std::string> job_types_ = {"rate_scale_factor"};
   gyrocal::testing::ScratchDir scratch_;  // removed after the store closes (TearDown)
   SystemClock clock_;
   std::unique_ptr<storage::Store> store_;
@@ -633,6 +639,145 @@ TEST_F(GrpcServerTest, CancelRunningJobAndWatchClientCancel) {
   }
   ASSERT_TRUE(reader->Finish().ok());
   EXPECT_EQ(ev.job().state(), v1::JOB_STATE_CANCELLED) << ev.job().message();
+}
+
+// The request of the job that once took the server down: 200 000 pulses (≈ 4 MB, inside the
+// 4 MiB message limit) × 3 repeats. It is refused by its counts alone, before any conversion
+// and before any station is asked, naming the limit (docs/server.md, [limits]).
+TEST_F(GrpcServerTest, A200000PulseShockJobIsRefusedNamingMaxStepsPerJob) {
+  const std::string dut = MakeDut("fog-shock", "SN-S");
+  v1::SubmitJobRequest r;
+  r.set_request_id("shock-200k");
+  r.mutable_job()->set_type(v1::JOB_TYPE_SHOCK_DELAY);
+  r.mutable_job()->set_dut_id(dut);
+  for (int i = 0; i < 200'000; ++i) {
+    v1::ShockPoint* p = r.mutable_job()->mutable_shock_delay()->add_pulses();
+    p->set_width_s(0.01 + 1e-9 * i);
+    p->set_peak_dps2(1000);
+  }
+  ASSERT_GT(r.ByteSizeLong(), 3'900'000u);
+  ASSERT_LT(r.ByteSizeLong(), 4u << 20);
+  v1::Job j;
+  const grpc::Status s = jobs_->SubmitJob(Ctx(kOp).get(), r, &j);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << s.error_message();
+  EXPECT_EQ(s.error_message(),
+            "job.shock_delay: 200000 pulses × 3 repeats make 600000 steps, more than "
+            "max_steps_per_job 2000");
+  // With repeats set, and inside a plan (which names the spec).
+  r.mutable_job()->mutable_shock_delay()->set_repeats(1000);
+  v1::SubmitPlanRequest plan;
+  plan.set_request_id("plan-200k");
+  plan.set_dut_id(dut);
+  *plan.add_jobs() = RateJob(dut, "").job();
+  *plan.add_jobs() = r.job();
+  v1::Plan out;
+  const grpc::Status ps = jobs_->SubmitPlan(Ctx(kOp).get(), plan, &out);
+  EXPECT_EQ(ps.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << ps.error_message();
+  EXPECT_THAT(ps.error_message(),
+              HasSubstr("jobs[1]: job.shock_delay: 200000 pulses × 1000 repeats make 200000000 "
+                        "steps, more than max_steps_per_job 2000"));
+  v1::ListJobsResponse listed;
+  ASSERT_TRUE(jobs_->ListJobs(Ctx(kOp).get(), v1::ListJobsRequest(), &listed).ok());
+  EXPECT_EQ(listed.jobs_size(), 0);  // nothing was stored
+}
+
+// Each limit of [limits] through the real server, with max_record_samples lowered so that a
+// record within the duration limit can exceed it; the station's sample rate (200 Hz) is the
+// one the server read from its stream when it reached the station (ConnectStations).
+class GrpcServerLimitsTest : public GrpcServerTest {
+ protected:
+  GrpcServerLimitsTest() {
+    limits_.max_record_samples = 100'000;
+    job_types_ = {"rate_scale_factor", "allan_variance"};
+  }
+  grpc::Status Submit(const v1::SubmitJobRequest& r) {
+    v1::Job j;
+    return jobs_->SubmitJob(Ctx(kOp).get(), r, &j);
+  }
+  v1::SubmitJobRequest AllanJob(const std::string& dut, const std::string& request_id,
+                                double duration_s, double sample_rate_hz) {
+    v1::SubmitJobRequest r;
+    r.set_request_id(request_id);
+    r.mutable_job()->set_type(v1::JOB_TYPE_ALLAN_VARIANCE);
+    r.mutable_job()->set_dut_id(dut);
+    r.mutable_job()->mutable_allan_variance()->set_duration_s(duration_s);
+    r.mutable_job()->mutable_allan_variance()->set_sample_rate_hz(sample_rate_hz);
+    return r;
+  }
+};
+
+TEST_F(GrpcServerLimitsTest, EveryLimitIsInvalidArgumentNamingIt) {
+  ASSERT_EQ(api_stations_.size(), 1u);
+  EXPECT_DOUBLE_EQ(api_stations_[0].context.sample_rate_hz, 200);
+  const std::string dut = MakeDut("fog-lim", "SN-L");
+
+  // max_steps_per_job: 1001 rates, each in both directions.
+  v1::SubmitJobRequest r = RateJob(dut, "lim-steps");
+  for (int i = 2; i < 1001; ++i) r.mutable_job()->mutable_rate_scale_factor()->add_rates_dps(1);
+  grpc::Status s = Submit(r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message(),
+            "job.rate_scale_factor: 1001 rates × 2 directions make 2002 steps, more than "
+            "max_steps_per_job 2000");
+
+  // max_job_duration_s: 1000 revolutions at 1 deg/s are 100 h in each direction.
+  r = RateJob(dut, "lim-duration");
+  r.mutable_job()->mutable_rate_scale_factor()->clear_rates_dps();
+  r.mutable_job()->mutable_rate_scale_factor()->add_rates_dps(1);
+  r.mutable_job()->mutable_rate_scale_factor()->set_min_revolutions(1000);
+  s = Submit(r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("more than max_job_duration_s 172800"));
+  EXPECT_THAT(s.error_message(), HasSubstr("job: rate_scale_factor: the plan takes 720"));
+  // ... and an Allan record of 7 days.
+  s = Submit(AllanJob(dut, "lim-allan-7d", 7 * 86400, 0));
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("more than max_job_duration_s 172800"));
+
+  // max_record_samples: 2 revolutions at 1 deg/s are 720 s, 144 000 samples at 200 Hz.
+  r.mutable_job()->mutable_rate_scale_factor()->set_min_revolutions(2);
+  r.set_request_id("lim-samples");
+  s = Submit(r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("records 144000 samples (720 s at station " +
+                                           api_stations_[0].context.station_id +
+                                           "'s 200 Hz), more than max_record_samples 100000"));
+  s = Submit(AllanJob(dut, "lim-allan-samples", 600, 0));  // 120 000 samples
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("max_record_samples 100000"));
+  r.mutable_job()->mutable_rate_scale_factor()->set_min_revolutions(1);  // 72 000: accepted
+  r.set_request_id("lim-samples-ok");
+  EXPECT_TRUE(Submit(r).ok());
+
+  // A parameter list longer than a job's plan can be, and a string beyond its size.
+  r = RateJob(dut, "lim-channels");
+  r.mutable_job()->set_type(v1::JOB_TYPE_MULTIPOSITION);
+  r.mutable_job()->mutable_multiposition()->set_dwell_s(10);
+  for (int i = 0; i < 2001; ++i) r.mutable_job()->mutable_multiposition()->add_channels("gz");
+  s = Submit(r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(),
+              HasSubstr("job.multiposition.channels: 2001 entries, more than max_steps_per_job "
+                        "2000"));
+  r = AllanJob(dut, "lim-taus", 60, 0);
+  r.mutable_job()->mutable_allan_variance()->set_taus(std::string(4'000'000, '1'));
+  s = Submit(r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message(),
+            "job.allan_variance.taus: 4000000 characters, more than the 1024 a string parameter "
+            "may hold");
+}
+
+// The station's rate is known at submit: a sample_rate_hz that does not divide it is a bad
+// request naming both rates, not a job that fails when it runs.
+TEST_F(GrpcServerLimitsTest, AllanSampleRateMustDivideTheStationsRate) {
+  const std::string dut = MakeDut("fog-dec", "SN-D");
+  const grpc::Status s = Submit(AllanJob(dut, "dec-70", 60, 70));
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message(),
+            "job: allan_variance: sample_rate_hz 70 is not the station's 200 Hz divided by a "
+            "whole number (e.g. 200, 100, 20 Hz)");
+  EXPECT_TRUE(Submit(AllanJob(dut, "dec-50", 60, 50)).ok());
 }
 
 }  // namespace

@@ -1,10 +1,11 @@
 // The server config of `gyrocal serve` (docs/server.md): a TOML file with [server],
-// [[token]], [retry], [site] and [[station]] (+ [station.certificate]) tables. Errors name
-// file:line:column and the key.
+// [[token]], [retry], [limits], [site] and [[station]] (+ [station.certificate]) tables. Errors
+// name file:line:column and the key.
 //
 // Thread-safety: value types and free functions.
 #pragma once
 
+#include <chrono>
 #include <map>
 #include <memory>
 #include <optional>
@@ -52,6 +53,8 @@ struct ServeConfig {
   double lease_s = 60;
   std::vector<ApiToken> tokens;
   RetryPolicy retry;
+  // [limits]: every job's bounds (job_limits.h), at admission and in the procedures.
+  JobLimits limits;
   double latitude_deg = 0, height_m = 0, heading_deg = 0, gravity_mps2 = 0;
   std::vector<ServeStation> stations;
 };
@@ -68,7 +71,9 @@ std::vector<std::string> DefaultJobTypes(const std::string& kind);
 // refuses (a job is running or analyzing on it) the stored row is kept and a warning logged.
 Status ProvisionStations(storage::Store& store, const ServeConfig& config, Clock& clock);
 
-// The engine's stations: each table is connected once to read its capabilities. A station
+// The engine's stations: each table is connected once to read its capabilities, then its
+// stream's sample rate is read (ReadStationSampleRate; unknown, 0, with a warning when no
+// block comes within kSampleRateTimeout), and every context carries config.limits. A station
 // that cannot be reached is logged, listed in `unreachable`, marked not reachable in `api`
 // (SubmitJob does not route to it) and not available in `entries` (the engine claims no
 // job for it); `gyrocal serve` probes it again until it answers.
@@ -80,5 +85,14 @@ struct ServeStations {
 ServeStations ConnectStations(const ServeConfig& config);
 // Connects to the station's table once and reads its capabilities.
 Result<hardware::Capabilities> ReadStationCapabilities(const ServeStation& station);
+// Subscribes to the station's sample stream and returns its rate (1 / the first block's
+// dt_s, station Hz); DEADLINE_EXCEEDED when no publisher or no block comes within `timeout`
+// each.
+inline constexpr std::chrono::milliseconds kSampleRateTimeout{2000};
+Result<double> ReadStationSampleRate(const ServeStation& station,
+                                     std::chrono::milliseconds timeout = kSampleRateTimeout);
+// ReadStationSampleRate, or 0 (unknown) with a warning on the log saying that the checks
+// that need the rate wait until the job's steps start.
+double ReadSampleRateOrUnknown(const ServeStation& station);
 
 }  // namespace gyrocal::server
