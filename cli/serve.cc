@@ -134,7 +134,6 @@ Status Run(const ServeArgs& a) {
   auto engine = std::make_unique<server::JobEngine>(*store, clock, std::move(stations.entries), eo);
   GYROCAL_ASSIGN_OR_RETURN(std::vector<std::int64_t> recovered, engine->Recover());
   if (!recovered.empty()) spdlog::info("serve: {} interrupted jobs queued again", recovered.size());
-  engine->Start();
 
   server::GrpcServerOptions so;
   so.address = cfg.address;
@@ -152,16 +151,17 @@ Status Run(const ServeArgs& a) {
         return live->api;
       },
       so);
-  if (!srv.ok()) {
-    engine->Stop();
-    return srv.status();
-  }
+  if (!srv.ok()) return srv.status();  // the engine never started: no job was claimed
   std::jthread prober(ProbeStations, std::cref(cfg), stations.unreachable, std::ref(*engine),
                       std::ref(*live));
   std::printf("gyrocal serve: listening on %s (%s, data %s, %zu stations)\n",
               (*srv)->address().c_str(), cfg.tls_cert_pem.empty() ? "plaintext" : "TLS",
               cfg.data_dir.c_str(), n_stations);
   std::fflush(stdout);
+  // Only now does the engine claim jobs: a job queued when the server (re)starts can be read
+  // and cancelled through the API before it runs, and a server whose API cannot start never
+  // moves a table (docs/server.md "Startup").
+  engine->Start();
   while (true) {
     timespec tick{0, 200'000'000};
     const int sig = sigtimedwait(&stop_signals, nullptr, &tick);

@@ -62,6 +62,12 @@ add_test(NAME api_serve_restart
                  $<TARGET_FILE:gyrocal>)
 set_tests_properties(api_serve_restart PROPERTIES TIMEOUT 60 ENVIRONMENT "${GYROCAL_TEST_ENV}")
 
+# gyrocal serve claims jobs only once its API serves: a server that cannot bind claims none.
+add_test(NAME api_serve_startup
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/serve_startup_test.py
+                 $<TARGET_FILE:gyrocal>)
+set_tests_properties(api_serve_startup PROPERTIES TIMEOUT 90 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+
 # Every shell block of README.md and docs/*.md, run as pasted (docs/testing.md "The docs'
 # commands"), with this build as build/: gyrocal sim + gyrocal serve where a block needs them.
 add_test(NAME docs_commands
