@@ -36,7 +36,8 @@ gyrocal_add_test(NAME server_job_engine_test SOURCES job_engine_test.cc step_cod
 # The registry, job admission and verdicts (no station needed), and the server config.
 gyrocal_add_test(NAME server_core_test SOURCES job_types_test.cc verdicts_test.cc
                  serve_config_test.cc
-                 LIBS gyrocal::server gyrocal::serve_config gyrocal::storage)
+                 LIBS gyrocal::server gyrocal::serve_config gyrocal::storage
+                      gyrocal::hardware_testing)
 # The tests share server/test_rig.h (simulated stations for the server tests).
 if(GYROCAL_BUILD_TESTS)
   target_include_directories(server_procedure_test PRIVATE ${PROJECT_SOURCE_DIR})

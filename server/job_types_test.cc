@@ -12,6 +12,8 @@
 #include <sstream>
 #include <string>
 
+#include "gyrocal/hardware/testing/turntables.h"
+
 namespace gyrocal::server {
 namespace {
 
@@ -267,15 +269,8 @@ StationContext EveryModeStation() {
   st.station_id = "all";
   st.capabilities.mode_support = hardware::kSupportsPosition | hardware::kSupportsRate |
                                  hardware::kSupportsSine | hardware::kSupportsShock;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 500;
-  a.max_accel_dps2 = 2e6;
-  a.sine_min_hz = 0.5;
-  a.sine_max_hz = 500;
-  a.sine_max_amplitude_deg = 5;
-  a.shock_max_peak_dps2 = 20000;
-  a.shock_min_width_s = 0.005;
-  a.shock_max_width_s = 0.15;
+  hardware::AxisLimits a = hardware::testing::ExciterAxis({500, 2e6, 180, 500, 0.15});
+  a.continuous = true;  // rate mode and any position
   st.capabilities.axes = {a, a, a};
   st.latitude_deg = 45;
   return st;

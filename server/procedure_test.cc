@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/sim/presets.h"
 #include "server/test_rig.h"
 
@@ -170,12 +171,8 @@ TEST(ProcedureTest, PlansBeyondTheJobLimitsAreRefused) {
   StationContext st;
   st.station_id = "s1";
   st.capabilities.mode_support = hardware::kSupportsRate | hardware::kSupportsShock;
-  hardware::AxisLimits a;
-  a.max_rate_dps = 500;
-  a.max_accel_dps2 = 500;
-  a.shock_max_peak_dps2 = 20000;
-  a.shock_min_width_s = 0.005;
-  a.shock_max_width_s = 0.15;
+  hardware::AxisLimits a = hardware::testing::ExciterAxis({500, 500, 180, 0, 0.15});
+  a.continuous = true;  // rate mode
   st.capabilities.axes = {a};
   nlohmann::json pulses = nlohmann::json::array();
   for (int i = 0; i < 700; ++i) pulses.push_back({{"width_s", 0.01}, {"peak_dps2", 1000}});

@@ -171,3 +171,18 @@ class Lab:
 
     def log(self, name):
         return "".join(self.logs.get(name, []))
+
+    def client(self, role, *args):
+        """Runs a client verb of the binary against the server with `role`'s token."""
+        env = dict(self.env, GYROCAL_SERVER=self.address, GYROCAL_TOKEN=self.tokens[role])
+        return subprocess.run([self.binary, *args, "--timeout", "10"], capture_output=True,
+                              text=True, env=env, timeout=60)
+
+    def make_dut(self, model_id, serial):
+        """A one-channel gyro model (admin token) and a DUT of it (operator); its dut_id."""
+        out = self.client("admin", "models", "create", "--model-id", model_id, "--kind", "gyro",
+                          "--channel", "out:mV")
+        assert out.returncode == 0, out.stderr
+        out = self.client("operator", "duts", "create", "--model", model_id, "--serial", serial)
+        assert out.returncode == 0, out.stderr
+        return next(l.split()[1] for l in out.stdout.splitlines() if l.startswith("dut_id:"))

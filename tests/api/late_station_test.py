@@ -7,7 +7,6 @@ FAILED_PRECONDITION (no reachable station). Then the lab starts again: within th
 probe period (5 s) the station is reachable, a job submitted then runs and completes.
 """
 import os
-import subprocess
 import sys
 import time
 
@@ -18,26 +17,15 @@ binary = sys.argv[1]
 TOKENS = {"operator": "late-operator-token", "admin": "late-admin-token"}
 
 
-def gyrocal(lab, role, *args):
-    env = dict(lab.env, GYROCAL_SERVER=lab.address, GYROCAL_TOKEN=TOKENS[role])
-    return subprocess.run([binary, *args, "--timeout", "10"], capture_output=True, text=True,
-                          env=env, timeout=60)
-
-
 with Lab(binary, tokens=TOKENS, prefix="gyrocal_late_") as lab:
-    out = gyrocal(lab, "admin", "models", "create", "--model-id", "late-fog", "--kind", "gyro",
-                  "--channel", "out:mV")
-    assert out.returncode == 0, out.stderr
-    out = gyrocal(lab, "operator", "duts", "create", "--model", "late-fog", "--serial", "L1")
-    assert out.returncode == 0, out.stderr
-    dut = next(l.split()[1] for l in out.stdout.splitlines() if l.startswith("dut_id:"))
+    dut = lab.make_dut("late-fog", "L1")
     params = '{"rates_dps": [100], "min_revolutions": 1}'
 
     lab.stop_sim()
     lab.restart_serve()
     assert "cannot read capabilities" in lab.log("serve"), lab.log("serve")
-    out = gyrocal(lab, "operator", "submit", "--dut", dut, "--type", "rate_scale_factor",
-                  "--params", params)
+    out = lab.client("operator", "submit", "--dut", dut, "--type", "rate_scale_factor",
+                     "--params", params)
     assert out.returncode == 2 and "FAILED_PRECONDITION" in out.stderr, (out.stdout, out.stderr)
 
     lab.start_sim()
@@ -45,10 +33,10 @@ with Lab(binary, tokens=TOKENS, prefix="gyrocal_late_") as lab:
     while "reachable at" not in lab.log("serve") and time.time() < deadline:
         time.sleep(0.2)
     assert "takes jobs now" in lab.log("serve"), lab.log("serve")
-    out = gyrocal(lab, "operator", "submit", "--dut", dut, "--type", "rate_scale_factor",
-                  "--params", params)
+    out = lab.client("operator", "submit", "--dut", dut, "--type", "rate_scale_factor",
+                     "--params", params)
     assert out.returncode == 0, (out.stdout, out.stderr)
     job = next(l.split()[1] for l in out.stdout.splitlines() if l.startswith("job_id:"))
-    out = gyrocal(lab, "operator", "watch", job)
+    out = lab.client("operator", "watch", job)
     assert out.returncode == 0 and "COMPLETED" in out.stdout, (out.stdout, out.stderr)
 print("late station: ok")

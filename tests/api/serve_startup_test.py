@@ -23,14 +23,8 @@ binary = sys.argv[1]
 TOKENS = {"operator": "startup-operator-token", "admin": "startup-admin-token"}
 
 
-def gyrocal(lab, role, *args):
-    env = dict(lab.env, GYROCAL_SERVER=lab.address, GYROCAL_TOKEN=TOKENS[role])
-    return subprocess.run([binary, *args, "--timeout", "10"], capture_output=True, text=True,
-                          env=env, timeout=60)
-
-
 def job_state(lab, job):
-    out = gyrocal(lab, "operator", "jobs", "get", job)
+    out = lab.client("operator", "jobs", "get", job)
     assert out.returncode == 0, out.stderr
     return out.stdout
 
@@ -59,15 +53,10 @@ def stored(lab, job):
 
 
 with Lab(binary, tokens=TOKENS, prefix="gyrocal_startup_") as lab:
-    out = gyrocal(lab, "admin", "models", "create", "--model-id", "startup-fog", "--kind", "gyro",
-                  "--channel", "out:mV")
-    assert out.returncode == 0, out.stderr
-    out = gyrocal(lab, "operator", "duts", "create", "--model", "startup-fog", "--serial", "S1")
-    assert out.returncode == 0, out.stderr
-    dut = next(l.split()[1] for l in out.stdout.splitlines() if l.startswith("dut_id:"))
+    dut = lab.make_dut("startup-fog", "S1")
     # 2 × 200 revolutions at 10 deg/s: 4 station hours, minutes at the lab's speed.
-    out = gyrocal(lab, "operator", "submit", "--dut", dut, "--type", "rate_scale_factor",
-                  "--params", '{"rates_dps": [10], "min_revolutions": 200}')
+    out = lab.client("operator", "submit", "--dut", dut, "--type", "rate_scale_factor",
+                     "--params", '{"rates_dps": [10], "min_revolutions": 200}')
     assert out.returncode == 0, (out.stdout, out.stderr)
     job = next(l.split()[1] for l in out.stdout.splitlines() if l.startswith("job_id:"))
     wait_running(lab, job)
