@@ -7,6 +7,10 @@
 // back to back; one iteration is one such burst, timed on the wall clock (manual time).
 // Counters: req_per_s (calls / burst time) and the p50/p99/max latency of single calls.
 //
+// BM_SubmitJobBeyondTheLimits sends requests of about 4 MiB beyond the job limits (the
+// 200 000-pulse shock_delay job among them), each refused before it is converted, and
+// records the latency and the process's resident set across the calls.
+//
 // Data: the read benchmarks use a store with 10^4 jobs (1 000 completed with a result,
 // 9 000 queued) and 10^5 results of one model with metric rate.scale_factor, all written
 // through the Store API (durable commits, audit chain and content hashes as in service).
@@ -112,9 +116,10 @@ struct Service {
 
   // The construction of cli/serve.cc. For SubmitJob the station's capabilities, which the
   // server reads from the table over Modbus, are filled in here (a 500 deg/s rate table).
-  void Start(bool reachable_station) {
+  void Start(bool reachable_station, const server::JobLimits& limits = {}) {
     store = Must(storage::OpenSqliteStore(dir), "open store " + dir);
     server::ServeConfig cfg = BenchConfig(clock.NowUs());
+    cfg.limits = limits;
     if (Status s = server::ProvisionStations(*store, cfg, clock); !s.ok()) Die("provision", s);
     server::ServeStations stations = server::ConnectStations(cfg);
     api = stations.api;
@@ -131,6 +136,7 @@ struct Service {
     server::GrpcServerOptions so;
     so.address = cfg.address;
     so.tokens = cfg.tokens;
+    so.limits = cfg.limits;
     const std::vector<server::ApiStation> a = api;
     server = Must(server::GrpcServer::Start(
                       *store, engine.get(), clock, [a] { return a; }, so),
@@ -454,6 +460,143 @@ BENCHMARK(BM_SubmitJob)
     ->Arg(16)
     ->UseManualTime()
     ->Iterations(2)
+    ->Unit(benchmark::kMillisecond);
+
+// The resident set of this process (server and client), MiB.
+double RssMiB() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024;
+  }
+  return 0;
+}
+
+// Requests of about 4 MiB (the message limit) beyond the job limits, by shape: 0: shock_delay
+// with 200 000 pulses (× the default 3 repeats); 1: rate_scale_factor with 500 000 rates;
+// 2: allan_variance with a 4·10^6-character taus string; 3: multiposition with 10^6
+// channel names.
+v1::SubmitJobRequest OversizedRequest(int shape, const std::string& dut) {
+  v1::SubmitJobRequest req;
+  v1::JobSpec* j = req.mutable_job();
+  j->set_dut_id(dut);
+  switch (shape) {
+    case 0:
+      j->set_type(v1::JOB_TYPE_SHOCK_DELAY);
+      for (int i = 0; i < 200'000; ++i) {
+        v1::ShockPoint* p = j->mutable_shock_delay()->add_pulses();
+        p->set_width_s(0.01 + 1e-9 * i);
+        p->set_peak_dps2(1000);
+      }
+      break;
+    case 1:
+      j->set_type(v1::JOB_TYPE_RATE_SCALE_FACTOR);
+      for (int i = 0; i < 500'000; ++i) j->mutable_rate_scale_factor()->add_rates_dps(1 + i % 400);
+      break;
+    case 2:
+      j->set_type(v1::JOB_TYPE_ALLAN_VARIANCE);
+      j->mutable_allan_variance()->set_duration_s(60);
+      j->mutable_allan_variance()->set_taus(std::string(4'000'000, '1'));
+      break;
+    default:
+      j->set_type(v1::JOB_TYPE_MULTIPOSITION);
+      j->mutable_multiposition()->set_dwell_s(10);
+      for (int i = 0; i < 1'000'000; ++i) j->mutable_multiposition()->add_channels("gz");
+      break;
+  }
+  return req;
+}
+
+// SubmitJob of an oversized request (OversizedRequest, argument `shape`), refused
+// INVALID_ARGUMENT by the job limits (docs/server.md, [limits]) before anything is converted
+// or expanded: 100 calls per iteration, one after another. `limits:0` raises
+// max_steps_per_job out of the way, so that the same request is converted (and the rates'
+// plan expanded) as before the limits existed (shapes 0 and 1; one call per iteration).
+// Counters: the request's size, p50/p99/max latency, and the process's resident set (server
+// and client) after 20 warm-up calls, at its peak and at the end: a refused request leaves
+// nothing behind, so it stays flat once the allocator holds the buffers of one call.
+void BM_SubmitJobBeyondTheLimits(benchmark::State& state) {
+  const int shape = static_cast<int>(state.range(0));
+  const bool limited = state.range(1) != 0;
+  const std::string dir = BenchDir() + "/limits-" + std::to_string(::getpid());
+  std::error_code ec;
+  fs::create_directories(BenchDir());
+  fs::remove_all(dir, ec);
+  server::JobLimits limits;
+  if (!limited) limits.max_steps_per_job = std::numeric_limits<std::int32_t>::max();
+  auto svc = std::make_unique<Service>();
+  svc->dir = dir;
+  svc->Start(true, limits);
+  svc->MakeModelAndDuts(1);
+  auto stub = v1::JobService::NewStub(NewChannel(svc->server->address()));
+  v1::SubmitJobRequest req = OversizedRequest(shape, std::to_string(svc->duts[0]));
+  int n = 0;
+  grpc::Status last;
+  // Refused: INVALID_ARGUMENT; with the step limit raised, any refusal (no station runs
+  // shock_delay here; the rates' plan is beyond max_job_duration_s).
+  const auto call = [&] {
+    req.set_request_id("oversized-" + std::to_string(n++));
+    v1::Job job;
+    grpc::ClientContext ctx;
+    Authorize(&ctx, kOpToken);
+    last = stub->SubmitJob(&ctx, req, &job);
+    const bool refused =
+        limited ? last.error_code() == grpc::StatusCode::INVALID_ARGUMENT : !last.ok();
+    return refused ? grpc::Status::OK
+                   : grpc::Status(grpc::StatusCode::INTERNAL,
+                                  "not refused: " + last.error_message().substr(0, 200));
+  };
+  for (int i = 0; i < (limited ? 20 : 1); ++i) call();  // channel, buffers, allocator arenas
+  const double rss0 = RssMiB();
+  double peak = rss0;
+  Latencies l;
+  for (auto _ : state) {
+    Latencies one;
+    Burst(
+        1, limited ? 100 : 1, [&](int, int) { return call(); }, &one);
+    state.SetIterationTime(one.seconds);
+    l.Add(one);
+    peak = std::max(peak, RssMiB());
+  }
+  state.counters["request_mib"] = static_cast<double>(req.ByteSizeLong()) / (1 << 20);
+  state.counters["rss_warm_mib"] = rss0;
+  state.counters["rss_peak_mib"] = peak;
+  state.counters["rss_end_mib"] = RssMiB();
+  state.SetLabel(last.error_message().substr(0, 100));
+  Report(state, l);
+  stub.reset();
+  svc.reset();
+  fs::remove_all(dir, ec);
+}
+BENCHMARK(BM_SubmitJobBeyondTheLimits)
+    ->ArgNames({"shape", "limits"})
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->Args({2, 1})
+    ->Args({3, 1})
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->UseManualTime()
+    ->Iterations(5)
+    ->Unit(benchmark::kMillisecond);
+
+// Protobuf's parse of the same requests alone (no gRPC, no handler): the floor under
+// BM_SubmitJobBeyondTheLimits, paid before any check can run.
+void BM_ParseOversizedRequest(benchmark::State& state) {
+  const std::string wire =
+      OversizedRequest(static_cast<int>(state.range(0)), "1").SerializeAsString();
+  for (auto _ : state) {
+    v1::SubmitJobRequest r;
+    if (!r.ParseFromString(wire)) {
+      state.SkipWithError("parse failed");
+      return;
+    }
+    benchmark::DoNotOptimize(r);
+  }
+}
+BENCHMARK(BM_ParseOversizedRequest)
+    ->ArgName("shape")
+    ->DenseRange(0, 3)
     ->Unit(benchmark::kMillisecond);
 
 // QueryTrend through the API: one model, one metric, 10^5 stored points; max_points as
