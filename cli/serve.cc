@@ -82,12 +82,14 @@ void ProbeStations(std::stop_token stop, const server::ServeConfig& cfg,
         ++id;
         continue;
       }
+      const double rate_hz = server::ReadSampleRateOrUnknown(*s);
       server::StationContext ctx;
       {
         std::lock_guard l(live.mu);
         for (server::ApiStation& a : live.api) {
           if (a.context.station_id != *id) continue;
           a.context.capabilities = *caps;
+          a.context.sample_rate_hz = rate_hz;
           a.reachable = true;
           ctx = a.context;
         }
@@ -132,11 +134,11 @@ Status Run(const ServeArgs& a) {
   auto engine = std::make_unique<server::JobEngine>(*store, clock, std::move(stations.entries), eo);
   GYROCAL_ASSIGN_OR_RETURN(std::vector<std::int64_t> recovered, engine->Recover());
   if (!recovered.empty()) spdlog::info("serve: {} interrupted jobs queued again", recovered.size());
-  engine->Start();
 
   server::GrpcServerOptions so;
   so.address = cfg.address;
   so.tokens = cfg.tokens;
+  so.limits = cfg.limits;
   so.tls_cert_pem = cfg.tls_cert_pem;
   so.tls_key_pem = cfg.tls_key_pem;
   auto live = std::make_shared<LiveStations>();
@@ -149,16 +151,17 @@ Status Run(const ServeArgs& a) {
         return live->api;
       },
       so);
-  if (!srv.ok()) {
-    engine->Stop();
-    return srv.status();
-  }
+  if (!srv.ok()) return srv.status();  // the engine never started: no job was claimed
   std::jthread prober(ProbeStations, std::cref(cfg), stations.unreachable, std::ref(*engine),
                       std::ref(*live));
   std::printf("gyrocal serve: listening on %s (%s, data %s, %zu stations)\n",
               (*srv)->address().c_str(), cfg.tls_cert_pem.empty() ? "plaintext" : "TLS",
               cfg.data_dir.c_str(), n_stations);
   std::fflush(stdout);
+  // Only now does the engine claim jobs: a job queued when the server (re)starts can be read
+  // and cancelled through the API before it runs, and a server whose API cannot start never
+  // moves a table (docs/server.md "Startup").
+  engine->Start();
   while (true) {
     timespec tick{0, 200'000'000};
     const int sig = sigtimedwait(&stop_signals, nullptr, &tick);

@@ -2,8 +2,9 @@
 # per job type), job admission, verdicts and the job engine. It reads the API's params
 # messages (gyrocal::api_proto) but includes no gRPC header: the gRPC adapter is in grpc/,
 # the server config in gyrocal::serve_config (docs/architecture.md).
-add_library(gyrocal_server STATIC job_types.cc procedure.cc rate_procedure.cc allan_procedure.cc
-            multiposition_procedure.cc frequency_response_procedure.cc shock_procedure.cc)
+add_library(gyrocal_server STATIC job_types.cc job_limits.cc procedure.cc rate_procedure.cc
+            allan_procedure.cc multiposition_procedure.cc frequency_response_procedure.cc
+            shock_procedure.cc)
 add_library(gyrocal::server ALIAS gyrocal_server)
 # What every API adapter shares: admission checks, verdicts, queued jobs' waiting reasons.
 target_sources(gyrocal_server PRIVATE job_admission.cc verdicts.cc waiting_reasons.cc)
@@ -35,7 +36,8 @@ gyrocal_add_test(NAME server_job_engine_test SOURCES job_engine_test.cc step_cod
 # The registry, job admission and verdicts (no station needed), and the server config.
 gyrocal_add_test(NAME server_core_test SOURCES job_types_test.cc verdicts_test.cc
                  serve_config_test.cc
-                 LIBS gyrocal::server gyrocal::serve_config gyrocal::storage)
+                 LIBS gyrocal::server gyrocal::serve_config gyrocal::storage
+                      gyrocal::hardware_testing)
 # The tests share server/test_rig.h (simulated stations for the server tests).
 if(GYROCAL_BUILD_TESTS)
   target_include_directories(server_procedure_test PRIVATE ${PROJECT_SOURCE_DIR})
