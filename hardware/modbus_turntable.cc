@@ -40,6 +40,9 @@ Status ModbusTurntableOptions::Validate() const {
     return InvalidArgumentError(
         "modbus: owner_lease must be from max(2 x heartbeat_period, 100 ms) to 1 h");
   }
+  if (read_only && owner_id != 0) {
+    return InvalidArgumentError("modbus: a read-only connection claims no owner lease");
+  }
   return Status();
 }
 
@@ -55,6 +58,10 @@ class ModbusTurntable::Impl {
     heartbeat_.request_stop();
     if (heartbeat_.joinable()) heartbeat_.join();
     std::lock_guard lock(mu_);
+    if (opt_.read_only) {
+      Drop();
+      return;
+    }
     if (ctx_) static_cast<void>(SendLocked(rm::CommandBlock{rm::CommandCode::kStop}, "stop"));
     // After the stop: the next owner finds the table at rest, and need not wait out the lease.
     if (ctx_ && owned_) static_cast<void>(WriteLeaseLocked(rm::LeaseCommand::kRelease, "release"));
@@ -66,6 +73,7 @@ class ModbusTurntable::Impl {
       std::lock_guard lock(mu_);
       GYROCAL_RETURN_IF_ERROR(OpenLocked());
     }
+    if (opt_.read_only) return Status();
     heartbeat_ = std::jthread([this](std::stop_token s) { HeartbeatLoop(s); });
     return Status();
   }
@@ -84,6 +92,11 @@ class ModbusTurntable::Impl {
   }
 
   Status Send(rm::CommandBlock block, std::string_view what) {
+    if (opt_.read_only) {
+      return FailedPreconditionError(
+          fmt::format("turntable at {}: a read-only connection sends no commands ({} not sent)",
+                      endpoint_, what));
+    }
     std::lock_guard lock(mu_);
     GYROCAL_RETURN_IF_ERROR(EnsureConnectedLocked());
     return SendLocked(block, what);
@@ -210,6 +223,10 @@ class ModbusTurntable::Impl {
     // watchdog at once (register map §8). Start from the value it last saw so this one changes.
     // An owner's heartbeat is its claim (§9), which also restarts the sequence of a new epoch.
     beat_ = st[rm::kStClientHeartbeat];
+    if (opt_.read_only) {
+      ++connections_;
+      return Status();
+    }
     GYROCAL_RETURN_IF_ERROR(opt_.owner_id != 0 ? ClaimLocked() : WriteHeartbeatLocked());
     ++connections_;
     backoff_ = opt_.reconnect_backoff_min;
@@ -230,6 +247,7 @@ class ModbusTurntable::Impl {
       backoff_ = std::min(backoff_ * 2, opt_.reconnect_backoff_max);
       return s;
     }
+    if (opt_.read_only) return Status();
     // The controller stopped the table when the link dropped; make that explicit.
     return SendLocked(rm::CommandBlock{rm::CommandCode::kStop}, "stop after reconnect");
   }

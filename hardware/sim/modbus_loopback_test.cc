@@ -561,6 +561,51 @@ TEST(ModbusLoopbackTest, ASecondClientIsRefusedAndTheRefusalNamesTheOwner) {
   });
 }
 
+// A read-only connection looks at an owned table without touching it: it reads the
+// capabilities and who holds the lease, sends no command (Stop included) and no heartbeat,
+// and its destructor sends nothing: the owner's motion and sequence go on undisturbed.
+TEST(ModbusLoopbackTest, AReadOnlyConnectionReadsAnOwnedTableAndSendsNothing) {
+  auto station = StartStation();
+  ASSERT_TRUE(station);
+  hardware::ModbusTurntableOptions bad = OwnerOptions(station->port(), 0xA11CE);
+  bad.read_only = true;
+  EXPECT_EQ(bad.Validate().code(), StatusCode::kInvalidArgument);  // reads claim nothing
+
+  auto owner = hardware::ModbusTurntable::Connect(OwnerOptions(station->port(), 0xA11CE));
+  ASSERT_TRUE(owner.ok()) << owner.status();
+  ASSERT_TRUE((*owner)->HoldRate({0, 20, 0}).ok());
+  Result<hardware::TableStatus> before = (*owner)->ReadStatus();
+  ASSERT_TRUE(before.ok()) << before.status();
+  {
+    hardware::ModbusTurntableOptions o = ClientOptions(station->port());
+    o.read_only = true;
+    auto reader = hardware::ModbusTurntable::Connect(o);
+    ASSERT_TRUE(reader.ok()) << reader.status();
+    Result<hardware::Capabilities> caps = (*reader)->GetCapabilities();
+    ASSERT_TRUE(caps.ok()) << caps.status();
+    EXPECT_FALSE(caps->axes.empty());
+    Result<hardware::TableStatus> st = (*reader)->ReadStatus();
+    ASSERT_TRUE(st.ok()) << st.status();
+    EXPECT_EQ(st->owner_id, 0xA11CEu);
+    EXPECT_EQ(st->mode, TableMode::kRate);
+    for (const Status& s :
+         {(*reader)->Stop(), (*reader)->EmergencyStop(), (*reader)->HoldRate({0, 10, 0})}) {
+      EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s;
+      EXPECT_NE(s.message().find("read-only"), std::string::npos) << s;
+    }
+  }  // the reader's destructor: nothing sent
+  Result<hardware::TableStatus> after = (*owner)->ReadStatus();
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_EQ(after->mode, TableMode::kRate);
+  EXPECT_EQ(after->command_seq_ack, before->command_seq_ack);  // no block reached it
+  station->WithController([](sim::TableController& c) {
+    EXPECT_EQ(c.mode(), TableMode::kRate);
+    EXPECT_EQ(c.owner_id(), 0xA11CEu);
+  });
+  ASSERT_TRUE((*owner)->Stop().ok());  // the owner's next block is executed
+  station->WithController([](sim::TableController& c) { EXPECT_NE(c.mode(), TableMode::kRate); });
+}
+
 // A hung owner: after Connect's claim its heartbeat never comes again (its clock does not
 // move). Another client writes heartbeats all along; they are refused and do not count, so
 // the controller's watchdog stops the table after 1 s as if nobody were there.

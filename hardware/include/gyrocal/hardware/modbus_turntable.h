@@ -39,6 +39,9 @@
 // an owner_id (version-1 behaviour) nothing is claimed: the table is driven while nobody
 // holds its lease, and its sequence is shared with any other client that does the same.
 //
+// A read-only connection (ModbusTurntableOptions::read_only) only reads: it claims nothing,
+// heartbeats nothing and commands nothing, so it can look at a table another owner holds.
+//
 // Time: the heartbeat period, the reconnect backoff and the first-connection retry are
 // measured and waited on `clock` (a ManualClock paces them in tests); response_timeout is
 // libmodbus's own socket timeout, in real time.
@@ -75,6 +78,12 @@ struct ModbusTurntableOptions {
   // table and frees the lease. Renewed by every heartbeat; from max(2 × heartbeat_period,
   // 100 ms) to 1 h.
   std::chrono::milliseconds owner_lease{3000};
+  // Read only: Connect() reads the identity, limits and status and nothing else; no
+  // heartbeat is written and no thread started, motion commands, Stop() included, fail
+  // FAILED_PRECONDITION without sending anything, and the destructor sends nothing. For
+  // reading a table that another client may own (its capabilities, who holds it) without
+  // touching it. Incompatible with owner_id.
+  bool read_only = false;
   Clock* clock = &SystemClock::Instance();  // must outlive the turntable
 
   Status Validate() const;
