@@ -121,6 +121,13 @@ void PrintStation(const v1::Station& s) {
   std::printf("certified: %s\n",
               s.certified() ? "yes" : ("no (" + s.not_certified_reason() + ")").c_str());
   std::printf("busy: %s\n", s.busy() ? "yes" : "no");
+  if (s.table_reachable()) {
+    std::printf("table: %s (%s)\n", s.table_mode().c_str(),
+                s.table_at_rest() ? "at rest" : "moving");
+  } else {
+    std::printf("table: not reachable\n");
+  }
+  if (!s.table_problem().empty()) std::printf("table_problem: %s\n", s.table_problem().c_str());
 }
 
 // The connection and a CatalogService stub on it.

@@ -8,11 +8,13 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <mutex>
 #include <stop_token>
@@ -21,6 +23,8 @@
 #include <vector>
 
 #include "cli/commands.h"
+#include "gyrocal/hardware/modbus_turntable.h"
+#include "gyrocal/io/atomic_file.h"
 #include "gyrocal/server/grpc_server.h"
 #include "gyrocal/server/serve_config.h"
 #include "gyrocal/storage/sqlite_store.h"
@@ -63,11 +67,41 @@ Result<int> LockDataDir(const std::string& dir) {
   return fd;
 }
 
+// The owner id this server claims its tables under (docs/modbus-register-map.md §9,
+// docs/server.md "One owner per table"): DATA_DIR/owner_id, 16 hex digits, written once
+// (random, durably) on the first start. Stable per data directory, so that a server
+// restarted after a crash takes its tables back at once instead of waiting out its old
+// lease; two servers have two data directories, hence two ids.
+Result<std::uint64_t> LoadOwnerId(const std::string& dir) {
+  const std::string path = dir + "/owner_id";
+  if (std::ifstream in(path); in) {
+    std::string text;
+    in >> text;
+    std::uint64_t id = 0;
+    const char* b = text.data();
+    const char* e = b + text.size();
+    if (text.rfind("0x", 0) == 0) b += 2;
+    const auto [p, ec] = std::from_chars(b, e, id, 16);
+    if (ec != std::errc() || p != e || id == 0) {
+      return DataLossError(fmt::format(
+          "{}: not an owner id ('{}'); expected 16 hex digits, e.g. 0x3f2a9c0d11e4b705 (delete "
+          "the file to make a new one)",
+          path, text));
+    }
+    return id;
+  }
+  const std::uint64_t id = hardware::RandomOwnerId();
+  GYROCAL_ASSIGN_OR_RETURN(io::AtomicFileWriter w, io::AtomicFileWriter::Create(path));
+  GYROCAL_RETURN_IF_ERROR(w.Append(hardware::FormatOwnerId(id) + "\n"));
+  GYROCAL_RETURN_IF_ERROR(w.Commit());
+  return id;
+}
+
 // Until every station answered (or stop): reads the capabilities of the stations that
 // could not be reached at startup and hands each one that answers to the engine and the API.
 void ProbeStations(std::stop_token stop, const server::ServeConfig& cfg,
-                   std::vector<std::string> pending, server::JobEngine& engine,
-                   LiveStations& live) {
+                   std::vector<std::string> pending, std::uint64_t owner_id,
+                   server::JobEngine& engine, LiveStations& live) {
   while (!pending.empty()) {
     for (auto t = std::chrono::steady_clock::now() + kProbePeriod;
          std::chrono::steady_clock::now() < t;) {
@@ -77,11 +111,12 @@ void ProbeStations(std::stop_token stop, const server::ServeConfig& cfg,
     for (auto id = pending.begin(); id != pending.end();) {
       const auto s = std::find_if(cfg.stations.begin(), cfg.stations.end(),
                                   [&](const server::ServeStation& x) { return x.id == *id; });
-      Result<hardware::Capabilities> caps = server::ReadStationCapabilities(*s);
-      if (!caps.ok()) {
+      Result<server::StationTable> table = server::ReadStationTable(*s, owner_id);
+      if (!table.ok()) {
         ++id;
         continue;
       }
+      const hardware::Capabilities* caps = &table->capabilities;
       const double rate_hz = server::ReadSampleRateOrUnknown(*s);
       server::StationContext ctx;
       {
@@ -94,7 +129,7 @@ void ProbeStations(std::stop_token stop, const server::ServeConfig& cfg,
           ctx = a.context;
         }
       }
-      if (Status st = engine.SetStationAvailable(*id, ctx); !st.ok()) {
+      if (Status st = engine.SetStationAvailable(*id, ctx, table->held_by); !st.ok()) {
         spdlog::error("station {}: {}", *id, st.ToString());
       } else {
         std::printf("gyrocal serve: station %s (%s) reachable at %s:%d; it takes jobs now\n",
@@ -126,7 +161,10 @@ Status Run(const ServeArgs& a) {
                            storage::OpenSqliteStore(cfg.data_dir));
   server::SystemClock clock;
   GYROCAL_RETURN_IF_ERROR(server::ProvisionStations(*store, cfg, clock));
-  server::ServeStations stations = server::ConnectStations(cfg);
+  GYROCAL_ASSIGN_OR_RETURN(const std::uint64_t owner_id, LoadOwnerId(cfg.data_dir));
+  spdlog::info("serve: claims its tables as owner {} ({}/owner_id)",
+               hardware::FormatOwnerId(owner_id), cfg.data_dir);
+  server::ServeStations stations = server::ConnectStations(cfg, owner_id);
   server::JobEngineOptions eo;
   eo.retry = cfg.retry;
   eo.lease_duration = std::chrono::microseconds(static_cast<std::int64_t>(cfg.lease_s * 1e6));
@@ -152,8 +190,8 @@ Status Run(const ServeArgs& a) {
       },
       so);
   if (!srv.ok()) return srv.status();  // the engine never started: no job was claimed
-  std::jthread prober(ProbeStations, std::cref(cfg), stations.unreachable, std::ref(*engine),
-                      std::ref(*live));
+  std::jthread prober(ProbeStations, std::cref(cfg), stations.unreachable, owner_id,
+                      std::ref(*engine), std::ref(*live));
   std::printf("gyrocal serve: listening on %s (%s, data %s, %zu stations)\n",
               (*srv)->address().c_str(), cfg.tls_cert_pem.empty() ? "plaintext" : "TLS",
               cfg.data_dir.c_str(), n_stations);

@@ -2,6 +2,7 @@
 // job is in job_run.cc.
 #include "gyrocal/server/job_engine.h"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -32,9 +33,13 @@ Status JobEngine::Slot::EnsureTable() {
   if (!entry.make_table) return FailedPreconditionError("station has no table factory");
   auto t = entry.make_table();
   if (!t.ok()) {
+    // FAILED_PRECONDITION: the table refused us (another owner holds its lease, or it
+    // speaks no register map we drive); no job is claimed for it until a connection works.
+    const bool refused = t.status().code() == StatusCode::kFailedPrecondition;
+    if (refused) NoteHeldElsewhere(std::string(t.status().message()));
     std::lock_guard l(table_mu);
     state.reachable = false;
-    state.problem = t.status().ToString();
+    state.problem = refused ? std::string(t.status().message()) : t.status().ToString();
     return t.status().WithContext("connecting to the table");
   }
   std::shared_ptr<hardware::Turntable> fresh = *std::move(t);
@@ -50,8 +55,11 @@ Status JobEngine::Slot::EnsureTable() {
       return r.WithContext("clearing the table's heartbeat_lost fault");
     }
   }
-  std::lock_guard l(table_mu);
-  table = std::move(fresh);
+  {
+    std::lock_guard l(table_mu);
+    table = std::move(fresh);
+  }
+  NoteHeldElsewhere("");
   return Status::Ok();
 }
 
@@ -75,15 +83,42 @@ void JobEngine::Slot::DropTable() {
 }
 
 void JobEngine::Slot::NoteStatus(const Result<hardware::TableStatus>& st, std::int64_t now_us) {
+  // Our lease lost to another owner (this process stalled past it, and someone claimed the
+  // table): no job is claimed for the station while the other one holds it. A lease that
+  // merely lapsed (owner 0) is claimed again by the connection's heartbeat.
+  std::string held;
+  const bool other_owner =
+      st.ok() && entry.owner_id != 0 && st->owner_id != 0 && st->owner_id != entry.owner_id;
+  if (other_owner) {
+    held = fmt::format("turntable is owned by {} (lease {:.1f} s left)",
+                       hardware::FormatOwnerId(st->owner_id), st->lease_left_s);
+    NoteHeldElsewhere(held);
+  } else if (st.ok() && entry.owner_id != 0 && st->owner_id == entry.owner_id) {
+    NoteHeldElsewhere("");
+  }
   std::lock_guard l(table_mu);
   state.read_at_us = now_us;
   state.reachable = st.ok();
   if (st.ok()) {
     state.status = *st;
-    state.problem.clear();
+    state.problem = held;
   } else {
     state.status.reset();
     state.problem = st.status().ToString();
+  }
+}
+
+void JobEngine::Slot::NoteHeldElsewhere(const std::string& why) {
+  const bool was = held_elsewhere.exchange(!why.empty());
+  if (!why.empty() && !was) {
+    spdlog::warn("station {}: {}; its jobs wait until the table is free", entry.context.station_id,
+                 why);
+  } else if (why.empty() && was) {
+    spdlog::info("station {}: the table is ours again; it takes jobs", entry.context.station_id);
+  }
+  if (!why.empty()) {
+    std::lock_guard l(table_mu);
+    state.problem = why;
   }
 }
 
@@ -108,16 +143,22 @@ JobEngine::JobEngine(storage::Store& store, Clock& clock,
   }
   for (const auto& [id, slot] : slots_) {
     if (slot->entry.available) served_.push_back(id);
+    if (!slot->entry.held_by.empty()) {
+      slot->held_elsewhere = true;
+      slot->state.problem = slot->entry.held_by;
+    }
   }
 }
 
-Status JobEngine::SetStationAvailable(const std::string& station_id, StationContext context) {
+Status JobEngine::SetStationAvailable(const std::string& station_id, StationContext context,
+                                      const std::string& held_by) {
   auto it = slots_.find(station_id);
   if (it == slots_.end()) return NotFoundError("station '" + station_id + "' is not served");
   {
     std::lock_guard l(it->second->mu);  // no job runs on an unavailable station
     it->second->entry.context = std::move(context);
     it->second->entry.available = true;
+    if (!held_by.empty()) it->second->NoteHeldElsewhere(held_by);
   }
   std::lock_guard l(served_mu_);
   if (std::find(served_.begin(), served_.end(), station_id) == served_.end()) {
@@ -126,9 +167,29 @@ Status JobEngine::SetStationAvailable(const std::string& station_id, StationCont
   return Status::Ok();
 }
 
-std::vector<std::string> JobEngine::AvailableStations() const {
+std::vector<std::string> JobEngine::ServedStations() const {
   std::lock_guard l(served_mu_);
   return served_;
+}
+
+std::vector<std::string> JobEngine::AvailableStations() const {
+  std::vector<std::string> out;
+  for (std::string& id : ServedStations()) {
+    if (!slots_.at(id)->held_elsewhere) out.push_back(std::move(id));
+  }
+  return out;
+}
+
+std::string JobEngine::StationProblem(const std::string& station_id) const {
+  auto it = slots_.find(station_id);
+  if (it == slots_.end()) return "";
+  const Slot& s = *it->second;
+  const std::vector<std::string> served = ServedStations();
+  const bool available = std::find(served.begin(), served.end(), station_id) != served.end();
+  if (available && !s.held_elsewhere) return "";
+  std::lock_guard l(s.table_mu);
+  if (!s.state.problem.empty()) return s.state.problem;
+  return available ? "its table is held by another client" : "its table has not answered yet";
 }
 
 JobEngine::~JobEngine() { Stop(); }
@@ -254,7 +315,7 @@ void JobEngine::Start() {
 }
 
 void JobEngine::PollStations() {
-  for (const std::string& id : AvailableStations()) {
+  for (const std::string& id : ServedStations()) {
     Slot& slot = *slots_.at(id);
     std::shared_ptr<hardware::Turntable> table = slot.TableCopy();
     if (!table) {

@@ -34,6 +34,9 @@ struct JobEngine::Slot {
   std::unique_ptr<hardware::Acquisition> acquisition;
   mutable std::mutex table_mu;
   StationState state;  // guarded by table_mu: as the poller and the jobs last saw it
+  // Another client holds the table (state.problem says who): no job is claimed for the
+  // station until this engine has connected to it and holds its lease again.
+  std::atomic<bool> held_elsewhere{false};
 
   // Connects the table when there is none (holding `mu`).
   Status EnsureTable();
@@ -42,8 +45,12 @@ struct JobEngine::Slot {
   // Drops the table connection (holding `mu`): the next EnsureTable connects afresh.
   void DropTable();
   std::shared_ptr<hardware::Turntable> TableCopy() const;
-  // Records a status read (or its failure) as the station's state at `now_us`.
+  // Records a status read (or its failure) as the station's state at `now_us`. With an
+  // entry.owner_id, a status naming another owner sets held_elsewhere (and the problem).
   void NoteStatus(const Result<hardware::TableStatus>& status, std::int64_t now_us);
+  // Marks the table held by another client (`why` names it) or, with "", free again; logs
+  // each change.
+  void NoteHeldElsewhere(const std::string& why);
 };
 
 // One claimed job on its station, from claim to its end (job_run.cc).
@@ -73,6 +80,9 @@ class JobEngine::Run final : public ProcedureContext {
   // `why` (its checkpointed steps kept) until the next startup's recovery queues it again.
   Next Suspend(const std::string& why);
   Next Fail(const std::string& message, int failed_step = -1);
+  // The table is held by another client (`refused` is what it answered): the job is handed
+  // back, queued with a message naming the owner, its checkpointed steps kept.
+  Next HandBackToOwner(const Status& refused);
   bool Renew();  // false: the lease is lost (stop requested, nothing more is written)
   bool Abort(const Status& s);  // true when `s` is ABORTED: marks the lease lost
   void StopTable();

@@ -581,6 +581,62 @@ TEST_F(JobEngineTest, AStaleFenceStopsTheFirstEngine) {
   EXPECT_TRUE(store_->ListResultsForJob(id)->empty());
 }
 
+// A table another client holds (its connection refused FAILED_PRECONDITION, naming the
+// owner, as ModbusTurntable's claim is refused): the claimed job is handed back QUEUED with
+// a message naming the owner and nothing of it is run; no job is claimed for the station
+// while it is held; once the table can be connected (the station poller tries every
+// status_period) the job runs.
+TEST_F(JobEngineTest, AJobWaitsQueuedWhileAnotherClientHoldsTheTable) {
+  const std::int64_t id = Submit(1e9);
+  const std::string owned =
+      "turntable at 127.0.0.1:1 is owned by 0x00000000000000b0 (lease 2.9 s left)";
+  std::atomic<bool> held{true};
+  JobEngineOptions o;
+  o.retry.seed = 7;
+  o.poll_period = std::chrono::milliseconds(20);
+  o.status_period = std::chrono::milliseconds(20);
+  StationEntry e;
+  e.context = station_;
+  e.make_table = [&]() -> Result<std::unique_ptr<hardware::Turntable>> {
+    if (held) return FailedPreconditionError(owned);
+    return std::unique_ptr<hardware::Turntable>(new BorrowedTable(*table_));
+  };
+  e.make_acquisition = [this]() -> Result<std::unique_ptr<hardware::Acquisition>> {
+    return std::unique_ptr<hardware::Acquisition>(new BorrowedAcquisition(*acq_, false, on_block_));
+  };
+  std::map<std::string, StationEntry> m;
+  m.emplace(station_.station_id, std::move(e));
+  JobEngine engine(*store_, clock_, std::move(m), o);
+
+  auto r = engine.RunOnce();  // claimed: nobody knew the table was held
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_TRUE(r->has_value());
+  storage::Job j = Job(id);
+  EXPECT_EQ(j.state, JobState::kQueued) << j.message;
+  EXPECT_NE(j.message.find("owned by 0x00000000000000b0"), std::string::npos) << j.message;
+  EXPECT_EQ(run_steps_, 0);
+  EXPECT_TRUE(store_->ListJobSteps(id)->empty());
+
+  auto again = engine.RunOnce();
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_FALSE(again->has_value());  // held: nothing is claimed for the station
+  EXPECT_TRUE(engine.AvailableStations().empty());
+  EXPECT_EQ(engine.StationProblem(station_.station_id), owned);
+  EXPECT_EQ(Job(id).attempts, 1);
+
+  held = false;  // the other client let go
+  engine.Start();
+  for (int i = 0; i < 4000 && Job(id).state != JobState::kCompleted; ++i) {
+    clock_.Advance(std::chrono::milliseconds(20));  // the poller's and the workers' periods
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  engine.Stop();
+  j = Job(id);
+  EXPECT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_EQ(j.attempts, 2);  // the hand-back's claim and the run
+  EXPECT_EQ(engine.StationProblem(station_.station_id), "");
+}
+
 TEST_F(JobEngineTest, WorkersRunSubmittedJobsUntilStopped) {
   const std::int64_t id = Submit(1e9);
   auto e = Engine();

@@ -255,6 +255,15 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
       r->index = index;
       return r;
     }
+    // Refused by the table: is it another owner's now? Then the job waits for the table
+    // rather than failing (the steps checkpointed so far are kept).
+    if (r.status().code() == StatusCode::kFailedPrecondition && slot_.table) {
+      slot_.NoteStatus(slot_.table->ReadStatus(), engine_.clock_.NowUs());
+    }
+    if (slot_.held_elsewhere) {
+      next = HandBackToOwner(r.status());
+      return r.status();
+    }
     StopTable();
     if (stop_.stop_requested() || CancelRequested()) {
       next = OnStop();
@@ -358,6 +367,20 @@ JobEngine::Run::Next JobEngine::Run::OnStop() {
   (void)engine_.store_.HandBackJob(claimed_.job.id, fence_,
                                    "the server stopped while the job ran; " + stopped,
                                    "queued to resume at its next unfinished step", Ctx("shutdown"));
+  return Next::kEnded;
+}
+
+JobEngine::Run::Next JobEngine::Run::HandBackToOwner(const Status& refused) {
+  if (lost_) return Next::kEnded;
+  std::string held;
+  {
+    std::lock_guard l(slot_.table_mu);
+    held = slot_.state.problem;
+  }
+  if (held.empty()) held = refused.ToString();
+  (void)engine_.store_.HandBackJob(
+      claimed_.job.id, fence_, "station '" + claimed_.station.id + "': " + held,
+      "queued until the station's table is free (" + held + ")", Ctx("table held elsewhere"));
   return Next::kEnded;
 }
 

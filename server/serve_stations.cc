@@ -85,12 +85,26 @@ std::string DdsStation(const ServeStation& s) {
 
 }  // namespace
 
-Result<hardware::Capabilities> ReadStationCapabilities(const ServeStation& s) {
+Result<StationTable> ReadStationTable(const ServeStation& s, std::uint64_t owner_id) {
   hardware::ModbusTurntableOptions mo;
   mo.host = s.modbus_host;
   mo.port = s.modbus_port;
+  mo.read_only = true;  // a table another server holds is read, never touched
   GYROCAL_ASSIGN_OR_RETURN(auto t, hardware::ModbusTurntable::Connect(mo));
-  return t->GetCapabilities();
+  StationTable out;
+  GYROCAL_ASSIGN_OR_RETURN(out.capabilities, t->GetCapabilities());
+  GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus st, t->ReadStatus());
+  if (st.owner_id != 0 && st.owner_id != owner_id) {
+    out.held_by =
+        fmt::format("turntable at {}:{} is owned by {} (lease {:.1f} s left)", s.modbus_host,
+                    s.modbus_port, hardware::FormatOwnerId(st.owner_id), st.lease_left_s);
+  }
+  return out;
+}
+
+Result<hardware::Capabilities> ReadStationCapabilities(const ServeStation& s) {
+  GYROCAL_ASSIGN_OR_RETURN(StationTable t, ReadStationTable(s, 0));
+  return t.capabilities;
 }
 
 Result<double> ReadStationSampleRate(const ServeStation& s, std::chrono::milliseconds timeout) {
@@ -116,12 +130,13 @@ double ReadSampleRateOrUnknown(const ServeStation& s) {
   return *rate;
 }
 
-ServeStations ConnectStations(const ServeConfig& config) {
+ServeStations ConnectStations(const ServeConfig& config, std::uint64_t owner_id) {
   ServeStations out;
   for (const ServeStation& s : config.stations) {
     hardware::ModbusTurntableOptions mo;
     mo.host = s.modbus_host;
     mo.port = s.modbus_port;
+    mo.owner_id = owner_id;
     StationContext ctx;
     ctx.station_id = s.id;
     ctx.latitude_deg = config.latitude_deg;
@@ -135,11 +150,17 @@ ServeStations ConnectStations(const ServeConfig& config) {
     }
     ApiStation api;
     api.grating_pitch_deg = s.grating_pitch_deg;
-    Result<hardware::Capabilities> caps = ReadStationCapabilities(s);
+    Result<StationTable> caps = ReadStationTable(s, owner_id);
+    std::string held_by;
     if (caps.ok()) {
-      ctx.capabilities = *caps;
+      ctx.capabilities = caps->capabilities;
       api.reachable = true;
-      spdlog::info("station {}: {} at {}:{}", s.id, caps->model, s.modbus_host, s.modbus_port);
+      held_by = caps->held_by;
+      spdlog::info("station {}: {} at {}:{}", s.id, caps->capabilities.model, s.modbus_host,
+                   s.modbus_port);
+      if (!held_by.empty()) {
+        spdlog::warn("station {}: {}; its jobs wait until the table is free", s.id, held_by);
+      }
       ctx.sample_rate_hz = ReadSampleRateOrUnknown(s);
     } else {
       spdlog::warn(
@@ -153,6 +174,8 @@ ServeStations ConnectStations(const ServeConfig& config) {
     StationEntry e;
     e.context = ctx;
     e.available = caps.ok();
+    e.owner_id = owner_id;
+    e.held_by = held_by;
     e.make_table = [mo]() -> Result<std::unique_ptr<hardware::Turntable>> {
       GYROCAL_ASSIGN_OR_RETURN(auto t, hardware::ModbusTurntable::Connect(mo));
       return std::unique_ptr<hardware::Turntable>(std::move(t));

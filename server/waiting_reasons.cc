@@ -53,6 +53,12 @@ std::string WaitingReasons::For(const storage::Job& j, std::int64_t now_us) {
     auto r = std::find_if(snap->ready.begin(), snap->ready.end(),
                           [&](const storage::StationReadiness& x) { return x.station_id == s.id; });
     if (r == snap->ready.end()) continue;
+    if (problem_) {
+      if (std::string p = problem_(s.id); !p.empty()) {
+        why.push_back(fmt::format("{} cannot be used: {}", s.id, p));
+        continue;
+      }
+    }
     if (r->free && r->certified) return fmt::format("next: station {} is free", s.id);
     why.push_back(fmt::format("{} {}", s.id, r->reason));
   }

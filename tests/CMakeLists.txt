@@ -111,3 +111,9 @@ if(GYROCAL_BUILD_TESTS)
   gtest_discover_tests(service_test PROPERTIES ENVIRONMENT "${GYROCAL_TEST_ENV}" LABELS service
                        TIMEOUT 120 DISCOVERY_TIMEOUT 60)
 endif()
+
+# One owner per table: a second server with the same station waits for the first one's lease.
+add_test(NAME api_two_servers
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/two_servers_test.py
+                 $<TARGET_FILE:gyrocal>)
+set_tests_properties(api_two_servers PROPERTIES TIMEOUT 240 ENVIRONMENT "${GYROCAL_TEST_ENV}")

@@ -32,7 +32,10 @@ struct State {
   std::function<std::vector<ApiStation>()> stations;
   GrpcServerOptions options;
   std::atomic<bool> stopping{false};
-  WaitingReasons waiting{store};  // queued jobs' messages
+  // Queued jobs' messages; a station the engine cannot use now is named with its reason.
+  WaitingReasons waiting{store, [e = engine](const std::string& id) {
+                           return e != nullptr ? e->StationProblem(id) : std::string();
+                         }};
 };
 
 grpc::Status ToGrpc(const Status& s);

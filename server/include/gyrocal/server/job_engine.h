@@ -121,6 +121,14 @@ struct StationEntry {
   // False: the station's table could not be reached yet (its capabilities are unknown); the
   // engine claims no job for it until SetStationAvailable.
   bool available = true;
+  // The owner id make_table's connections claim the table under (0: none). With it, a
+  // status read that names another owner marks the station held elsewhere.
+  std::uint64_t owner_id = 0;
+  // Non-empty: another client held the table when the station was read (who, e.g. "turntable
+  // at HOST:PORT is owned by 0x… (lease S s left)"). The engine claims no job for the
+  // station until it has connected to the table itself (the station poller tries every
+  // status_period); a connection refused FAILED_PRECONDITION (another owner) does the same.
+  std::string held_by;
 };
 
 // A station's table as the engine last saw it (its station poller reads every table's
@@ -167,11 +175,17 @@ class JobEngine {
   Result<std::optional<std::int64_t>> RunOnce();
 
   // A station that was unavailable at construction has been reached: `context` (with its
-  // capabilities) replaces its entry's, and the engine claims jobs for it from now on.
-  // NOT_FOUND for a station the engine was not built with. Any thread.
-  Status SetStationAvailable(const std::string& station_id, StationContext context);
-  // The stations the engine claims jobs for now.
+  // capabilities) replaces its entry's, and the engine claims jobs for it from now on (with
+  // `held_by`, another client's lease: once the engine has connected to the table itself,
+  // see StationEntry::held_by). NOT_FOUND for a station the engine was not built with. Any
+  // thread.
+  Status SetStationAvailable(const std::string& station_id, StationContext context,
+                             const std::string& held_by = "");
+  // The stations the engine claims jobs for now: available, and not held by another client.
   std::vector<std::string> AvailableStations() const;
+  // Why a configured station takes no job now: not reachable yet, or its table held by
+  // another client (naming the owner); "" when it can take jobs (or is not served).
+  std::string StationProblem(const std::string& station_id) const;
 
   // One worker thread per station, each claiming and running jobs until Stop(), a lease
   // sweeper that runs Recover() every lease_duration / 2 (a job whose owner died inside its
@@ -201,7 +215,8 @@ class JobEngine {
   std::string StopStation(const std::string& station_id);
   storage::Context Ctx(std::string reason);
   void SetProgress(const JobProgress& p);
-  void PollStations();  // one round of the station poller
+  void PollStations();                              // one round of the station poller
+  std::vector<std::string> ServedStations() const;  // available, held elsewhere or not
   void ClearProgress(std::int64_t job_id);
 
   storage::Store& store_;

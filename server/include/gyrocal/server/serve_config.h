@@ -82,8 +82,20 @@ struct ServeStations {
   std::vector<ApiStation> api;
   std::vector<std::string> unreachable;
 };
-ServeStations ConnectStations(const ServeConfig& config);
-// Connects to the station's table once and reads its capabilities.
+// `owner_id`: the id every table is claimed under (the register map's owner lease; 0:
+// claim nothing). A table that another owner holds is read (read-only) but not claimed:
+// its station is reachable for the API, its entry carries `held_by`, and the engine claims
+// its jobs only once it holds the table itself.
+ServeStations ConnectStations(const ServeConfig& config, std::uint64_t owner_id = 0);
+// Reads the station's table over a read-only connection (nothing is claimed or sent): its
+// capabilities and, when another owner than `owner_id` holds its lease, who
+// ("turntable at HOST:PORT is owned by 0x… (lease S s left)").
+struct StationTable {
+  hardware::Capabilities capabilities;
+  std::string held_by;  // "" when nobody else holds the table
+};
+Result<StationTable> ReadStationTable(const ServeStation& station, std::uint64_t owner_id);
+// ReadStationTable's capabilities.
 Result<hardware::Capabilities> ReadStationCapabilities(const ServeStation& station);
 // Subscribes to the station's sample stream and returns its rate (1 / the first block's
 // dt_s, station Hz); DEADLINE_EXCEEDED when no publisher or no block comes within `timeout`

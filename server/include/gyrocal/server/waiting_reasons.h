@@ -1,6 +1,8 @@
 // Why a queued job is not running yet, for an operator (docs/api.md "Jobs": "waiting for
 // its DUT: ...", "waiting for a station: ...", "waiting: no station runs T jobs", "next:
-// station S is free").
+// station S is free"). A station that cannot take jobs now (StationProblem, live, not
+// snapshotted) is listed with its reason, e.g. "waiting for a station: rate_table cannot
+// be used: turntable at HOST:PORT is owned by 0x… (lease S s left)".
 //
 // The active jobs, stations and readiness are read from the store at most once per
 // kSnapshotUs and shared by every caller meanwhile, so that reading many queued jobs (a list
@@ -11,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -24,8 +27,13 @@ class WaitingReasons {
  public:
   static constexpr std::int64_t kSnapshotUs = 500'000;
 
+  // Why station `id` cannot take jobs now, live ("" when it can): e.g. its table is held by
+  // another client (JobEngine::StationProblem).
+  using StationProblem = std::function<std::string(const std::string& station_id)>;
+
   // `store` must outlive this object.
-  explicit WaitingReasons(storage::Store& store) : store_(store) {}
+  explicit WaitingReasons(storage::Store& store, StationProblem problem = {})
+      : store_(store), problem_(std::move(problem)) {}
 
   // The reason for queued job `job` at `now_us` (clock microseconds); empty when a store
   // read fails (the message is informative only).
@@ -42,6 +50,7 @@ class WaitingReasons {
   std::shared_ptr<const Snapshot> Current(std::int64_t now_us);
 
   storage::Store& store_;
+  StationProblem problem_;
   std::mutex mu_;
   std::shared_ptr<const Snapshot> snapshot_;  // guarded by mu_
 };
