@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -94,15 +95,16 @@ MeanStd SampleMeanStd(const std::vector<double>& x) {
   return {mean, std::sqrt(ss / (n - 1))};
 }
 
-double MeanSensitivity(std::span<const RateStep> steps, const RateGroup& g) {
+// Mean of (U_i − b)/Ω_i over the group: the sensitivity with the bias removed.
+double MeanSensitivity(std::span<const RateStep> steps, const RateGroup& g, double bias) {
   double sum = 0;
-  for (size_t i : g.members) sum += steps[i].output / steps[i].rate_dps;
+  for (size_t i : g.members) sum += (steps[i].output - bias) / steps[i].rate_dps;
   return sum / static_cast<double>(g.members.size());
 }
 
 std::vector<PerRateAsymmetry> PerRateAsymmetries(std::span<const RateStep> steps,
                                                  const std::vector<RateGroup>& groups,
-                                                 double tol_dps,
+                                                 double tol_dps, double bias,
                                                  std::vector<std::string>& warnings) {
   std::vector<PerRateAsymmetry> out;
   std::vector<bool> used(groups.size(), false);
@@ -121,8 +123,8 @@ std::vector<PerRateAsymmetry> PerRateAsymmetries(std::span<const RateStep> steps
     }
     if (neg == nullptr) continue;
     used[neg_index] = true;
-    const double s_pos = MeanSensitivity(steps, pos);
-    const double s_neg = MeanSensitivity(steps, *neg);
+    const double s_pos = MeanSensitivity(steps, pos, bias);
+    const double s_neg = MeanSensitivity(steps, *neg, bias);
     const double mean = (s_pos + s_neg) / 2;
     const double rate_dps = (pos.rate_dps - neg->rate_dps) / 2;
     if (mean == 0) {
@@ -276,6 +278,56 @@ Result<PolynomialFit> FitPolynomial(std::span<const RateStep> steps,
   return fit;
 }
 
+// K₊, K₋ and b of one joint least-squares fit U = K₊·Ω₊ + K₋·Ω₋ + b (Ω₊ = Ω for
+// positive steps, else 0; Ω₋ likewise), with their covariance s²(AᵀA)⁻¹, s² from the
+// n − 3 residual degrees of freedom (docs/methods.md §5). Empty when the three columns are
+// not independent: steps in one direction only, or one |Ω| per direction and no zero-rate
+// step (K₊ − K₋ is then confounded with b).
+struct JointFit {
+  double k_pos = 0, k_neg = 0, bias = 0;
+  double var_pos = kNaN, var_neg = kNaN, cov_pos_neg = kNaN;  // NaN when dof = 0
+  int dof = 0;
+};
+
+std::optional<JointFit> FitJoint(std::span<const RateStep> steps) {
+  const int n = static_cast<int>(steps.size());
+  Eigen::MatrixXd a(n, 3);
+  Eigen::VectorXd u(n);
+  for (int i = 0; i < n; ++i) {
+    const double w = steps[i].rate_dps;
+    a(i, 0) = w > 0 ? w : 0;
+    a(i, 1) = w < 0 ? w : 0;
+    a(i, 2) = 1;
+    u(i) = steps[i].output;
+  }
+  const Eigen::VectorXd col_norm = a.colwise().norm().transpose();
+  if ((col_norm.array() == 0).any()) return std::nullopt;
+  for (int j = 0; j < 3; ++j) a.col(j) /= col_norm(j);
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(n, 3);
+  qr.setThreshold(kRankThreshold);
+  qr.compute(a);
+  if (qr.rank() < 3) return std::nullopt;
+  const Eigen::VectorXd beta = qr.solve(u);
+  const double ssr = (u - a * beta).squaredNorm();
+  JointFit f;
+  f.k_pos = beta(0) / col_norm(0);
+  f.k_neg = beta(1) / col_norm(1);
+  f.bias = beta(2) / col_norm(2);
+  f.dof = n - 3;
+  if (f.dof > 0) {
+    // (AᵀA)⁻¹ of the scaled columns from R: P R⁻¹ R⁻ᵀ Pᵀ.
+    const Eigen::Matrix3d r = qr.matrixR().topLeftCorner(3, 3).triangularView<Eigen::Upper>();
+    const Eigen::Matrix3d r_inv =
+        r.triangularView<Eigen::Upper>().solve(Eigen::Matrix3d::Identity());
+    const Eigen::Matrix3d perm = qr.colsPermutation() * Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d cov = (ssr / f.dof) * perm * r_inv * r_inv.transpose() * perm.transpose();
+    f.var_pos = cov(0, 0) / (col_norm(0) * col_norm(0));
+    f.var_neg = cov(1, 1) / (col_norm(1) * col_norm(1));
+    f.cov_pos_neg = cov(0, 1) / (col_norm(0) * col_norm(1));
+  }
+  return f;
+}
+
 }  // namespace
 
 Status RateScaleFactorOptions::Validate() const {
@@ -371,34 +423,39 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
   }
   res.nonlinearity_ppm = kPpm * max_abs_resid / std::abs(k * res.full_scale_rate_dps);
 
-  // K± through the common bias B of the all-steps fit.
-  double num_pos = 0, den_pos = 0, num_neg = 0, den_neg = 0;
-  bool has_pos = false, has_neg = false;
-  for (const RateStep& s : steps) {
-    const double num = s.rate_dps * (s.output - b), den = s.rate_dps * s.rate_dps;
-    if (s.rate_dps > 0) {
-      has_pos = true;
-      num_pos += num;
-      den_pos += den;
-    } else if (s.rate_dps < 0) {
-      has_neg = true;
-      num_neg += num;
-      den_neg += den;
-    }
-  }
+  // K₊, K₋ and b of the joint fit (docs/methods.md §5).
+  const bool has_pos = groups.back().rate_dps > 0;
+  const bool has_neg = groups.front().rate_dps < 0;
   if (!has_pos || !has_neg) {
     res.warnings.push_back(std::string("no ") + (has_pos ? "negative" : "positive") +
                            "-rate steps: asymmetry needs steps in both directions");
+  } else if (std::optional<JointFit> jf = FitJoint(steps); !jf) {
+    res.warnings.push_back(
+        "one rate magnitude per direction and no zero-rate step: K+ - K- cannot be told from "
+        "the bias, so asymmetry and per-rate asymmetry are not identifiable; add a second "
+        "|rate| or a 0 deg/s step");
   } else {
-    res.scale_factor_positive = num_pos / den_pos;
-    res.scale_factor_negative = num_neg / den_neg;
-    const double mean_k = (*res.scale_factor_positive + *res.scale_factor_negative) / 2;
-    if (mean_k != 0) {
-      res.asymmetry_ppm = kPpm * (*res.scale_factor_positive - *res.scale_factor_negative) / mean_k;
+    res.scale_factor_positive = jf->k_pos;
+    res.scale_factor_negative = jf->k_neg;
+    res.asymmetry_bias = jf->bias;
+    const double sum = jf->k_pos + jf->k_neg;
+    if (sum != 0) {
+      res.asymmetry_ppm = kPpm * 2 * (jf->k_pos - jf->k_neg) / sum;
+      // a = 2(K₊ − K₋)/(K₊ + K₋): ∂a/∂K₊ = 4K₋/(K₊ + K₋)², ∂a/∂K₋ = −4K₊/(K₊ + K₋)².
+      const double gp = 4 * jf->k_neg / (sum * sum), gn = -4 * jf->k_pos / (sum * sum);
+      const double var =
+          gp * gp * jf->var_pos + gn * gn * jf->var_neg + 2 * gp * gn * jf->cov_pos_neg;
+      res.asymmetry_uncertainty_ppm = kPpm * std::sqrt(std::max(0.0, var));
+      res.asymmetry_dof = jf->dof;
+      if (jf->dof == 0) {
+        res.warnings.push_back(
+            "3 steps for the joint fit of K+, K- and b: no residual degrees of freedom, so the "
+            "asymmetry's uncertainty is not defined (null)");
+      }
     } else {
       res.warnings.push_back("K+ + K- = 0: asymmetry is undefined");
     }
-    res.per_rate_asymmetry_pct = PerRateAsymmetries(steps, groups, tol, res.warnings);
+    res.per_rate_asymmetry_pct = PerRateAsymmetries(steps, groups, tol, jf->bias, res.warnings);
     if (res.per_rate_asymmetry_pct.empty()) {
       res.warnings.push_back(
           "no rate magnitude was applied in both directions: per-rate asymmetry is empty");

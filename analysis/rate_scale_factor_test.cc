@@ -84,6 +84,82 @@ Status AnalyzeStatus(const std::vector<RateStep>& steps,
   return AnalyzeRateScaleFactor(steps, options).status();
 }
 
+// Eigenvalues of a symmetric matrix by cyclic Jacobi rotations (Golub & Van Loan §8.5),
+// written out here so the test does not share the implementation's Eigen calls.
+std::vector<double> SymmetricEigenvalues(std::vector<std::vector<double>> a) {
+  const size_t n = a.size();
+  for (int sweep = 0; sweep < 60; ++sweep) {
+    for (size_t p = 0; p < n; ++p) {
+      for (size_t q = p + 1; q < n; ++q) {
+        if (a[p][q] == 0) continue;
+        const double theta = (a[q][q] - a[p][p]) / (2 * a[p][q]);
+        const double t = (theta >= 0 ? 1 : -1) / (std::abs(theta) + std::hypot(theta, 1.0));
+        const double c = 1 / std::hypot(t, 1.0), s = t * c;
+        for (size_t k = 0; k < n; ++k) {
+          const double akp = a[k][p], akq = a[k][q];
+          a[k][p] = c * akp - s * akq;
+          a[k][q] = s * akp + c * akq;
+        }
+        for (size_t k = 0; k < n; ++k) {
+          const double apk = a[p][k], aqk = a[q][k];
+          a[p][k] = c * apk - s * aqk;
+          a[q][k] = s * apk + c * aqk;
+        }
+      }
+    }
+  }
+  std::vector<double> eig;
+  for (size_t i = 0; i < n; ++i) eig.push_back(a[i][i]);
+  return eig;
+}
+
+// Rounding bound on K₊, K₋ and b of the joint fit U = K₊Ω₊ + K₋Ω₋ + b for data that fit
+// it exactly: Householder QR of the unit-column design gives ‖δβ‖ <= 8·N·p·eps·κ·‖β‖
+// (p = 3; as in PolynomialRecoversNoiselessModel), κ the design's condition number (here
+// from the eigenvalues of its normalised Gram matrix), and K± = β±/‖Ω±‖, b = β_b/√N. The
+// asymmetry a = 2(K₊ − K₋)/(K₊ + K₋) then moves by at most 4·δK·(|K₊| + |K₋|)/(K₊ + K₋)².
+struct JointTol {
+  double k = 0;       // on K₊ and K₋, output unit per deg/s
+  double b = 0;       // on b, output unit
+  double asym = 0;    // on the asymmetry, ppm
+};
+
+// For data that do not fit exactly, Householder QR's bound gains κ²·‖residual‖ (Higham,
+// Accuracy and Stability, §20.1): pass the residual's norm.
+JointTol JointBound(const std::vector<RateStep>& steps, double k_pos, double k_neg, double b,
+                    double residual_norm = 0) {
+  const size_t n = steps.size();
+  std::vector<std::vector<double>> cols(3, std::vector<double>(n));
+  for (size_t i = 0; i < n; ++i) {
+    const double w = steps[i].rate_dps;
+    cols[0][i] = w > 0 ? w : 0;
+    cols[1][i] = w < 0 ? w : 0;
+    cols[2][i] = 1;
+  }
+  double norm[3];
+  for (int j = 0; j < 3; ++j) norm[j] = std::sqrt(PowerSum(cols[j], 2));
+  std::vector<std::vector<double>> gram(3, std::vector<double>(3));
+  for (int a = 0; a < 3; ++a) {
+    for (int c = 0; c < 3; ++c) {
+      double g = 0;
+      for (size_t i = 0; i < n; ++i) g += cols[a][i] * cols[c][i];
+      gram[a][c] = g / (norm[a] * norm[c]);
+    }
+  }
+  const std::vector<double> eig = SymmetricEigenvalues(gram);
+  const double kappa = std::sqrt(*std::max_element(eig.begin(), eig.end()) /
+                                 *std::min_element(eig.begin(), eig.end()));
+  const double beta = std::hypot(k_pos * norm[0], k_neg * norm[1], b * norm[2]);
+  const double d_beta =
+      8.0 * static_cast<double>(n) * 3 * kEps * (kappa * beta + kappa * kappa * residual_norm);
+  JointTol t;
+  t.k = d_beta / std::min(norm[0], norm[1]);
+  t.b = d_beta / norm[2];
+  const double sum = k_pos + k_neg;
+  t.asym = 1e6 * 4 * t.k * (std::abs(k_pos) + std::abs(k_neg)) / (sum * sum);
+  return t;
+}
+
 // ---- 1. Exact recovery on noiseless linear steps -------------------------------------
 
 TEST(RateScaleFactorTest, RecoversNoiselessLine) {
@@ -107,12 +183,14 @@ TEST(RateScaleFactorTest, RecoversNoiselessLine) {
     const double resid_tol = 2 * tol.output + 1000 * tol.k;
     for (const RateStepReport& s : r.steps) EXPECT_NEAR(s.residual, 0, resid_tol);
     EXPECT_NEAR(r.nonlinearity_ppm, 0, 1e6 * resid_tol / (kTrueK * 1000));
-    // K± = ΣΩ(U − B)/ΣΩ² over one sign: δK± <= (δU + δB)/rms(Ω±) ≈ 2·k, as rms(Ω±) ≈ σ_Ω
-    // for these sets; the asymmetry then carries <= (δK₊ + δK₋)/K.
+    // The joint fit: K₊ = K₋ = K, b = B, within its rounding bound.
+    const JointTol jt = JointBound(steps, kTrueK, kTrueK, kTrueB);
     ASSERT_TRUE(r.asymmetry_ppm.has_value());
-    EXPECT_NEAR(*r.scale_factor_positive, kTrueK, 2 * tol.k);
-    EXPECT_NEAR(*r.scale_factor_negative, kTrueK, 2 * tol.k);
-    EXPECT_NEAR(*r.asymmetry_ppm, 0, 1e6 * 4 * tol.k / kTrueK);
+    EXPECT_NEAR(*r.scale_factor_positive, kTrueK, jt.k);
+    EXPECT_NEAR(*r.scale_factor_negative, kTrueK, jt.k);
+    EXPECT_NEAR(*r.asymmetry_bias, kTrueB, jt.b);
+    EXPECT_NEAR(*r.asymmetry_ppm, 0, jt.asym);
+    EXPECT_EQ(r.asymmetry_dof, static_cast<int>(rates.size()) - 3);
     ASSERT_EQ(r.steps.size(), steps.size());
     EXPECT_EQ(r.steps[0].rate_dps, 1);
     EXPECT_DOUBLE_EQ(*r.steps[0].sensitivity, kTrueK + kTrueB);
@@ -143,23 +221,21 @@ TEST(RateScaleFactorTest, CentredFitStaysAccurateForOffsetRates) {
 TEST(RateScaleFactorTest, AsymmetricGyroMatchesClosedForm) {
   // U = B0 + K(1 + a/2)Ω for Ω > 0, B0 + K(1 − a/2)Ω for Ω < 0, i.e. U = B0 + KΩ + c|Ω|
   // with c = K·a/2 (for Ω < 0, −(a/2)KΩ = c|Ω|).
+  // The single line:
   //  K̂ = K + c·ΣΩ|Ω|/ΣΩ² = K                (ΣΩ|Ω| = 0 on a symmetric set)
   //  B̂ = B0 + c·m1
   //  residual_i = c(|Ω_i| − m1); nonlinearity = 1e6·(a/2)·max_j|r_j − m1| / r_max
-  //  K₊ = Σr(Kr + cr − c·m1)/Σr² = K + cγ,   K₋ = Σ(−r)(−Kr + cr − c·m1)/Σr² = K − cγ,
-  //       with γ = 1 − (Σr)²/(n·Σr²)  (0 <= γ < 1 by Cauchy–Schwarz)
-  //  asymmetry = (K₊ − K₋)/((K₊ + K₋)/2) = 2cγ/K = a·γ, NOT a: the common bias B̂ absorbs
-  //       c·m1 of the |Ω| term. (With a single magnitude ±r, γ = 0 and the asymmetry is
-  //       invisible; the polynomial model's 2K_a/K₁ recovers a exactly, checked below.)
-  //  S(±r) = K ± c ± B0/r, so per-rate asymmetry = 100·|2c + 2B0/r| / K
-  //       = 100·|a + 2B0/(K·r)| percent (= 100·a only when B0 = 0).
+  // The joint fit U = K₊Ω₊ + K₋Ω₋ + b is the data's own model: K₊ = K + c, K₋ = K − c,
+  //  b = B0, asymmetry = 2c/K = a exactly (through the single line's B̂ it would read
+  //  a·(1 − (Σr)²/(n·Σr²)), 0.73·a here).
+  //  S'(±r) = (U − b)/(±r) = K ± c, so per-rate asymmetry = 100·2c/K = 100·a percent.
   constexpr double kK = 10.0, kB0 = 3.0, kA = 1e-3;
   const auto steps = Generate(Symmetric(kMagnitudesDps), [&](double w) {
     return kB0 + kK * (w > 0 ? 1 + kA / 2 : 1 - kA / 2) * w;
   });
   const double n = static_cast<double>(kMagnitudesDps.size());
   const double s1 = PowerSum(kMagnitudesDps, 1), s2 = PowerSum(kMagnitudesDps, 2);
-  const double m1 = s1 / n, gamma = 1 - s1 * s1 / (n * s2), c = kK * kA / 2;
+  const double m1 = s1 / n, c = kK * kA / 2;
   double max_dev = 0;
   for (double r : kMagnitudesDps) max_dev = std::max(max_dev, std::abs(r - m1));
 
@@ -177,20 +253,21 @@ TEST(RateScaleFactorTest, AsymmetricGyroMatchesClosedForm) {
     EXPECT_NEAR(s.residual, c * (std::abs(s.rate_dps) - m1), resid_tol) << s.rate_dps;
   }
   EXPECT_NEAR(r.nonlinearity_ppm, 1e6 * (kA / 2) * max_dev / 1000, 1e6 * resid_tol / (kK * 1000));
-  EXPECT_NEAR(*r.scale_factor_positive, kK + c * gamma, 2 * tol.k);
-  EXPECT_NEAR(*r.scale_factor_negative, kK - c * gamma, 2 * tol.k);
-  EXPECT_NEAR(*r.asymmetry_ppm, 1e6 * kA * gamma, 1e6 * 4 * tol.k / kK);
-  EXPECT_GT(1e6 * kA - *r.asymmetry_ppm, 100.0);  // γ ≈ 0.73 here: visibly below a
+  const JointTol jt = JointBound(steps, kK + c, kK - c, kB0);
+  EXPECT_NEAR(*r.scale_factor_positive, kK + c, jt.k);
+  EXPECT_NEAR(*r.scale_factor_negative, kK - c, jt.k);
+  EXPECT_NEAR(*r.asymmetry_bias, kB0, jt.b);
+  EXPECT_NEAR(*r.asymmetry_ppm, 1e6 * kA, jt.asym);
+  EXPECT_LT(jt.asym, 1e-6);  // "to 1 ppm", with many orders to spare
 
-  // S = U/Ω carries <= 2 eps relative error; a difference of two is <= 4 eps·max|S|.
-  const double max_s = kK + kB0;
-  const double pct_tol = 100 * 8 * kEps * max_s / kK;
+  // S' = (U − b)/Ω: b carries jt.b, so S' carries jt.b/r + 2 eps·max S'; a difference of
+  // two over their mean K doubles that.
   ASSERT_EQ(r.per_rate_asymmetry_pct.size(), kMagnitudesDps.size());
   for (size_t j = 0; j < kMagnitudesDps.size(); ++j) {
     const double rate = kMagnitudesDps[j];
+    const double pct_tol = 100 * 2 * (jt.b / rate + 8 * kEps * (kK + kB0 / rate)) / kK;
     EXPECT_EQ(r.per_rate_asymmetry_pct[j].rate_dps, rate);
-    EXPECT_NEAR(r.per_rate_asymmetry_pct[j].value, 100 * std::abs(kA + 2 * kB0 / (kK * rate)),
-                pct_tol);
+    EXPECT_NEAR(r.per_rate_asymmetry_pct[j].value, 100 * kA, pct_tol) << rate;
   }
 
   // Joint model U = B + K₁Ω + K_a|Ω|: exact here (the data are that model), so
@@ -210,10 +287,12 @@ TEST(RateScaleFactorTest, QuadraticTermMatchesClosedForm) {
   // U = B0 + KΩ + cΩ² on the symmetric set:
   //  K̂ = K + cΣΩ³/ΣΩ² = K; B̂ = B0 + c·m2 (exactly c·mean(Ω²) above B0)
   //  residual_i = c(Ω_i² − m2); nonlinearity = 1e6·|c|·max_j|r_j² − m2| / (|K|·r_max)
-  //  K₊ = Σr(Kr + cr² − c·m2)/Σr² = K + cδ, K₋ = Σ(−r)(−Kr + cr² − c·m2)/Σr² = K − cδ,
-  //       δ = (Σr³ − m2·Σr)/Σr²; asymmetry = 2cδ/K: even-order nonlinearity leaks into
-  //       the IEEE-style asymmetry (docs/methods.md §5).
-  //  S(±r) = K ± cr ± B0/r; per-rate asymmetry = 100·|2cr + 2B0/r| / K.
+  // The joint fit, written as U = K̄Ω + c'|Ω| + b (K̄ = (K₊ + K₋)/2, c' = (K₊ − K₋)/2): on a
+  //  symmetric set Ω is orthogonal to |Ω| and 1, so K̄ = K, and (c', b) regress the even
+  //  part cr² + B0 on (r, 1) over the magnitudes: c' = c·cov(r, r²)/var(r),
+  //  b = B0 + c·m2 − c'·m1. Asymmetry 2c'/K: even-order nonlinearity still leaks into it
+  //  (docs/methods.md §5). S'(±r) = K ± (cr² + B0 − b)/r: per-rate asymmetry
+  //  100·|2(cr² + B0 − b)|/(K·r).
   constexpr double kK = 10.0, kB0 = 3.0;
   constexpr double kC = kK * 20e-6 / 1000;  // 20 ppm of full-scale output at 1000 deg/s
   const auto steps =
@@ -221,7 +300,9 @@ TEST(RateScaleFactorTest, QuadraticTermMatchesClosedForm) {
   const double n = static_cast<double>(kMagnitudesDps.size());
   const double s1 = PowerSum(kMagnitudesDps, 1), s2 = PowerSum(kMagnitudesDps, 2),
                s3 = PowerSum(kMagnitudesDps, 3);
-  const double m2 = s2 / n, delta = (s3 - m2 * s1) / s2;
+  const double m1 = s1 / n, m2 = s2 / n;
+  const double c_abs = kC * (s3 / n - m1 * m2) / (m2 - m1 * m1);
+  const double b = kB0 + kC * m2 - c_abs * m1;
   double max_dev = 0;
   for (double r : kMagnitudesDps) max_dev = std::max(max_dev, std::abs(r * r - m2));
 
@@ -234,10 +315,22 @@ TEST(RateScaleFactorTest, QuadraticTermMatchesClosedForm) {
     EXPECT_NEAR(s.residual, kC * (s.rate_dps * s.rate_dps - m2), resid_tol);
   }
   EXPECT_NEAR(r.nonlinearity_ppm, 1e6 * kC * max_dev / (kK * 1000), 1e6 * resid_tol / (kK * 1000));
-  EXPECT_NEAR(*r.asymmetry_ppm, 1e6 * 2 * kC * delta / kK, 1e6 * 4 * tol.k / kK);
-  const double pct_tol = 100 * 8 * kEps * (kK + kB0 + kC * 1000) / kK;
+  // The data do not fit the joint model exactly: its residual cr² + B0 − c'r − b enters
+  // the rounding bound.
+  double resid2 = 0;
+  for (double w : kMagnitudesDps) {
+    const double e = kC * w * w + kB0 - c_abs * w - b;
+    resid2 += 2 * e * e;  // both signs
+  }
+  const JointTol jt = JointBound(steps, kK + c_abs, kK - c_abs, b, std::sqrt(resid2));
+  EXPECT_NEAR(*r.scale_factor_positive, kK + c_abs, jt.k);
+  EXPECT_NEAR(*r.scale_factor_negative, kK - c_abs, jt.k);
+  EXPECT_NEAR(*r.asymmetry_bias, b, jt.b);
+  EXPECT_NEAR(*r.asymmetry_ppm, 1e6 * 2 * c_abs / kK, jt.asym);
   for (const PerRateAsymmetry& p : r.per_rate_asymmetry_pct) {
-    EXPECT_NEAR(p.value, 100 * (2 * kC * p.rate_dps + 2 * kB0 / p.rate_dps) / kK, pct_tol);
+    const double w = p.rate_dps;
+    const double pct_tol = 100 * 2 * (jt.b / w + 8 * kEps * (kK + kC * w + kB0 / w)) / kK;
+    EXPECT_NEAR(p.value, 100 * std::abs(2 * (kC * w * w + kB0 - b)) / (kK * w), pct_tol) << w;
   }
 }
 
@@ -245,8 +338,8 @@ TEST(RateScaleFactorTest, CubicTermMatchesClosedForm) {
   // U = B0 + KΩ + dΩ³ on the symmetric set:
   //  K̂ = K + dΣΩ⁴/ΣΩ² = K + dμ, μ = Σr⁴/Σr²; B̂ = B0 (odd terms average to 0)
   //  residual_i = dΩ_i(Ω_i² − μ); nonlinearity = 1e6·|d|·max_j r_j|r_j² − μ| / (|K̂|·r_max)
-  //  K₊ = K₋ = (KΣr² + dΣr⁴)/Σr² = K̂ (odd terms are symmetric): asymmetry 0
-  //  S(±r) = K + dr² ± B0/r; per-rate asymmetry = 100·|2B0/r| / (K + dr²).
+  //  Joint fit: the even part is B0 alone, so b = B0 and K₊ = K₋ = (KΣr² + dΣr⁴)/Σr² = K̂:
+  //  asymmetry 0; S'(±r) = K + dr² on both sides: per-rate asymmetry 0.
   constexpr double kK = 10.0, kB0 = 3.0;
   constexpr double kD = kK * 30e-6 / (1000.0 * 1000.0);  // 30 ppm FS at 1000 deg/s
   const auto steps =
@@ -267,11 +360,13 @@ TEST(RateScaleFactorTest, CubicTermMatchesClosedForm) {
   }
   EXPECT_NEAR(r.nonlinearity_ppm, 1e6 * kD * max_dev / (k_hat * 1000),
               1e6 * resid_tol / (kK * 1000));
-  EXPECT_NEAR(*r.asymmetry_ppm, 0, 1e6 * 4 * tol.k / kK);
-  const double pct_tol = 100 * 8 * kEps * (kK + kB0 + kD * 1e6) / kK;
+  const JointTol jt = JointBound(steps, k_hat, k_hat, kB0);
+  EXPECT_NEAR(*r.asymmetry_bias, kB0, jt.b);
+  EXPECT_NEAR(*r.asymmetry_ppm, 0, jt.asym);
   for (const PerRateAsymmetry& p : r.per_rate_asymmetry_pct) {
     const double w = p.rate_dps;
-    EXPECT_NEAR(p.value, 100 * (2 * kB0 / w) / (kK + kD * w * w), pct_tol);
+    const double pct_tol = 100 * 2 * (jt.b / w + 8 * kEps * (kK + kD * w * w + kB0 / w)) / kK;
+    EXPECT_NEAR(p.value, 0, pct_tol) << w;
   }
 }
 
@@ -295,35 +390,6 @@ std::vector<double> PolyColumn(int j, const std::vector<double>& rates) {
     col.push_back(v[j]);
   }
   return col;
-}
-
-// Eigenvalues of a symmetric matrix by cyclic Jacobi rotations (Golub & Van Loan §8.5),
-// written out here so the test does not share the implementation's Eigen calls.
-std::vector<double> SymmetricEigenvalues(std::vector<std::vector<double>> a) {
-  const size_t n = a.size();
-  for (int sweep = 0; sweep < 60; ++sweep) {
-    for (size_t p = 0; p < n; ++p) {
-      for (size_t q = p + 1; q < n; ++q) {
-        if (a[p][q] == 0) continue;
-        const double theta = (a[q][q] - a[p][p]) / (2 * a[p][q]);
-        const double t = (theta >= 0 ? 1 : -1) / (std::abs(theta) + std::hypot(theta, 1.0));
-        const double c = 1 / std::hypot(t, 1.0), s = t * c;
-        for (size_t k = 0; k < n; ++k) {
-          const double akp = a[k][p], akq = a[k][q];
-          a[k][p] = c * akp - s * akq;
-          a[k][q] = s * akp + c * akq;
-        }
-        for (size_t k = 0; k < n; ++k) {
-          const double apk = a[p][k], aqk = a[q][k];
-          a[p][k] = c * apk - s * aqk;
-          a[q][k] = s * apk + c * aqk;
-        }
-      }
-    }
-  }
-  std::vector<double> eig;
-  for (size_t i = 0; i < n; ++i) eig.push_back(a[i][i]);
-  return eig;
 }
 
 TEST(RateScaleFactorTest, PolynomialRecoversNoiselessModel) {
@@ -507,10 +573,13 @@ TEST(RateScaleFactorTest, RepeatabilityAndPerRateAsymmetryAverageRepeats) {
   //   std √7; S = 9.9, 10, 10.4: mean 10.1, std √7/10, ppm = 1e6·(√7/10)/10.1.
   // −10 deg/s: U = −98, −102: mean −100, var ((2)² + (−2)²)/1 = 8, std 2√2;
   //   S = 9.8, 10.2: mean 10, std 0.2√2, ppm = 1e6·0.2√2/10.
-  // Per-rate at 10: S̄(+) = 10.1, S̄(−) = 10 → 100·0.1/10.05 %; at 50: S = 10.1 and 9.9 →
-  //   100·0.2/10 = 2 %; 100 deg/s has no negative partner.
+  // The group means (10, 101), (50, 505), (100, 1010) and (−10, −100), (−50, −500) are the
+  // joint model with K₊ = 10.1, K₋ = 10, b = 0 exactly, and deviations that sum to zero
+  // within a group do not move a fit whose columns are constant within groups: so b = 0
+  // and S' = U/Ω. Per-rate at 10 and at 50: S̄'(+) = 10.1, S̄'(−) = 10 → 100·0.1/10.05 %;
+  // 100 deg/s has no negative partner. Asymmetry 1e6·2·0.1/20.1 ppm.
   const std::vector<RateStep> steps = {
-      {10, 99}, {-10, -98}, {10, 100}, {50, 505}, {-50, -495}, {10, 104}, {-10, -102}, {100, 1000},
+      {10, 99}, {-10, -98}, {10, 100}, {50, 505}, {-50, -500}, {10, 104}, {-10, -102}, {100, 1010},
   };
   const RateScaleFactorResult r = Analyze(steps);
   // Two-pass statistics of values ≈ 1e2 spread by a few: each deviation carries an error
@@ -532,13 +601,17 @@ TEST(RateScaleFactorTest, RepeatabilityAndPerRateAsymmetryAverageRepeats) {
   const double pos_ppm = 1e6 * std::sqrt(7.0) / 10 / 10.1;
   EXPECT_NEAR(*pos.sensitivity_std_ppm, pos_ppm, pos_ppm * rel_tol(10.1, 0.26));
 
-  // S = U/Ω (2 eps) averaged, differenced: <= 8 eps·max S relative to the mean S.
-  const double pct_tol = 100 * 8 * kEps * 10.4 / 10;
+  // S' = (U − b)/Ω with b within its rounding bound (at the group means), averaged and
+  // differenced: <= 2·(δb/|Ω| + 8 eps·max S') relative to the mean S'.
+  const JointTol jt = JointBound(steps, 10.1, 10, 0);
+  EXPECT_NEAR(*r.asymmetry_bias, 0, jt.b + 16 * kEps * 104);  // + the groups' own roundings
+  EXPECT_NEAR(*r.asymmetry_ppm, 1e6 * 2 * 0.1 / 20.1, jt.asym + 1e6 * 16 * kEps);
+  const double pct_tol = 100 * 2 * ((jt.b + 16 * kEps * 104) / 10 + 8 * kEps * 10.4) / 10;
   ASSERT_EQ(r.per_rate_asymmetry_pct.size(), 2u);
   EXPECT_EQ(r.per_rate_asymmetry_pct[0].rate_dps, 10);
   EXPECT_NEAR(r.per_rate_asymmetry_pct[0].value, 100 * 0.1 / 10.05, pct_tol);
   EXPECT_EQ(r.per_rate_asymmetry_pct[1].rate_dps, 50);
-  EXPECT_NEAR(r.per_rate_asymmetry_pct[1].value, 2.0, pct_tol);
+  EXPECT_NEAR(r.per_rate_asymmetry_pct[1].value, 100 * 0.1 / 10.05, pct_tol);
 }
 
 TEST(RateScaleFactorTest, ToleranceGroupsNearbyRatesAndPairsDirections) {
@@ -591,6 +664,70 @@ TEST(RateScaleFactorTest, OnlyPositiveRatesHaveNoAsymmetry) {
   EXPECT_FALSE(r.scale_factor_negative.has_value());
   EXPECT_TRUE(r.per_rate_asymmetry_pct.empty());
   EXPECT_THAT(r.warnings, testing::Contains(HasSubstr("no negative-rate steps")));
+}
+
+// One ±r pair: K₊ − K₋ and b have one equation between them (the mean of U(+r) and U(−r)),
+// so the asymmetry is not identifiable, whatever the data; a zero-rate step makes it so.
+TEST(RateScaleFactorTest, OneRatePairLeavesTheAsymmetryNotIdentifiable) {
+  constexpr double kK = 10, kB = 5, kA = 1e-3;  // U = B + K(1 ± a/2)Ω: K± = 10 ± 0.005
+  auto u = [&](double w) { return kB + kK * (w > 0 ? 1 + kA / 2 : 1 - kA / 2) * w; };
+  const RateScaleFactorResult pair = Analyze(Generate({100, -100, 100, -100}, u));
+  EXPECT_FALSE(pair.asymmetry_ppm.has_value());
+  EXPECT_FALSE(pair.scale_factor_positive.has_value());
+  EXPECT_TRUE(pair.per_rate_asymmetry_pct.empty());
+  EXPECT_THAT(pair.warnings, testing::Contains(HasSubstr("not identifiable")));
+
+  const auto steps = Generate({100, -100, 0, 100, -100}, u);
+  const RateScaleFactorResult with_zero = Analyze(steps);
+  ASSERT_TRUE(with_zero.asymmetry_ppm.has_value());
+  const JointTol jt = JointBound(steps, kK + kK * kA / 2, kK - kK * kA / 2, kB);
+  EXPECT_NEAR(*with_zero.asymmetry_ppm, 1e6 * kA, jt.asym);
+  EXPECT_NEAR(*with_zero.asymmetry_bias, kB, jt.b);
+  EXPECT_EQ(with_zero.asymmetry_dof, 2);
+}
+
+// An exact synthetic 1000 ppm asymmetry is recovered on every rate set that identifies it,
+// including those on which slopes through the single line's intercept read 694, 377 and
+// 401 ppm (a·(1 − (Σr)²/(n·Σr²)) for the magnitudes {1, 10, 100, 1000}, {100, 200, 500,
+// 1000} and {10, 100}).
+TEST(RateScaleFactorTest, RecoversAnExactAsymmetryOnAnyIdentifyingRateSet) {
+  constexpr double kK = 6.6, kB = -2.5, kA = 1e-3;
+  auto u = [&](double w) { return kB + kK * (w > 0 ? 1 + kA / 2 : 1 - kA / 2) * w; };
+  const std::vector<std::vector<double>> sets = {
+      {1, 10, 100, 1000}, {100, 200, 500, 1000}, {10, 100}, kMagnitudesDps};
+  for (const std::vector<double>& mags : sets) {
+    SCOPED_TRACE(mags.size());
+    const double n = static_cast<double>(mags.size());
+    const double s1 = PowerSum(mags, 1), s2 = PowerSum(mags, 2);
+    const double through_intercept = 1e6 * kA * (1 - s1 * s1 / (n * s2));
+    const auto steps = Generate(Symmetric(mags), u);
+    const RateScaleFactorResult r = Analyze(steps);
+    ASSERT_TRUE(r.asymmetry_ppm.has_value());
+    const JointTol jt = JointBound(steps, kK * (1 + kA / 2), kK * (1 - kA / 2), kB);
+    EXPECT_LT(jt.asym, 1.0);  // the "to 1 ppm" asked for, as a bound
+    EXPECT_NEAR(*r.asymmetry_ppm, 1e6 * kA, jt.asym);
+    EXPECT_GT(1e6 * kA - through_intercept, 100);  // what the old definition lost
+  }
+}
+
+// The asymmetry's uncertainty (the joint fit's covariance through the asymmetry's
+// gradient) covers its error: with n − 3 = 17 dof, z = (a − a_true)/u follows Student's t
+// to first order in the noise (σ/U is 1e-4 here, so the second-order term is negligible).
+TEST(RateScaleFactorTest, AsymmetryUncertaintyCoversItsError) {
+  constexpr double kK = 10, kB = 1, kA = 2e-4, kSigma = 0.05;
+  const std::vector<double> rates = Symmetric(kMagnitudesDps);
+  Coverage cov{.dof = static_cast<int>(rates.size()) - 3, .z = {}};
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> noise(0, kSigma);
+    const auto steps = Generate(rates, [&](double w) {
+      return kB + kK * (w > 0 ? 1 + kA / 2 : 1 - kA / 2) * w + noise(rng);
+    });
+    const RateScaleFactorResult r = Analyze(steps);
+    ASSERT_TRUE(r.asymmetry_ppm && r.asymmetry_uncertainty_ppm);
+    cov.z.push_back((*r.asymmetry_ppm - 1e6 * kA) / *r.asymmetry_uncertainty_ppm);
+  }
+  cov.Check("asymmetry");
 }
 
 TEST(RateScaleFactorTest, ZeroRateStepHasNoSensitivityButEntersTheFit) {

@@ -79,7 +79,9 @@ void PrintTable(const RateScaleFactorResult& r, const std::string& path) {
   std::printf("  bias B           %.6g ± %.2g output\n", r.bias, r.bias_uncertainty);
   std::printf("  nonlinearity     %.4g ppm of full-scale output (max residual)\n",
               r.nonlinearity_ppm);
-  std::printf("  asymmetry        %s ppm (K+ %s, K- %s)\n", Opt(r.asymmetry_ppm, "{:.4g}").c_str(),
+  std::printf("  asymmetry        %s ± %s ppm (K+ %s, K- %s; joint fit)\n",
+              Opt(r.asymmetry_ppm, "{:.4g}").c_str(),
+              Opt(r.asymmetry_uncertainty_ppm, "{:.2g}").c_str(),
               Opt(r.scale_factor_positive, "{:.9g}").c_str(),
               Opt(r.scale_factor_negative, "{:.9g}").c_str());
   std::printf("  residual rms     %.4g output (%d dof)\n", r.residual_rms, r.dof);
@@ -89,7 +91,7 @@ void PrintTable(const RateScaleFactorResult& r, const std::string& path) {
                 Opt(s.sensitivity, "{:.9g}").c_str(), s.residual);
   }
   if (!r.per_rate_asymmetry_pct.empty()) {
-    std::printf("\n  per-rate asymmetry |S(+w) - S(-w)| / mean\n");
+    std::printf("\n  per-rate asymmetry |S'(+w) - S'(-w)| / mean, S' = (U - b)/w\n");
     for (const analysis::PerRateAsymmetry& a : r.per_rate_asymmetry_pct) {
       std::printf("  %12g deg/s %12.4g %%\n", a.rate_dps, a.value);
     }

@@ -82,7 +82,8 @@ class RateScaleFactorProcedure final : public Procedure {
     out.metrics.push_back({"rate.bias", r.bias, unit_out, r.bias_uncertainty});
     out.metrics.push_back({"rate.nonlinearity_ppm", r.nonlinearity_ppm, "ppm", std::nan("")});
     if (r.asymmetry_ppm) {
-      out.metrics.push_back({"rate.asymmetry_ppm", *r.asymmetry_ppm, "ppm", std::nan("")});
+      out.metrics.push_back({"rate.asymmetry_ppm", *r.asymmetry_ppm, "ppm",
+                             r.asymmetry_uncertainty_ppm.value_or(std::nan(""))});
     }
     return out;
   }

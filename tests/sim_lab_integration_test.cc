@@ -244,8 +244,9 @@ TEST(SimLabIntegrationTest, RateSweepRecoversScaleFactorNonlinearityAndAsymmetry
   // 36 s). Through the LS slope: σ_K = σ_U/sqrt(Σ(Ω − Ω̄)²) = 3.7e-4/703 = 5.2e-7
   // mV/(deg/s); the nonlinearity (max residual in ppm of K·Ω_max = 2970 mV) moves by at most
   // (|ΔU| + |ΔK|·Ω_max + |ΔB|)/2970 with each Δ ≲ 5σ: 5·(3.7e-4 + 2.4e-4 + 1.1e-4)/2970
-  // ppm·1e6 = 1.2 ppm; the asymmetry (K₊ − K₋)/K by 2·σ_K±/K with σ_K± = σ_U/sqrt(Σ₊Ω²)
-  // = 7.4e-7: 0.22 ppm. Bounds at 5σ.
+  // ppm·1e6 = 1.2 ppm; the asymmetry a = 2(K₊ − K₋)/(K₊ + K₋) of the joint fit
+  // U = K₊Ω₊ + K₋Ω₋ + b by σ_a = σ_U·sqrt(gᵀ(AᵀA)⁻¹g) with g = (1, −1, 0)/K, A the joint
+  // design over these rates: 0.21 ppm (≤ 0.22). Bounds at 5σ.
   EXPECT_NEAR(m->scale_factor, t->scale_factor, 5 * 5.2e-7);
   EXPECT_NEAR(m->nonlinearity_ppm, t->nonlinearity_ppm, 1.2);
   ASSERT_TRUE(m->asymmetry_ppm && t->asymmetry_ppm);

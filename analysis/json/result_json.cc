@@ -111,6 +111,9 @@ json RateScaleFactorResultToJson(const RateScaleFactorResult& r) {
   j["bias_uncertainty"] = Num(r.bias_uncertainty);
   j["nonlinearity_ppm"] = Num(r.nonlinearity_ppm);
   j["asymmetry_ppm"] = Num(r.asymmetry_ppm);
+  j["asymmetry_uncertainty_ppm"] = Num(r.asymmetry_uncertainty_ppm);
+  j["asymmetry_dof"] = r.asymmetry_dof;
+  j["asymmetry_bias"] = Num(r.asymmetry_bias);
   j["scale_factor_positive"] = Num(r.scale_factor_positive);
   j["scale_factor_negative"] = Num(r.scale_factor_negative);
   j["residual_rms"] = Num(r.residual_rms);

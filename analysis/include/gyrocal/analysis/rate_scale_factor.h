@@ -6,13 +6,13 @@
 //               from the residual variance (n − 2 degrees of freedom)
 //   S_i         U_i / Ω_i (undefined at Ω_i = 0)
 //   nonlinearity  max_i |U_i − (K·Ω_i + B)| / |K·Ω_max|, ppm of full-scale output
-//   asymmetry   K₊, K₋ = slopes of the positive / negative steps through the common B:
-//               K± = Σ Ω_i (U_i − B) / Σ Ω_i²; (K₊ − K₋) / ((K₊ + K₋)/2), ppm.
-//               B absorbs the mean of an |Ω| term, so a true asymmetry a reads as
-//               a·(1 − (Σr)²/(n·Σr²)) on a symmetric set ±r_1..r_n (0 for ±r only);
-//               even-order nonlinearity leaks in too. The polynomial's 2K_a/K₁ does not.
-//   per-rate asymmetry  |S(+Ω) − S(−Ω)| / |mean(S(+Ω), S(−Ω))|, percent, per |Ω| with
-//               both signs (S averaged over repeats)
+//   asymmetry   K₊, K₋ and b from one joint least-squares fit U = K₊·Ω₊ + K₋·Ω₋ + b
+//               (Ω₊ = Ω for positive steps, else 0; Ω₋ likewise);
+//               (K₊ − K₋) / ((K₊ + K₋)/2), ppm, with its standard uncertainty from the
+//               fit's covariance (n − 3 dof). Exact for U = KΩ + c|Ω| + B (reads 2c/K).
+//               Identifiable only with two or more distinct |Ω| or a zero-rate step.
+//   per-rate asymmetry  |S'(+Ω) − S'(−Ω)| / |mean(S'(+Ω), S'(−Ω))|, percent, per |Ω| with
+//               both signs, S' = (U − b)/Ω averaged over repeats (b of the joint fit)
 //   polynomial  optional U = B + K₁Ω + K_a|Ω| + K₂Ω² + K₃Ω³ (chosen terms), with
 //               standard uncertainties
 //   repeatability  per rate with repeats: standard deviation of the outputs, and of the
@@ -95,9 +95,14 @@ struct RateScaleFactorResult {
   int dof = 0;                          // n − 2
   double full_scale_rate_dps = 0;       // Ω_max = max |Ω_i|
   double nonlinearity_ppm = 0;
-  std::optional<double> asymmetry_ppm;          // empty without both positive and negative steps
-  std::optional<double> scale_factor_positive;  // K₊
-  std::optional<double> scale_factor_negative;  // K₋
+  // From the joint fit U = K₊·Ω₊ + K₋·Ω₋ + b; empty without steps in both directions, or
+  // with one |Ω| per direction and no zero-rate step (not identifiable: a warning says so).
+  std::optional<double> asymmetry_ppm;
+  std::optional<double> asymmetry_uncertainty_ppm;  // standard; NaN when asymmetry_dof = 0
+  int asymmetry_dof = 0;                             // n − 3
+  std::optional<double> scale_factor_positive;       // K₊
+  std::optional<double> scale_factor_negative;       // K₋
+  std::optional<double> asymmetry_bias;              // b of the joint fit, output unit
   std::vector<RateStepReport> steps;            // in input order
   std::vector<PerRateAsymmetry> per_rate_asymmetry_pct;  // ascending |Ω|
   std::vector<RateRepeatability> repeatability;          // ascending Ω; rates with repeats
