@@ -119,9 +119,9 @@ std::vector<double> SymmetricEigenvalues(std::vector<std::vector<double>> a) {
 // from the eigenvalues of its normalised Gram matrix), and K± = β±/‖Ω±‖, b = β_b/√N. The
 // asymmetry a = 2(K₊ − K₋)/(K₊ + K₋) then moves by at most 4·δK·(|K₊| + |K₋|)/(K₊ + K₋)².
 struct JointTol {
-  double k = 0;       // on K₊ and K₋, output unit per deg/s
-  double b = 0;       // on b, output unit
-  double asym = 0;    // on the asymmetry, ppm
+  double k = 0;     // on K₊ and K₋, output unit per deg/s
+  double b = 0;     // on b, output unit
+  double asym = 0;  // on the asymmetry, ppm
 };
 
 // For data that do not fit exactly, Householder QR's bound gains κ²·‖residual‖ (Higham,

@@ -6,8 +6,10 @@ add_library(gyrocal_server STATIC job_types.cc job_limits.cc procedure.cc rate_p
             allan_procedure.cc multiposition_procedure.cc frequency_response_procedure.cc
             shock_procedure.cc)
 add_library(gyrocal::server ALIAS gyrocal_server)
-# What every API adapter shares: admission checks, verdicts, queued jobs' waiting reasons.
-target_sources(gyrocal_server PRIVATE job_admission.cc verdicts.cc waiting_reasons.cc)
+# What every API adapter shares: admission checks, verdicts, queued jobs' waiting reasons,
+# spec limits checked against the registry's metrics.
+target_sources(gyrocal_server PRIVATE job_admission.cc verdicts.cc waiting_reasons.cc
+                                     spec_limits.cc)
 # The job engine (job_engine.h) and its step data blobs (step_codec.h).
 target_sources(gyrocal_server PRIVATE step_codec.cc job_engine.cc job_run.cc)
 target_include_directories(gyrocal_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -34,7 +36,7 @@ gyrocal_add_test(NAME server_job_engine_test SOURCES job_engine_test.cc step_cod
                       gyrocal::test_support)
 
 # The registry, job admission and verdicts (no station needed), and the server config.
-gyrocal_add_test(NAME server_core_test SOURCES job_types_test.cc verdicts_test.cc
+gyrocal_add_test(NAME server_core_test SOURCES job_types_test.cc verdicts_test.cc spec_limits_test.cc
                  serve_config_test.cc
                  LIBS gyrocal::server gyrocal::serve_config gyrocal::storage
                       gyrocal::hardware_testing)

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "gyrocal/common/failpoint.h"
+#include "gyrocal/server/spec_limits.h"
 #include "gyrocal/server/step_codec.h"
 #include "job_engine_internal.h"
 
@@ -459,7 +460,8 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
     v.pass = (!lim.lower || m->value >= *lim.lower) && (!lim.upper || m->value <= *lim.upper);
     // A limit stated in another unit than the measurement cannot be checked: FAIL, and say
     // why, rather than compare numbers of different quantities.
-    const bool unit_mismatch = !lim.unit.empty() && lim.unit != m->unit;
+    const bool unit_mismatch =
+        !lim.unit.empty() && NormalizeUnit(lim.unit) != NormalizeUnit(m->unit);
     if (unit_mismatch) v.pass = false;
     if (!v.pass) {
       failed += (failed.empty() ? "" : ", ") + lim.metric;

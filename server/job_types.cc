@@ -48,6 +48,7 @@ std::vector<JobTypeInfo> BuildJobTypes() {
       .metric_keys = {"accel.bias_{x,y,z}_mps2", "accel.scale_misalignment_{ij}",
                       "accel.k2_{x,y,z}_per_mps2", "gyro.bias_{x,y,z}_dph",
                       "gyro.g_sensitivity_{ij}_dph_per_g", "gyro.scale_misalignment_{ij}"},
+      .metric_units = {"m/s^2", "1", "1/(m/s^2)", "deg/h", "deg/h/g", "1"},
       .grating_pitch_param = {},
       .needs_latitude_because = "Earth-rate reference depends on the latitude",
   });
@@ -62,6 +63,7 @@ std::vector<JobTypeInfo> BuildJobTypes() {
       .default_channels = {"out"},
       .metric_keys = {"rate.scale_factor", "rate.bias", "rate.nonlinearity_ppm",
                       "rate.asymmetry_ppm"},
+      .metric_units = {"{U}/(deg/s)", "{U}", "ppm", "ppm"},
       .grating_pitch_param = {},
       .needs_latitude_because = {},
   });
@@ -77,6 +79,7 @@ std::vector<JobTypeInfo> BuildJobTypes() {
       .metric_keys = {"allan.quantization_deg", "allan.arw_deg_per_sqrt_h",
                       "allan.bias_instability_dph", "allan.rrw_dph_per_sqrt_h",
                       "allan.rate_ramp_dph2"},
+      .metric_units = {"deg", "deg/sqrt(h)", "deg/h", "deg/h/sqrt(h)", "deg/h^2"},
       .grating_pitch_param = {},
       .needs_latitude_because = {},
   });
@@ -90,6 +93,7 @@ std::vector<JobTypeInfo> BuildJobTypes() {
       .channel_param = "channel",
       .default_channels = {"out"},
       .metric_keys = {"response.dc_sensitivity", "response.delay_s", "response.bandwidth_3db_hz"},
+      .metric_units = {"{U}/deg|{U}/(deg/s)|{U}/(deg/s^2)", "s", "Hz"},
       .grating_pitch_param = {},
       .needs_latitude_because = {},
   });
@@ -104,6 +108,8 @@ std::vector<JobTypeInfo> BuildJobTypes() {
       .default_channels = {"out"},
       .metric_keys = {"shock.sensitivity", "shock.delay_s", "shock.sensitivity_w{T_ms}ms",
                       "shock.delay_s_w{T_ms}ms"},
+      .metric_units = {"{U}/(deg)|{U}/(deg/s)|{U}/(deg/s^2)", "s",
+                       "{U}/(deg)|{U}/(deg/s)|{U}/(deg/s^2)", "s"},
       .grating_pitch_param = "grating_pitch_deg",
       .needs_latitude_because = {},
   });

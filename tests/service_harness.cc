@@ -194,6 +194,7 @@ Result<std::string> ServiceHarness::MakeDut(const std::string& model_id,
   ch->set_unit("mV");
   auto* l = mr.mutable_model()->add_spec_limits();
   l->set_metric("rate.scale_factor");
+  l->set_unit("mV/(deg/s)");
   l->set_upper(1e9);
   v1::DutModel m;
   grpc::Status s = catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m);

@@ -5,6 +5,7 @@
 #include <cctype>
 
 #include "adapter.h"
+#include "gyrocal/server/spec_limits.h"
 #include "gyrocal/v1/catalog.grpc.pb.h"
 
 namespace gyrocal::server::api {
@@ -156,6 +157,10 @@ class Catalog final : public v1::CatalogService::Service {
         storage::SpecLimit s{l.metric(), l.unit(), std::nullopt, std::nullopt};
         if (l.has_lower()) s.lower = l.lower();
         if (l.has_upper()) s.upper = l.upper();
+        std::vector<std::string> units;
+        for (const storage::DutChannel& c : row.channel_list) units.push_back(c.unit);
+        GYROCAL_ASSIGN_OR_RETURN(
+            s, CheckSpecLimit(std::move(s), units, fmt::format("model.spec_limits[{}]", i)));
         row.spec_limits.push_back(s);
       }
       GYROCAL_ASSIGN_OR_RETURN(storage::DutModel saved,

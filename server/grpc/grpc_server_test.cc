@@ -111,6 +111,7 @@ class GrpcServerTest : public ::testing::Test {
     ch->set_unit(unit);
     auto* l = mr.mutable_model()->add_spec_limits();
     l->set_metric("rate.scale_factor");
+    l->set_unit(unit + "/(deg/s)");
     l->set_upper(sf_upper);
     v1::DutModel m;
     EXPECT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m).ok());
@@ -544,6 +545,7 @@ TEST_F(GrpcServerTest, PlanVerdictCombinesItsJobs) {
   ch->set_unit("mV");
   auto* lim = mr.mutable_model()->add_spec_limits();
   lim->set_metric("allan.arw_deg_per_sqrt_h");
+  lim->set_unit("deg/sqrt(h)");
   lim->set_upper(1);
   v1::DutModel unchecked_model;
   ASSERT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &unchecked_model).ok());

@@ -64,7 +64,8 @@ def main():
         # from a file.
         out = ok(lab, "admin", "models", "create", "--model-id", "cli-fog", "--kind", "gyro",
                  "--channel", "out:mV", "--manufacturer", "ACME",
-                 "--limit", "rate.nonlinearity_ppm::1e9", "--limit", "rate.scale_factor::")
+                 "--limit", "rate.nonlinearity_ppm::1e9:ppm",
+                 "--limit", "rate.scale_factor:::mV/(deg/s)")
         check("model_id: cli-fog" in out.stdout and "rate.nonlinearity_ppm" in out.stdout,
               "models create prints the model", out)
         with open(os.path.join(tmp, "model.json"), "w") as f:

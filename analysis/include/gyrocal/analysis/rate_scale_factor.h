@@ -98,12 +98,12 @@ struct RateScaleFactorResult {
   // From the joint fit U = K₊·Ω₊ + K₋·Ω₋ + b; empty without steps in both directions, or
   // with one |Ω| per direction and no zero-rate step (not identifiable: a warning says so).
   std::optional<double> asymmetry_ppm;
-  std::optional<double> asymmetry_uncertainty_ppm;  // standard; NaN when asymmetry_dof = 0
-  int asymmetry_dof = 0;                             // n − 3
-  std::optional<double> scale_factor_positive;       // K₊
-  std::optional<double> scale_factor_negative;       // K₋
-  std::optional<double> asymmetry_bias;              // b of the joint fit, output unit
-  std::vector<RateStepReport> steps;            // in input order
+  std::optional<double> asymmetry_uncertainty_ppm;       // standard; NaN when asymmetry_dof = 0
+  int asymmetry_dof = 0;                                 // n − 3
+  std::optional<double> scale_factor_positive;           // K₊
+  std::optional<double> scale_factor_negative;           // K₋
+  std::optional<double> asymmetry_bias;                  // b of the joint fit, output unit
+  std::vector<RateStepReport> steps;                     // in input order
   std::vector<PerRateAsymmetry> per_rate_asymmetry_pct;  // ascending |Ω|
   std::vector<RateRepeatability> repeatability;          // ascending Ω; rates with repeats
   std::optional<PolynomialFit> polynomial;

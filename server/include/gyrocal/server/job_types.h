@@ -57,6 +57,11 @@ struct JobTypeInfo {
   // a pattern in which "{x,y,z}" stands for one of the listed alternatives, "{ij}" for two
   // axis letters (x, y, z) and "{T_ms}" for a decimal number (MetricKeyMatches).
   std::vector<std::string_view> metric_keys;
+  // The unit each metric key is reported in, aligned with metric_keys: alternatives
+  // separated by "|", "{U}" standing for the unit of the analysed DUT channel (e.g.
+  // "{U}/(deg/s)" for a scale factor of an "mV" channel: "mV/(deg/s)"). Spec limits are
+  // checked against them (spec_limits.h).
+  std::vector<std::string_view> metric_units;
   // Non-empty: the parameter that the station's configured grating_pitch_deg (its
   // reference encoder's angle per signal period, docs/server.md) sets at admission.
   std::string_view grating_pitch_param;
