@@ -93,4 +93,31 @@ Status UncertaintyBudget::Validate() const {
   return Status();
 }
 
+RoundedMeasurement RoundToUncertainty(double value, double u) {
+  if (!(u > 0) || !std::isfinite(u) || !std::isfinite(value)) {
+    return {fmt::format("{:.6g}", value), ""};
+  }
+  // U = d.d × 10^e after rounding to two significant digits (a carry, 9.96 → 10, moves e).
+  int e = static_cast<int>(std::floor(std::log10(u)));
+  double q = std::pow(10.0, e - 1);
+  double ur = std::round(u / q) * q;
+  if (ur >= std::pow(10.0, e + 1)) {
+    ++e;
+    q *= 10;
+    ur = std::round(u / q) * q;
+  }
+  const int decimals = 1 - e;
+  const double vr = std::round(value / q) * q;
+  if (decimals >= 0 && decimals <= 9 && std::abs(vr) < 1e12) {
+    return {fmt::format("{:.{}f}", vr, decimals), fmt::format("{:.{}f}", ur, decimals)};
+  }
+  if (decimals < 0 && std::abs(vr) < 1e15 && ur < 1e15) {
+    return {fmt::format("{:.0f}", vr), fmt::format("{:.0f}", ur)};
+  }
+  // Scientific: the value's digits down to U's second digit.
+  const int ev = vr != 0 ? static_cast<int>(std::floor(std::log10(std::abs(vr)))) : e;
+  const int digits = std::max(0, ev - (e - 1));
+  return {fmt::format("{:.{}e}", vr, digits), fmt::format("{:.1e}", ur)};
+}
+
 }  // namespace gyrocal::analysis

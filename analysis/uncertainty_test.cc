@@ -78,3 +78,31 @@ TEST(UncertaintyBudgetTest, ValidateRejectsBadComponents) {
 
 }  // namespace
 }  // namespace gyrocal::analysis
+
+namespace gyrocal::analysis {
+namespace {
+
+TEST(RoundToUncertaintyTest, TwoSignificantDigitsOfUAndTheValueToTheSamePlace) {
+  const auto r = RoundToUncertainty(6.6012345, 0.000234);
+  EXPECT_EQ(r.value, "6.60123");
+  EXPECT_EQ(r.uncertainty, "0.00023");
+  EXPECT_EQ(RoundToUncertainty(1.0004567, 1.3e-6).value, "1.0004567");
+  EXPECT_EQ(RoundToUncertainty(-161.37, 12.4).value, "-161");
+  EXPECT_EQ(RoundToUncertainty(-161.37, 12.4).uncertainty, "12");
+  // U of 10 or more: the value rounded to U's second digit.
+  EXPECT_EQ(RoundToUncertainty(12345.6, 230).value, "12350");
+  EXPECT_EQ(RoundToUncertainty(12345.6, 230).uncertainty, "230");
+  // A carry in U's rounding moves the decimal place: 0.0996 is 0.10.
+  EXPECT_EQ(RoundToUncertainty(2.34567, 0.0996).uncertainty, "0.10");
+  EXPECT_EQ(RoundToUncertainty(2.34567, 0.0996).value, "2.35");
+  // Small numbers: scientific, one exponent each.
+  EXPECT_EQ(RoundToUncertainty(6.6012e-12, 2.3e-15).value, "6.6012e-12");
+  EXPECT_EQ(RoundToUncertainty(6.6012e-12, 2.3e-15).uncertainty, "2.3e-15");
+  // No uncertainty stated: 6 significant digits, no U.
+  EXPECT_EQ(RoundToUncertainty(6.6012345, 0).value, "6.60123");
+  EXPECT_EQ(RoundToUncertainty(6.6012345, 0).uncertainty, "");
+  EXPECT_EQ(RoundToUncertainty(6.6012345, std::nan("")).uncertainty, "");
+}
+
+}  // namespace
+}  // namespace gyrocal::analysis

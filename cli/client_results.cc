@@ -3,8 +3,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <utility>
 
 #include "cli/client_common.h"
+#include "gyrocal/analysis/uncertainty.h"
 #include "gyrocal/v1/catalog.grpc.pb.h"
 #include "gyrocal/v1/jobs.grpc.pb.h"
 #include "gyrocal/v1/results.grpc.pb.h"
@@ -13,10 +15,14 @@ namespace gyrocal::cli {
 
 namespace {
 
-// "U (k=2)", or "not stated" when the method gives no uncertainty (the API sends 0).
-std::string UncertaintyText(const v1::Quantity& q) {
-  if (q.standard_uncertainty() == 0) return "not stated";
-  return Short(q.expanded_uncertainty()) + " (k=" + Short(q.coverage_factor()) + ")";
+// The value and "U (k=2)" with the digits U supports (GUM §7.2.6: U to two significant
+// digits, the value to the same decimal place), or the value to 6 significant digits and
+// "not stated" when the method gives no uncertainty (the API sends 0).
+std::pair<std::string, std::string> ValueAndUncertainty(const v1::Quantity& q) {
+  if (q.standard_uncertainty() == 0) return {Short(q.value()), "not stated"};
+  const analysis::RoundedMeasurement r =
+      analysis::RoundToUncertainty(q.value(), q.expanded_uncertainty());
+  return {r.value, r.uncertainty + " (k=" + Short(q.coverage_factor()) + ")"};
 }
 
 void PrintResult(const Connection& c, const v1::Result& r) {
@@ -44,9 +50,9 @@ void PrintResult(const Connection& c, const v1::Result& r) {
   std::vector<std::vector<std::string>> rows;
   for (const v1::Metric& m : r.metrics()) {
     const v1::Quantity& q = m.quantity();
-    rows.push_back({m.metric(), Short(q.value()), UncertaintyText(q),
-                    q.unit().empty() ? "-" : q.unit(), m.has_limit() ? LimitText(m.limit()) : "-",
-                    VerdictShort(m.verdict())});
+    const auto [value, u] = ValueAndUncertainty(q);
+    rows.push_back({m.metric(), value, u, q.unit().empty() ? "-" : q.unit(),
+                    m.has_limit() ? LimitText(m.limit()) : "-", VerdictShort(m.verdict())});
   }
   PrintTable({"metric", "value", "U", "unit", "limit", "verdict"}, rows);
   std::printf("\nverdict: %s\n", VerdictShort(r.verdict()).c_str());
@@ -168,8 +174,8 @@ int RunTrend(const GlobalArgs&, const TrendArgs& a) {
   int fails = 0;
   for (const v1::TrendPoint& p : resp.points()) {
     const v1::Quantity& q = p.quantity();
-    rows.push_back({FormatTime(p.time()), p.serial(), Short(q.value()), UncertaintyText(q),
-                    VerdictShort(p.verdict())});
+    const auto [value, u] = ValueAndUncertainty(q);
+    rows.push_back({FormatTime(p.time()), p.serial(), value, u, VerdictShort(p.verdict())});
     sum += q.value();
     lo = std::min(lo, q.value());
     hi = std::max(hi, q.value());

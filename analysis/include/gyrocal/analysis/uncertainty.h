@@ -84,4 +84,17 @@ class UncertaintyBudget {
   std::vector<UncertaintyComponent> components_;
 };
 
+// A value and its expanded uncertainty as text with the digits the uncertainty supports
+// (GUM §7.2.6): U rounded to two significant digits, the value rounded to the same decimal
+// place, e.g. (6.6012345, 0.000234) → "6.60123", "0.00023"; (12345.6, 230) → "12350",
+// "230"; in scientific notation with one exponent each when fixed notation would need more
+// than 9 decimals or the numbers are huge, e.g. (6.6012e-12, 2.3e-15) → "6.6012e-12",
+// "2.3e-15". With U not positive or not finite (no uncertainty stated) the value keeps 6
+// significant digits and `uncertainty` is empty.
+struct RoundedMeasurement {
+  std::string value;
+  std::string uncertainty;
+};
+RoundedMeasurement RoundToUncertainty(double value, double expanded_uncertainty);
+
 }  // namespace gyrocal::analysis
