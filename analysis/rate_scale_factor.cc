@@ -335,6 +335,13 @@ Status RateScaleFactorOptions::Validate() const {
     return InvalidArgumentError("same_rate_tolerance_dps must be finite and >= 0, got " +
                                 Num(same_rate_tolerance_dps));
   }
+  if (!std::isfinite(reference_rate_rel_uncertainty) || reference_rate_rel_uncertainty < 0 ||
+      reference_rate_rel_uncertainty >= 1) {
+    return InvalidArgumentError(
+        "reference_rate_rel_uncertainty must be in [0, 1) (a relative standard uncertainty), "
+        "got " +
+        Num(reference_rate_rel_uncertainty));
+  }
   return Status::Ok();
 }
 
@@ -423,6 +430,29 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
   }
   res.nonlinearity_ppm = kPpm * max_abs_resid / std::abs(k * res.full_scale_rate_dps);
 
+  // Budgets of K and B (docs/methods.md §5 and §10).
+  const std::string reference =
+      "reference standard (rate" +
+      (options.reference_name.empty() ? std::string() : ", " + options.reference_name) + ")";
+  res.scale_factor_budget = UncertaintyBudget("scale_factor", "output/(deg/s)", k);
+  res.bias_budget = UncertaintyBudget("bias", "output", b);
+  if (res.dof > 0) {
+    res.scale_factor_budget.Add("fit covariance", UncertaintyKind::kTypeA,
+                                res.scale_factor_uncertainty, "output/(deg/s)", 1, res.dof);
+    res.bias_budget.Add("fit covariance", UncertaintyKind::kTypeA, res.bias_uncertainty, "output",
+                        1, res.dof);
+  }
+  if (options.reference_rate_rel_uncertainty > 0) {
+    // Applied rates Ω(1 + ε): the fitted K is K(1 + ε), ∂K/∂ε = K. A common relative rate
+    // error moves B by −K·ε·Ω̄ (0 on a symmetric set).
+    res.scale_factor_budget.AddRelative(reference, UncertaintyKind::kTypeB,
+                                        options.reference_rate_rel_uncertainty);
+    if (mean_rate != 0) {
+      res.bias_budget.Add(reference, UncertaintyKind::kTypeB,
+                          options.reference_rate_rel_uncertainty, "1", std::abs(k * mean_rate));
+    }
+  }
+
   // K₊, K₋ and b of the joint fit (docs/methods.md §5).
   const bool has_pos = groups.back().rate_dps > 0;
   const bool has_neg = groups.front().rate_dps < 0;
@@ -447,6 +477,12 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
           gp * gp * jf->var_pos + gn * gn * jf->var_neg + 2 * gp * gn * jf->cov_pos_neg;
       res.asymmetry_uncertainty_ppm = kPpm * std::sqrt(std::max(0.0, var));
       res.asymmetry_dof = jf->dof;
+      UncertaintyBudget ab("asymmetry_ppm", "ppm", *res.asymmetry_ppm);
+      if (jf->dof > 0) {
+        ab.Add("joint fit covariance", UncertaintyKind::kTypeA, *res.asymmetry_uncertainty_ppm,
+               "ppm", 1, jf->dof);
+      }
+      res.asymmetry_budget = std::move(ab);
       if (jf->dof == 0) {
         res.warnings.push_back(
             "3 steps for the joint fit of K+, K- and b: no residual degrees of freedom, so the "

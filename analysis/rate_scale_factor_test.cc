@@ -730,6 +730,42 @@ TEST(RateScaleFactorTest, AsymmetryUncertaintyCoversItsError) {
   cov.Check("asymmetry");
 }
 
+// The scale factor's budget: the fit's covariance (type A, n − 2 dof) and the rate
+// reference's relative uncertainty (type B, sensitivity K), combined in quadrature; so its
+// relative standard uncertainty is never below the certificate's.
+TEST(RateScaleFactorTest, TheScaleFactorBudgetCarriesTheRateReference) {
+  constexpr double kK = 6.6, kB = 2, kSigma = 0.01, kRef = 5e-6;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0, kSigma);
+  const auto steps =
+      Generate(Symmetric(kMagnitudesDps), [&](double w) { return kK * w + kB + noise(rng); });
+  RateScaleFactorOptions o;
+  o.reference_rate_rel_uncertainty = kRef;
+  o.reference_name = "certificate RT-1";
+  const RateScaleFactorResult r = Analyze(steps, o);
+  const UncertaintyBudget& b = r.scale_factor_budget;
+  ASSERT_EQ(b.components().size(), 2u);
+  EXPECT_EQ(b.components()[0].name, "fit covariance");
+  EXPECT_EQ(b.components()[0].kind, UncertaintyKind::kTypeA);
+  EXPECT_EQ(b.components()[0].dof, r.dof);
+  EXPECT_EQ(b.components()[1].name, "reference standard (rate, certificate RT-1)");
+  EXPECT_EQ(b.components()[1].kind, UncertaintyKind::kTypeB);
+  // Quadrature of two terms: a few roundings.
+  const double u = std::hypot(r.scale_factor_uncertainty, kRef * r.scale_factor);
+  EXPECT_NEAR(b.combined_standard_uncertainty(), u, 8 * kEps * u);
+  EXPECT_GE(b.combined_standard_uncertainty() / r.scale_factor, kRef);
+  // The symmetric set has Ω̄ = 0: a common rate error leaves B alone.
+  EXPECT_EQ(r.bias_budget.components().size(), 1u);
+  // Without a stated reference: the fit alone.
+  const RateScaleFactorResult fit_only = Analyze(steps);
+  ASSERT_EQ(fit_only.scale_factor_budget.components().size(), 1u);
+  EXPECT_EQ(fit_only.scale_factor_budget.combined_standard_uncertainty(),
+            fit_only.scale_factor_uncertainty);
+  RateScaleFactorOptions bad;
+  bad.reference_rate_rel_uncertainty = -1;
+  EXPECT_EQ(AnalyzeStatus(steps, bad).code(), StatusCode::kInvalidArgument);
+}
+
 TEST(RateScaleFactorTest, ZeroRateStepHasNoSensitivityButEntersTheFit) {
   // Rates ±10, ±20 on U = 10Ω + 5, plus two steps at Ω = 0 with U = 5 + δ ± 1. With
   // Ω̄ = 0 the zero steps do not move K (their dΩ = 0) and move B by (2δ)/6 = δ/3.

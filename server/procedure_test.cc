@@ -38,6 +38,8 @@ Rig Start(const char* tag, const char* preset, double rate_hz, double speed, boo
 
 TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
   Rig r = Start("proc_rate", "fog-analog", 200, 400);
+  r.station.reference_relative_uncertainty = 5e-6;  // the rate table's certificate, k = 1
+  r.station.certificate = "RT-CERT-1";
   auto p = MakeProcedure(
       "rate_scale_factor",
       {{"rates_dps", {10, 20, 50, 100, 200, 450}}, {"min_dwell_s", 36}, {"polynomial", true}},
@@ -51,6 +53,14 @@ TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
   const MetricValue* k = FindMetric(*out, "rate.scale_factor");
   ASSERT_NE(k, nullptr);
   EXPECT_EQ(k->unit, "mV/(deg/s)");
+  // The reported uncertainty is the budget's: never below the certificate's relative 5e-6.
+  EXPECT_GE(k->standard_uncertainty / std::abs(k->value), 5e-6);
+  const auto& budget = out->analysis.at("uncertainty").at("scale_factor");
+  EXPECT_EQ(budget.at("components").size(), 2u);
+  EXPECT_EQ(budget.at("components")[1].at("name"),
+            "reference standard (rate, certificate RT-CERT-1)");
+  EXPECT_DOUBLE_EQ(budget.at("combined_standard_uncertainty").get<double>(),
+                   k->standard_uncertainty);
   // The polynomial model's k1 is the gyro's own K(1 + ε₀) (see
   // tests/sim_lab_integration_test.cc for the derivation of the 5σ bound).
   const auto& terms = out->analysis.at("polynomial").at("terms");

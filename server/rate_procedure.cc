@@ -29,11 +29,14 @@ struct RateStepSpec {
 class RateScaleFactorProcedure final : public Procedure {
  public:
   RateScaleFactorProcedure(std::vector<RateStepSpec> specs, std::string channel, bool polynomial,
-                           double max_accel, std::int64_t max_record_samples)
+                           double max_accel, std::int64_t max_record_samples,
+                           double reference_rel_u, std::string certificate)
       : specs_(std::move(specs)),
         channel_(std::move(channel)),
         polynomial_(polynomial),
-        max_record_samples_(static_cast<std::size_t>(max_record_samples)) {
+        max_record_samples_(static_cast<std::size_t>(max_record_samples)),
+        reference_rel_u_(reference_rel_u),
+        certificate_(std::move(certificate)) {
     for (const RateStepSpec& s : specs_) {
       const double dwell = 360.0 * s.revolutions / std::abs(s.rate_dps);
       plan_.push_back(
@@ -73,13 +76,17 @@ class RateScaleFactorProcedure final : public Procedure {
     }
     analysis::RateScaleFactorOptions opt;
     opt.fit_polynomial = polynomial_;
+    opt.reference_rate_rel_uncertainty = reference_rel_u_;
+    opt.reference_name = certificate_.empty() ? "" : "certificate " + certificate_;
     GYROCAL_ASSIGN_OR_RETURN(analysis::RateScaleFactorResult r,
                              analysis::AnalyzeRateScaleFactor(means, opt));
     ProcedureOutput out;
     out.analysis = analysis::RateScaleFactorResultToJson(r);
+    // The combined standard uncertainties of the budgets (fit and reference standard).
+    out.metrics.push_back({"rate.scale_factor", r.scale_factor, unit_out + "/(deg/s)",
+                           r.scale_factor_budget.combined_standard_uncertainty()});
     out.metrics.push_back(
-        {"rate.scale_factor", r.scale_factor, unit_out + "/(deg/s)", r.scale_factor_uncertainty});
-    out.metrics.push_back({"rate.bias", r.bias, unit_out, r.bias_uncertainty});
+        {"rate.bias", r.bias, unit_out, r.bias_budget.combined_standard_uncertainty()});
     out.metrics.push_back({"rate.nonlinearity_ppm", r.nonlinearity_ppm, "ppm", std::nan("")});
     if (r.asymmetry_ppm) {
       out.metrics.push_back({"rate.asymmetry_ppm", *r.asymmetry_ppm, "ppm",
@@ -93,6 +100,8 @@ class RateScaleFactorProcedure final : public Procedure {
   std::string channel_;
   bool polynomial_;
   std::size_t max_record_samples_;
+  double reference_rel_u_;  // the rate table's certificate, relative, k = 1
+  std::string certificate_;
   std::vector<StepPlan> plan_;
 };
 
@@ -130,7 +139,8 @@ Result<std::unique_ptr<Procedure>> MakeRateScaleFactor(const nlohmann::json& p,
     specs.push_back({-r, revs});
   }
   return std::unique_ptr<Procedure>(new RateScaleFactorProcedure(
-      std::move(specs), channel, poly, ax.max_accel_dps2, st.limits.max_record_samples));
+      std::move(specs), channel, poly, ax.max_accel_dps2, st.limits.max_record_samples,
+      st.reference_relative_uncertainty, st.certificate));
 }
 
 PlannedSteps RateScaleFactorSteps(const google::protobuf::Message& params) {

@@ -114,6 +114,11 @@ json RateScaleFactorResultToJson(const RateScaleFactorResult& r) {
   j["asymmetry_uncertainty_ppm"] = Num(r.asymmetry_uncertainty_ppm);
   j["asymmetry_dof"] = r.asymmetry_dof;
   j["asymmetry_bias"] = Num(r.asymmetry_bias);
+  j["uncertainty"] = {
+      {"scale_factor", UncertaintyBudgetToJson(r.scale_factor_budget)},
+      {"bias", UncertaintyBudgetToJson(r.bias_budget)},
+      {"asymmetry_ppm",
+       r.asymmetry_budget ? UncertaintyBudgetToJson(*r.asymmetry_budget) : nlohmann::json()}};
   j["scale_factor_positive"] = Num(r.scale_factor_positive);
   j["scale_factor_negative"] = Num(r.scale_factor_negative);
   j["residual_rms"] = Num(r.residual_rms);
@@ -160,7 +165,9 @@ json RateScaleFactorResultToJson(const RateScaleFactorResult& r) {
                   {"polynomial", o.fit_polynomial},
                   {"poly_abs", o.poly_abs},
                   {"poly_square", o.poly_square},
-                  {"poly_cube", o.poly_cube}};
+                  {"poly_cube", o.poly_cube},
+                  {"reference_rate_rel_uncertainty", o.reference_rate_rel_uncertainty},
+                  {"reference_name", o.reference_name}};
   j["warnings"] = r.warnings;
   return j;
 }

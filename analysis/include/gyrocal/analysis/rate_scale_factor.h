@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "gyrocal/analysis/uncertainty.h"
 #include "gyrocal/common/status.h"
 
 namespace gyrocal::analysis {
@@ -44,6 +45,12 @@ struct RateScaleFactorOptions {
   bool poly_abs = true;     // K_a·|Ω|
   bool poly_square = true;  // K₂·Ω²
   bool poly_cube = true;    // K₃·Ω³
+  // The rate reference's relative standard uncertainty (the table's certificate, k = 1):
+  // every applied rate is Ω(1 + ε) with u(ε) this, so K carries it relatively (a component
+  // of the scale factor's budget); 0: not stated, no component. `reference_name` names it
+  // in the budget (e.g. the certificate number).
+  double reference_rate_rel_uncertainty = 0;
+  std::string reference_name;
 
   Status Validate() const;
 };
@@ -107,6 +114,13 @@ struct RateScaleFactorResult {
   std::vector<PerRateAsymmetry> per_rate_asymmetry_pct;  // ascending |Ω|
   std::vector<RateRepeatability> repeatability;          // ascending Ω; rates with repeats
   std::optional<PolynomialFit> polynomial;
+  // Budgets (docs/methods.md §10): K — the fit's covariance (type A, n − 2 dof) and the
+  // rate reference (type B, relative); B — the fit's covariance; the asymmetry — the joint
+  // fit's covariance (a common relative rate error cancels in K₊/K₋). Combined standard
+  // uncertainties with the coverage factor for 95 % at their effective degrees of freedom.
+  UncertaintyBudget scale_factor_budget;
+  UncertaintyBudget bias_budget;
+  std::optional<UncertaintyBudget> asymmetry_budget;
   std::vector<std::string> warnings;
 };
 
