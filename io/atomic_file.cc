@@ -33,11 +33,24 @@ Result<AtomicFileWriter> AtomicFileWriter::Create(std::string path, AtomicFileOp
   }
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, options.mode);
   if (fd < 0) return ErrnoError(errno, "create", tmp);
-  return AtomicFileWriter(std::move(path), fd, std::move(options));
+  return AtomicFileWriter(std::move(path), tmp, fd, std::move(options));
+}
+
+Result<AtomicFileWriter> AtomicFileWriter::CreateTemporary(std::string tmp_path,
+                                                           AtomicFileOptions options) {
+  if (options.fault) {
+    if (const int e = options.fault("create", tmp_path); e != 0) {
+      return ErrnoError(e, "create", tmp_path);
+    }
+  }
+  const int fd = ::open(tmp_path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, options.mode);
+  if (fd < 0) return ErrnoError(errno, "create", tmp_path);
+  return AtomicFileWriter("", std::move(tmp_path), fd, std::move(options));
 }
 
 AtomicFileWriter::AtomicFileWriter(AtomicFileWriter&& o) noexcept
     : path_(std::move(o.path_)),
+      tmp_path_(std::move(o.tmp_path_)),
       fd_(std::exchange(o.fd_, -1)),
       options_(std::move(o.options_)),
       committed_(std::exchange(o.committed_, true)) {}
@@ -71,15 +84,29 @@ Status AtomicFileWriter::Append(std::string_view bytes) {
   return Status::Ok();
 }
 
-Status AtomicFileWriter::Commit() {
-  GYROCAL_CHECK(fd_ >= 0, "AtomicFileWriter::Commit twice");
-  // Without the fsync a power loss after the rename can leave an empty file under the
-  // final name (the rename reaches the disk before the data).
+Status AtomicFileWriter::Sync() {
+  GYROCAL_CHECK(fd_ >= 0, "AtomicFileWriter::Sync after Commit or a failed Sync");
+  // After a failed fsync the kernel may have dropped the dirty pages: what the file holds is
+  // unknown, so it is never committed.
   if (const int e = Fault("fsync"); e != 0 || ::fsync(fd_) != 0) {
     Status s = ErrnoError(e != 0 ? e : errno, "write", tmp_path());
     Abandon();
     return s;
   }
+  return Status::Ok();
+}
+
+Status AtomicFileWriter::Commit() {
+  GYROCAL_CHECK(!path_.empty(), "AtomicFileWriter::Commit of a temporary without a name");
+  return CommitAs(path_);
+}
+
+Status AtomicFileWriter::CommitAs(const std::string& path) {
+  GYROCAL_CHECK(fd_ >= 0, "AtomicFileWriter::Commit twice");
+  path_ = path;
+  // Without the fsync a power loss after the rename can leave an empty file under the
+  // final name (the rename reaches the disk before the data).
+  GYROCAL_RETURN_IF_ERROR(Sync());
   const int fd = std::exchange(fd_, -1);
   if (::close(fd) != 0) {
     Status s = ErrnoError(errno, "write", tmp_path());
@@ -98,6 +125,11 @@ Status AtomicFileWriter::Commit() {
   Status synced = SyncDirectory(ParentDirectory(path_));
   if (const int e = Fault("fsync directory"); e != 0) {
     synced = ErrnoError(e, "fsync directory", ParentDirectory(path_));
+  }
+  // The temporary's own entry is gone once the rename is durable; its directory's fsync only
+  // hurries that along.
+  if (ParentDirectory(tmp_path()) != ParentDirectory(path_)) {
+    (void)SyncDirectory(ParentDirectory(tmp_path()));
   }
   return options_.require_directory_sync ? synced : Status::Ok();
 }

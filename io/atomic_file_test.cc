@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include <cerrno>
+
 #include <filesystem>
 
 #include "test_util.h"
@@ -89,6 +91,67 @@ TEST(AtomicFileTest, DirectoriesAreCreatedOnceAndSynced) {
   EXPECT_EQ(missing.code(), StatusCode::kNotFound);
   EXPECT_EQ(missing.message(),
             "cannot open directory '" + dir.File("none") + "': No such file or directory");
+}
+
+TEST(AtomicFileTest, ATemporaryIsNamedAtCommitInAnotherDirectory) {
+  ScratchDir dir;
+  ASSERT_TRUE(CreateDirectoryDurably(dir.File("incoming")).ok());
+  ASSERT_TRUE(CreateDirectoryDurably(dir.File("final")).ok());
+  const std::string tmp = dir.File("incoming/x.tmp");
+  AtomicFileOptions o;
+  o.mode = 0444;
+  o.require_directory_sync = true;
+  Result<AtomicFileWriter> w = AtomicFileWriter::CreateTemporary(tmp, o);
+  ASSERT_TRUE(w.ok()) << w.status();
+  EXPECT_EQ(w->temporary_path(), tmp);
+  ASSERT_TRUE(w->Append("first ").ok());
+  ASSERT_TRUE(w->Sync().ok());
+  ASSERT_TRUE(w->Append("second").ok());
+  EXPECT_EQ(ReadBytes(tmp), "first second");
+  const std::string path = dir.File("final/named-by-content");
+  ASSERT_TRUE(w->CommitAs(path).ok());
+  EXPECT_EQ(ReadBytes(path), "first second");
+  EXPECT_EQ(Mode(path), 0444 & ~Umask());
+  EXPECT_FALSE(std::filesystem::exists(tmp));
+}
+
+TEST(AtomicFileTest, ATemporaryThatExistsIsNeverTakenOver) {
+  // Another writer's temporary: refused, and left as it is.
+  ScratchDir dir;
+  const std::string tmp = dir.File("x.tmp");
+  WriteBytes(tmp, "another writer's bytes");
+  Result<AtomicFileWriter> w = AtomicFileWriter::CreateTemporary(tmp);
+  EXPECT_EQ(w.status().code(), StatusCode::kAlreadyExists);
+  EXPECT_EQ(ReadBytes(tmp), "another writer's bytes");
+}
+
+TEST(AtomicFileTest, AnUncommittedOrFailedTemporaryIsRemoved) {
+  ScratchDir dir;
+  const std::string tmp = dir.File("x.tmp");
+  {
+    Result<AtomicFileWriter> w = AtomicFileWriter::CreateTemporary(tmp);
+    ASSERT_TRUE(w.ok()) << w.status();
+    ASSERT_TRUE(w->Append("abandoned").ok());
+  }
+  EXPECT_FALSE(std::filesystem::exists(tmp));
+  // A failed fsync spends the writer: its bytes are never committed.
+  AtomicFileOptions o;
+  o.fault = [](std::string_view call, const std::string&) { return call == "fsync" ? EIO : 0; };
+  Result<AtomicFileWriter> w = AtomicFileWriter::CreateTemporary(tmp, o);
+  ASSERT_TRUE(w.ok()) << w.status();
+  ASSERT_TRUE(w->Append("bytes").ok());
+  const Status s = w->Sync();
+  EXPECT_EQ(s.code(), StatusCode::kUnavailable);
+  EXPECT_EQ(s.message(), "cannot write '" + tmp + "': Input/output error");
+  EXPECT_FALSE(std::filesystem::exists(tmp));
+  // A failed rename leaves neither the temporary nor the final name.
+  o.fault = [](std::string_view call, const std::string&) { return call == "rename" ? ENOSPC : 0; };
+  Result<AtomicFileWriter> w2 = AtomicFileWriter::CreateTemporary(tmp, o);
+  ASSERT_TRUE(w2.ok()) << w2.status();
+  ASSERT_TRUE(w2->Append("bytes").ok());
+  EXPECT_EQ(w2->CommitAs(dir.File("final")).code(), StatusCode::kResourceExhausted);
+  EXPECT_FALSE(std::filesystem::exists(tmp));
+  EXPECT_FALSE(std::filesystem::exists(dir.File("final")));
 }
 
 }  // namespace
