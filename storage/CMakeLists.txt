@@ -5,10 +5,12 @@ find_package(OpenSSL REQUIRED)
 
 add_library(gyrocal_storage STATIC
   types.cc canonical.cc blob_files.cc sqlite_db.cc sqlite_schema.cc
-  sqlite_store.cc sqlite_stations.cc sqlite_jobs.cc sqlite_steps.cc sqlite_results.cc sqlite_verify.cc)
+  sqlite_store.cc sqlite_stations.cc sqlite_jobs.cc sqlite_steps.cc sqlite_results.cc
+  sqlite_blob_stream.cc sqlite_verify.cc)
 add_library(gyrocal::storage ALIAS gyrocal_storage)
 target_include_directories(gyrocal_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-# gyrocal::io: blob files are written with its durable writes and errno → Status map.
+# gyrocal::io: blob files are written with its durable writes and errno → Status map, and
+# mapped for MapBlob.
 target_link_libraries(gyrocal_storage PUBLIC gyrocal::common
                       PRIVATE gyrocal::io SQLite::SQLite3 OpenSSL::Crypto
                               nlohmann_json::nlohmann_json)

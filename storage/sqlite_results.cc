@@ -33,35 +33,42 @@ json VerdictsJson(const std::vector<Verdict>& vs) {
 
 }  // namespace
 
+Result<std::optional<BlobInfo>> SqliteStore::FindBlob(const std::string& hash) {
+  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT size_bytes, created_at_us FROM blobs "
+                                                "WHERE hash = ?"));
+  q->Bind(1, hash);
+  GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+  if (!row) return std::optional<BlobInfo>();
+  return std::optional<BlobInfo>(BlobInfo{hash, q->Int(0), q->Int(1)});
+}
+
+Result<BlobInfo> SqliteStore::InsertBlob(const std::string& hash, std::int64_t size,
+                                         const Context& ctx) {
+  Failpoint("store.put_blob");  // the file durable, its row not yet committed
+  GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO blobs(hash, size_bytes, "
+                                                  "created_at_us) VALUES (?,?,?)"));
+  GYROCAL_RETURN_IF_ERROR(ins->Bind(1, hash).Bind(2, size).Bind(3, ctx.now_us).Run());
+  GYROCAL_RETURN_IF_ERROR(
+      Audit("put_blob", "blob", hash,
+            json{{"size_bytes", size}}.dump(-1, ' ', false, json::error_handler_t::replace), ctx));
+  return BlobInfo{hash, size, ctx.now_us};
+}
+
 Result<BlobInfo> SqliteStore::PutBlob(std::string_view bytes, const Context& ctx) {
   const std::string hash = Sha256Hex(bytes);
   return Write([&]() -> Result<BlobInfo> {
-    {
-      GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT size_bytes, created_at_us FROM blobs "
-                                                    "WHERE hash = ?"));
-      q->Bind(1, hash);
-      GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
-      if (row) {
-        BlobInfo info{hash, q->Int(0), q->Int(1)};
-        // The row promises the file; rewrite it if it went missing (same content).
-        if (!DigestFile(BlobPath(blob_root(), hash)).ok()) {
-          GYROCAL_RETURN_IF_ERROR(WriteBlobFile(blob_root(), hash, bytes, blob_fault_));
-        }
-        return info;
+    GYROCAL_ASSIGN_OR_RETURN(const std::optional<BlobInfo> row, FindBlob(hash));
+    if (row) {
+      // The row promises the file; rewrite it if it went missing (same content).
+      if (!DigestFile(BlobPath(blob_root(), hash)).ok()) {
+        GYROCAL_RETURN_IF_ERROR(WriteBlobFile(blob_root(), hash, bytes, blob_fault_));
       }
+      return *row;
     }
     // The file is durable before the row commits: a crash in between leaves an orphan
     // file (harmless, rewritten by the next PutBlob), never a row without its file.
     GYROCAL_RETURN_IF_ERROR(WriteBlobFile(blob_root(), hash, bytes, blob_fault_));
-    Failpoint("store.put_blob");  // the file durable, its row not yet committed
-    GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO blobs(hash, size_bytes, "
-                                                    "created_at_us) VALUES (?,?,?)"));
-    const auto size = static_cast<std::int64_t>(bytes.size());
-    GYROCAL_RETURN_IF_ERROR(ins->Bind(1, hash).Bind(2, size).Bind(3, ctx.now_us).Run());
-    GYROCAL_RETURN_IF_ERROR(Audit(
-        "put_blob", "blob", hash,
-        json{{"size_bytes", size}}.dump(-1, ' ', false, json::error_handler_t::replace), ctx));
-    return BlobInfo{hash, size, ctx.now_us};
+    return InsertBlob(hash, static_cast<std::int64_t>(bytes.size()), ctx);
   });
 }
 

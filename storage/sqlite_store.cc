@@ -29,6 +29,7 @@ Result<std::unique_ptr<Store>> OpenSqliteStore(const std::string& data_dir,
   auto store = std::make_unique<internal::SqliteStore>(data_dir, std::move(db));
   store->set_blob_fault(std::move(options.blob_fault));
   GYROCAL_RETURN_IF_ERROR(store->Migrate());
+  if (options.remove_stale_temporaries) GYROCAL_RETURN_IF_ERROR(store->RemoveStaleTemporaries());
   return std::unique_ptr<Store>(std::move(store));
 }
 

@@ -1,6 +1,7 @@
 // Private to gyrocal::storage: the SqliteStore class; the methods are spread over
 // sqlite_store.cc (open, models, DUTs), sqlite_stations.cc, sqlite_jobs.cc, sqlite_steps.cc,
-// sqlite_results.cc (blobs, results, trends) and sqlite_verify.cc (audit reads, Verify).
+// sqlite_results.cc (blobs, results, trends), sqlite_blob_stream.cc (streamed and mapped
+// blobs) and sqlite_verify.cc (audit reads, Verify).
 #pragma once
 
 #include <condition_variable>
@@ -24,6 +25,8 @@ class SqliteStore final : public Store {
   void set_blob_fault(std::function<int(std::string_view, const std::string&)> f) {
     blob_fault_ = std::move(f);
   }
+  // SqliteStoreOptions::remove_stale_temporaries (sqlite_blob_stream.cc).
+  Status RemoveStaleTemporaries();
 
   Result<DutModel> CreateDutModel(const DutModel& model, const Context& ctx) override;
   Result<DutModel> GetDutModel(std::int64_t id) override;
@@ -68,7 +71,9 @@ class SqliteStore final : public Store {
   Result<std::vector<JobStep>> ListJobSteps(std::int64_t job_id) override;
 
   Result<BlobInfo> PutBlob(std::string_view bytes, const Context& ctx) override;
+  Result<std::unique_ptr<BlobWriter>> BeginBlob() override;
   Result<std::string> GetBlob(const std::string& hash) override;
+  Result<MappedBlob> MapBlob(const std::string& hash) override;
   Result<BlobInfo> GetBlobInfo(const std::string& hash) override;
   Result<StoredResult> AddResult(const NewResult& result, const std::optional<JobFence>& fence,
                                  const Context& ctx) override;
@@ -84,6 +89,8 @@ class SqliteStore final : public Store {
   Result<VerifyReport> Verify() override;
 
  private:
+  friend class SqliteBlobWriter;  // Finish: its file and row under Write
+
   // Runs `body` in a write transaction under the mutex and returns once that transaction
   // has committed (durable: synchronous=FULL) or has been rolled back; a body that returns
   // an error leaves no trace. `body` returns Status or Result<T>.
@@ -132,6 +139,11 @@ class SqliteStore final : public Store {
   Result<Job> LoadJob(std::int64_t id);
   Result<std::vector<Job>> LoadJobs(Stmt& s);
   Result<StoredResult> LoadResult(std::int64_t id);
+  // Inside a Write: the row of blob `hash`, if there is one.
+  Result<std::optional<BlobInfo>> FindBlob(const std::string& hash);
+  // Inside a Write, once the file is durable under its hash: the blob's row and its audit
+  // entry.
+  Result<BlobInfo> InsertBlob(const std::string& hash, std::int64_t size_bytes, const Context& ctx);
   // SubmitJob's body, inside a Write (checked input).
   Result<SubmitOutcome> InsertJob(const NewJob& job, const Context& ctx);
   // AddResult's body, inside a Write; `verdicts_text` is the checked verdicts JSON.

@@ -7,6 +7,9 @@
 #include <cstdio>
 
 #include <atomic>
+#include <cerrno>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <thread>
 #include <vector>
@@ -300,6 +303,139 @@ TEST_P(SqliteStoreTest, EditedOrMissingBlobFileIsDetected) {
   const auto results = Problems("results");
   ASSERT_EQ(results.size(), 1u);
   EXPECT_THAT(results[0], HasSubstr("raw data blob " + blob_hash_ + " is missing"));
+}
+
+// The files of streamed blobs (docs/storage.md, "Blobs"): the temporaries in
+// blobs/incoming/.
+std::vector<std::string> Temporaries(const std::string& data_dir) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(data_dir + "/blobs/incoming", ec)) {
+    out.push_back(e.path().filename().string());
+  }
+  return out;
+}
+
+TEST_P(SqliteStoreTest, AStreamedBlobIsAReadOnlyFileUnderItsHashWithNoTemporaryLeft) {
+  auto w = store().BeginBlob();
+  ASSERT_TRUE(w.ok()) << w.status();
+  ASSERT_TRUE((*w)->Append("streamed ").ok());
+  ASSERT_EQ(Temporaries(dir()).size(), 1u);  // the bytes so far, under no blob's name
+  ASSERT_TRUE((*w)->Append("bytes").ok());
+  auto info = (*w)->Finish(Ctx(kT0));
+  ASSERT_TRUE(info.ok()) << info.status();
+  const std::string path = dir() + "/blobs/" + info->hash.substr(0, 2) + "/" +
+                           info->hash.substr(2, 2) + "/" + info->hash;
+  EXPECT_EQ(gyrocal::testing::ReadBytes(path), "streamed bytes");
+  struct stat st {};
+  ASSERT_EQ(::stat(path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0222, 0u);  // read-only, as PutBlob's files
+  EXPECT_TRUE(Temporaries(dir()).empty());
+  {
+    auto abandoned = store().BeginBlob();
+    ASSERT_TRUE(abandoned.ok());
+    ASSERT_TRUE((*abandoned)->Append("dropped").ok());
+  }
+  EXPECT_TRUE(Temporaries(dir()).empty());
+}
+
+// A full or failing disk while a blob streams: the call fails with the io map's code, the
+// writer is spent (its bytes are lost: nothing later can finish them), and neither a file
+// nor a row nor an audit entry is left.
+TEST(SqliteBlobFaultTest, ADiskFaultSpendsTheWriterAndLeavesNothing) {
+  struct Case {
+    const char* call;
+    int err;
+    StatusCode code;
+    bool at_finish;
+  };
+  for (const Case& c : {Case{"write", ENOSPC, StatusCode::kResourceExhausted, false},
+                        Case{"write", EIO, StatusCode::kUnavailable, true},
+                        Case{"fsync", EIO, StatusCode::kUnavailable, true},
+                        Case{"rename", ENOSPC, StatusCode::kResourceExhausted, true}}) {
+    SCOPED_TRACE(std::string(c.call) + " " + std::to_string(c.err));
+    gyrocal::testing::ScratchDir dir;
+    bool armed = false;
+    SqliteStoreOptions o;
+    o.blob_fault = [&](std::string_view call, const std::string&) {
+      return armed && call == c.call ? c.err : 0;
+    };
+    auto store = OpenSqliteStore(dir.path(), o);
+    ASSERT_TRUE(store.ok()) << store.status();
+    const std::size_t audited = (*store)->ListAudit(0, 1000)->size();
+    auto w = (*store)->BeginBlob();
+    ASSERT_TRUE(w.ok()) << w.status();
+    const std::string big(3 << 20, 'x');  // more than the writer buffers: written at once
+    ASSERT_TRUE((*w)->Append("a few bytes").ok());
+    armed = true;
+    if (!c.at_finish) {
+      EXPECT_EQ((*w)->Append(big).code(), c.code);
+      EXPECT_TRUE((*w)->spent());
+      EXPECT_EQ((*w)->Append("more").code(), c.code);  // spent: the first error again
+    } else {
+      ASSERT_TRUE((*w)->Append("the rest").ok());  // buffered: no OS write yet
+    }
+    const Result<BlobInfo> f = (*w)->Finish(Ctx(kT0));
+    EXPECT_EQ(f.status().code(), c.code) << f.status();
+    EXPECT_TRUE((*w)->spent());
+    armed = false;
+    EXPECT_EQ((*w)->Finish(Ctx(kT0)).status().code(), c.code);  // the bytes are gone
+    EXPECT_TRUE(Temporaries(dir.path()).empty());
+    EXPECT_EQ((*store)->ListAudit(0, 1000)->size(), audited);
+    std::error_code ec;
+    std::size_t files = 0;
+    for (const auto& e : std::filesystem::recursive_directory_iterator(dir.path() + "/blobs", ec)) {
+      files += e.is_regular_file() ? 1 : 0;
+    }
+    EXPECT_EQ(files, 0u);
+    auto report = (*store)->Verify();
+    ASSERT_TRUE(report.ok());
+    EXPECT_TRUE(report->ok());
+  }
+}
+
+// A process that dies while a blob streams (here a child that exits without running any
+// destructor, as a kill -9 would) leaves its temporary in blobs/incoming/: not a blob, no row.
+// Opening the store does not touch it (it could be another process's, still streaming);
+// the owner's open, remove_stale_temporaries (gyrocal serve, under its lock), removes it.
+TEST_P(SqliteStoreTest, ATemporaryLeftByACrashIsNoBlobAndTheOwnersOpenRemovesIt) {
+  // The default death test style forks: the child shares this test's directory.
+  EXPECT_EXIT(
+      {
+        auto w = store().BeginBlob();
+        if (!w.ok() || !(*w)->Append(std::string(3 << 20, 'y')).ok()) std::_Exit(1);
+        std::_Exit(0);  // mid-write: no Finish, no destructor
+      },
+      ::testing::ExitedWithCode(0), "");
+  ASSERT_EQ(Temporaries(dir()).size(), 1u);
+  EXPECT_EQ(store().GetBlobInfo(Sha256Hex(std::string(3 << 20, 'y'))).status().code(),
+            StatusCode::kNotFound);
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
+  Reopen();  // a reader's open (gyrocal verify): the temporary stays
+  EXPECT_EQ(Temporaries(dir()).size(), 1u);
+  SqliteStoreOptions owner;
+  owner.remove_stale_temporaries = true;
+  auto s = OpenSqliteStore(dir(), owner);
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_TRUE(Temporaries(dir()).empty());
+}
+
+TEST_P(SqliteStoreTest, AMappedBlobWhoseFileChangedIsDataLoss) {
+  MakeResult();
+  const std::string path = dir() + "/blobs/" + blob_hash_.substr(0, 2) + "/" +
+                           blob_hash_.substr(2, 2) + "/" + blob_hash_;
+  ASSERT_TRUE(store().MapBlob(blob_hash_).ok());
+  ::chmod(path.c_str(), 0644);
+  std::ofstream(path, std::ios::trunc) << "raw data of step 1";  // same size, other bytes
+  auto m = store().MapBlob(blob_hash_);
+  EXPECT_EQ(m.status().code(), StatusCode::kDataLoss);
+  EXPECT_THAT(m.status().message(), HasSubstr("does not match its hash"));
+  std::ofstream(path, std::ios::trunc) << "short";
+  EXPECT_THAT(store().MapBlob(blob_hash_).status().message(), HasSubstr("the file has 5 bytes"));
+  ASSERT_EQ(std::remove(path.c_str()), 0);
+  EXPECT_EQ(store().MapBlob(blob_hash_).status().code(), StatusCode::kDataLoss);
 }
 
 // Writes from many threads share transactions (group commit, sqlite_store_impl.h): every

@@ -3,7 +3,9 @@
 
 #include <gmock/gmock.h>
 
+#include <algorithm>
 #include <optional>
+#include <string>
 #include <tuple>
 #include <vector>
 
@@ -269,6 +271,118 @@ TEST_P(StoreTest, BlobsAreContentAddressedAndIdempotent) {
   auto empty = store().PutBlob("", Ctx(kT0));
   ASSERT_TRUE(empty.ok());
   EXPECT_EQ(*store().GetBlob(empty->hash), "");
+}
+
+namespace {
+
+// Bytes of `n` pseudo-random values: a stand-in for a step's samples.
+std::string Bytes(std::size_t n, unsigned seed) {
+  std::string out(n, '\0');
+  unsigned x = seed;
+  for (char& c : out) {
+    x = x * 1103515245u + 12345u;
+    c = static_cast<char>(x >> 24);
+  }
+  return out;
+}
+
+std::string Text(const MappedBlob& m) {
+  return std::string(reinterpret_cast<const char*>(m.bytes.data()), m.bytes.size());
+}
+
+}  // namespace
+
+TEST_P(StoreTest, AStreamedBlobIsTheBlobPutBlobStoresForTheSameBytes) {
+  // Pieces of every size: many small ones (a block of samples at a time), one larger than
+  // the writer's buffer, and empty ones.
+  const std::string all = Bytes(3 << 20, 1);
+  auto w = store().BeginBlob();
+  ASSERT_TRUE(w.ok()) << w.status();
+  std::size_t at = 0;
+  for (std::size_t n :
+       {std::size_t{0}, std::size_t{1}, std::size_t{4096}, std::size_t{2} << 20, std::size_t{7}}) {
+    ASSERT_TRUE((*w)->Append(std::string_view(all).substr(at, n)).ok());
+    at += n;
+  }
+  while (at < all.size()) {
+    const std::size_t n = std::min<std::size_t>(800, all.size() - at);
+    ASSERT_TRUE((*w)->Append(std::string_view(all).substr(at, n)).ok());
+    at += n;
+  }
+  EXPECT_EQ((*w)->size(), static_cast<std::int64_t>(all.size()));
+  const std::size_t audited = store().ListAudit(0, 1000)->size();
+  auto info = (*w)->Finish(Ctx(kT0));
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->hash, Sha256Hex(all));
+  EXPECT_EQ(info->size_bytes, static_cast<std::int64_t>(all.size()));
+  EXPECT_EQ(info->created_at_us, kT0);
+  auto again = (*w)->Finish(Ctx(kT0 + 5));  // done: the same record
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->created_at_us, kT0);
+  EXPECT_EQ((*w)->Append("x").code(), StatusCode::kFailedPrecondition);
+  auto entries = store().ListAudit(0, 1000);
+  ASSERT_EQ(entries->size(), audited + 1);  // one put_blob, as PutBlob writes
+  EXPECT_EQ(entries->back().action, "put_blob");
+  EXPECT_EQ(entries->back().entity_id, info->hash);
+
+  // PutBlob of the same bytes finds it; so does a second streamed write.
+  auto put = store().PutBlob(all, Ctx(kT0 + 1));
+  ASSERT_TRUE(put.ok()) << put.status();
+  EXPECT_EQ(put->hash, info->hash);
+  EXPECT_EQ(put->created_at_us, kT0);
+  auto w2 = store().BeginBlob();
+  ASSERT_TRUE(w2.ok());
+  ASSERT_TRUE((*w2)->Append(all).ok());
+  auto dup = (*w2)->Finish(Ctx(kT0 + 2));
+  ASSERT_TRUE(dup.ok()) << dup.status();
+  EXPECT_EQ(dup->created_at_us, kT0);
+  EXPECT_EQ(store().ListAudit(0, 1000)->size(), audited + 1);
+  EXPECT_EQ(*store().GetBlob(info->hash), all);
+
+  // And a streamed blob of bytes PutBlob stored first is that blob.
+  auto small = store().PutBlob("raw samples", Ctx(kT0));
+  ASSERT_TRUE(small.ok());
+  auto w3 = store().BeginBlob();
+  ASSERT_TRUE(w3.ok());
+  ASSERT_TRUE((*w3)->Append("raw ").ok() && (*w3)->Append("samples").ok());
+  EXPECT_EQ((*w3)->Finish(Ctx(kT0 + 3))->hash, small->hash);
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
+}
+
+TEST_P(StoreTest, AnAbandonedBlobWriterLeavesNoBlob) {
+  const std::size_t audited = store().ListAudit(0, 1000)->size();
+  {
+    auto w = store().BeginBlob();
+    ASSERT_TRUE(w.ok()) << w.status();
+    ASSERT_TRUE((*w)->Append("never finished").ok());
+  }
+  EXPECT_EQ(store().GetBlobInfo(Sha256Hex("never finished")).status().code(),
+            StatusCode::kNotFound);
+  EXPECT_EQ(store().ListAudit(0, 1000)->size(), audited);
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
+}
+
+TEST_P(StoreTest, MapBlobReadsTheContentInPlace) {
+  const std::string all = Bytes(1 << 20, 2);
+  auto a = store().PutBlob(all, Ctx(kT0));
+  ASSERT_TRUE(a.ok());
+  auto m = store().MapBlob(a->hash);
+  ASSERT_TRUE(m.ok()) << m.status();
+  EXPECT_EQ(m->hash, a->hash);
+  EXPECT_EQ(Text(*m), all);
+  const MappedBlob copy = *m;
+  m = store().MapBlob(a->hash);  // the first mapping stays valid while its owner lives
+  EXPECT_EQ(Text(copy), all);
+  auto empty = store().PutBlob("", Ctx(kT0));
+  ASSERT_TRUE(empty.ok());
+  auto me = store().MapBlob(empty->hash);
+  ASSERT_TRUE(me.ok()) << me.status();
+  EXPECT_TRUE(me->bytes.empty());
+  EXPECT_EQ(store().MapBlob(Sha256Hex("other")).status().code(), StatusCode::kNotFound);
 }
 
 TEST_P(StoreTest, CorrectionsAreNewResultsAndTrendsAreOrdered) {

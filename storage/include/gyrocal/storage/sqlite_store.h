@@ -26,6 +26,11 @@ struct SqliteStoreOptions {
   // non-zero return is the errno of that OS call (ENOSPC: RESOURCE_EXHAUSTED, EIO:
   // UNAVAILABLE, as gyrocal/io/os_error.h maps them). Empty: none.
   std::function<int(std::string_view call, const std::string& path)> blob_fault;
+  // Remove the temporaries of streamed blobs (Store::BeginBlob) that an earlier process left
+  // in "<data_dir>/blobs/incoming/" when it died mid-write. Only for the process that owns
+  // the directory's writes (gyrocal serve, under its serve.lock): another process's
+  // temporaries may still be in use.
+  bool remove_stale_temporaries = false;
 };
 
 // Creates `data_dir` (one level) when missing, opens or creates the database, and applies

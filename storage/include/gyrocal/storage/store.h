@@ -20,6 +20,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -29,6 +30,32 @@
 #include "gyrocal/storage/types.h"
 
 namespace gyrocal::storage {
+
+// One blob written as its bytes arrive (Store::BeginBlob), for content too large to hold in
+// memory: the bytes are hashed as they are appended and go to a temporary file that is not a
+// blob (no reader sees it, and a restart of the writing process removes it). Finish makes the
+// file durable under its hash and records it exactly as PutBlob of the same bytes would (same
+// hash, row and audit entry; the existing record when the content is stored already). A
+// writer destroyed without a successful Finish removes its temporary and leaves no row.
+//
+// Thread-safety: one thread at a time per writer; distinct writers are independent.
+class BlobWriter {
+ public:
+  virtual ~BlobWriter() = default;
+  // Appends `bytes` (buffered: small pieces are fine). An error of the file (a full or
+  // failing disk: RESOURCE_EXHAUSTED, UNAVAILABLE) loses what was written: the writer is
+  // spent and every later call returns that error.
+  virtual Status Append(std::string_view bytes) = 0;
+  // Bytes appended so far.
+  virtual std::int64_t size() const = 0;
+  // The blob of everything appended, durable before the call returns. When the file is
+  // under its name but its row could not be written (a busy database), Finish may be called
+  // again; an error of the file itself spends the writer. After success it returns the same
+  // record again, and Append is FAILED_PRECONDITION.
+  virtual Result<BlobInfo> Finish(const Context& ctx) = 0;
+  // True once an error lost the bytes: nothing can be appended or finished any more.
+  virtual bool spent() const = 0;
+};
 
 struct SubmitOutcome {
   Job job;
@@ -177,8 +204,14 @@ class Store {
   // --- Blobs ---
   // Stores `bytes` content-addressed (durable before the call returns); idempotent.
   virtual Result<BlobInfo> PutBlob(std::string_view bytes, const Context& ctx) = 0;
+  // A writer of one blob whose bytes arrive in pieces (BlobWriter). Errors as PutBlob's
+  // when its temporary cannot be created.
+  virtual Result<std::unique_ptr<BlobWriter>> BeginBlob() = 0;
   // DATA_LOSS when the file is missing or its content no longer matches the hash.
   virtual Result<std::string> GetBlob(const std::string& hash) = 0;
+  // The blob read in place (MappedBlob), its content checked against its hash first without
+  // keeping it resident: NOT_FOUND for an unknown hash, DATA_LOSS as for GetBlob.
+  virtual Result<MappedBlob> MapBlob(const std::string& hash) = 0;
   virtual Result<BlobInfo> GetBlobInfo(const std::string& hash) = 0;
 
   // --- Results and metrics ---

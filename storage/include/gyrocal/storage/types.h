@@ -8,8 +8,11 @@
 // Thread-safety: value types.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -156,6 +159,14 @@ struct BlobInfo {
   std::string hash;  // lowercase hex SHA-256 of the content
   std::int64_t size_bytes = 0;
   TimeUs created_at_us = 0;
+};
+
+// A blob's content mapped read-only into memory (Store::MapBlob): read in place, never
+// copied. `bytes` stays valid while `owner`, or any copy of it, lives.
+struct MappedBlob {
+  std::string hash;
+  std::span<const std::byte> bytes;
+  std::shared_ptr<const void> owner;
 };
 
 // Outcome of one spec limit for a result.
