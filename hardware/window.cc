@@ -48,6 +48,16 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
   std::size_t pre_rows = 0;
   std::vector<double> row;
   int reported_tenth = 0;
+  // With a sink: the rows of the current block, handed over at the block's end.
+  const bool to_sink = req.sink.begin && req.sink.rows;
+  std::vector<double> chunk;
+  std::vector<double>& out = to_sink ? chunk : w.data;
+  const auto hand_over = [&]() -> Status {
+    if (!to_sink || chunk.empty()) return Status::Ok();
+    Status s = req.sink.rows(chunk);
+    chunk.clear();
+    return s;
+  };
   while (true) {
     if (stop.stop_requested()) return Status(StatusCode::kCancelled, "acquisition cancelled");
     Result<SampleBlock> b = acq.Next(req.block_timeout);
@@ -113,7 +123,12 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
         }
         started = true;
         w.t0_s = pre.empty() ? t : pre.front().first;
-        for (const auto& [pt, pr] : pre) w.data.insert(w.data.end(), pr.begin(), pr.end());
+        if (to_sink) {
+          // Every row the window will hold: the pre rows and `remaining` from here on.
+          w.rows = pre.size() + remaining;
+          GYROCAL_RETURN_IF_ERROR(req.sink.begin(w));
+        }
+        for (const auto& [pt, pr] : pre) out.insert(out.end(), pr.begin(), pr.end());
         w.rows = pre.size();
         pre.clear();
       } else if (req.wait_settled && src[c_settled] != 1) {
@@ -122,10 +137,14 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
                                   "into the window",
                                   t, w.rows));
       }
-      for (std::size_t k = 0; k < picks.size(); ++k) w.data.push_back(src[picks[k]]);
+      for (std::size_t k = 0; k < picks.size(); ++k) out.push_back(src[picks[k]]);
       ++w.rows;
-      if (--remaining == 0) return w;
+      if (--remaining == 0) {
+        GYROCAL_RETURN_IF_ERROR(hand_over());
+        return w;
+      }
     }
+    GYROCAL_RETURN_IF_ERROR(hand_over());
     if (started && req.on_progress) {
       const double total_s = static_cast<double>(w.rows + remaining) * w.dt_s;
       const int tenth = static_cast<int>(10 * w.rows / (w.rows + remaining));

@@ -6,6 +6,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
+#include <span>
+#include <vector>
 #include "gyrocal/common/clock.h"
 #include "gyrocal/hardware/dds_samples.h"
 #include "gyrocal/hardware/modbus_turntable.h"
@@ -141,6 +144,65 @@ TEST(AcquireWindowTest, PreWindowHoldsTheStateBeforeAShock) {
   for (std::size_t i = 0; i < 50; ++i) ASSERT_NEAR(w->column(0)[i], 0, 1e-3) << i;
   // Within 200 ms after the command the 20 ms pulse has reached its plateau 2aT/π = 50.9.
   EXPECT_NEAR(w->column(0)[w->rows - 1], 2 * 4000 * 0.02 / 3.14159265358979323846, 0.05);
+}
+
+// With a sink the rows go to it as they arrive, whole rows a block at a time, after the
+// layout and the window's row count; the Window returned holds no data.
+TEST(AcquireWindowTest, ASinkGetsTheLayoutFirstThenEveryRowAndTheWindowKeepsNone) {
+  Rig r = Start("win_sink", 5);
+  WindowRequest q;
+  q.samples = 430;  // not a whole number of 50-sample blocks
+  q.wait_settled = false;
+  q.pre_s = 0.05;
+  q.channels = {"table.axis0.rate", "dut.out"};
+  q.command = Command(*r.table, [&] { return r.table->Shock({0, 4000, 0.02}); });
+  std::optional<Window> layout;
+  std::vector<double> got;
+  std::size_t calls = 0;
+  q.sink.begin = [&](const Window& l) -> Status {
+    EXPECT_FALSE(layout.has_value());
+    EXPECT_TRUE(got.empty());
+    layout = l;
+    return Status::Ok();
+  };
+  q.sink.rows = [&](std::span<const double> v) -> Status {
+    EXPECT_TRUE(layout.has_value());
+    EXPECT_EQ(v.size() % 2, 0u);  // whole rows
+    // The first with the pre rows, then at most a block each.
+    EXPECT_LE(v.size(), 2u * (calls == 0 ? 50 + 50 : 50)) << calls;
+    got.insert(got.end(), v.begin(), v.end());
+    ++calls;
+    return Status::Ok();
+  };
+  Result<Window> w = AcquireWindow(*r.acq, q);
+  ASSERT_TRUE(w.ok()) << w.status();
+  ASSERT_TRUE(layout.has_value());
+  EXPECT_EQ(layout->rows, 50u + 430u);  // announced before the first row
+  EXPECT_TRUE(layout->data.empty());
+  ASSERT_EQ(layout->channels.size(), 2u);
+  EXPECT_EQ(layout->channels[1].name, "dut.out");
+  EXPECT_EQ(w->rows, 480u);
+  EXPECT_TRUE(w->data.empty());
+  EXPECT_EQ(w->t0_s, layout->t0_s);
+  EXPECT_EQ(w->dt_s, layout->dt_s);
+  EXPECT_EQ(w->session, layout->session);
+  ASSERT_EQ(got.size(), 2u * 480);
+  EXPECT_GE(calls, 9u);  // 430 rows after the pre rows: one call per block
+  // The rows are the window's: at rest before the shock, and 200 ms after the command at
+  // the plateau 2aT/π (as PreWindowHoldsTheStateBeforeAShock sees it).
+  for (std::size_t i = 0; i < 50; ++i) ASSERT_NEAR(got[2 * i], 0, 1e-3) << i;
+  EXPECT_NEAR(got[2 * 249], 2 * 4000 * 0.02 / 3.14159265358979323846, 0.05);
+  // An error of the sink ends the window with it, from begin or from the rows.
+  q.sink.begin = [](const Window&) { return ResourceExhaustedError("no space left"); };
+  EXPECT_EQ(AcquireWindow(*r.acq, q).status().code(), StatusCode::kResourceExhausted);
+  std::size_t rows = 0;
+  q.sink.begin = [](const Window&) { return Status::Ok(); };
+  q.sink.rows = [&](std::span<const double> v) -> Status {
+    rows += v.size() / 2;
+    return rows > 100 ? UnavailableError("input/output error") : Status::Ok();
+  };
+  EXPECT_EQ(AcquireWindow(*r.acq, q).status().code(), StatusCode::kUnavailable);
+  EXPECT_LT(rows, 480u);  // stopped there
 }
 
 TEST(AcquireWindowTest, LeavingSettledMidWindowAbortsAndStopCancels) {

@@ -12,9 +12,11 @@
 //     "table.settled" channel is 1 (the command clears "settled", so this is the new steady
 //     state), and the table must stay settled through the window (else ABORTED: retry);
 //   - without: the pre_s rows before the acknowledgement plus `samples` rows after it.
+// The rows go to Window::data, or, with a `sink`, to the sink as they arrive (a long record
+// is never held in memory: the job engine streams it to the step's blob).
 // Errors: DATA_LOSS / DEADLINE_EXCEEDED from the stream (the window is unusable: retry),
 // CANCELLED when `stop` is requested, INVALID_ARGUMENT for a missing channel or a window
-// beyond max_record_samples, and whatever `command` returns.
+// beyond max_record_samples, and whatever `command` or the sink returns.
 //
 // Thread-safety: uses `acquisition` from the calling thread only.
 #pragma once
@@ -22,6 +24,8 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <span>
 #include <stop_token>
 #include <string>
 #include <vector>
@@ -29,6 +33,19 @@
 #include "gyrocal/hardware/acquisition.h"
 
 namespace gyrocal::hardware {
+
+struct Window;
+
+// Where a window's rows go instead of Window::data (WindowRequest::sink).
+struct WindowSink {
+  // Once, when the window starts and before its first row: the window's layout (session,
+  // channels, t0_s, dt_s) with `rows` the number of rows it will hold (pre_s rows included)
+  // and no data. The window then holds exactly that many rows, unless it fails.
+  std::function<Status(const Window& layout)> begin;
+  // The rows in order, whole rows (row-major, the layout's channels), as they arrive: a
+  // block of the stream at a time. The span is valid during the call only.
+  std::function<Status(std::span<const double> values)> rows;
+};
 
 struct WindowRequest {
   std::size_t samples = 0;  // rows after the command (or after settling)
@@ -50,6 +67,9 @@ struct WindowRequest {
   // seconds or more: after each tenth of the window, with the station seconds recorded and
   // the window's length.
   std::function<void(double recorded_s, double window_s)> on_progress;
+  // Set (both functions): the rows go to the sink as they arrive, and the Window returned
+  // holds the layout and `rows` but no data. An error of the sink ends the window with it.
+  WindowSink sink;
 };
 
 struct Window {
@@ -59,9 +79,15 @@ struct Window {
   double dt_s = 0;
   std::size_t rows = 0;
   std::vector<double> data;  // rows × channels, row-major
+  // The rows when they live elsewhere rather than in `data` (then empty): rows × channels
+  // float64, row-major, at `view`, valid while `keep` lives (a step's blob mapped from the
+  // store, read in place). A window recorded into a sink has neither until it is read back.
+  const double* view = nullptr;
+  std::shared_ptr<const void> keep;
 
+  const double* values() const { return view != nullptr ? view : data.data(); }
   SampleView column(std::size_t c) const {
-    return SampleView(data.data() + c, rows, static_cast<std::ptrdiff_t>(channels.size()));
+    return SampleView(values() + c, rows, static_cast<std::ptrdiff_t>(channels.size()));
   }
   // Index of a channel by name, or INVALID_ARGUMENT listing the channels.
   Result<std::size_t> Find(std::string_view name) const;
