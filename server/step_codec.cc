@@ -8,6 +8,8 @@
 namespace gyrocal::server {
 namespace {
 
+constexpr std::size_t kFixedHeader = 16;  // magic, version, header length
+
 void PutU32(std::string& out, std::uint32_t v) {
   for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xffu));
 }
@@ -33,29 +35,14 @@ double GetF64(const char* p) {
   return std::bit_cast<double>(v);
 }
 
-}  // namespace
+// A blob's header and where its samples are.
+struct Parsed {
+  StepData step;  // without data
+  std::string_view body;
+};
 
-std::string EncodeStepData(const StepData& step) {
-  const hardware::Window& w = step.window;
-  nlohmann::json channels = nlohmann::json::array();
-  for (const hardware::ChannelInfo& c : w.channels) {
-    channels.push_back({{"name", c.name}, {"unit", c.unit}});
-  }
-  const nlohmann::json header = {{"index", step.index}, {"meta", step.meta}, {"channels", channels},
-                                 {"t0_s", w.t0_s},      {"dt_s", w.dt_s},    {"rows", w.rows}};
-  const std::string text = header.dump();
-  std::string out;
-  out.reserve(16 + text.size() + 8 * w.data.size());
-  out.append(kStepBlobMagic);
-  PutU32(out, kStepBlobVersion);
-  PutU32(out, static_cast<std::uint32_t>(text.size()));
-  out.append(text);
-  for (double d : w.data) PutF64(out, d);
-  return out;
-}
-
-Result<StepData> DecodeStepData(std::string_view bytes) {
-  if (bytes.size() < 16 || bytes.substr(0, 8) != kStepBlobMagic) {
+Result<Parsed> Parse(std::string_view bytes) {
+  if (bytes.size() < kFixedHeader || bytes.substr(0, 8) != kStepBlobMagic) {
     return DataLossError("step blob: bad magic or shorter than its 16-byte header");
   }
   const std::uint32_t version = GetU32(bytes, 8);
@@ -65,10 +52,11 @@ Result<StepData> DecodeStepData(std::string_view bytes) {
                                    std::to_string(kStepBlobVersion) + ")");
   }
   const std::uint32_t n = GetU32(bytes, 12);
-  if (bytes.size() - 16 < n) return DataLossError("step blob: header truncated");
-  StepData d;
+  if (bytes.size() - kFixedHeader < n) return DataLossError("step blob: header truncated");
+  Parsed p;
+  StepData& d = p.step;
   try {
-    const nlohmann::json h = nlohmann::json::parse(bytes.substr(16, n));
+    const nlohmann::json h = nlohmann::json::parse(bytes.substr(kFixedHeader, n));
     d.index = h.at("index").get<int>();
     d.meta = h.at("meta");
     for (const auto& c : h.at("channels")) {
@@ -82,15 +70,72 @@ Result<StepData> DecodeStepData(std::string_view bytes) {
     return DataLossError(std::string("step blob: bad header: ") + e.what());
   }
   const std::size_t values = d.window.rows * d.window.channels.size();
-  const std::string_view body = bytes.substr(16 + n);
-  if (body.size() != values * 8) {
-    return DataLossError("step blob: " + std::to_string(body.size()) + " data bytes, expected " +
+  p.body = bytes.substr(kFixedHeader + n);
+  if (p.body.size() != values * 8) {
+    return DataLossError("step blob: " + std::to_string(p.body.size()) + " data bytes, expected " +
                          std::to_string(values * 8) + " (" + std::to_string(d.window.rows) +
                          " rows x " + std::to_string(d.window.channels.size()) + " channels)");
   }
+  return p;
+}
+
+}  // namespace
+
+std::string EncodeStepHeader(const StepData& step) {
+  const hardware::Window& w = step.window;
+  nlohmann::json channels = nlohmann::json::array();
+  for (const hardware::ChannelInfo& c : w.channels) {
+    channels.push_back({{"name", c.name}, {"unit", c.unit}});
+  }
+  const nlohmann::json header = {{"index", step.index}, {"meta", step.meta}, {"channels", channels},
+                                 {"t0_s", w.t0_s},      {"dt_s", w.dt_s},    {"rows", w.rows}};
+  std::string text = header.dump();
+  // Spaces after the JSON, up to the alignment of the samples.
+  const std::size_t end = kFixedHeader + text.size();
+  text.append((kStepBlobAlignment - end % kStepBlobAlignment) % kStepBlobAlignment, ' ');
+  std::string out;
+  out.reserve(kFixedHeader + text.size());
+  out.append(kStepBlobMagic);
+  PutU32(out, kStepBlobVersion);
+  PutU32(out, static_cast<std::uint32_t>(text.size()));
+  out.append(text);
+  return out;
+}
+
+void AppendStepSamples(std::span<const double> values, std::string& out) {
+  if constexpr (std::endian::native == std::endian::little) {
+    out.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(double));
+  } else {
+    for (double d : values) PutF64(out, d);
+  }
+}
+
+std::string EncodeStepData(const StepData& step) {
+  std::string out = EncodeStepHeader(step);
+  out.reserve(out.size() + 8 * step.window.data.size());
+  AppendStepSamples(step.window.data, out);
+  return out;
+}
+
+Result<StepData> DecodeStepData(std::string_view bytes) {
+  GYROCAL_ASSIGN_OR_RETURN(Parsed p, Parse(bytes));
+  StepData& d = p.step;
+  const std::size_t values = p.body.size() / 8;
   d.window.data.resize(values);
-  for (std::size_t i = 0; i < values; ++i) d.window.data[i] = GetF64(body.data() + 8 * i);
-  return d;
+  for (std::size_t i = 0; i < values; ++i) d.window.data[i] = GetF64(p.body.data() + 8 * i);
+  return std::move(d);
+}
+
+Result<StepData> ViewStepData(std::span<const std::byte> bytes, std::shared_ptr<const void> owner) {
+  const std::string_view text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  GYROCAL_ASSIGN_OR_RETURN(Parsed p, Parse(text));
+  const bool in_place = std::endian::native == std::endian::little &&
+                        reinterpret_cast<std::uintptr_t>(p.body.data()) % alignof(double) == 0;
+  if (!in_place) return DecodeStepData(text);
+  StepData& d = p.step;
+  d.window.view = reinterpret_cast<const double*>(p.body.data());
+  d.window.keep = std::move(owner);
+  return std::move(d);
 }
 
 }  // namespace gyrocal::server
