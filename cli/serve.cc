@@ -122,8 +122,12 @@ Status Run(const ServeArgs& a) {
 
   GYROCAL_ASSIGN_OR_RETURN(const int lock_fd, LockDataDir(cfg.data_dir));
   (void)lock_fd;  // held (open) until the process exits
+  // The lock makes this process the directory's only writer: a streamed blob's temporary
+  // left in it is a dead server's (docs/storage.md, "Blobs").
+  storage::SqliteStoreOptions store_options;
+  store_options.remove_stale_temporaries = true;
   GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<storage::Store> store,
-                           storage::OpenSqliteStore(cfg.data_dir));
+                           storage::OpenSqliteStore(cfg.data_dir, std::move(store_options)));
   server::SystemClock clock;
   GYROCAL_RETURN_IF_ERROR(server::ProvisionStations(*store, cfg, clock));
   server::ServeStations stations = server::ConnectStations(cfg);

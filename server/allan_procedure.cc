@@ -66,9 +66,12 @@ class AllanVarianceProcedure final : public Procedure {
     req.duration_s = duration_s_;
     req.channels = {"dut." + channel_};
     req.max_record_samples = max_record_samples_;
-    // Stop brings the table to rest; the window starts once it reports settled.
-    return RunCommandedStep(ctx, index, plan_[0].description, std::move(req),
-                            [&] { return ctx.table().Stop(); }, {{"duration_s", duration_s_}});
+    // Stop brings the table to rest; the window starts once it reports settled. Hours of
+    // samples: they stream to the step's blob, never into memory.
+    return RunCommandedStep(
+        ctx, index, plan_[0].description, std::move(req), [&] { return ctx.table().Stop(); },
+        {{"duration_s", duration_s_}},
+        /*stream=*/true);
   }
 
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {

@@ -46,6 +46,33 @@ struct JobEngine::Slot {
   void NoteStatus(const Result<hardware::TableStatus>& status, std::int64_t now_us);
 };
 
+// A streaming step's rows on their way to its blob (ProcedureContext::StreamStep): the
+// header when the window starts, then the samples as they arrive, through a
+// storage::BlobWriter (job_run.cc). Destroyed before its blob is finished, it leaves no blob.
+class StepStream final : public StepSink {
+ public:
+  explicit StepStream(storage::Store& store) : store_(store) {}
+  Status Begin(const StepData& header) override;
+  Status Rows(std::span<const double> values) override;
+  // The blob, durable with its row, once every row the header announced was written. A row
+  // that could not be stored may be finished again; see lost().
+  Result<storage::BlobInfo> Finish(const storage::Context& ctx);
+  // The recording's bytes are gone (a file error of the store, its first error in
+  // failure()): the step must be measured again.
+  bool lost() const { return !failure_.ok() || (blob_ && blob_->spent()); }
+  const Status& failure() const { return failure_; }
+
+ private:
+  Status Note(Status s);  // `s`, its error kept as failure() when it is the first
+
+  storage::Store& store_;
+  std::unique_ptr<storage::BlobWriter> blob_;
+  std::size_t channels_ = 0;
+  std::size_t rows_announced_ = 0, rows_written_ = 0;
+  std::string buffer_;
+  Status failure_;
+};
+
 // One claimed job on its station, from claim to its end (job_run.cc).
 class JobEngine::Run final : public ProcedureContext {
  public:
@@ -58,6 +85,7 @@ class JobEngine::Run final : public ProcedureContext {
   std::stop_token stop_token() const override { return stop_.get_token(); }
   void Activity(std::string text) override;
   void StepProgress(double done_s) override;
+  StepSink* StreamStep() override;
 
  private:
   enum class Next { kContinue, kEnded };  // kEnded: the job's end is written (or abandoned)
@@ -92,8 +120,10 @@ class JobEngine::Run final : public ProcedureContext {
   bool abandoned_ = false;  // the after_checkpoint hook simulated the process dying
   std::atomic<std::int64_t> last_renew_us_{0};
   std::unique_ptr<Procedure> proc_;
+  // The steps' data for the analysis: measured in memory, or viewed in their mapped blobs.
   std::vector<StepData> data_;
   std::vector<std::string> hashes_;
+  std::unique_ptr<StepStream> stream_;  // the current step's, when it streams
   std::string retries_;  // the current step's failed attempts, noted in its checkpoint row
   std::mutex progress_mu_;
   JobProgress progress_;

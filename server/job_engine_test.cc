@@ -98,6 +98,11 @@ class CountingProcedure final : public Procedure {
 
 class JobEngineTest : public ::testing::Test {
  protected:
+  // The gyro on the station and the job types the station runs (a derived fixture mounts
+  // another one).
+  virtual const char* DutPreset() const { return "fog-analog"; }
+  virtual std::vector<std::string> JobTypes() const { return {"rate_scale_factor"}; }
+
   void SetUp() override {
     storage::SqliteStoreOptions so;
     so.blob_fault = [this](std::string_view call, const std::string& path) {
@@ -113,7 +118,7 @@ class JobEngineTest : public ::testing::Test {
     auto acq = hardware::DdsAcquisition::Create(c.id);
     ASSERT_TRUE(acq.ok()) << acq.status();
     acq_ = *std::move(acq);
-    sim::GyroErrorParams dut = *sim::GyroPreset("fog-analog");
+    sim::GyroErrorParams dut = *sim::GyroPreset(DutPreset());
     dut.sample_rate_hz = 200;
     auto st = sim::SimStation::Start(c, *sim::MakeSingleAxisGyroDut(dut, {}, 2, 17));
     ASSERT_TRUE(st.ok()) << st.status();
@@ -131,7 +136,7 @@ class JobEngineTest : public ::testing::Test {
     storage::Station row;
     row.id = c.id;
     row.kind = "rate_table";
-    row.job_types = {"rate_scale_factor"};
+    row.job_types = JobTypes();
     ASSERT_TRUE(store_->CreateStation(row, ctx).ok());
     storage::ReferenceStandard ref;
     ref.station_id = c.id;
@@ -590,6 +595,167 @@ TEST_F(JobEngineTest, WorkersRunSubmittedJobsUntilStopped) {
   }
   e->Stop();
   EXPECT_EQ(Job(id).state, JobState::kCompleted) << Job(id).message;
+}
+
+// An Allan station: a tactical gyro (deg/s) at 200 Hz, whose records stream to their blobs
+// (docs/architecture.md §3, "Run the steps").
+class StreamedStepTest : public JobEngineTest {
+ protected:
+  const char* DutPreset() const override { return "tactical"; }
+  std::vector<std::string> JobTypes() const override { return {"allan_variance"}; }
+
+  std::int64_t SubmitAllan(double duration_s) {
+    storage::Context ctx{"operator:test", "", kStartUs};
+    storage::DutModel m;
+    m.name = "gyro-" + std::to_string(++seq_);
+    m.kind = "gyro";
+    m.channels = 1;
+    auto model = store_->CreateDutModel(m, ctx);
+    EXPECT_TRUE(model.ok()) << model.status();
+    auto dut = store_->CreateDut(model->id, "SN" + std::to_string(seq_), ctx);
+    EXPECT_TRUE(dut.ok()) << dut.status();
+    storage::NewJob j;
+    j.request_id = "req-" + std::to_string(seq_);
+    j.job_type = "allan_variance";
+    j.dut_id = dut->id;
+    j.parameters_json = nlohmann::json{{"duration_s", duration_s}}.dump();
+    auto sub = store_->SubmitJob(j, ctx);
+    EXPECT_TRUE(sub.ok()) << sub.status();
+    return sub->job.id;
+  }
+  // The streamed blobs' temporaries left in the store (docs/storage.md, "Blobs").
+  std::vector<std::string> Temporaries() const {
+    std::vector<std::string> out;
+    std::error_code ec;
+    for (const auto& f :
+         std::filesystem::directory_iterator(scratch_.path() + "/blobs/incoming", ec)) {
+      out.push_back(f.path().string());
+    }
+    return out;
+  }
+  static bool Incoming(const std::string& path) {
+    return path.find("/blobs/incoming/") != std::string::npos;
+  }
+};
+
+// The record goes to its blob as it arrives, and the blob is byte for byte the one the
+// in-memory encoding of the same step gives; the analysis of the mapped file is the analysis
+// of that step decoded into memory.
+TEST_F(StreamedStepTest, AnAllanRecordStreamsToItsBlobAndIsAnalysedFromTheMappedFile) {
+  const std::int64_t id = SubmitAllan(600);
+  int streamed_writes = 0;
+  blob_fault_ = [&](std::string_view call, const std::string& path) {
+    if (call == "write" && Incoming(path)) ++streamed_writes;
+    return 0;
+  };
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_GE(streamed_writes, 1);
+  EXPECT_TRUE(Temporaries().empty());
+  auto results = store_->ListResultsForJob(id);
+  ASSERT_EQ(results->size(), 1u);
+  const storage::NewResult& r = (*results)[0].r;
+  ASSERT_EQ(r.raw_blob_hashes.size(), 1u);
+  auto bytes = store_->GetBlob(r.raw_blob_hashes[0]);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  auto step = DecodeStepData(*bytes);
+  ASSERT_TRUE(step.ok()) << step.status();
+  EXPECT_EQ(step->window.rows, 600u * 200u);
+  EXPECT_EQ(step->window.channels.size(), 1u);
+  EXPECT_EQ(EncodeStepData(*step), *bytes);
+  auto p =
+      MakeProcedure("allan_variance", nlohmann::json::parse(Job(id).parameters_json), station_);
+  ASSERT_TRUE(p.ok()) << p.status();
+  auto in_memory = (*p)->Analyze({*step});
+  ASSERT_TRUE(in_memory.ok()) << in_memory.status();
+  EXPECT_EQ(nlohmann::json::parse(r.summary_json), in_memory->analysis);
+  EXPECT_FALSE(r.metrics.empty());
+  EXPECT_TRUE(store_->Verify()->ok());
+}
+
+// A full disk while the record streams: its samples cannot be kept, so the job waits,
+// interrupted, for a restart (as for a checkpoint that cannot be written) instead of running
+// the table through the step again; nothing of the record is left in the store.
+TEST_F(StreamedStepTest, ADiskFullWhileTheRecordStreamsSuspendsTheJob) {
+  // 700 s at 200 Hz: 1.1 MB of samples, so the writer's 1 MiB buffer goes to the file
+  // before the record ends.
+  const std::int64_t id = SubmitAllan(700);
+  int faults = 0;
+  blob_fault_ = [&](std::string_view call, const std::string& path) {
+    if (call != "write" || !Incoming(path)) return 0;
+    ++faults;
+    return ENOSPC;
+  };
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kInterrupted) << j.message;
+  EXPECT_NE(j.message.find("recording step 1 of 1"), std::string::npos) << j.message;
+  EXPECT_NE(j.message.find("No space left on device"), std::string::npos) << j.message;
+  EXPECT_NE(j.message.find("the table was stopped"), std::string::npos) << j.message;
+  EXPECT_EQ(faults, 1);
+  EXPECT_EQ(run_steps_.load(), 1);  // not retried
+  EXPECT_TRUE(store_->ListJobSteps(id)->empty());
+  EXPECT_TRUE(Temporaries().empty());
+  EXPECT_TRUE(TableIdle());
+  EXPECT_FALSE(e->RunOnce()->has_value());  // not before a restart's recovery
+  blob_fault_ = nullptr;
+  ASSERT_TRUE(e->Recover().ok());
+  ASSERT_TRUE(e->RunOnce().ok());
+  j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_EQ(run_steps_.load(), 2);
+  EXPECT_TRUE(store_->Verify()->ok());
+}
+
+// A disk that fails the blob's final fsync: the file holding the record is gone, and no
+// retry of the checkpoint can bring it back, so the job is suspended at once.
+TEST_F(StreamedStepTest, AFailedFsyncOfTheStreamedBlobSuspendsTheJobAtOnce) {
+  const std::int64_t id = SubmitAllan(60);
+  int fsyncs = 0;
+  blob_fault_ = [&](std::string_view call, const std::string& path) {
+    if (call != "fsync" || !Incoming(path)) return 0;
+    ++fsyncs;
+    return EIO;
+  };
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kInterrupted) << j.message;
+  EXPECT_NE(j.message.find("checkpointing step 1 of 1"), std::string::npos) << j.message;
+  EXPECT_NE(j.message.find("Input/output error"), std::string::npos) << j.message;
+  EXPECT_EQ(fsyncs, 1);
+  EXPECT_TRUE(store_->ListJobSteps(id)->empty());
+  EXPECT_TRUE(Temporaries().empty());
+}
+
+// A job whose server died after the streamed step's checkpoint resumes from the blob: the
+// step is read back in place, not measured again.
+TEST_F(StreamedStepTest, AResumedJobReadsItsStreamedStepBack) {
+  const std::int64_t id = SubmitAllan(60);
+  {
+    JobEngineOptions o;
+    o.owner = "dead";
+    o.after_checkpoint = [](std::int64_t, int) { return false; };
+    auto e = Engine(o);
+    ASSERT_TRUE(e->RunOnce().ok());
+  }
+  ASSERT_EQ(Job(id).state, JobState::kRunning);
+  const auto steps = store_->ListJobSteps(id);
+  ASSERT_EQ(steps->size(), 1u);
+  clock_.Advance(std::chrono::seconds(61));  // past the 60 s lease
+  run_steps_ = 0;
+  auto e = Engine();
+  ASSERT_TRUE(e->Recover().ok());
+  ASSERT_EQ(*e->RunOnce(), id);
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_EQ(run_steps_.load(), 0);
+  auto results = store_->ListResultsForJob(id);
+  ASSERT_EQ(results->size(), 1u);
+  EXPECT_EQ((*results)[0].r.raw_blob_hashes, std::vector<std::string>{(*steps)[0].raw_blob_hash});
 }
 
 }  // namespace

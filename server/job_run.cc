@@ -65,6 +65,39 @@ std::string StreamRestartWarning(const std::vector<StepData>& steps) {
          "between those steps";
 }
 
+Status StepStream::Note(Status s) {
+  if (!s.ok() && failure_.ok()) failure_ = s;
+  return s;
+}
+
+Status StepStream::Begin(const StepData& header) {
+  GYROCAL_CHECK(!blob_, "StepStream::Begin twice");
+  Result<std::unique_ptr<storage::BlobWriter>> w = store_.BeginBlob();
+  if (!w.ok()) return Note(w.status());
+  blob_ = *std::move(w);
+  channels_ = header.window.channels.size();
+  rows_announced_ = header.window.rows;
+  return Note(blob_->Append(EncodeStepHeader(header)));
+}
+
+Status StepStream::Rows(std::span<const double> values) {
+  GYROCAL_CHECK(blob_ && channels_ > 0 && values.size() % channels_ == 0,
+                "StepStream::Rows before Begin or not whole rows");
+  buffer_.clear();
+  AppendStepSamples(values, buffer_);
+  rows_written_ += values.size() / channels_;
+  return Note(blob_->Append(buffer_));
+}
+
+Result<storage::BlobInfo> StepStream::Finish(const storage::Context& ctx) {
+  GYROCAL_RETURN_IF_ERROR(failure_);
+  if (!blob_ || rows_written_ != rows_announced_) {
+    return InternalError(fmt::format("the step's blob has {} of the {} rows its header announced",
+                                     rows_written_, rows_announced_));
+  }
+  return blob_->Finish(ctx);
+}
+
 JobEngine::Run::Run(JobEngine& engine, storage::ClaimedJob claimed, Slot& slot,
                     std::stop_token engine_stop)
     : engine_(engine),
@@ -95,6 +128,11 @@ void JobEngine::Run::StepProgress(double done_s) {
   }
   progress_.eta_s = std::max(0.0, left - done_s);
   Publish();
+}
+
+StepSink* JobEngine::Run::StreamStep() {
+  stream_ = std::make_unique<StepStream>(engine_.store_);  // an earlier attempt's is dropped
+  return stream_.get();
 }
 
 std::string JobEngine::Run::StepName(int index) const {
@@ -209,9 +247,10 @@ JobEngine::Run::Next JobEngine::Run::RunSteps() {
   for (int i = 0; i < n; ++i) {
     const auto idx = static_cast<std::size_t>(i);
     if (auto it = done.find(i); it != done.end()) {
-      auto bytes = engine_.store_.GetBlob(it->second.raw_blob_hash);
-      if (bytes.ok()) {
-        auto d = DecodeStepData(*bytes);
+      // Read in place: a long record is never copied into memory.
+      auto blob = engine_.store_.MapBlob(it->second.raw_blob_hash);
+      if (blob.ok()) {
+        auto d = ViewStepData(blob->bytes, blob->owner);
         if (d.ok() && d->index == i) {
           data_[idx] = *std::move(d);
           hashes_[idx] = it->second.raw_blob_hash;
@@ -261,6 +300,14 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
       return r.status();
     }
     const Status& s = r.status();
+    if (stream_ && stream_->lost()) {
+      // The store could not take the samples (a full or failing disk): as for a checkpoint
+      // that cannot be written, the job waits for a restart rather than loop the table
+      // through the step.
+      next = Suspend(fmt::format("recording {} to its blob failed: {}", StepName(index),
+                                 stream_->failure().ToString()));
+      return s;
+    }
     if (!Retryable(s.code())) {
       next = Fail(fmt::format("{} failed: {} (not retried: fix the parameters or the station's "
                               "state and resubmit){}",
@@ -292,12 +339,21 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
 }
 
 JobEngine::Run::Next JobEngine::Run::Checkpoint(const StepData& d) {
-  const std::string bytes = EncodeStepData(d);
+  // A streamed step's blob holds its samples already and is only finished here; the others
+  // are encoded from memory.
+  GYROCAL_CHECK(!d.streamed || stream_, "a streamed step without its stream");
+  const std::string bytes = d.streamed ? std::string() : EncodeStepData(d);
   const int max_attempts = std::max(1, engine_.options_.checkpoint_attempts);
   std::string hash;
   for (int attempt = 1;; ++attempt) {
     Status st;
-    auto blob = engine_.store_.PutBlob(bytes, Ctx(fmt::format("step {} raw data", d.index)));
+    const storage::Context ctx = Ctx(fmt::format("step {} raw data", d.index));
+    auto blob = d.streamed ? stream_->Finish(ctx) : engine_.store_.PutBlob(bytes, ctx);
+    if (!blob.ok() && d.streamed && stream_->lost()) {
+      // The file is gone with the recording in it: trying again cannot bring it back.
+      return Suspend(
+          fmt::format("checkpointing {} failed: {}", StepName(d.index), blob.status().ToString()));
+    }
     if (blob.ok()) {
       Failpoint("engine.checkpoint");  // the step's blob stored, its step row not yet
       storage::JobStep row;
@@ -318,7 +374,7 @@ JobEngine::Run::Next JobEngine::Run::Checkpoint(const StepData& d) {
       st = blob.status();
     }
     // A busy database or a full or failing disk may pass: try again after a backoff; the
-    // step's data is kept in memory meanwhile.
+    // step's data is kept meanwhile (in memory, or in its streamed blob's file).
     spdlog::warn("job {}: checkpointing {} failed (attempt {} of {}): {}", claimed_.job.id,
                  StepName(d.index), attempt, max_attempts, st.ToString());
     if (attempt >= max_attempts) {
@@ -332,7 +388,20 @@ JobEngine::Run::Next JobEngine::Run::Checkpoint(const StepData& d) {
     }
     if (!engine_.clock_.SleepFor(delay, stop_.get_token()) || !Renew()) return OnStop();
   }
-  data_[static_cast<std::size_t>(d.index)] = d;
+  if (d.streamed) {
+    // The analysis reads the samples where they now lie: the blob's mapped file.
+    stream_.reset();
+    auto blob = engine_.store_.MapBlob(hash);
+    Result<StepData> viewed =
+        blob.ok() ? ViewStepData(blob->bytes, blob->owner) : Result<StepData>(blob.status());
+    if (!viewed.ok()) {
+      return Suspend(fmt::format("reading {} back from its blob failed: {}", StepName(d.index),
+                                 viewed.status().ToString()));
+    }
+    data_[static_cast<std::size_t>(d.index)] = *std::move(viewed);
+  } else {
+    data_[static_cast<std::size_t>(d.index)] = d;
+  }
   hashes_[static_cast<std::size_t>(d.index)] = hash;
   if (!Renew()) return Next::kEnded;
   if (engine_.options_.after_checkpoint &&

@@ -13,7 +13,8 @@ Result<double> CommandAndAcknowledge(hardware::Turntable& table,
 
 Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::string& activity,
                                   hardware::WindowRequest request,
-                                  const std::function<Status()>& command, nlohmann::json meta) {
+                                  const std::function<Status()>& command, nlohmann::json meta,
+                                  bool stream) {
   hardware::TableMode commanded = hardware::TableMode::kIdle;
   request.command = [&]() -> Result<double> {
     GYROCAL_RETURN_IF_ERROR(command());
@@ -25,6 +26,19 @@ Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::s
     ctx.Activity(fmt::format("{}: {:.0f} of {:.0f} s recorded", activity, recorded_s, window_s));
     ctx.StepProgress(recorded_s);
   };
+  StepSink* sink = stream ? ctx.StreamStep() : nullptr;
+  if (sink != nullptr) {
+    // The blob's header is written before the first row: the step as it will be returned.
+    request.sink.begin = [&](const hardware::Window& layout) -> Status {
+      StepData header;
+      header.index = index;
+      header.window = layout;
+      header.meta = meta;
+      header.meta["stream_session"] = fmt::format("{:016x}", layout.session);
+      return sink->Begin(header);
+    };
+    request.sink.rows = [sink](std::span<const double> values) { return sink->Rows(values); };
+  }
   ctx.Activity(activity);
   GYROCAL_ASSIGN_OR_RETURN(hardware::Window w,
                            hardware::AcquireWindow(ctx.acquisition(), request, ctx.stop_token()));
@@ -53,6 +67,7 @@ Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::s
   meta["stream_session"] = fmt::format("{:016x}", w.session);
   d.window = std::move(w);
   d.meta = std::move(meta);
+  d.streamed = sink != nullptr;
   return d;
 }
 

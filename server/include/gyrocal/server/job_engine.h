@@ -2,8 +2,11 @@
 // the threads and the invariants: docs/architecture.md §3–§5).
 //
 // A claimed job: MakeProcedure(type, params, station) → for each step, either reuse its
-// checkpoint (a `done` step row whose blob decodes; a resumed job) or RunStep with retries,
-// then PutBlob + PutJobStep (the checkpoint) before the next step → the table is stopped and
+// checkpoint (a `done` step row whose blob decodes, read in place by MapBlob; a resumed job)
+// or RunStep with retries, then PutBlob + PutJobStep (the checkpoint) before the next step; a
+// step that streams (Allan's record: ProcedureContext::StreamStep) writes its rows to its
+// blob as they arrive (BeginBlob), and its checkpoint finishes that blob and maps it for the
+// analysis instead → the table is stopped and
 // confirmed at rest → analyzing → Analyze → CompleteJob (in one transaction: the result with
 // the analysis JSON, metrics, software version, the station's certificate at claim time, the
 // steps' blob hashes in step order, one verdict per spec limit of the DUT's model whose
@@ -34,8 +37,10 @@
 // Checkpoints: a checkpoint write that fails (a busy database, a full or failing disk) is
 // retried after the same backoff, up to `checkpoint_attempts` times; when it keeps failing
 // the job is handed back (interrupted, then queued, with a message naming the error) and the
-// steps already checkpointed are kept: a storage fault never fails the job or throws the
-// recording away.
+// steps already checkpointed are kept: a storage fault never fails the job. A streamed
+// step's samples live only in its blob's file: a file error while it records or at its
+// checkpoint loses them, so the job is left interrupted at once (no retry of the table's
+// step nor of the checkpoint), and the step is measured again when the job resumes.
 //
 // Cancel: a Store::RequestCancel on a running job is seen between windows (before each
 // step) and by the monitor within `poll_period`, which requests stop on the token the

@@ -12,6 +12,7 @@
 
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <span>
 #include <stop_token>
 #include <string>
 #include <string_view>
@@ -56,6 +57,21 @@ struct StepData {
   int index = 0;
   hardware::Window window;
   nlohmann::json meta;  // what was commanded (e.g. {"rate_dps": -100, "revolutions": 2})
+  // True: the window's rows went to the context's StepSink as they arrived (the window holds
+  // none); the engine's checkpoint completes the blob they went to.
+  bool streamed = false;
+};
+
+// Where a streaming step's rows go as they arrive (ProcedureContext::StreamStep): in the job
+// engine, the writer of the step's blob.
+class StepSink {
+ public:
+  virtual ~StepSink() = default;
+  // Once, before the first row: the step as its blob's header describes it (index, meta, the
+  // window's layout and row count; no data).
+  virtual Status Begin(const StepData& header) = 0;
+  // Whole rows of the window, in order.
+  virtual Status Rows(std::span<const double> values) = 0;
 };
 
 struct MetricValue {
@@ -82,6 +98,11 @@ class ProcedureContext {
   // Station seconds of the current step already done (a long record filling up), so the
   // estimated time left can count down within a step.
   virtual void StepProgress(double /*done_s*/) {}
+  // A fresh sink for the rows of the step about to be recorded, for a step that streams
+  // (RunCommandedStep with `stream`): they go to the step's blob as they arrive, not into
+  // memory. Owned by the context and valid until the next call; what a failed attempt
+  // wrote is dropped. Null: this context keeps windows in memory.
+  virtual StepSink* StreamStep() { return nullptr; }
 };
 
 class Procedure {
@@ -123,8 +144,11 @@ Result<double> CommandAndAcknowledge(hardware::Turntable& table,
 // and wraps it as step `index` with `meta`. ABORTED (retryable) when, after the window, the
 // table no longer runs the acknowledged position/rate/sine motion or is in fault or emergency
 // stop: a table stopped under the step settles at rest, which the window cannot tell apart.
+// `stream` (a long record): the rows go to ctx.StreamStep()'s sink as they arrive, when the
+// context has one (StepData::streamed), instead of into the window.
 Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::string& activity,
                                   hardware::WindowRequest request,
-                                  const std::function<Status()>& command, nlohmann::json meta);
+                                  const std::function<Status()>& command, nlohmann::json meta,
+                                  bool stream = false);
 
 }  // namespace gyrocal::server
