@@ -1,10 +1,15 @@
-// gyrocal analyze allan: file → column → phase record → AnalyzeAllan → JSON or a table.
+// gyrocal analyze allan: file (CSV, .npy or a step blob of the store) → column → phase record
+// → AnalyzeAllan → JSON or a table.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
+#include <optional>
+#include <string_view>
 
 #include "cli/commands.h"
 #include "cli/json_output.h"
@@ -12,6 +17,8 @@
 #include "gyrocal/analysis/result_json.h"
 #include "gyrocal/common/executor.h"
 #include "gyrocal/io/data_file.h"
+#include "gyrocal/io/mapped_file.h"
+#include "gyrocal/server/step_codec.h"
 
 namespace gyrocal::cli {
 
@@ -35,17 +42,6 @@ const char* NoiseName(int alpha) {
       return "random-walk FM (RRW)";
   }
   return "?";
-}
-
-// The phase record views the column where it lies (a .npy mapping or a parsed CSV
-// column): nothing as large as the record is copied or allocated.
-// Errors from the file itself already name it; errors about the samples get `source`.
-Result<PhaseRecord> LoadPhase(io::DataFile& file, std::size_t column, const std::string& source,
-                              Executor* executor) {
-  GYROCAL_ASSIGN_OR_RETURN(SampleView view, file.Column(column));
-  Result<PhaseRecord> phase = PhaseRecord::FromRates(view, executor);
-  if (!phase.ok()) return phase.status().WithContext(source);
-  return phase;
 }
 
 void PrintTable(const AllanResult& r, const std::string& source) {
@@ -103,10 +99,91 @@ void PrintTable(const AllanResult& r, const std::string& source) {
   for (const std::string& w : r.warnings) std::printf("note: %s\n", w.c_str());
 }
 
+// True when `path` starts with a step blob's magic (docs/storage.md, "Step data blobs"): a
+// blob file of the store, e.g. DATA/blobs/ab/cd/<hash>. False for anything else, a missing
+// file included (DataFile::Open then says what is wrong).
+bool IsStepBlob(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return false;
+  char head[8];
+  const bool magic = std::fread(head, 1, sizeof head, f) == sizeof head &&
+                     std::string_view(head, sizeof head) == server::kStepBlobMagic;
+  std::fclose(f);
+  return magic;
+}
+
+// A record to analyse: the samples viewed where they lie, with what they came from.
+struct Record {
+  SampleView view;
+  std::string column;                   // its name, for the JSON's input.column
+  double rate_hz = 0;                   // a step blob's own rate (1 / dt_s); 0 for CSV and .npy
+  std::optional<io::DataFile> file;     // CSV or .npy
+  std::shared_ptr<const void> mapping;  // a step blob's mapped file
+};
+
+// A step blob is read in place as the server reads it (ViewStepData over the mapped file):
+// the column is a strided view of the mapping, and nothing as large as the record is copied.
+Result<Record> OpenStepBlob(const std::string& path, const std::string& column) {
+  GYROCAL_ASSIGN_OR_RETURN(io::MappedFile m, io::MappedFile::Open(path));
+  auto mapping = std::make_shared<const io::MappedFile>(std::move(m));
+  Result<server::StepData> step = server::ViewStepData(mapping->bytes(), mapping);
+  if (!step.ok()) {
+    // A malformed input file is the caller's to fix, as a malformed .npy is (exit 2).
+    if (step.status().code() == StatusCode::kDataLoss) {
+      return InvalidArgumentError(path + ": " + step.status().message());
+    }
+    return step.status().WithContext(path);
+  }
+  const hardware::Window& w = step->window;
+  std::size_t c = 0;
+  if (column.empty()) {
+    if (w.channels.size() != 1) {
+      return InvalidArgumentError(
+          fmt::format("{} holds {} channels: pick one with --column", path, w.channels.size()));
+    }
+  } else if (Result<std::size_t> named = w.Find(column); named.ok()) {
+    c = *named;
+  } else {
+    std::size_t index = 0;
+    const auto [end, ec] = std::from_chars(column.data(), column.data() + column.size(), index);
+    if (ec != std::errc() || end != column.data() + column.size() || index >= w.channels.size()) {
+      return NotFoundError(path + ": " + named.status().message());
+    }
+    c = index;
+  }
+  Record r;
+  r.view = w.column(c);
+  r.column = w.channels[c].name;
+  r.rate_hz = 1.0 / w.dt_s;
+  r.mapping = std::move(step->window.keep);  // keeps the view's bytes
+  return r;
+}
+
+Result<Record> OpenRecord(const AnalyzeAllanArgs& a) {
+  if (IsStepBlob(a.input)) return OpenStepBlob(a.input, a.column);
+  GYROCAL_ASSIGN_OR_RETURN(io::DataFile file, io::DataFile::Open(a.input));
+  std::size_t column = 0;
+  if (a.column.empty()) {
+    GYROCAL_ASSIGN_OR_RETURN(column, file.SingleColumn());
+  } else {
+    GYROCAL_ASSIGN_OR_RETURN(column, file.ResolveColumn(a.column));
+  }
+  Record r;
+  r.column = file.column_names()[column];
+  r.file.emplace(std::move(file));
+  GYROCAL_ASSIGN_OR_RETURN(r.view, r.file->Column(column));
+  return r;
+}
+
 Status Run(const GlobalArgs& g, const AnalyzeAllanArgs& a) {
   AllanOptions opt;
   opt.sample_rate_hz = a.rate_hz;
-  if (!(a.rate_hz > 0) || !std::isfinite(a.rate_hz)) {
+  const bool step_blob = IsStepBlob(a.input);
+  if (!a.rate_given && !step_blob) {
+    return InvalidArgumentError(
+        "--rate is required for a CSV or .npy record (a step blob of the store carries its own)");
+  }
+  if (a.rate_given && (!(a.rate_hz > 0) || !std::isfinite(a.rate_hz))) {
     return InvalidArgumentError(
         fmt::format("--rate must be a sample rate > 0 Hz, got {}", a.rate_hz));
   }
@@ -116,22 +193,22 @@ Status Run(const GlobalArgs& g, const AnalyzeAllanArgs& a) {
   opt.modified = a.modified;
   opt.hadamard = a.hadamard;
   opt.fit_noise = !a.no_fit;
-  GYROCAL_RETURN_IF_ERROR(opt.Validate().WithContext("options"));
+  if (a.rate_given) GYROCAL_RETURN_IF_ERROR(opt.Validate().WithContext("options"));
 
   const auto t0 = std::chrono::steady_clock::now();
-  GYROCAL_ASSIGN_OR_RETURN(io::DataFile file, io::DataFile::Open(a.input));
-  std::size_t column = 0;
-  if (a.column.empty()) {
-    GYROCAL_ASSIGN_OR_RETURN(column, file.SingleColumn());
-  } else {
-    GYROCAL_ASSIGN_OR_RETURN(column, file.ResolveColumn(a.column));
+  GYROCAL_ASSIGN_OR_RETURN(Record record, OpenRecord(a));
+  if (!a.rate_given) {
+    // The station's rate exactly as the server's analysis takes it (1 / dt_s).
+    opt.sample_rate_hz = record.rate_hz;
+    GYROCAL_RETURN_IF_ERROR(opt.Validate().WithContext("options"));
   }
-  const std::string source = fmt::format("{} column {}", a.input, file.column_names()[column]);
+  const std::string source = fmt::format("{} column {}", a.input, record.column);
 
   ThreadPool pool(g.threads);
   opt.executor = &pool;
-  GYROCAL_ASSIGN_OR_RETURN(PhaseRecord phase, LoadPhase(file, column, source, &pool));
-  Result<AllanResult> result = analysis::AnalyzeAllan(phase, opt);
+  Result<PhaseRecord> phase = PhaseRecord::FromRates(record.view, &pool);
+  if (!phase.ok()) return phase.status().WithContext(source);
+  Result<AllanResult> result = analysis::AnalyzeAllan(*phase, opt);
   if (!result.ok()) return result.status().WithContext(source);
   spdlog::info("allan done input={} samples={} taus={} seconds={:.3f}", a.input, result->n_samples,
                result->points.size(),
@@ -139,7 +216,7 @@ Status Run(const GlobalArgs& g, const AnalyzeAllanArgs& a) {
 
   if (a.json) {
     PrintResultJson(analysis::AllanResultToJson(*result),
-                    {{"path", a.input}, {"column", file.column_names()[column]}});
+                    {{"path", a.input}, {"column", record.column}});
   } else {
     PrintTable(*result, source);
   }

@@ -27,9 +27,10 @@ struct GlobalArgs {
 };
 
 struct AnalyzeAllanArgs {
-  std::string input;
+  std::string input;   // CSV, .npy, or a step blob of the store (docs/storage.md)
   std::string column;  // name or 0-based index; empty: the file must have one column
   double rate_hz = 0;
+  bool rate_given = false;  // false: a step blob's own rate (1 / dt_s); CSV and .npy need one
   std::string taus = "octave";
   std::string units = "dps";
   double confidence = 0.682689492137086;

@@ -24,11 +24,15 @@ void AddAnalyze(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>
   static gyrocal::cli::AnalyzeAllanArgs allan;
   CLI::App* a = analyze->add_subcommand(
       "allan", "Overlapping Allan deviation of a static rate record, with noise terms");
-  a->add_option("--input", allan.input, "Record file: CSV with a header row, or .npy")->required();
+  a->add_option("--input", allan.input,
+                "Record file: CSV with a header row, .npy, or a step blob of the store")
+      ->required();
   a->add_option("--column", allan.column,
                 "Column name or 0-based index (needed when the "
                 "file has several columns)");
-  a->add_option("--rate", allan.rate_hz, "Sample rate, Hz")->required();
+  CLI::Option* allan_rate =
+      a->add_option("--rate", allan.rate_hz,
+                    "Sample rate, Hz (required for CSV and .npy; a step blob carries its own)");
   a->add_option("--taus", allan.taus, "octave (default), log:N, or seconds t1,t2,...");
   a->add_option("--units", allan.units, "Unit of the samples: dps (default), dph, radps");
   a->add_option("--confidence", allan.confidence,
@@ -37,7 +41,10 @@ void AddAnalyze(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>
   a->add_flag("--hdev", allan.hadamard, "Also compute the overlapping Hadamard deviation");
   a->add_flag("--no-fit", allan.no_fit, "Skip the IEEE 952 noise-term fit");
   a->add_flag("--json", allan.json, "Print one JSON object (docs/analysis-json.md)");
-  a->callback([&] { run = [&] { return gyrocal::cli::RunAnalyzeAllan(g, allan); }; });
+  a->callback([&, allan_rate] {
+    allan.rate_given = allan_rate->count() > 0;
+    run = [&] { return gyrocal::cli::RunAnalyzeAllan(g, allan); };
+  });
 
   static gyrocal::cli::AnalyzeRateArgs rate;
   CLI::App* r = analyze->add_subcommand(

@@ -7,8 +7,9 @@ gyrocal_add_test(NAME cli_test
           cli_table_test.cc cli_synth_test.cc run_process_test.cc
           cli_sine_test.cc cli_shock_test.cc cli_multiposition_test.cc cli_sim_test.cc
           cli_verify_test.cc
-  LIBS gyrocal::io gyrocal::storage gyrocal::test_support gyrocal::analysis_testing
-       gyrocal::sim_lab gyrocal::hardware_testing nlohmann_json::nlohmann_json)
+  LIBS gyrocal::io gyrocal::storage gyrocal::server gyrocal::test_support
+       gyrocal::analysis_testing gyrocal::sim_lab gyrocal::hardware_testing
+       nlohmann_json::nlohmann_json)
 if(TARGET cli_test)
   target_include_directories(cli_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(cli_test PRIVATE GYROCAL_BINARY="$<TARGET_FILE:gyrocal>")

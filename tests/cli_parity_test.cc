@@ -21,10 +21,13 @@
 #include <string>
 #include <vector>
 
+#include "gyrocal/server/step_codec.h"
 #include "tests/cli_test_util.h"
 
 namespace gyrocal::clitest {
 namespace {
+
+using ::testing::HasSubstr;
 
 // 2^17 samples: enough for 32 compensated-sum chains in 4 executor groups (phase.cc), so
 // the parallel paths run, while the CSV stays a few MB.
@@ -156,6 +159,56 @@ TEST_F(ParityTest, Float32NpyMatchesCsvOfTheFloatRoundedValues) {
   nlohmann::json exact = Analyze(csv64);
   ASSERT_TRUE(exact.is_object());
   EXPECT_NE(Numbers(exact["adev"]), Numbers(ref["adev"]));
+}
+
+// A step blob of the store (server/step_codec.h: header, then rows × channels float64) is read
+// in place as the server reads it, with the rate of its own header: a strided column of it
+// gives the result of the same samples in a .npy, and the blob needs no --rate.
+TEST_F(ParityTest, AStepBlobGivesTheResultOfTheSameSamplesInANpy) {
+  const std::vector<double> y = Samples();
+  server::StepData step;
+  step.index = 0;
+  step.meta = {{"duration_s", kSamples / kRateHz}, {"stream_session", "00000000000000ab"}};
+  step.window.channels = {{"dut.gx", "deg/s"}, {"dut.gy", "deg/s"}, {"dut.gz", "deg/s"}};
+  step.window.t0_s = 12.5;
+  step.window.dt_s = 1 / kRateHz;
+  ASSERT_EQ(1 / step.window.dt_s, kRateHz);  // the rate the blob's header gives back
+  step.window.rows = kSamples;
+  step.window.data.resize(3 * kSamples);
+  for (std::size_t i = 0; i < kSamples; ++i) {
+    step.window.data[3 * i] = 0.5 * y[i];
+    step.window.data[3 * i + 1] = -y[i];
+    step.window.data[3 * i + 2] = y[i];
+  }
+  const std::string blob = File("blob"), npy = File("y.npy");
+  WriteBytes(blob, server::EncodeStepData(step));
+  ASSERT_NO_FATAL_FAILURE(ExpectOk(io::WriteNpy(npy, y)));
+  nlohmann::json ref = Analyze(npy);
+  ASSERT_TRUE(ref.is_object());
+  auto from_blob = [&](const std::string& column) {
+    return JsonOutput(
+        RunGyrocal({"analyze", "allan", "--input", blob, "--column", column, "--json"}));
+  };
+  nlohmann::json by_name = from_blob("dut.gz");
+  ASSERT_TRUE(by_name.is_object());
+  EXPECT_EQ(by_name["input"]["column"], "dut.gz");
+  EXPECT_EQ(by_name["rate_hz"], kRateHz);
+  {
+    SCOPED_TRACE("step blob, column by name");
+    ExpectSameResult(ref, by_name);
+  }
+  {
+    SCOPED_TRACE("step blob, column by index");
+    ExpectSameResult(ref, from_blob("2"));
+  }
+  EXPECT_NE(Numbers(from_blob("dut.gx")["adev"]), Numbers(ref["adev"]));
+  EXPECT_THAT(RunGyrocal({"analyze", "allan", "--input", blob}),
+              IsBadInput(HasSubstr("holds 3 channels: pick one with --column")));
+  EXPECT_THAT(RunGyrocal({"analyze", "allan", "--input", blob, "--column", "dut.ax"}),
+              IsBadInput(HasSubstr("no channel 'dut.ax'")));
+  WriteBytes(blob, server::EncodeStepData(step).substr(0, 4096));  // truncated
+  EXPECT_THAT(RunGyrocal({"analyze", "allan", "--input", blob, "--column", "dut.gz"}),
+              IsBadInput(HasSubstr("data bytes, expected")));
 }
 
 // The rate analysis reads CSV columns by name (any order) and .npy columns 0 and 1; the
