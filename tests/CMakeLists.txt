@@ -57,6 +57,13 @@ add_test(NAME api_late_station
                  $<TARGET_FILE:gyrocal>)
 set_tests_properties(api_late_station PROPERTIES TIMEOUT 90 ENVIRONMENT "${GYROCAL_TEST_ENV}")
 
+# The server's Allan result equals `gyrocal analyze allan` of the blob it stored (streamed to
+# the store as recorded, analysed from the mapped file).
+add_test(NAME api_allan_blob
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/allan_blob_test.py
+                 $<TARGET_FILE:gyrocal>)
+set_tests_properties(api_allan_blob PROPERTIES TIMEOUT 180 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+
 # Every end of every job type leaves its table at rest (mode register read over Modbus).
 add_test(NAME api_table_at_rest
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/table_at_rest_test.py

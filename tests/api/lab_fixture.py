@@ -35,8 +35,12 @@ class Station:
     """One simulated station, configured identically in the lab and the server file."""
 
     def __init__(self, sid, kind="rate_table", job_types=("rate_scale_factor",),
-                 certificate="CERT-1", sample_rate_hz=200, block_samples=50, server_extra=""):
+                 certificate="CERT-1", sample_rate_hz=200, block_samples=50, server_extra="",
+                 dut_model=None):
         self.id, self.kind, self.job_types = sid, kind, list(job_types)
+        # "gyro" (a single-axis FOG, dut.out in mV) or "imu" (a tactical IMU: dut.ax ... dut.gz,
+        # the gyros in deg/s); None: the kind's usual DUT (a gyro on the single-axis tables).
+        self.dut_model = dut_model
         self.certificate, self.port = certificate, free_port()
         self.sample_rate_hz, self.block_samples = sample_rate_hz, block_samples
         # More keys of the station's [[station]] table in the server file, e.g.
@@ -44,8 +48,9 @@ class Station:
         self.server_extra = server_extra
 
     def lab_toml(self):
-        dut = ('[station.dut]\nmodel = "gyro"\npreset = "fog-analog"\n'
-               if self.kind in ("rate_table", "vibration_exciter", "shock_table")
+        model = self.dut_model or ("gyro" if self.kind in ("rate_table", "vibration_exciter",
+                                                            "shock_table") else "imu")
+        dut = ('[station.dut]\nmodel = "gyro"\npreset = "fog-analog"\n' if model == "gyro"
                else '[station.dut]\nmodel = "imu"\npreset = "tactical"\n')
         return (f'[[station]]\nid = "{self.id}"\nkind = "{self.kind}"\nport = {self.port}\n'
                 f'sample_rate_hz = {self.sample_rate_hz}\nblock_samples = {self.block_samples}\n'
