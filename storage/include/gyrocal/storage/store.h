@@ -38,6 +38,7 @@ namespace gyrocal::storage {
 // hash, row and audit entry; the existing record when the content is stored already). A
 // writer destroyed without a successful Finish removes its temporary and leaves no row.
 //
+// Lifetime: a writer must not outlive the store that began it.
 // Thread-safety: one thread at a time per writer; distinct writers are independent.
 class BlobWriter {
  public:
