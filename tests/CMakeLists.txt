@@ -7,8 +7,9 @@ gyrocal_add_test(NAME cli_test
           cli_table_test.cc cli_synth_test.cc run_process_test.cc
           cli_sine_test.cc cli_shock_test.cc cli_multiposition_test.cc cli_sim_test.cc
           cli_verify_test.cc
-  LIBS gyrocal::io gyrocal::storage gyrocal::test_support gyrocal::analysis_testing
-       gyrocal::sim_lab gyrocal::hardware_testing nlohmann_json::nlohmann_json)
+  LIBS gyrocal::io gyrocal::storage gyrocal::server gyrocal::test_support
+       gyrocal::analysis_testing gyrocal::sim_lab gyrocal::hardware_testing
+       nlohmann_json::nlohmann_json)
 if(TARGET cli_test)
   target_include_directories(cli_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(cli_test PRIVATE GYROCAL_BINARY="$<TARGET_FILE:gyrocal>")
@@ -55,6 +56,13 @@ add_test(NAME api_late_station
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/late_station_test.py
                  $<TARGET_FILE:gyrocal>)
 set_tests_properties(api_late_station PROPERTIES TIMEOUT 90 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+
+# The server's Allan result equals `gyrocal analyze allan` of the blob it stored (streamed to
+# the store as recorded, analysed from the mapped file).
+add_test(NAME api_allan_blob
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/allan_blob_test.py
+                 $<TARGET_FILE:gyrocal>)
+set_tests_properties(api_allan_blob PROPERTIES TIMEOUT 180 ENVIRONMENT "${GYROCAL_TEST_ENV}")
 
 # Every end of every job type leaves its table at rest (mode register read over Modbus).
 add_test(NAME api_table_at_rest
