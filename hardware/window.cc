@@ -43,8 +43,14 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
   double t_first = 0, t_ack = 0;
   bool have_layout = false, commanded = !req.command, started = false;
   std::size_t remaining = req.samples;
-  // Rows before the acknowledgement kept for the pre window (wait_settled = false).
-  std::deque<std::pair<double, std::vector<double>>> pre;
+  // Rows before the acknowledgement kept for the pre window (wait_settled = false), with
+  // their times and stream numbers.
+  struct PreRow {
+    double t;
+    std::uint64_t sample;
+    std::vector<double> values;
+  };
+  std::deque<PreRow> pre;
   std::size_t pre_rows = 0;
   std::vector<double> row;
   int reported_tenth = 0;
@@ -91,6 +97,7 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
     }
     for (std::size_t i = 0; i < b->n_samples; ++i) {
       const double t = b->t0_s + static_cast<double>(i) * b->dt_s;
+      const std::uint64_t sample = b->first_sample + i;
       const double* src = b->data.data() + i * nc;
       if (!commanded && t >= t_first + req.pre_s) {
         Result<double> ack = req.command();
@@ -107,13 +114,14 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
         } else if (!after) {
           row.assign(picks.size(), 0);
           for (std::size_t k = 0; k < picks.size(); ++k) row[k] = src[picks[k]];
-          pre.emplace_back(t, row);
+          pre.push_back({t, sample, row});
           while (pre.size() > pre_rows) pre.pop_front();
           continue;
         }
         started = true;
-        w.t0_s = pre.empty() ? t : pre.front().first;
-        for (const auto& [pt, pr] : pre) w.data.insert(w.data.end(), pr.begin(), pr.end());
+        w.t0_s = pre.empty() ? t : pre.front().t;
+        w.first_sample = pre.empty() ? sample : pre.front().sample;
+        for (const PreRow& p : pre) w.data.insert(w.data.end(), p.values.begin(), p.values.end());
         w.rows = pre.size();
         pre.clear();
       } else if (req.wait_settled && src[c_settled] != 1) {
@@ -124,6 +132,7 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
       }
       for (std::size_t k = 0; k < picks.size(); ++k) w.data.push_back(src[picks[k]]);
       ++w.rows;
+      w.last_sample = sample;
       if (--remaining == 0) return w;
     }
     if (started && req.on_progress) {

@@ -41,8 +41,15 @@ std::string EncodeStepData(const StepData& step) {
   for (const hardware::ChannelInfo& c : w.channels) {
     channels.push_back({{"name", c.name}, {"unit", c.unit}});
   }
-  const nlohmann::json header = {{"index", step.index}, {"meta", step.meta}, {"channels", channels},
-                                 {"t0_s", w.t0_s},      {"dt_s", w.dt_s},    {"rows", w.rows}};
+  nlohmann::json header = {{"index", step.index}, {"meta", step.meta}, {"channels", channels},
+                           {"t0_s", w.t0_s},      {"dt_s", w.dt_s},    {"rows", w.rows}};
+  // The stream's numbers of the first and last row (Window::first_sample), so that a reader
+  // of the blob can tell that its rows are contiguous. Absent when not known (a blob written
+  // before they were recorded and decoded again encodes to the same bytes).
+  if (w.first_sample && w.last_sample) {
+    header["first_sample"] = *w.first_sample;
+    header["last_sample"] = *w.last_sample;
+  }
   const std::string text = header.dump();
   std::string out;
   out.reserve(16 + text.size() + 8 * w.data.size());
@@ -78,6 +85,10 @@ Result<StepData> DecodeStepData(std::string_view bytes) {
     d.window.t0_s = h.at("t0_s").get<double>();
     d.window.dt_s = h.at("dt_s").get<double>();
     d.window.rows = h.at("rows").get<std::size_t>();
+    if (h.contains("first_sample") && h.contains("last_sample")) {
+      d.window.first_sample = h.at("first_sample").get<std::uint64_t>();
+      d.window.last_sample = h.at("last_sample").get<std::uint64_t>();
+    }
   } catch (const nlohmann::json::exception& e) {
     return DataLossError(std::string("step blob: bad header: ") + e.what());
   }

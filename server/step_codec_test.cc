@@ -33,6 +33,31 @@ TEST(StepCodecTest, RoundTripsExactly) {
   EXPECT_EQ(DecodeStepData(bytes.substr(0, bytes.size() - 1)).status().code(),
             StatusCode::kDataLoss);
   EXPECT_EQ(DecodeStepData("nonsense").status().code(), StatusCode::kDataLoss);
+  // A window that does not know its stream numbers has none in the header.
+  EXPECT_FALSE(back->window.first_sample.has_value());
+  EXPECT_EQ(bytes.find("first_sample"), std::string::npos);
+}
+
+// The stream's numbers of the first and last row travel in the header, so a reader of the
+// stored step can check that its rows are contiguous (last - first + 1 == rows).
+TEST(StepCodecTest, KeepsTheStreamNumbersOfTheFirstAndLastRow) {
+  StepData d;
+  d.index = 0;
+  d.meta = {{"duration_s", 1}};
+  d.window.channels = {{"dut.gz", "deg/s"}};
+  d.window.t0_s = 12.5;
+  d.window.dt_s = 0.004;
+  d.window.rows = 4;
+  d.window.data = {1, 2, 3, 4};
+  d.window.first_sample = 9'007'199'254'740'993ull;  // above 2^53: kept exactly
+  d.window.last_sample = 9'007'199'254'740'996ull;
+  const std::string bytes = EncodeStepData(d);
+  EXPECT_NE(bytes.find("\"first_sample\":9007199254740993"), std::string::npos);
+  auto back = DecodeStepData(bytes);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->window.first_sample, d.window.first_sample);
+  EXPECT_EQ(back->window.last_sample, d.window.last_sample);
+  EXPECT_EQ(EncodeStepData(*back), bytes);
 }
 
 }  // namespace

@@ -77,6 +77,9 @@ TEST(AcquireWindowTest, SettledWindowAfterARateCommand) {
   for (std::size_t i = 0; i < w->rows; ++i) ASSERT_NEAR(w->column(0)[i], 90, 2e-3) << i;
   EXPECT_EQ(*w->Find("dut.out"), 1u);
   EXPECT_FALSE(w->Find("nope").ok());
+  // The stream's numbers of the first and last row say the rows are contiguous.
+  ASSERT_TRUE(w->first_sample.has_value() && w->last_sample.has_value());
+  EXPECT_EQ(*w->last_sample - *w->first_sample + 1, w->rows);
 }
 
 // Between two windows nobody reads the stream: the reader's history (256 blocks) overflows
@@ -100,6 +103,9 @@ TEST(AcquireWindowTest, ABacklogThatOverflowedBetweenWindowsIsNotALoss) {
   EXPECT_EQ(r.acq->checker().losses(), 0u);
   // Fresh data: the second window starts after the idle time, not inside the backlog.
   EXPECT_GT(second->t0_s, first->t0_s + 20.0);  // 600 blocks = 30 station s later
+  ASSERT_TRUE(first->last_sample && second->first_sample && second->last_sample);
+  EXPECT_GT(*second->first_sample, *first->last_sample + 20000);  // 30 s at 1 kHz later
+  EXPECT_EQ(*second->last_sample - *second->first_sample + 1, second->rows);
 }
 
 TEST(AcquireWindowTest, LongWindowsReportProgressEachTenth) {
@@ -138,6 +144,9 @@ TEST(AcquireWindowTest, PreWindowHoldsTheStateBeforeAShock) {
   Result<Window> w = AcquireWindow(*r.acq, q);
   ASSERT_TRUE(w.ok()) << w.status();
   ASSERT_EQ(w->rows, 50u + 200u);  // 50 ms before the acknowledgement at 1 kHz, then 200
+  // The pre rows and the rows after the command are one contiguous run of the stream.
+  ASSERT_TRUE(w->first_sample.has_value() && w->last_sample.has_value());
+  EXPECT_EQ(*w->last_sample - *w->first_sample + 1, w->rows);
   for (std::size_t i = 0; i < 50; ++i) ASSERT_NEAR(w->column(0)[i], 0, 1e-3) << i;
   // Within 200 ms after the command the 20 ms pulse has reached its plateau 2aT/π = 50.9.
   EXPECT_NEAR(w->column(0)[w->rows - 1], 2 * 4000 * 0.02 / 3.14159265358979323846, 0.05);

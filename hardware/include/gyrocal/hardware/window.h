@@ -22,6 +22,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <stop_token>
 #include <string>
 #include <vector>
@@ -54,6 +55,11 @@ struct WindowRequest {
 
 struct Window {
   std::uint64_t session = 0;  // the stream's session (SampleBlock::session) it came from
+  // The stream's numbers (SampleBlock::first_sample + i, within `session`) of row 0 and of
+  // the last row, each taken from the block that carried it: a window without a gap has
+  // last_sample - first_sample + 1 == rows, which a reader of the stored step can check.
+  // Unset in a window decoded from a step blob written before they were recorded.
+  std::optional<std::uint64_t> first_sample, last_sample;
   std::vector<ChannelInfo> channels;
   double t0_s = 0;  // station time of row 0
   double dt_s = 0;

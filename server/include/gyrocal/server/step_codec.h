@@ -7,8 +7,12 @@
 //   bytes 8..11   uint32 format version (1)
 //   bytes 12..15  uint32 N: length of the JSON header
 //   N bytes       JSON (UTF-8): {"index", "meta", "channels": [{"name","unit"}...],
-//                 "t0_s", "dt_s", "rows"}
+//                 "t0_s", "dt_s", "rows", "first_sample", "last_sample"}
 //   rows × channels float64, row-major (Window::data)
+// first_sample and last_sample (the stream's numbers of the first and last row,
+// Window::first_sample) are added in version 1 and left out when the window does not know
+// them (a blob written before they were recorded); a gapless window has last_sample -
+// first_sample + 1 == rows.
 // t0_s and dt_s are JSON numbers written with round-trip precision (so they are exact);
 // decoding checks that the data size equals rows × channels × 8.
 //
