@@ -39,7 +39,8 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
   acq.DiscardBacklog();
   Window w;
   std::vector<std::size_t> picks;
-  std::size_t c_settled = 0;
+  std::size_t c_settled = 0, c_mode = 0;
+  std::optional<TableMode> held;
   double t_first = 0, t_ack = 0;
   bool have_layout = false, commanded = !req.command, started = false;
   std::size_t remaining = req.samples;
@@ -94,6 +95,12 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
             fmt::format("station {} publishes no table.settled channel", b->station));
       }
       c_settled = s.value_or(0);
+      const std::optional<std::size_t> m = b->FindChannel("table.mode");
+      if (req.held_mode && !m) {
+        return InvalidArgumentError(
+            fmt::format("station {} publishes no table.mode channel", b->station));
+      }
+      c_mode = m.value_or(0);
     }
     for (std::size_t i = 0; i < b->n_samples; ++i) {
       const double t = b->t0_s + static_cast<double>(i) * b->dt_s;
@@ -104,6 +111,7 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
         if (!ack.ok()) return ack.status();
         t_ack = *ack;
         commanded = true;
+        if (req.held_mode) held = req.held_mode();
       }
       // A sample stamped at the acknowledgement shows the state before the command; half a
       // period absorbs the rounding between t0 + i·dt and the station clock.
@@ -129,6 +137,17 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
                       fmt::format("the table left its settled state at t = {:.6f} s, {} samples "
                                   "into the window",
                                   t, w.rows));
+      }
+      if (held && after && src[c_mode] != static_cast<double>(*held)) {
+        const double m = src[c_mode];
+        const bool known =
+            m >= 0 && m <= static_cast<double>(TableMode::kFault) && m == std::floor(m);
+        return Status(StatusCode::kAborted,
+                      fmt::format("the table left {} mode at t = {:.6f} s, {} samples into the "
+                                  "window (now {})",
+                                  TableModeName(*held), t, w.rows,
+                                  known ? std::string(TableModeName(static_cast<TableMode>(m)))
+                                        : fmt::format("mode {:g}", m)));
       }
       for (std::size_t k = 0; k < picks.size(); ++k) w.data.push_back(src[picks[k]]);
       ++w.rows;

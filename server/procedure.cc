@@ -18,8 +18,35 @@ Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::s
   request.command = [&]() -> Result<double> {
     GYROCAL_RETURN_IF_ERROR(command());
     GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus st, ctx.table().ReadStatus());
+    // A table in fault or emergency stop accepts a stop and changes nothing (register map
+    // §5.1), so a step that stops the table (a static record) would record a table that
+    // only an operator can bring back: the step fails now, naming the fault, and is not
+    // retried. (A motion command is refused there by the table itself.)
+    if (st.mode == hardware::TableMode::kFault || st.mode == hardware::TableMode::kEmergencyStop) {
+      return FailedPreconditionError(fmt::format(
+          "the table is in {} (fault {}: {}); an operator must reset it",
+          hardware::TableModeName(st.mode), hardware::FaultCodeName(st.fault), st.fault_text));
+    }
     commanded = st.mode;
     return st.command_started_s();
+  };
+  // The motion must last through the window: a table stopped under it (link lost, the
+  // watchdog, a fault) would otherwise leave rows of a table braking or at rest in the
+  // window, which the settled flag alone does not show for a shock (never settled) nor for
+  // a stop before the window starts. A stop holds the table idle.
+  request.held_mode = [&]() -> std::optional<hardware::TableMode> {
+    switch (commanded) {
+      case hardware::TableMode::kPosition:
+      case hardware::TableMode::kRate:
+      case hardware::TableMode::kSine:
+      case hardware::TableMode::kShock:
+        return commanded;
+      case hardware::TableMode::kIdle:
+      case hardware::TableMode::kStopping:
+        return hardware::TableMode::kIdle;
+      default:
+        return std::nullopt;
+    }
   };
   request.on_progress = [&](double recorded_s, double window_s) {
     ctx.Activity(fmt::format("{}: {:.0f} of {:.0f} s recorded", activity, recorded_s, window_s));

@@ -229,5 +229,22 @@ TEST(ProcedureTest, AWindowBeyondMaxRecordSamplesIsRefusedBeforeRecording) {
   EXPECT_NE(step.status().message().find("more than max_record_samples 1000"), std::string::npos);
 }
 
+// A table in fault accepts the stop of a static record and stays in fault (register map
+// §5.1): the step fails at once, naming the fault, rather than record a window the check
+// after it can only refuse (it did, attempt after attempt, each the whole record long).
+TEST(ProcedureTest, AStaticRecordOnATableInFaultFailsAtOnceNamingTheFault) {
+  Rig r = Start("proc_allan_fault", "tactical", 200, 5000, /*paced=*/true);
+  r.sim->table().WithController([](sim::TableController& c) {
+    c.InjectFault(hardware::FaultCode::kEncoderError, "reference encoder signal lost");
+  });
+  auto p = MakeProcedure("allan_variance", {{"duration_s", 3600}}, r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  SimContext ctx(*r.table, r.stream());
+  Result<StepData> step = (*p)->RunStep(0, ctx);
+  // Not retried by the engine (job_engine.h): only an operator's reset brings the table back.
+  ASSERT_EQ(step.status().code(), StatusCode::kFailedPrecondition) << step.status();
+  EXPECT_NE(step.status().message().find("encoder_error"), std::string::npos) << step.status();
+}
+
 }  // namespace
 }  // namespace gyrocal::server

@@ -200,6 +200,64 @@ TEST(DynamicProceduresTest, ShockDelayRecoversSensitivityAndDelay) {
   EXPECT_EQ(Get(*out, "shock.sensitivity").unit, "deg/s/(deg/s)");
 }
 
+// The table's link drops just after it acknowledged a shock: the controller stops it at
+// once (stopping, then idle, no fault: register map §8), so the pulse is cut short. A shock
+// never reports settled and its mode is not held after the pulse, so before the window's
+// rows were checked for the shock mode the step returned that window and the job's analysis
+// failed on it (or measured a truncated pulse). The step is ABORTED: the engine retries it.
+class StoppedAfterTheShock final : public hardware::Turntable {
+ public:
+  StoppedAfterTheShock(hardware::Turntable& t, sim::SimStation& s) : t_(t), s_(s) {}
+  Result<hardware::Capabilities> GetCapabilities() override { return t_.GetCapabilities(); }
+  // The acknowledgement's status read, then the link loss the controller sees.
+  Result<hardware::TableStatus> ReadStatus() override {
+    Result<hardware::TableStatus> st = t_.ReadStatus();
+    if (armed_) {
+      armed_ = false;
+      s_.table().WithController([](sim::TableController& c) { c.OnAllClientsDisconnected(); });
+    }
+    return st;
+  }
+  Status MoveTo(const hardware::MoveToCommand& c) override { return t_.MoveTo(c); }
+  Status HoldRate(const hardware::HoldRateCommand& c) override { return t_.HoldRate(c); }
+  Status Sine(const hardware::SineCommand& c) override { return t_.Sine(c); }
+  Status Shock(const hardware::ShockCommand& c) override {
+    armed_ = !fired_;  // the first shock only
+    fired_ = true;
+    return t_.Shock(c);
+  }
+  Status Stop() override { return t_.Stop(); }
+  Status EmergencyStop() override { return t_.EmergencyStop(); }
+  Status ResetFault() override { return t_.ResetFault(); }
+
+ private:
+  hardware::Turntable& t_;
+  sim::SimStation& s_;
+  bool armed_ = false, fired_ = false;
+};
+
+TEST(DynamicProceduresTest, AShockCutShortByAStopIsAbortedNotRecorded) {
+  sim::SimStationConfig c = *sim::StationKindDefaults("shock_table");
+  c.id = Id("proc_shock_cut");
+  c.table.speed = 1;
+  c.block_samples = 500;
+  Rig r = Start(c, sim::MakeSingleAxisGyroDut(CleanGyro(c.sample_rate_hz), {}, 2, 31));
+  auto p = MakeProcedure(
+      "shock_delay",
+      {{"pulses", {{{"width_s", 0.02}, {"peak_dps2", 5000}}}}, {"grating_pitch_deg", 0.1}},
+      r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  StoppedAfterTheShock table(*r.table, *r.sim);
+  SimContext ctx(table, *r.acq);
+  Result<StepData> step = (*p)->RunStep(0, ctx);
+  ASSERT_EQ(step.status().code(), StatusCode::kAborted) << step.status();
+  EXPECT_NE(step.status().message().find("the table left shock mode"), std::string::npos)
+      << step.status();
+  // Run again (the decorator stops the table only once), the step records its pulse.
+  Result<StepData> again = (*p)->RunStep(0, ctx);
+  ASSERT_TRUE(again.ok()) << again.status();
+}
+
 TEST(DynamicProceduresTest, ParametersAndStationsAreValidated) {
   StationContext pos;
   pos.station_id = "p3";

@@ -254,12 +254,13 @@ TEST(ServiceFaultSettleTest, ConnectionDropBeforeTheWindowIsRetriedNotRecordedAt
   auto steps = (*store)->ListJobSteps(std::stoll(job->job_id()));
   ASSERT_TRUE(steps.ok()) << steps.status();
   ASSERT_EQ(steps->size(), 2u);
-  // The check after the window sees it: by the table's mode (idle, or stopping when the
-  // window ended just before the stop showed in the samples), or by its status read
-  // failing on the dropped link when the heartbeat had not noticed the drop yet.
+  // The window's own rows show it (the first settled row is in mode idle, not rate:
+  // "the table left rate mode at t = ..."), or the check after the window does (by the
+  // table's mode, or by its status read failing on the dropped link when the heartbeat had
+  // not noticed the drop yet).
   const std::string& note = (*steps)[0].message;
   EXPECT_NE(note.find("(retried: attempt 1 failed: "), std::string::npos) << note;
-  EXPECT_TRUE(note.find("the table left rate mode during the step") != std::string::npos ||
+  EXPECT_TRUE(note.find("the table left rate mode") != std::string::npos ||
               note.find("connection closed, will reconnect") != std::string::npos)
       << note;
 }

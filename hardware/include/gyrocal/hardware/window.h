@@ -12,8 +12,12 @@
 //     "table.settled" channel is 1 (the command clears "settled", so this is the new steady
 //     state), and the table must stay settled through the window (else ABORTED: retry);
 //   - without: the pre_s rows before the acknowledgement plus `samples` rows after it.
+// With `held_mode`, every row of the window after the acknowledgement must show that mode in
+// its "table.mode" channel (else ABORTED: the table was stopped or faulted under the window,
+// by a lost link, the watchdog or a fault, and the rows are not of the commanded motion).
 // Errors: DATA_LOSS / DEADLINE_EXCEEDED from the stream (the window is unusable: retry),
-// CANCELLED when `stop` is requested, INVALID_ARGUMENT for a missing channel or a window
+// ABORTED when the table leaves its settled state or `held_mode` (retry), CANCELLED when
+// `stop` is requested, INVALID_ARGUMENT for a missing channel or a window
 // beyond max_record_samples, and whatever `command` returns.
 //
 // Thread-safety: uses `acquisition` from the calling thread only.
@@ -28,6 +32,7 @@
 #include <vector>
 
 #include "gyrocal/hardware/acquisition.h"
+#include "gyrocal/hardware/turntable.h"
 
 namespace gyrocal::hardware {
 
@@ -39,6 +44,10 @@ struct WindowRequest {
   // Runs the step's command; returns the station time of its acknowledgement. Empty: no
   // command (the window starts at the first block, or at the first settled sample).
   std::function<Result<double>()> command;
+  // Called once, right after `command`: the mode the command put the table in and that it
+  // must hold through the window (position, rate, sine; shock, which lasts through the
+  // pulse and its plateau; idle for a stop), or nullopt: no check.
+  std::function<std::optional<TableMode>()> held_mode;
   std::vector<std::string> channels;  // columns to keep (empty: all), in this order
   // > 0: the most rows (pre_s rows included) the window may hold. A window that would need
   // more, at the rate of the stream's first block, is INVALID_ARGUMENT before anything is

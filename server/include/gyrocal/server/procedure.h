@@ -120,9 +120,13 @@ Result<double> CommandAndAcknowledge(hardware::Turntable& table,
 
 // The common shape of a step: reports `activity`, sends `command` to the table, acquires
 // the window `request` describes after the acknowledgement (request.command is set here),
-// and wraps it as step `index` with `meta`. ABORTED (retryable) when, after the window, the
-// table no longer runs the acknowledged position/rate/sine motion or is in fault or emergency
-// stop: a table stopped under the step settles at rest, which the window cannot tell apart.
+// and wraps it as step `index` with `meta`. ABORTED (retryable) when a row of the window
+// after the acknowledgement shows the table out of the mode the command put it in (position,
+// rate, sine, shock; idle after a stop: WindowRequest::held_mode), or when, after the window,
+// the table no longer runs the acknowledged position/rate/sine motion or is in fault or
+// emergency stop: a table stopped under the step brakes and settles at rest, which the
+// settled flag alone does not tell apart. FAILED_PRECONDITION (final) when the table is in
+// fault or emergency stop right after the command (a stop is accepted there).
 Result<StepData> RunCommandedStep(ProcedureContext& ctx, int index, const std::string& activity,
                                   hardware::WindowRequest request,
                                   const std::function<Status()>& command, nlohmann::json meta);
