@@ -41,14 +41,9 @@ Status JobEngine::Slot::EnsureTable() {
   // A table that lost its heartbeat while no server was connected (a crash, a restart, a
   // dropped link) latched heartbeat_lost; that cause is gone now that this connection
   // heartbeats, so the fault is cleared. Any other fault stays for an operator.
-  Result<hardware::TableStatus> st = fresh->ReadStatus();
-  if (st.ok() && st->mode == hardware::TableMode::kFault &&
-      st->fault == hardware::FaultCode::kHeartbeatLost) {
-    spdlog::warn("station {}: clearing the heartbeat_lost fault latched while disconnected",
-                 entry.context.station_id);
-    if (Status r = fresh->ResetFault(); !r.ok()) {
-      return r.WithContext("clearing the table's heartbeat_lost fault");
-    }
+  if (Status r = ClearHeartbeatLost(*fresh, *clock, rest_timeout_s, entry.context.station_id);
+      !r.ok() && r.code() == StatusCode::kFailedPrecondition) {
+    return r;  // a status read that failed is the next call's to report
   }
   std::lock_guard l(table_mu);
   table = std::move(fresh);
@@ -104,6 +99,8 @@ JobEngine::JobEngine(storage::Store& store, Clock& clock,
   for (auto& [id, entry] : stations) {
     auto slot = std::make_unique<Slot>();
     slot->entry = std::move(entry);
+    slot->clock = &clock_;
+    slot->rest_timeout_s = options_.rest_timeout_s;
     slots_.emplace(id, std::move(slot));
   }
   for (const auto& [id, slot] : slots_) {

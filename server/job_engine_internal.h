@@ -25,9 +25,22 @@ std::string StreamRestartWarning(const std::vector<StepData>& steps);
 // else why not, for the job's message.
 std::string StopAndWaitForRest(hardware::Turntable& table, Clock& clock, double timeout_s);
 
+// A table that stopped itself with heartbeat_lost (register map §8) because this server's
+// heartbeat did not reach it — the link dropped, the server was down, or the table answered
+// its heartbeats with Modbus exceptions — is cleared once the connection answers again: that
+// cause is gone while the connection heartbeats. Reads the status; in fault heartbeat_lost,
+// sends reset_fault until the table accepts it (it refuses while its axes still brake), for
+// at most `timeout_s` of station time (`clock` bounds it too, as in StopAndWaitForRest).
+// Every other fault is left for an operator. The status read's error when it fails;
+// FAILED_PRECONDITION naming the fault when the reset is still refused at the end.
+Status ClearHeartbeatLost(hardware::Turntable& table, Clock& clock, double timeout_s,
+                          const std::string& station_id);
+
 struct JobEngine::Slot {
   StationEntry entry;
-  std::mutex mu;  // held while a job (or recovery) uses the station
+  Clock* clock = nullptr;     // the engine's
+  double rest_timeout_s = 0;  // JobEngineOptions::rest_timeout_s
+  std::mutex mu;              // held while a job (or recovery) uses the station
   // The table connection. Replaced only by the thread holding `mu`, under `table_mu`; the
   // station poller reads the status through a copy taken under `table_mu`.
   std::shared_ptr<hardware::Turntable> table;

@@ -365,6 +365,37 @@ TEST_F(JobEngineTest, HeartbeatLostLatchedWhileDisconnectedIsClearedOnConnect) {
   EXPECT_EQ(j.attempts, 1);  // no step failed: the fault was cleared before the first command
 }
 
+// The table stops itself with heartbeat_lost while the engine holds its connection (its
+// heartbeats went unanswered: Modbus exceptions, a stalled link): the step's window is
+// aborted, and before the retry the engine clears that fault as it does on a reconnect,
+// so the retried step runs instead of being refused by a faulted table (which failed the
+// job, naming heartbeat_lost rather than what happened to the link).
+TEST_F(JobEngineTest, HeartbeatLostLatchedWhileConnectedIsClearedBeforeTheRetry) {
+  const std::int64_t id = Submit(1e9);
+  int step = -1;
+  bool injected = false;
+  before_step_ = [&](int index) { step = index; };
+  on_block_ = [&](int in_window) {
+    if (step == 1 && in_window == 3 && !injected) {
+      injected = true;
+      sim_->table().WithController([](sim::TableController& c) {
+        c.InjectFault(hardware::FaultCode::kHeartbeatLost, "no heartbeat for 1 s");
+      });
+    }
+  };
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  ASSERT_TRUE(injected);
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_EQ(j.attempts, 1);         // retried within the claim
+  EXPECT_EQ(run_steps_.load(), 5);  // step 2 ran twice
+  auto steps = store_->ListJobSteps(id);
+  ASSERT_EQ(steps->size(), 4u);
+  EXPECT_NE((*steps)[1].message.find("retried: attempt 1 failed: ABORTED"), std::string::npos)
+      << (*steps)[1].message;
+}
+
 TEST_F(JobEngineTest, OtherTableFaultsStayForAnOperator) {
   const std::int64_t id = Submit(1e9);
   sim_->table().WithController([](sim::TableController& c) {
@@ -413,6 +444,11 @@ TEST_F(JobEngineTest, ExhaustedRetryBudgetFailsNamingTheStep) {
   EXPECT_NE(j.message.find("step 1 of 4"), std::string::npos) << j.message;
   EXPECT_NE(j.message.find("after 3 attempt(s)"), std::string::npos) << j.message;
   EXPECT_NE(j.message.find("DATA_LOSS"), std::string::npos) << j.message;
+  // Every attempt is in the message, not only the last (the first may say what started it).
+  EXPECT_NE(j.message.find("; earlier: attempt 1 failed: DATA_LOSS: injected"), std::string::npos)
+      << j.message;
+  EXPECT_NE(j.message.find("attempt 2 failed: DATA_LOSS: injected"), std::string::npos)
+      << j.message;
   EXPECT_EQ(run_steps_.load(), 3);
   EXPECT_LE(clock_.slept_us(), 1'000'000 + 2'000'000);  // full jitter under 1 s, 2 s
   auto steps = store_->ListJobSteps(id);

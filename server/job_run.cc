@@ -47,6 +47,34 @@ std::string StopAndWaitForRest(hardware::Turntable& table, Clock& clock, double 
   return why;
 }
 
+Status ClearHeartbeatLost(hardware::Turntable& table, Clock& clock, double timeout_s,
+                          const std::string& station_id) {
+  Result<hardware::TableStatus> st = table.ReadStatus();
+  if (!st.ok()) return st.status();
+  if (st->mode != hardware::TableMode::kFault || st->fault != hardware::FaultCode::kHeartbeatLost) {
+    return Status::Ok();
+  }
+  spdlog::warn("station {}: clearing the heartbeat_lost fault ({}): the connection heartbeats now",
+               station_id, st->fault_text);
+  const double since_s = st->time_s;
+  Status reset;
+  const auto failsafe = std::chrono::microseconds(static_cast<std::int64_t>(10 * timeout_s * 1e6));
+  clock.WaitFor(
+      [&] {
+        reset = table.ResetFault();
+        if (reset.ok()) return true;
+        // Refused while the axes still brake (not_allowed_now): try again until they rest.
+        Result<hardware::TableStatus> now = table.ReadStatus();
+        if (!now.ok()) {
+          reset = now.status();
+          return true;
+        }
+        return now->time_s - since_s > timeout_s;
+      },
+      failsafe, {}, std::chrono::milliseconds(20));
+  return reset.ok() ? reset : reset.WithContext("clearing the table's heartbeat_lost fault");
+}
+
 std::string StreamRestartWarning(const std::vector<StepData>& steps) {
   std::string changes;
   const StepData* prev = nullptr;
@@ -250,6 +278,12 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
       Publish();
     }
     Status hw = slot_.EnsureHardware();
+    // A heartbeat_lost latched since the last attempt (the heartbeats went unanswered: link
+    // down, Modbus exceptions) is cleared before the step is tried again.
+    if (hw.ok()) {
+      hw = ClearHeartbeatLost(*slot_.table, engine_.clock_, engine_.options_.rest_timeout_s,
+                              claimed_.station.id);
+    }
     Result<StepData> r = hw.ok() ? proc_->RunStep(index, *this) : Result<StepData>(hw);
     if (r.ok()) {
       r->index = index;
@@ -271,8 +305,9 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
     }
     if (attempt >= max_attempts) {
       next = Fail(fmt::format("{} failed after {} attempt(s); last error: {} (check the "
-                              "station's connection and data stream, then resubmit)",
-                              StepName(index), attempt, s.ToString()),
+                              "station's connection and data stream, then resubmit){}",
+                              StepName(index), attempt, s.ToString(),
+                              retries_.empty() ? "" : "; earlier: " + retries_),
                   index);
       return s;
     }
