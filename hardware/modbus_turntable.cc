@@ -102,8 +102,12 @@ class ModbusTurntable::Impl {
   // can no longer be trusted.
   Status ErrnoStatus(std::string_view what) {
     const int e = errno;
+    // An exception response is named by its code, as the table and Modbus tools name it.
+    const bool exception = e > MODBUS_ENOBASE && e < EMBBADCRC;
     const std::string msg =
-        fmt::format("{} {}: {} (errno {})", endpoint_, what, modbus_strerror(e), e);
+        exception ? fmt::format("{} {}: Modbus exception {:02d} ({})", endpoint_, what,
+                                e - MODBUS_ENOBASE, modbus_strerror(e))
+                  : fmt::format("{} {}: {} (errno {})", endpoint_, what, modbus_strerror(e), e);
     switch (e) {
       case EMBXILFUN:
       case EMBXILADD:

@@ -162,9 +162,13 @@ TEST(ModbusLoopbackTest, ExceptionsMapToStatuses) {
   station->SetExceptionCode(MODBUS_EXCEPTION_SLAVE_OR_SERVER_BUSY);
   Result<hardware::TableStatus> st = (*table)->ReadStatus();
   EXPECT_EQ(st.status().code(), StatusCode::kUnavailable) << st.status();
+  // Named by its code, as the table's documentation and Modbus tools name it.
+  EXPECT_NE(st.status().message().find("read status: Modbus exception 06 ("), std::string::npos)
+      << st.status();
   station->SetExceptionCode(MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS);
   st = (*table)->ReadStatus();
   EXPECT_EQ(st.status().code(), StatusCode::kFailedPrecondition) << st.status();
+  EXPECT_NE(st.status().message().find("Modbus exception 02 ("), std::string::npos) << st.status();
   station->SetExceptionCode(0);
   EXPECT_TRUE((*table)->ReadStatus().ok());  // the device answered each time: still connected
   EXPECT_EQ((*table)->connections(), 1);
