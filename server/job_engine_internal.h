@@ -89,6 +89,8 @@ class JobEngine::Run final : public ProcedureContext {
   bool Renew();  // false: the lease is lost (stop requested, nothing more is written)
   bool Abort(const Status& s);  // true when `s` is ABORTED: marks the lease lost
   void StopTable();
+  // `s` (a failed attempt) is FAILED_PRECONDITION and the table is in fault heartbeat_lost.
+  bool RefusedForHeartbeatLost(const Status& s);
   bool CancelRequested();
   void Monitor(std::stop_token st);
   std::string StepName(int index) const;

@@ -396,6 +396,33 @@ TEST_F(JobEngineTest, HeartbeatLostLatchedWhileConnectedIsClearedBeforeTheRetry)
       << (*steps)[1].message;
 }
 
+// heartbeat_lost latched after the attempt cleared it, before the step's command: the
+// command is refused (FAILED_PRECONDITION), which for that fault alone is retried too.
+TEST_F(JobEngineTest, ACommandRefusedForHeartbeatLostIsRetried) {
+  const std::int64_t id = Submit(1e9);
+  bool injected = false;
+  before_step_ = [&](int index) {
+    if (index == 2 && !injected) {
+      injected = true;
+      sim_->table().WithController([](sim::TableController& c) {
+        c.InjectFault(hardware::FaultCode::kHeartbeatLost, "no heartbeat for 1 s");
+      });
+    }
+  };
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  ASSERT_TRUE(injected);
+  const storage::Job j = Job(id);
+  ASSERT_EQ(j.state, JobState::kCompleted) << j.message;
+  EXPECT_EQ(run_steps_.load(), 5);  // step 3 ran twice
+  auto steps = store_->ListJobSteps(id);
+  ASSERT_EQ(steps->size(), 4u);
+  EXPECT_NE((*steps)[2].message.find("retried: attempt 1 failed: FAILED_PRECONDITION"),
+            std::string::npos)
+      << (*steps)[2].message;
+  EXPECT_NE((*steps)[2].message.find("heartbeat_lost"), std::string::npos) << (*steps)[2].message;
+}
+
 TEST_F(JobEngineTest, OtherTableFaultsStayForAnOperator) {
   const std::int64_t id = Submit(1e9);
   sim_->table().WithController([](sim::TableController& c) {

@@ -150,6 +150,17 @@ bool JobEngine::Run::Renew() {
   return !Abort(r.status());
 }
 
+bool JobEngine::Run::RefusedForHeartbeatLost(const Status& s) {
+  // A command refused, or a step refused to start, because the table latched heartbeat_lost
+  // after this attempt cleared it (e.g. between its stream's pre-command rows and the
+  // command): the next attempt clears it again (ClearHeartbeatLost), so it is retried like a
+  // stop under the window, within the same budget.
+  if (s.code() != StatusCode::kFailedPrecondition || lost_ || !slot_.table) return false;
+  Result<hardware::TableStatus> st = slot_.table->ReadStatus();
+  return st.ok() && st->mode == hardware::TableMode::kFault &&
+         st->fault == hardware::FaultCode::kHeartbeatLost;
+}
+
 void JobEngine::Run::StopTable() {
   if (lost_ || !slot_.table) return;
   (void)slot_.table->Stop();
@@ -295,7 +306,7 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
       return r.status();
     }
     const Status& s = r.status();
-    if (!Retryable(s.code())) {
+    if (!Retryable(s.code()) && !RefusedForHeartbeatLost(s)) {
       next = Fail(fmt::format("{} failed: {} (not retried: fix the parameters or the station's "
                               "state and resubmit){}",
                               StepName(index), s.ToString(),

@@ -27,9 +27,13 @@
 // Failures of a step: the table is stopped; UNAVAILABLE, DEADLINE_EXCEEDED, DATA_LOSS and
 // ABORTED are retried (a fresh table connection after UNAVAILABLE) after a capped
 // exponential backoff with full jitter, up to max_attempts_per_step; any other code
-// (INVALID_ARGUMENT, FAILED_PRECONDITION, ...) fails the job at once. The job's message
-// names the step (number and description), the error, and the attempts made. The failed
-// step's row is written with state `failed` and that message.
+// (INVALID_ARGUMENT, FAILED_PRECONDITION, ...) fails the job at once, except a
+// FAILED_PRECONDITION while the table is in fault heartbeat_lost (its command refused),
+// which is retried too. Before every attempt a latched heartbeat_lost is cleared (the table
+// stopped itself because heartbeats did not reach it; the connection answers now); every
+// other fault is left for an operator. The job's message names the step (number and
+// description), the error, and every earlier attempt's error. The failed step's row is
+// written with state `failed` and that message.
 //
 // Checkpoints: a checkpoint write that fails (a busy database, a full or failing disk) is
 // retried after the same backoff, up to `checkpoint_attempts` times; when it keeps failing
