@@ -69,6 +69,13 @@ add_test(NAME api_crash_campaign
                  $<TARGET_FILE:gyrocal> ${PROJECT_SOURCE_DIR}/api --kills 5 --seed 1)
 set_tests_properties(api_crash_campaign PROPERTIES TIMEOUT 300 ENVIRONMENT "${GYROCAL_TEST_ENV}")
 
+# The fault campaign, short: every simulator fault injected into every job type while it
+# steps, one round each (docs/reliability.md; bench/fault_campaign.sh runs the long one).
+add_test(NAME api_fault_campaign
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/fault_campaign.py
+                 $<TARGET_FILE:gyrocal> ${PROJECT_SOURCE_DIR}/api --reps 1 --seed 1)
+set_tests_properties(api_fault_campaign PROPERTIES TIMEOUT 400 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+
 # One gyrocal serve per data directory; a restart applies station changes of the config.
 add_test(NAME api_serve_restart
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api/serve_restart_test.py

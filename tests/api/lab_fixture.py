@@ -63,12 +63,14 @@ class Station:
 
 class Lab:
     def __init__(self, binary, stations=None, tokens=None, speed=50, prefix="gyrocal_lab_",
-                 server_port=0, tls=False, server_extra=""):
+                 server_port=0, tls=False, server_extra="", seed=None):
         self.binary = binary
         self.stations = stations or [Station(f"st_{os.getpid()}")]
         # role -> token (8+ characters); the audit user is "<role>:test".
         self.tokens = tokens or {"operator": "lab-operator-token"}
         self.speed = speed
+        # The simulator's --seed (None: its default).
+        self.seed = seed
         # 0: ephemeral; a fixed port keeps the address across restart_serve().
         self.server_port = server_port
         # True: a self-signed certificate for 127.0.0.1 (openssl), served with TLS only;
@@ -123,7 +125,8 @@ class Lab:
 
     def start_sim(self):
         lab = os.path.join(self.tmp, "lab.toml")
-        self._start("sim", ["sim", "--config", lab, "--speed", str(self.speed)], r"ready")
+        seed = [] if self.seed is None else ["--seed", str(self.seed)]
+        self._start("sim", ["sim", "--config", lab, "--speed", str(self.speed)] + seed, r"ready")
         self.sim = self.procs[-1]
 
     def stop_sim(self):
