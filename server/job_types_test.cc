@@ -12,8 +12,8 @@
 #include <sstream>
 #include <string>
 
-#include "gyrocal/v1/catalog.pb.h"
 #include "gyrocal/hardware/testing/turntables.h"
+#include "gyrocal/v1/catalog.pb.h"
 
 namespace gyrocal::server {
 namespace {
