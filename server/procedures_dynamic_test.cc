@@ -8,6 +8,7 @@
 #include <complex>
 
 #include "gyrocal/analysis/response_model.h"
+#include "gyrocal/common/clock.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/sim/imu_model.h"
 #include "gyrocal/sim/lab_config.h"
@@ -256,6 +257,39 @@ TEST(DynamicProceduresTest, AShockCutShortByAStopIsAbortedNotRecorded) {
   // Run again (the decorator stops the table only once), the step records its pulse.
   Result<StepData> again = (*p)->RunStep(0, ctx);
   ASSERT_TRUE(again.ok()) << again.status();
+}
+
+// A shock carries the table on by its end rate (2aT/π = 64 deg/s for 5000 deg/s², 20 ms)
+// through the 0.2 s plateau: about 13° per pulse. A table left 10° from its +180° limit
+// (a job failed half-way, a pulse cut short and retried) ran into the limit on the next
+// positive pulse (fault position_limit). Every step starts from the middle of the travel.
+TEST(DynamicProceduresTest, EveryShockStartsFromTheMiddleOfTheTravel) {
+  sim::SimStationConfig c = *sim::StationKindDefaults("shock_table");
+  c.id = Id("proc_shock_mid");
+  c.table.speed = 1;
+  c.block_samples = 500;
+  Rig r = Start(c, sim::MakeSingleAxisGyroDut(CleanGyro(c.sample_rate_hz), {}, 2, 37));
+  ASSERT_TRUE(r.table->MoveTo({0, 170, 0, 0}).ok());
+  ASSERT_TRUE(SystemClock::Instance().WaitFor(
+      [&] {
+        Result<hardware::TableStatus> st = r.table->ReadStatus();
+        return st.ok() && st->all_settled() && std::abs(st->axes.at(0).angle_deg - 170) < 0.01;
+      },
+      std::chrono::seconds(20)));
+  auto p = MakeProcedure("shock_delay",
+                         {{"pulses", {{{"width_s", 0.02}, {"peak_dps2", 5000}}}},
+                          {"repeats", 2},
+                          {"grating_pitch_deg", 0.1}},
+                         r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  SimContext ctx(*r.table, *r.acq);
+  Result<ProcedureOutput> out = RunAll(**p, ctx);
+  ASSERT_TRUE(out.ok()) << out.status();
+  Result<hardware::TableStatus> st = r.table->ReadStatus();
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->fault, hardware::FaultCode::kNone) << st->fault_text;
+  // Two pulses of opposite sign from 0°: the table ends within one pulse's travel of it.
+  EXPECT_LT(std::abs(st->axes.at(0).angle_deg), 20);
 }
 
 TEST(DynamicProceduresTest, ParametersAndStationsAreValidated) {

@@ -10,13 +10,19 @@
 //                       shock_plateau_s; a real table states its own) and then brakes, so the
 //                       record stops 0.05 s of station time before the brake even when the
 //                       acknowledgement comes that much after the pulse started.
-// Repeats alternate the pulse sign so the angle of a limited-travel axis stays bounded.
+// On an axis of limited travel that has position mode, each step first moves the table to
+// the middle of its travel and waits until it reports settled there, so that every pulse
+// (which carries the table on by its end rate through the plateau) has room whatever the
+// steps before it did: a pulse cut short and retried, or a job failed half-way, would
+// otherwise leave the table off centre and the next pulses would drive it into its travel
+// limit (fault position_limit). Repeats alternate the pulse sign.
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include "gyrocal/analysis/result_json.h"
 #include "gyrocal/analysis/shock.h"
@@ -46,17 +52,21 @@ class ShockDelayProcedure final : public Procedure {
  public:
   ShockDelayProcedure(std::vector<PulseSpec> specs, std::string channel,
                       analysis::ShockQuantity quantity, bool quadrature, double pitch_deg,
-                      double reference_rel_u, std::int64_t max_record_samples)
+                      double reference_rel_u, std::int64_t max_record_samples,
+                      std::optional<double> centre_deg)
       : specs_(std::move(specs)),
         channel_(std::move(channel)),
         quantity_(quantity),
         quadrature_(quadrature),
         pitch_deg_(pitch_deg),
         reference_rel_u_(reference_rel_u),
-        max_record_samples_(static_cast<std::size_t>(max_record_samples)) {
+        max_record_samples_(static_cast<std::size_t>(max_record_samples)),
+        centre_deg_(centre_deg) {
     for (const PulseSpec& s : specs_) {
+      // The move back to the middle and its settling: about a second of station time.
       plan_.push_back({fmt::format("shock {:+g} deg/s^2, {:g} ms", s.peak_dps2, s.width_s * 1e3),
-                       PreS(s) + s.width_s + 0.2 + 1, PreS(s) + s.width_s + kPlateauRecordS});
+                       PreS(s) + s.width_s + 0.2 + 1 + (centre_deg_ ? 1 : 0),
+                       PreS(s) + s.width_s + kPlateauRecordS});
     }
   }
   std::string_view type() const override { return kType; }
@@ -64,6 +74,21 @@ class ShockDelayProcedure final : public Procedure {
 
   Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
     const PulseSpec& s = specs_.at(static_cast<std::size_t>(index));
+    if (centre_deg_) {
+      // To the middle of the travel, settled there (one settled row is enough).
+      hardware::WindowRequest at;
+      at.samples = 1;
+      at.channels = {"table.axis0.angle"};
+      at.command = [&] {
+        return CommandAndAcknowledge(ctx.table(), [&] {
+          return ctx.table().MoveTo({0, *centre_deg_, 0, 0});
+        });
+      };
+      at.held_mode = [] { return hardware::TableMode::kPosition; };
+      ctx.Activity(fmt::format("to {:g} deg, the middle of the travel", *centre_deg_));
+      GYROCAL_RETURN_IF_ERROR(
+          hardware::AcquireWindow(ctx.acquisition(), at, ctx.stop_token()).status());
+    }
     hardware::WindowRequest req;
     req.wait_settled = false;
     req.pre_s = PreS(s);
@@ -166,6 +191,7 @@ class ShockDelayProcedure final : public Procedure {
   double pitch_deg_;
   double reference_rel_u_;
   std::size_t max_record_samples_;
+  std::optional<double> centre_deg_;  // the middle of a limited axis' travel, or none
   std::vector<StepPlan> plan_;
 };
 
@@ -230,9 +256,14 @@ Result<std::unique_ptr<Procedure>> MakeShockDelay(const nlohmann::json& p,
         fmt::format("shock_delay: grating_pitch_deg is required (station {} has quadrature output)",
                     st.station_id));
   }
-  return std::unique_ptr<Procedure>(
-      new ShockDelayProcedure(std::move(specs), channel, quantity, quadrature, pitch,
-                              st.reference_relative_uncertainty, st.limits.max_record_samples));
+  const hardware::AxisLimits& axis = st.capabilities.axes[0];
+  std::optional<double> centre;
+  if (!axis.continuous && st.capabilities.Supports(hardware::kSupportsPosition)) {
+    centre = 0.5 * (axis.min_angle_deg + axis.max_angle_deg);
+  }
+  return std::unique_ptr<Procedure>(new ShockDelayProcedure(
+      std::move(specs), channel, quantity, quadrature, pitch, st.reference_relative_uncertainty,
+      st.limits.max_record_samples, centre));
 }
 
 PlannedSteps ShockDelaySteps(const google::protobuf::Message& params) {
