@@ -14,8 +14,9 @@ for seed in $(seq 1 "$runs"); do
   /usr/bin/python3 "$GYROCAL_ROOT/tests/api/fault_campaign.py" "$GYROCAL_BUILD/cli/gyrocal" \
     "$GYROCAL_ROOT/api" --reps "$rounds" --seed "$seed" --counts "$out/$seed.json" \
     >"$out/$seed.log" 2>&1 || echo "run with seed $seed broke a rule (log: $out/$seed.log)"
-  grep '^Fault campaign' "$out/$seed.log" || { tail -40 "$out/$seed.log"; exit 1; }
-  counts+=("$out/$seed.json")
+  grep '^Fault campaign\|^the campaign stopped' "$out/$seed.log" ||
+    { tail -40 "$out/$seed.log"; exit 1; }
+  [ -f "$out/$seed.json" ] && counts+=("$out/$seed.json")
 done
 echo "date: $(date -u +%Y-%m-%d), machine: $(nproc) cores, bench/fault_campaign.sh $rounds $runs"
 echo "logs: $out"

@@ -23,15 +23,17 @@ faults:
   sim_killed        `gyrocal sim` SIGKILLed while all five jobs step, restarted on the same
                     ports (new tables, new stream sessions)
 
-Then, for every job: (a) after its final state the table's mode register reads 0 (idle),
-or its fault mode when a table fault is latched (the server's "at rest", IsRestMode), and
-GetStation says at rest; (b) it COMPLETED (the step rows show the retries) or FAILED with a
-message naming the fault; (c) a completed job's result is made of exactly its steps' blobs
-and each blob's rows are one gapless run of the stream (last_sample - first_sample + 1 ==
-rows, docs/storage.md "Step data blobs"); (d) at the end, with the server stopped,
-`gyrocal verify` passes. A latched table fault is reset between rounds as an operator
-would: the server stopped (it releases the tables), reset_fault written over Modbus, the
-server started again.
+Then, for every job: the fault landed while it ran; (a) after its final state the table's
+mode register reads 0 (idle), or its fault mode when a table fault is latched (the server's
+"at rest", IsRestMode), and GetStation says at rest (unless the job's message says the
+server could not reach the table at the end); (b) it COMPLETED (the step rows show the
+retries) or FAILED with a message naming the fault; (c) a completed job's result is made of
+exactly its steps' blobs and each blob's rows are one gapless run of the stream
+(last_sample - first_sample + 1 == rows, docs/storage.md "Step data blobs"), and the rate
+job measured the gyro's scale factor (a window of a stopped table would not); (d) at the
+end, with the server stopped, `gyrocal verify` passes. A latched table fault is reset
+between rounds as an operator would: the server stopped (it releases the tables),
+reset_fault written over Modbus, the server started again.
 
 Prints one line per cell and a table fault × job type → outcome counts (the table of
 docs/reliability.md, "Fault campaign"); exits 1 when any cell broke a rule.
@@ -42,6 +44,7 @@ import json
 import os
 import random
 import re
+import shutil
 import signal
 import sqlite3
 import struct
@@ -524,11 +527,16 @@ def main():
     started = time.time()
     try:
         c.start()
-        for fault in FAULTS:
-            for rep in range(args.reps):
-                t0 = time.time()
-                c.round(fault, rep)
-                print(f"round {fault.name} #{rep + 1}: {time.time() - t0:.1f} s", flush=True)
+        stopped = None  # why the rounds stopped early (a table that could not be reset)
+        try:
+            for fault in FAULTS:
+                for rep in range(args.reps):
+                    t0 = time.time()
+                    c.round(fault, rep)
+                    print(f"round {fault.name} #{rep + 1}: {time.time() - t0:.1f} s", flush=True)
+        except AssertionError as e:
+            stopped = f"the campaign stopped in round {fault.name} #{rep + 1}: {e}"
+            print(stopped, flush=True)
         code = c.stop()
         assert code == 0, f"gyrocal serve exited {code}"
         db = sqlite3.connect(f"file:{os.path.join(c.lab.data_dir, 'gyrocal.db')}?mode=ro",
@@ -547,6 +555,8 @@ def main():
             if broke:
                 bad.append((cell, broke))
         db.close()
+        if stopped:
+            bad.append(({"fault": "-", "type": "-"}, [stopped]))
         v = subprocess.run([args.binary, "verify", "--data-dir", c.lab.data_dir],
                            capture_output=True, text=True, env=c.lab.env, timeout=120)
         if v.returncode != 0:
@@ -557,7 +567,8 @@ def main():
         print("\n".join(summary_table(records)))
         if args.counts:
             with open(args.counts, "w") as f:
-                json.dump({"run": run, "cells": records}, f, indent=1)
+                json.dump({"run": run + (f" ({stopped})" if stopped else ""), "cells": records},
+                          f, indent=1)
         assert not bad, f"{len(bad)} cell(s) broke a rule: " + "; ".join(
             f"{cl['fault']} × {cl['type']}: {'; '.join(b)}" for cl, b in bad)
         print(f"fault campaign: {len(c.cells)} jobs, every cell as required, verify ok: ok")
@@ -567,6 +578,7 @@ def main():
         raise
     finally:
         c.lab.stop()
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 main()
