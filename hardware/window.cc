@@ -39,12 +39,19 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
   acq.DiscardBacklog();
   Window w;
   std::vector<std::size_t> picks;
-  std::size_t c_settled = 0;
+  std::size_t c_settled = 0, c_mode = 0;
+  std::optional<TableMode> held;
   double t_first = 0, t_ack = 0;
   bool have_layout = false, commanded = !req.command, started = false;
   std::size_t remaining = req.samples;
-  // Rows before the acknowledgement kept for the pre window (wait_settled = false).
-  std::deque<std::pair<double, std::vector<double>>> pre;
+  // Rows before the acknowledgement kept for the pre window (wait_settled = false), with
+  // their times and stream numbers.
+  struct PreRow {
+    double t;
+    std::uint64_t sample;
+    std::vector<double> values;
+  };
+  std::deque<PreRow> pre;
   std::size_t pre_rows = 0;
   std::vector<double> row;
   int reported_tenth = 0;
@@ -58,6 +65,9 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
     chunk.clear();
     return s;
   };
+  // A sink gets the stream number of the last row with the layout, before the rows: the
+  // one a window without a gap ends at; the window checks that it does.
+  std::uint64_t predicted_last = 0;
   while (true) {
     if (stop.stop_requested()) return Status(StatusCode::kCancelled, "acquisition cancelled");
     Result<SampleBlock> b = acq.Next(req.block_timeout);
@@ -98,15 +108,23 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
             fmt::format("station {} publishes no table.settled channel", b->station));
       }
       c_settled = s.value_or(0);
+      const std::optional<std::size_t> m = b->FindChannel("table.mode");
+      if (req.held_mode && !m) {
+        return InvalidArgumentError(
+            fmt::format("station {} publishes no table.mode channel", b->station));
+      }
+      c_mode = m.value_or(0);
     }
     for (std::size_t i = 0; i < b->n_samples; ++i) {
       const double t = b->t0_s + static_cast<double>(i) * b->dt_s;
+      const std::uint64_t sample = b->first_sample + i;
       const double* src = b->data.data() + i * nc;
       if (!commanded && t >= t_first + req.pre_s) {
         Result<double> ack = req.command();
         if (!ack.ok()) return ack.status();
         t_ack = *ack;
         commanded = true;
+        if (req.held_mode) held = req.held_mode();
       }
       // A sample stamped at the acknowledgement shows the state before the command; half a
       // period absorbs the rounding between t0 + i·dt and the station clock.
@@ -117,18 +135,21 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
         } else if (!after) {
           row.assign(picks.size(), 0);
           for (std::size_t k = 0; k < picks.size(); ++k) row[k] = src[picks[k]];
-          pre.emplace_back(t, row);
+          pre.push_back({t, sample, row});
           while (pre.size() > pre_rows) pre.pop_front();
           continue;
         }
         started = true;
-        w.t0_s = pre.empty() ? t : pre.front().first;
+        w.t0_s = pre.empty() ? t : pre.front().t;
+        w.first_sample = pre.empty() ? sample : pre.front().sample;
         if (to_sink) {
           // Every row the window will hold: the pre rows and `remaining` from here on.
           w.rows = pre.size() + remaining;
+          predicted_last = *w.first_sample + w.rows - 1;
+          w.last_sample = predicted_last;
           GYROCAL_RETURN_IF_ERROR(req.sink.begin(w));
         }
-        for (const auto& [pt, pr] : pre) out.insert(out.end(), pr.begin(), pr.end());
+        for (const PreRow& p : pre) out.insert(out.end(), p.values.begin(), p.values.end());
         w.rows = pre.size();
         pre.clear();
       } else if (req.wait_settled && src[c_settled] != 1) {
@@ -137,9 +158,27 @@ Result<Window> AcquireWindow(Acquisition& acq, const WindowRequest& req, std::st
                                   "into the window",
                                   t, w.rows));
       }
+      if (held && after && src[c_mode] != static_cast<double>(*held)) {
+        const double m = src[c_mode];
+        const bool known =
+            m >= 0 && m <= static_cast<double>(TableMode::kFault) && m == std::floor(m);
+        return Status(StatusCode::kAborted,
+                      fmt::format("the table left {} mode at t = {:.6f} s, {} samples into the "
+                                  "window (now {})",
+                                  TableModeName(*held), t, w.rows,
+                                  known ? std::string(TableModeName(static_cast<TableMode>(m)))
+                                        : fmt::format("mode {:g}", m)));
+      }
       for (std::size_t k = 0; k < picks.size(); ++k) out.push_back(src[picks[k]]);
       ++w.rows;
+      w.last_sample = sample;
       if (--remaining == 0) {
+        if (to_sink && sample != predicted_last) {
+          return DataLossError(fmt::format(
+              "the window ended at stream sample {}, not at the {} its {} rows from sample {} "
+              "end at",
+              sample, predicted_last, w.rows, *w.first_sample));
+        }
         GYROCAL_RETURN_IF_ERROR(hand_over());
         return w;
       }

@@ -48,6 +48,34 @@ std::string StopAndWaitForRest(hardware::Turntable& table, Clock& clock, double 
   return why;
 }
 
+Status ClearHeartbeatLost(hardware::Turntable& table, Clock& clock, double timeout_s,
+                          const std::string& station_id) {
+  Result<hardware::TableStatus> st = table.ReadStatus();
+  if (!st.ok()) return st.status();
+  if (st->mode != hardware::TableMode::kFault || st->fault != hardware::FaultCode::kHeartbeatLost) {
+    return Status::Ok();
+  }
+  spdlog::warn("station {}: clearing the heartbeat_lost fault ({}): the connection heartbeats now",
+               station_id, st->fault_text);
+  const double since_s = st->time_s;
+  Status reset;
+  const auto failsafe = std::chrono::microseconds(static_cast<std::int64_t>(10 * timeout_s * 1e6));
+  clock.WaitFor(
+      [&] {
+        reset = table.ResetFault();
+        if (reset.ok()) return true;
+        // Refused while the axes still brake (not_allowed_now): try again until they rest.
+        Result<hardware::TableStatus> now = table.ReadStatus();
+        if (!now.ok()) {
+          reset = now.status();
+          return true;
+        }
+        return now->time_s - since_s > timeout_s;
+      },
+      failsafe, {}, std::chrono::milliseconds(20));
+  return reset.ok() ? reset : reset.WithContext("clearing the table's heartbeat_lost fault");
+}
+
 std::string StreamRestartWarning(const std::vector<StepData>& steps) {
   std::string changes;
   const StepData* prev = nullptr;
@@ -159,6 +187,17 @@ bool JobEngine::Run::Renew() {
   }
   // Only ABORTED proves someone else has the job; a storage hiccup is retried next beat.
   return !Abort(r.status());
+}
+
+bool JobEngine::Run::RefusedForHeartbeatLost(const Status& s) {
+  // A command refused, or a step refused to start, because the table latched heartbeat_lost
+  // after this attempt cleared it (e.g. between its stream's pre-command rows and the
+  // command): the next attempt clears it again (ClearHeartbeatLost), so it is retried like a
+  // stop under the window, within the same budget.
+  if (s.code() != StatusCode::kFailedPrecondition || lost_ || !slot_.table) return false;
+  Result<hardware::TableStatus> st = slot_.table->ReadStatus();
+  return st.ok() && st->mode == hardware::TableMode::kFault &&
+         st->fault == hardware::FaultCode::kHeartbeatLost;
 }
 
 void JobEngine::Run::StopTable() {
@@ -290,6 +329,12 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
       Publish();
     }
     Status hw = slot_.EnsureHardware();
+    // A heartbeat_lost latched since the last attempt (the heartbeats went unanswered: link
+    // down, Modbus exceptions) is cleared before the step is tried again.
+    if (hw.ok()) {
+      hw = ClearHeartbeatLost(*slot_.table, engine_.clock_, engine_.options_.rest_timeout_s,
+                              claimed_.station.id);
+    }
     Result<StepData> r = hw.ok() ? proc_->RunStep(index, *this) : Result<StepData>(hw);
     if (r.ok()) {
       r->index = index;
@@ -318,7 +363,7 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
                                  stream_->failure().ToString()));
       return s;
     }
-    if (!Retryable(s.code())) {
+    if (!Retryable(s.code()) && !RefusedForHeartbeatLost(s)) {
       next = Fail(fmt::format("{} failed: {} (not retried: fix the parameters or the station's "
                               "state and resubmit){}",
                               StepName(index), s.ToString(),
@@ -328,8 +373,9 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
     }
     if (attempt >= max_attempts) {
       next = Fail(fmt::format("{} failed after {} attempt(s); last error: {} (check the "
-                              "station's connection and data stream, then resubmit)",
-                              StepName(index), attempt, s.ToString()),
+                              "station's connection and data stream, then resubmit){}",
+                              StepName(index), attempt, s.ToString(),
+                              retries_.empty() ? "" : "; earlier: " + retries_),
                   index);
       return s;
     }

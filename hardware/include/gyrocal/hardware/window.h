@@ -14,8 +14,12 @@
 //   - without: the pre_s rows before the acknowledgement plus `samples` rows after it.
 // The rows go to Window::data, or, with a `sink`, to the sink as they arrive (a long record
 // is never held in memory: the job engine streams it to the step's blob).
+// With `held_mode`, every row of the window after the acknowledgement must show that mode in
+// its "table.mode" channel (else ABORTED: the table was stopped or faulted under the window,
+// by a lost link, the watchdog or a fault, and the rows are not of the commanded motion).
 // Errors: DATA_LOSS / DEADLINE_EXCEEDED from the stream (the window is unusable: retry),
-// CANCELLED when `stop` is requested, INVALID_ARGUMENT for a missing channel or a window
+// ABORTED when the table leaves its settled state or `held_mode` (retry), CANCELLED when
+// `stop` is requested, INVALID_ARGUMENT for a missing channel or a window
 // beyond max_record_samples, and whatever `command` or the sink returns.
 //
 // Thread-safety: uses `acquisition` from the calling thread only.
@@ -25,12 +29,14 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <span>
 #include <stop_token>
 #include <string>
 #include <vector>
 
 #include "gyrocal/hardware/acquisition.h"
+#include "gyrocal/hardware/turntable.h"
 
 namespace gyrocal::hardware {
 
@@ -39,8 +45,10 @@ struct Window;
 // Where a window's rows go instead of Window::data (WindowRequest::sink).
 struct WindowSink {
   // Once, when the window starts and before its first row: the window's layout (session,
-  // channels, t0_s, dt_s) with `rows` the number of rows it will hold (pre_s rows included)
-  // and no data. The window then holds exactly that many rows, unless it fails.
+  // channels, t0_s, dt_s, first_sample) with `rows` the number of rows it will hold (pre_s
+  // rows included), last_sample the stream number those rows end at without a gap, and no
+  // data. The window then holds exactly that many rows ending there, unless it fails
+  // (DATA_LOSS when it would end elsewhere).
   std::function<Status(const Window& layout)> begin;
   // The rows in order, whole rows (row-major, the layout's channels), as they arrive: a
   // block of the stream at a time. The span is valid during the call only.
@@ -55,6 +63,10 @@ struct WindowRequest {
   // Runs the step's command; returns the station time of its acknowledgement. Empty: no
   // command (the window starts at the first block, or at the first settled sample).
   std::function<Result<double>()> command;
+  // Called once, right after `command`: the mode the command put the table in and that it
+  // must hold through the window (position, rate, sine; shock, which lasts through the
+  // pulse and its plateau; idle for a stop), or nullopt: no check.
+  std::function<std::optional<TableMode>()> held_mode;
   std::vector<std::string> channels;  // columns to keep (empty: all), in this order
   // > 0: the most rows (pre_s rows included) the window may hold. A window that would need
   // more, at the rate of the stream's first block, is INVALID_ARGUMENT before anything is
@@ -74,6 +86,11 @@ struct WindowRequest {
 
 struct Window {
   std::uint64_t session = 0;  // the stream's session (SampleBlock::session) it came from
+  // The stream's numbers (SampleBlock::first_sample + i, within `session`) of row 0 and of
+  // the last row, each taken from the block that carried it: a window without a gap has
+  // last_sample - first_sample + 1 == rows, which a reader of the stored step can check.
+  // Unset in a window decoded from a step blob written before they were recorded.
+  std::optional<std::uint64_t> first_sample, last_sample;
   std::vector<ChannelInfo> channels;
   double t0_s = 0;  // station time of row 0
   double dt_s = 0;
