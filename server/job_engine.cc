@@ -109,7 +109,8 @@ void JobEngine::Slot::NoteHeldElsewhere(const std::string& why) {
     spdlog::warn("station {}: {}; its jobs wait until the table is free", entry.context.station_id,
                  why);
   } else if (why.empty() && was) {
-    spdlog::info("station {}: the table is ours again; it takes jobs", entry.context.station_id);
+    // At the warning's level, so that whoever saw the warning sees its end.
+    spdlog::warn("station {}: the table is ours again; it takes jobs", entry.context.station_id);
   }
   if (!why.empty()) {
     std::lock_guard l(table_mu);

@@ -152,7 +152,11 @@ with Lab(binary, stations=[station], tokens=TOKENS, prefix="gyrocal_two_") as la
     jb = wait_final(lab, b_addr, job_b, 120, during=watch_owner)
     assert jb["state"] == "JOB_STATE_COMPLETED", jb
     assert set(b_owner_seen) <= {0, b_id} and b_id in b_owner_seen, b_owner_seen
-    assert "the table is ours again" in lab.log("serve_b"), lab.log("serve_b")
+    # The log is drained by a reader thread: the line may trail the job's end a little.
+    deadline = time.time() + 10
+    while "the table is ours again" not in lab.log("serve_b"):
+        assert time.time() < deadline, lab.log("serve_b")
+        time.sleep(0.1)
     # Every end at rest: B's stop was executed, not skipped as another client's repeat.
     deadline = time.time() + 2
     while owner_and_mode(station.port) != (b_id, 0):
