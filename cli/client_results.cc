@@ -50,7 +50,9 @@ void PrintResult(const Connection& c, const v1::Result& r) {
   std::vector<std::vector<std::string>> rows;
   for (const v1::Metric& m : r.metrics()) {
     const v1::Quantity& q = m.quantity();
-    const auto [value, u] = ValueAndUncertainty(q);
+    // A limit the job did not evaluate has no quantity.
+    const auto [value, u] =
+        m.has_quantity() ? ValueAndUncertainty(q) : std::pair<std::string, std::string>{"-", "-"};
     rows.push_back({m.metric(), value, u, q.unit().empty() ? "-" : q.unit(),
                     m.has_limit() ? LimitText(m.limit()) : "-", VerdictShort(m.verdict())});
   }

@@ -2,9 +2,11 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "gyrocal/common/failpoint.h"
+#include "gyrocal/server/job_types.h"
 #include "gyrocal/server/spec_limits.h"
 #include "gyrocal/server/step_codec.h"
 #include "job_engine_internal.h"
@@ -550,6 +552,28 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
   auto model = store.GetDutModel(dut->model_id);
   if (!model.ok()) return Fail("reading the DUT model failed: " + model.status().ToString());
 
+  // Limits of the model for metrics this job type reports that this job did not (e.g. an
+  // Allan term its record does not resolve): recorded, and the verdict cannot be PASS.
+  nlohmann::json unchecked = nlohmann::json::array();
+  std::string unchecked_text;
+  if (const JobTypeInfo* type = FindJobType(claimed_.job.job_type)) {
+    for (const storage::SpecLimit& lim : model->spec_limits) {
+      if (!IsMetricKeyOf(*type, lim.metric)) continue;
+      const bool reported = std::any_of(
+          out->metrics.begin(), out->metrics.end(),
+          [&](const auto& m) { return m.metric == lim.metric && std::isfinite(m.value); });
+      if (reported) continue;
+      nlohmann::json l = {{"metric", lim.metric}, {"unit", lim.unit}};
+      if (lim.lower) l["lower"] = *lim.lower;
+      if (lim.upper) l["upper"] = *lim.upper;
+      unchecked.push_back(std::move(l));
+      unchecked_text += (unchecked_text.empty() ? "" : ", ") + lim.metric;
+    }
+  }
+  // Only when there is one: otherwise the stored analysis equals `gyrocal analyze`'s.
+  if (out->analysis.is_object() && !unchecked.empty())
+    out->analysis["unchecked_limits"] = unchecked;
+
   storage::NewResult res;
   res.job_id = id;
   res.dut_id = claimed_.job.dut_id;
@@ -586,6 +610,11 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
     res.verdicts.push_back(v);
   }
   std::string msg = res.pass ? "PASS" : "FAIL: outside the spec limits: " + failed;
+  if (!unchecked_text.empty()) {
+    if (res.pass) msg = "NOT_EVALUATED";
+    res.pass = false;  // a limit went unchecked: not a pass (ResultVerdict)
+    msg += "; spec limits not evaluated (this job did not report the metric): " + unchecked_text;
+  }
   if (!rest.empty()) msg += "; " + rest;
   // The result and the job's completion in one transaction: a crash keeps both or neither.
   auto stored = store.CompleteJob(res, fence_, msg, Ctx("completed"));

@@ -3,16 +3,41 @@
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
 
 namespace gyrocal::server {
 
 Verdict ResultVerdict(const storage::NewResult& r) {
   if (r.verdicts.empty()) return Verdict::kNotEvaluated;
-  return r.pass ? Verdict::kPass : Verdict::kFail;
+  if (r.pass) return Verdict::kPass;
+  // Not a pass: a checked limit failed, or (every checked one passed) a limit went unchecked.
+  const bool failed = std::any_of(r.verdicts.begin(), r.verdicts.end(),
+                                  [](const storage::Verdict& v) { return !v.pass; });
+  return !failed && !UncheckedLimits(r).empty() ? Verdict::kNotEvaluated : Verdict::kFail;
+}
+
+std::vector<storage::SpecLimit> UncheckedLimits(const storage::NewResult& r) {
+  std::vector<storage::SpecLimit> out;
+  const nlohmann::json j = nlohmann::json::parse(r.summary_json, nullptr, false);
+  if (!j.is_object() || !j.contains("unchecked_limits") || !j["unchecked_limits"].is_array()) {
+    return out;
+  }
+  for (const nlohmann::json& l : j["unchecked_limits"]) {
+    if (!l.is_object() || !l.contains("metric") || !l["metric"].is_string()) continue;
+    storage::SpecLimit s;
+    s.metric = l["metric"].get<std::string>();
+    if (l.contains("unit") && l["unit"].is_string()) s.unit = l["unit"].get<std::string>();
+    if (l.contains("lower") && l["lower"].is_number()) s.lower = l["lower"].get<double>();
+    if (l.contains("upper") && l["upper"].is_number()) s.upper = l["upper"].get<double>();
+    out.push_back(std::move(s));
+  }
+  return out;
 }
 
 PlanVerdict SummarizePlan(const std::vector<PlanJob>& jobs) {
-  std::vector<std::string> failed_limits, not_run, pending;
+  std::vector<std::string> failed_limits, not_run, pending, unchecked;
   int passed = 0;
   PlanVerdict v;
   for (const PlanJob& j : jobs) {
@@ -20,6 +45,9 @@ PlanVerdict SummarizePlan(const std::vector<PlanJob>& jobs) {
       ++v.jobs_completed;
       if (j.verdict == Verdict::kFail) failed_limits.push_back(j.label);
       if (j.verdict == Verdict::kPass) ++passed;
+      if (!j.unchecked.empty()) {
+        unchecked.push_back(fmt::format("{}: {}", j.label, fmt::join(j.unchecked, ", ")));
+      }
     } else if (storage::IsTerminal(j.state)) {
       not_run.push_back(j.label +
                         (j.state == storage::JobState::kFailed ? " failed" : " was cancelled") +
@@ -41,6 +69,10 @@ PlanVerdict SummarizePlan(const std::vector<PlanJob>& jobs) {
   } else if (!not_run.empty()) {
     v.verdict = Verdict::kNotEvaluated;
     v.message = fmt::format("not fully tested (resubmit the job): {}", fmt::join(not_run, "; "));
+  } else if (!unchecked.empty()) {
+    v.verdict = Verdict::kNotEvaluated;
+    v.message = fmt::format("spec limits not evaluated (the jobs did not report these metrics): {}",
+                            fmt::join(unchecked, "; "));
   } else if (passed == 0) {
     v.verdict = Verdict::kNotEvaluated;
     v.message = "no job had a spec limit to check";

@@ -12,7 +12,7 @@ namespace {
 using storage::JobState;
 
 PlanJob Job(int id, JobState s, Verdict v = Verdict::kUnspecified, std::string msg = "") {
-  return {"job " + std::to_string(id) + " (rate_scale_factor)", s, v, std::move(msg)};
+  return {"job " + std::to_string(id) + " (rate_scale_factor)", s, v, std::move(msg), {}};
 }
 
 TEST(VerdictsTest, ResultVerdictIsNotEvaluatedWithoutLimits) {
@@ -23,6 +23,42 @@ TEST(VerdictsTest, ResultVerdictIsNotEvaluatedWithoutLimits) {
   EXPECT_EQ(ResultVerdict(r), Verdict::kPass);
   r.pass = false;
   EXPECT_EQ(ResultVerdict(r), Verdict::kFail);
+}
+
+// A limit of the model for a metric this job did not report (its analysis JSON's
+// "unchecked_limits"): the result is not PASS, and a failed limit still makes it FAIL.
+TEST(VerdictsTest, AResultWithAnUncheckedLimitIsNotEvaluated) {
+  storage::NewResult r;
+  r.summary_json = R"({"kind":"allan","unchecked_limits":[{"metric":"allan.bias_instability_dph",)"
+                   R"("unit":"deg/h","upper":1.0}]})";
+  r.verdicts.push_back({"allan.arw_deg_per_sqrt_h", 0.05, "deg/sqrt(h)", std::nullopt, 0.1, true});
+  r.pass = false;  // as the engine stores it
+  const std::vector<storage::SpecLimit> u = UncheckedLimits(r);
+  ASSERT_EQ(u.size(), 1u);
+  EXPECT_EQ(u[0].metric, "allan.bias_instability_dph");
+  EXPECT_EQ(u[0].unit, "deg/h");
+  EXPECT_FALSE(u[0].lower.has_value());
+  EXPECT_EQ(u[0].upper, 1.0);
+  EXPECT_EQ(ResultVerdict(r), Verdict::kNotEvaluated);
+  r.verdicts[0].pass = false;  // and the checked one failed
+  EXPECT_EQ(ResultVerdict(r), Verdict::kFail);
+  // Results stored before the key: none unchecked.
+  r.summary_json = "{}";
+  EXPECT_TRUE(UncheckedLimits(r).empty());
+}
+
+TEST(VerdictsTest, APlanWithAnUncheckedLimitIsNotEvaluatedNamingIt) {
+  PlanJob allan = Job(2, JobState::kCompleted, Verdict::kNotEvaluated);
+  allan.label = "job 2 (allan_variance)";
+  allan.unchecked = {"allan.bias_instability_dph"};
+  const PlanVerdict v = SummarizePlan({Job(1, JobState::kCompleted, Verdict::kPass), allan});
+  EXPECT_EQ(v.verdict, Verdict::kNotEvaluated);
+  EXPECT_EQ(v.message,
+            "spec limits not evaluated (the jobs did not report these metrics): job 2 "
+            "(allan_variance): allan.bias_instability_dph");
+  // A failed limit elsewhere still decides.
+  const PlanVerdict f = SummarizePlan({Job(1, JobState::kCompleted, Verdict::kFail), allan});
+  EXPECT_EQ(f.verdict, Verdict::kFail);
 }
 
 TEST(VerdictsTest, PlanFailsAsSoonAsOneJobFailedALimit) {

@@ -559,6 +559,27 @@ TEST_F(GrpcServerTest, PlanVerdictCombinesItsJobs) {
   pr4.set_dut_id(unchecked.dut_id());
   v1::Plan plan4;
   ASSERT_TRUE(jobs_->SubmitPlan(Ctx(kOp).get(), pr4, &plan4).ok());
+  // Plan 5: a limit on the asymmetry, and a rate job at one rate (±100 deg/s), which cannot
+  // identify it: the limit goes unchecked, so the job and the plan are NOT_EVALUATED.
+  v1::CreateDutModelRequest ma = mr;
+  ma.mutable_model()->set_model_id("fog-asym");
+  ma.mutable_model()->mutable_spec_limits(0)->set_metric("rate.asymmetry_ppm");
+  ma.mutable_model()->mutable_spec_limits(0)->set_unit("ppm");
+  ma.mutable_model()->mutable_spec_limits(0)->set_lower(-1e6);
+  ma.mutable_model()->mutable_spec_limits(0)->set_upper(1e6);
+  v1::DutModel asym_model;
+  ASSERT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), ma, &asym_model).ok());
+  dr.set_model_id("fog-asym");
+  dr.set_serial("SN-A");
+  v1::Dut asym;
+  ASSERT_TRUE(catalog_->CreateDut(Ctx(kOp).get(), dr, &asym).ok());
+  v1::SubmitPlanRequest pr5 = pr3;
+  pr5.set_request_id("plan-v5");
+  pr5.set_dut_id(asym.dut_id());
+  pr5.mutable_jobs(0)->mutable_rate_scale_factor()->clear_rates_dps();
+  pr5.mutable_jobs(0)->mutable_rate_scale_factor()->add_rates_dps(100);
+  v1::Plan plan5;
+  ASSERT_TRUE(jobs_->SubmitPlan(Ctx(kOp).get(), pr5, &plan5).ok());
   engine_->Start();
 
   plan = WaitForPlan(*jobs_, kQa, "plan-v1");
@@ -598,6 +619,28 @@ TEST_F(GrpcServerTest, PlanVerdictCombinesItsJobs) {
   for (const v1::Metric& m : res.metrics()) {
     EXPECT_EQ(m.verdict(), v1::VERDICT_NOT_EVALUATED) << m.metric();
   }
+
+  plan5 = WaitForPlan(*jobs_, kOp, "plan-v5");
+  ASSERT_TRUE(plan5.done());
+  ASSERT_EQ(plan5.jobs(0).state(), v1::JOB_STATE_COMPLETED) << plan5.jobs(0).message();
+  EXPECT_EQ(plan5.jobs(0).verdict(), v1::VERDICT_NOT_EVALUATED);
+  EXPECT_THAT(plan5.jobs(0).message(), HasSubstr("not evaluated"));
+  EXPECT_THAT(plan5.jobs(0).message(), HasSubstr("rate.asymmetry_ppm"));
+  EXPECT_EQ(plan5.verdict(), v1::VERDICT_NOT_EVALUATED);
+  EXPECT_THAT(plan5.message(), HasSubstr("(rate_scale_factor): rate.asymmetry_ppm"));
+  gr.set_result_id(plan5.jobs(0).result_id());
+  v1::Result res5;
+  ASSERT_TRUE(results_->GetResult(Ctx(kQa).get(), gr, &res5).ok());
+  EXPECT_EQ(res5.verdict(), v1::VERDICT_NOT_EVALUATED);
+  const v1::Metric* row = nullptr;
+  for (const v1::Metric& m : res5.metrics()) {
+    if (m.metric() == "rate.asymmetry_ppm") row = &m;
+  }
+  ASSERT_NE(row, nullptr);
+  EXPECT_FALSE(row->has_quantity());  // nothing was measured
+  EXPECT_EQ(row->verdict(), v1::VERDICT_NOT_EVALUATED);
+  EXPECT_EQ(row->limit().unit(), "ppm");
+  EXPECT_EQ(row->limit().upper(), 1e6);
 }
 
 TEST_F(GrpcServerTest, CancelRunningJobAndWatchClientCancel) {

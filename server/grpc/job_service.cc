@@ -16,13 +16,22 @@ namespace {
 
 using grpc::ServerContext;
 
-// The DUT's overall verdict over the plan's jobs (verdicts.h).
-void SetPlanVerdict(v1::Plan* plan) {
+// The DUT's overall verdict over the plan's jobs (verdicts.h); a job whose result left a
+// limit unchecked is read from its result.
+Status SetPlanVerdict(State& st, v1::Plan* plan) {
   std::vector<PlanJob> jobs;
   for (const v1::Job& j : plan->jobs()) {
-    jobs.push_back({fmt::format("job {} ({})", j.job_id(), JobTypeName(j.spec().type())),
-                    static_cast<storage::JobState>(static_cast<int>(j.state())),
-                    static_cast<Verdict>(static_cast<int>(j.verdict())), j.message()});
+    PlanJob pj{fmt::format("job {} ({})", j.job_id(), JobTypeName(j.spec().type())),
+               static_cast<storage::JobState>(static_cast<int>(j.state())),
+               static_cast<Verdict>(static_cast<int>(j.verdict())),
+               j.message(),
+               {}};
+    if (j.verdict() == v1::VERDICT_NOT_EVALUATED && !j.result_id().empty()) {
+      GYROCAL_ASSIGN_OR_RETURN(std::int64_t rid, ParseId("result_id", j.result_id()));
+      GYROCAL_ASSIGN_OR_RETURN(storage::StoredResult r, st.store.GetResult(rid));
+      for (const storage::SpecLimit& l : UncheckedLimits(r.r)) pj.unchecked.push_back(l.metric);
+    }
+    jobs.push_back(std::move(pj));
   }
   const PlanVerdict v = SummarizePlan(jobs);
   plan->set_done(v.done);
@@ -30,6 +39,7 @@ void SetPlanVerdict(v1::Plan* plan) {
   plan->set_jobs_failed(v.jobs_failed);
   plan->set_verdict(ToProto(v.verdict));
   plan->set_message(v.message);
+  return Status();
 }
 
 class Jobs final : public v1::JobService::Service {
@@ -98,7 +108,7 @@ class Jobs final : public v1::JobService::Service {
       for (const storage::SubmitOutcome& o : done) {
         GYROCAL_RETURN_IF_ERROR(JobToProto(st_, o.job, out->add_jobs()));
       }
-      SetPlanVerdict(out);
+      GYROCAL_RETURN_IF_ERROR(SetPlanVerdict(st_, out));
       return Status();
     });
   }
@@ -117,7 +127,7 @@ class Jobs final : public v1::JobService::Service {
       for (const storage::Job& j : jobs) {
         GYROCAL_RETURN_IF_ERROR(JobToProto(st_, j, out->add_jobs()));
       }
-      SetPlanVerdict(out);
+      GYROCAL_RETURN_IF_ERROR(SetPlanVerdict(st_, out));
       return Status();
     });
   }

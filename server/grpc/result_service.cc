@@ -48,6 +48,17 @@ Status ResultToProto(State& st, const storage::StoredResult& s, v1::Result* out)
       if (v.upper) l->set_upper(*v.upper);
     }
   }
+  // A limit the job left unchecked: a metric row without a quantity, NOT_EVALUATED.
+  for (const storage::SpecLimit& u : UncheckedLimits(r)) {
+    v1::Metric* pm = out->add_metrics();
+    pm->set_metric(u.metric);
+    pm->set_verdict(v1::VERDICT_NOT_EVALUATED);
+    v1::SpecLimit* l = pm->mutable_limit();
+    l->set_metric(u.metric);
+    l->set_unit(u.unit);
+    if (u.lower) l->set_lower(*u.lower);
+    if (u.upper) l->set_upper(*u.upper);
+  }
   out->set_verdict(ToProto(ResultVerdict(r)));
   out->set_analysis_json(r.summary_json);
   out->set_software_version(r.software_version);
