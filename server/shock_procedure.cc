@@ -117,6 +117,12 @@ class ShockDelayProcedure final : public Procedure {
     std::string unit_out;
     for (const StepData& d : steps) {
       const hardware::Window& w = d.window;
+      // The pulse's width is known from its command: detecting at half of it (the detection
+      // low-pass at 3/(T/2) instead of min(3 kHz, f_s/8)) keeps the doubly differentiated
+      // reference's noise floor far below the pulse. At the 1 ms default a 20 ms, 5000
+      // deg/s² pulse on a 20 kHz quadrature reference had a floor of ~750 deg/s² and an
+      // 8σ threshold above its own peak, so noise spikes were taken for the pulse.
+      o.min_width_s = 0.5 * d.meta.at("width_s").get<double>();
       GYROCAL_ASSIGN_OR_RETURN(std::size_t out, w.Find("dut." + channel_));
       unit_out = w.channels[out].unit;
       std::vector<double> t(w.rows), y(w.rows);
