@@ -99,6 +99,7 @@ Status Run(const AnalyzeShockArgs& a) {
                      : a.dut == "acceleration" ? ShockQuantity::kAcceleration
                                                : ShockQuantity::kRate;
   opt.cutoff_factor = a.cutoff_factor;
+  opt.min_width_s = a.min_width_s;
   opt.differentiator = a.differentiator == "dft" ? analysis::Differentiator::kDft
                                                  : analysis::Differentiator::kCentralDifference;
   GYROCAL_RETURN_IF_ERROR(opt.Validate());

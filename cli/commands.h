@@ -80,6 +80,7 @@ struct AnalyzeShockArgs {
   double grating_pitch_deg = 0;            // angle per signal period (quadrature only)
   std::string dut = "rate";                // rate|acceleration|angle
   double cutoff_factor = 10;               // k in f_c = k/T
+  double min_width_s = 1e-3;               // shortest pulse to detect (detection low-pass)
   std::string differentiator = "central";  // central|dft
   bool json = false;
 };

@@ -104,6 +104,9 @@ void AddAnalyze(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>
       ->check(CLI::IsMember({"angle", "rate", "acceleration"}));
   sh->add_option("--cutoff-factor", shock.cutoff_factor,
                  "Low-pass cut-off f_c = K/T for the pulse width T (default 10)");
+  sh->add_option("--min-width-s", shock.min_width_s,
+                 "Shortest pulse width to detect, s: the detection low-pass is min(3/W, fs/8) "
+                 "(default 0.001; about half the pulse width keeps a noisy reference's floor low)");
   sh->add_option("--differentiator", shock.differentiator,
                  "Angle differentiation: central (differences, default) or dft")
       ->check(CLI::IsMember({"central", "dft"}));

@@ -76,6 +76,15 @@ TEST_F(ShockCliTest, JsonCarriesTheIssueKeysPerPulse) {
   EXPECT_EQ(j["widths"][0]["n_pulses"], 1);
   EXPECT_EQ(j["software"]["name"], "gyrocal");
   EXPECT_EQ(j["options"]["cutoff_factor"], 10.0);
+  // --min-width-s sets the detection low-pass min(3/W, f_s/8) (methods.md §8.3); the pulse
+  // is the same.
+  json w = JsonOutput(RunGyrocal(
+      {"analyze", "shock", "--input", Csv(MakeColumns()), "--min-width-s", "0.005", "--json"}));
+  ASSERT_TRUE(w.is_object());
+  EXPECT_EQ(w["options"]["min_width_s"], 0.005);
+  EXPECT_NEAR(w["detection"]["cutoff_hz"].get<double>(), 3 / 0.005, 1e-9);
+  ASSERT_EQ(w["pulses"].size(), 1u);
+  EXPECT_NEAR(w["pulses"][0]["width_s"].get<double>(), kWidth, 1e-4 * kWidth);
 }
 
 TEST_F(ShockCliTest, QuadratureSignalsAreDecodedWithThePitch) {
@@ -160,6 +169,8 @@ TEST_F(ShockCliTest, BadInputsGiveOneClearLine) {
               IsBadInput(HasSubstr("cutoff_factor")));
   EXPECT_THAT(RunGyrocal({"analyze", "shock", "--input", ok, "--grating-pitch-deg", "0.01"}),
               IsBadInput(HasSubstr("only to --reference quadrature")));
+  EXPECT_THAT(RunGyrocal({"analyze", "shock", "--input", ok, "--min-width-s", "0"}),
+              IsBadInput(HasSubstr("min_width_s")));
 }
 
 }  // namespace
