@@ -24,11 +24,10 @@ import random
 import sqlite3
 import subprocess
 import sys
-import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from lab_fixture import Lab, Station  # noqa: E402
+from lab_fixture import Lab, Station, python_stubs  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("binary")
@@ -40,12 +39,7 @@ ap.add_argument("--no-failpoints", action="store_true")
 args = ap.parse_args()
 rng = random.Random(args.seed)
 
-tmp = tempfile.mkdtemp(prefix="gyrocal_crash_")
-subprocess.run(["protoc", "-I", args.api_dir, f"--python_out={tmp}", f"--grpc_out={tmp}",
-                "--plugin=protoc-gen-grpc=/usr/bin/grpc_python_plugin"]
-               + [os.path.join(args.api_dir, "gyrocal/v1", f) for f in
-                  ("common.proto", "catalog.proto", "jobs.proto", "results.proto")], check=True)
-sys.path.insert(0, tmp)
+tmp = python_stubs(args.api_dir, "gyrocal_crash_")
 import grpc  # noqa: E402
 from gyrocal.v1 import (catalog_pb2, catalog_pb2_grpc, jobs_pb2, jobs_pb2_grpc,  # noqa: E402
                         results_pb2, results_pb2_grpc)

@@ -50,12 +50,11 @@ import sqlite3
 import struct
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from lab_fixture import Lab, Station, free_port  # noqa: E402
+from lab_fixture import Lab, Station, free_port, python_stubs  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("binary", nargs="?")
@@ -102,12 +101,7 @@ if args.summarize:
 if not args.binary or not args.api_dir:
     ap.error("GYROCAL_BINARY and API_DIR are required")
 
-tmp = tempfile.mkdtemp(prefix="gyrocal_fault_")
-subprocess.run(["protoc", "-I", args.api_dir, f"--python_out={tmp}", f"--grpc_out={tmp}",
-                "--plugin=protoc-gen-grpc=/usr/bin/grpc_python_plugin"]
-               + [os.path.join(args.api_dir, "gyrocal/v1", f) for f in
-                  ("common.proto", "catalog.proto", "jobs.proto", "results.proto")], check=True)
-sys.path.insert(0, tmp)
+tmp = python_stubs(args.api_dir, "gyrocal_fault_")
 import grpc  # noqa: E402
 from gyrocal.v1 import catalog_pb2, catalog_pb2_grpc, jobs_pb2, jobs_pb2_grpc  # noqa: E402
 from pymodbus.client import ModbusTcpClient  # noqa: E402

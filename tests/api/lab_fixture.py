@@ -25,6 +25,21 @@ LOOPBACK_DDS = ('<General><Interfaces><NetworkInterface address="127.0.0.1"/></I
                 '<Discovery><ParticipantIndex>auto</ParticipantIndex></Discovery>')
 
 
+def python_stubs(api_dir, prefix):
+    """Python stubs of the gyrocal.v1 protos (Debian's protoc and grpc_python_plugin) in a new
+    temp dir, put first on sys.path so that `from gyrocal.v1 import ...` finds them; returns
+    the dir (the caller removes it)."""
+    import sys
+    tmp = tempfile.mkdtemp(prefix=prefix)
+    subprocess.run(["protoc", "-I", api_dir, f"--python_out={tmp}", f"--grpc_out={tmp}",
+                    "--plugin=protoc-gen-grpc=/usr/bin/grpc_python_plugin"]
+                   + [os.path.join(api_dir, "gyrocal/v1", f) for f in
+                      ("common.proto", "catalog.proto", "jobs.proto", "results.proto")],
+                   check=True)
+    sys.path.insert(0, tmp)
+    return tmp
+
+
 def free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

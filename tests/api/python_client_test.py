@@ -8,21 +8,14 @@ CreateDutModel, CreateDut, SubmitJob (idempotent) and GetJob until the job compl
 """
 import os
 import shutil
-import subprocess
 import sys
-import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from lab_fixture import Lab, Station  # noqa: E402
+from lab_fixture import Lab, Station, python_stubs  # noqa: E402
 
 binary, api_dir = sys.argv[1], sys.argv[2]
-tmp = tempfile.mkdtemp(prefix="gyrocal_pyapi_")
-subprocess.run(["protoc", "-I", api_dir, f"--python_out={tmp}", f"--grpc_out={tmp}",
-                "--plugin=protoc-gen-grpc=/usr/bin/grpc_python_plugin"]
-               + [os.path.join(api_dir, "gyrocal/v1", f) for f in
-                  ("common.proto", "catalog.proto", "jobs.proto", "results.proto")], check=True)
-sys.path.insert(0, tmp)
+tmp = python_stubs(api_dir, "gyrocal_pyapi_")
 import grpc  # noqa: E402
 from gyrocal.v1 import catalog_pb2, catalog_pb2_grpc, jobs_pb2, jobs_pb2_grpc  # noqa: E402
 
