@@ -169,8 +169,7 @@ class ModbusTurntable::Impl {
       return fmt::format("{} holds no live lease (it lapsed or was released; nobody holds it now)",
                          FormatOwnerId(opt_.owner_id));
     }
-    return fmt::format("owned by {} (lease {:.1f} s left)", FormatOwnerId(st.owner_id),
-                       st.lease_left_s);
+    return hardware::OwnerText(st.owner_id, st.lease_left_s);
   }
 
   // A heartbeat or lease block the controller refused (exception 03) while another owner

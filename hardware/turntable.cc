@@ -65,6 +65,10 @@ bool TableStatus::all_settled() const {
 
 std::string FormatOwnerId(std::uint64_t owner_id) { return fmt::format("0x{:016x}", owner_id); }
 
+std::string OwnerText(std::uint64_t owner_id, double lease_left_s) {
+  return fmt::format("owned by {} (lease {:.1f} s left)", FormatOwnerId(owner_id), lease_left_s);
+}
+
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586476925;

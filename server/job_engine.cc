@@ -71,6 +71,16 @@ Status JobEngine::Slot::EnsureHardware() {
   return Status::Ok();
 }
 
+std::string JobEngine::Slot::StopToRest() {
+  if (!table) {
+    const Status st = EnsureHardware();
+    if (!table) return "the table could not be reached to stop it (" + st.ToString() + ")";
+  }
+  std::string why = StopAndWaitForRest(*table, *clock, rest_timeout_s);
+  NoteStatus(table->ReadStatus(), clock->NowUs());
+  return why;
+}
+
 void JobEngine::Slot::DropTable() {
   std::shared_ptr<hardware::Turntable> old;
   std::lock_guard l(table_mu);
@@ -85,8 +95,7 @@ void JobEngine::Slot::NoteStatus(const Result<hardware::TableStatus>& st, std::i
   const bool other_owner =
       st.ok() && entry.owner_id != 0 && st->owner_id != 0 && st->owner_id != entry.owner_id;
   if (other_owner) {
-    held = fmt::format("turntable is owned by {} (lease {:.1f} s left)",
-                       hardware::FormatOwnerId(st->owner_id), st->lease_left_s);
+    held = "turntable is " + hardware::OwnerText(st->owner_id, st->lease_left_s);
     NoteHeldElsewhere(held);
   } else if (st.ok() && entry.owner_id != 0 && st->owner_id == entry.owner_id) {
     NoteHeldElsewhere("");
@@ -141,10 +150,7 @@ JobEngine::JobEngine(storage::Store& store, Clock& clock,
   }
   for (const auto& [id, slot] : slots_) {
     if (slot->entry.available) served_.push_back(id);
-    if (!slot->entry.held_by.empty()) {
-      slot->held_elsewhere = true;
-      slot->state.problem = slot->entry.held_by;
-    }
+    if (!slot->entry.held_by.empty()) slot->NoteHeldElsewhere(slot->entry.held_by);
   }
 }
 
@@ -192,6 +198,11 @@ std::string JobEngine::StationProblem(const std::string& station_id) const {
 
 JobEngine::~JobEngine() { Stop(); }
 
+std::chrono::microseconds JobEngine::Backoff(int attempt) {
+  std::lock_guard l(rng_mu_);
+  return BackoffDelay(options_.retry, attempt, rng_);
+}
+
 storage::Context JobEngine::Ctx(std::string reason) {
   return {"engine:" + options_.owner, std::move(reason), clock_.NowUs()};
 }
@@ -199,12 +210,8 @@ storage::Context JobEngine::Ctx(std::string reason) {
 std::string JobEngine::StopStation(const std::string& station_id) {
   auto it = slots_.find(station_id);
   if (it == slots_.end()) return "station not served by this engine: its table was not stopped";
-  Slot& s = *it->second;
-  std::lock_guard l(s.mu);
-  Status st = s.EnsureHardware();
-  if (!s.table) return "stopping the table failed (" + st.ToString() + ")";
-  const std::string why = StopAndWaitForRest(*s.table, clock_, options_.rest_timeout_s);
-  s.NoteStatus(s.table->ReadStatus(), clock_.NowUs());
+  std::lock_guard l(it->second->mu);
+  const std::string why = it->second->StopToRest();
   return why.empty() ? "table stopped" : why;
 }
 
@@ -330,12 +337,7 @@ void JobEngine::PollStations() {
 
 std::vector<StationState> JobEngine::StationStates() const {
   std::vector<StationState> out;
-  for (const auto& [id, slot] : slots_) {
-    std::lock_guard l(slot->table_mu);
-    StationState s = slot->state;
-    s.station_id = id;
-    out.push_back(std::move(s));
-  }
+  for (const auto& [id, slot] : slots_) out.push_back(*GetStationState(id));
   return out;
 }
 

@@ -55,6 +55,10 @@ struct JobEngine::Slot {
   Status EnsureTable();
   // Creates whichever of table / acquisition is missing (holding `mu`).
   Status EnsureHardware();
+  // Stops the table and waits for rest (StopAndWaitForRest, holding `mu`), connecting first
+  // when there is no connection, then records its status: "" at rest, else why not (the
+  // table could not be reached, the stop failed, rest did not come).
+  std::string StopToRest();
   // Drops the table connection (holding `mu`): the next EnsureTable connects afresh.
   void DropTable();
   std::shared_ptr<hardware::Turntable> TableCopy() const;

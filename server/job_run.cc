@@ -2,13 +2,12 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#include <algorithm>
 #include <cmath>
 
 #include "gyrocal/common/failpoint.h"
 #include "gyrocal/server/job_types.h"
-#include "gyrocal/server/spec_limits.h"
 #include "gyrocal/server/step_codec.h"
+#include "gyrocal/server/verdicts.h"
 #include "job_engine_internal.h"
 
 namespace gyrocal::server {
@@ -209,15 +208,9 @@ void JobEngine::Run::StopTable() {
 
 std::string JobEngine::Run::EndAtRest() {
   if (abandoned_) return "";
-  if (!slot_.table) {
-    const Status st = slot_.EnsureHardware();
-    if (!slot_.table) return "the table could not be reached to stop it (" + st.ToString() + ")";
-  }
-  std::string why =
-      StopAndWaitForRest(*slot_.table, engine_.clock_, engine_.options_.rest_timeout_s);
+  // The station's state as the job leaves it is recorded before the final state is written.
+  std::string why = slot_.StopToRest();
   if (!why.empty()) spdlog::warn("job {}: {}", claimed_.job.id, why);
-  // The station's state as the job leaves it, before the final state is written.
-  slot_.NoteStatus(slot_.table->ReadStatus(), engine_.clock_.NowUs());
   return why;
 }
 
@@ -384,11 +377,7 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
     retries_ +=
         fmt::format("{}attempt {} failed: {}", retries_.empty() ? "" : "; ", attempt, s.ToString());
     if (s.code() == StatusCode::kUnavailable) slot_.DropTable();  // reconnect next attempt
-    std::chrono::microseconds delay;
-    {
-      std::lock_guard l(engine_.rng_mu_);
-      delay = BackoffDelay(policy, attempt, engine_.rng_);
-    }
+    const std::chrono::microseconds delay = engine_.Backoff(attempt);
     if (!engine_.clock_.SleepFor(delay, stop_.get_token()) || !Renew()) {
       next = OnStop();
       return s;
@@ -439,11 +428,7 @@ JobEngine::Run::Next JobEngine::Run::Checkpoint(const StepData& d) {
       return Suspend(fmt::format("checkpointing {} failed {} times, last: {}", StepName(d.index),
                                  attempt, st.ToString()));
     }
-    std::chrono::microseconds delay;
-    {
-      std::lock_guard l(engine_.rng_mu_);
-      delay = BackoffDelay(engine_.options_.retry, attempt, engine_.rng_);
-    }
+    const std::chrono::microseconds delay = engine_.Backoff(attempt);
     if (!engine_.clock_.SleepFor(delay, stop_.get_token()) || !Renew()) return OnStop();
   }
   if (d.streamed) {
@@ -552,32 +537,9 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
   auto model = store.GetDutModel(dut->model_id);
   if (!model.ok()) return Fail("reading the DUT model failed: " + model.status().ToString());
 
-  // Limits of the model for metrics this job type reports that this job did not (e.g. an
-  // Allan term its record does not resolve): recorded, and the verdict cannot be PASS.
-  nlohmann::json unchecked = nlohmann::json::array();
-  std::string unchecked_text;
-  if (const JobTypeInfo* type = FindJobType(claimed_.job.job_type)) {
-    for (const storage::SpecLimit& lim : model->spec_limits) {
-      if (!IsMetricKeyOf(*type, lim.metric)) continue;
-      const bool reported = std::any_of(
-          out->metrics.begin(), out->metrics.end(),
-          [&](const auto& m) { return m.metric == lim.metric && std::isfinite(m.value); });
-      if (reported) continue;
-      nlohmann::json l = {{"metric", lim.metric}, {"unit", lim.unit}};
-      if (lim.lower) l["lower"] = *lim.lower;
-      if (lim.upper) l["upper"] = *lim.upper;
-      unchecked.push_back(std::move(l));
-      unchecked_text += (unchecked_text.empty() ? "" : ", ") + lim.metric;
-    }
-  }
-  // Only when there is one: otherwise the stored analysis equals `gyrocal analyze`'s.
-  if (out->analysis.is_object() && !unchecked.empty())
-    out->analysis["unchecked_limits"] = unchecked;
-
   storage::NewResult res;
   res.job_id = id;
   res.dut_id = claimed_.job.dut_id;
-  res.summary_json = out->analysis.dump();
   res.software_version = engine_.options_.software_version;
   res.reference_certificate = claimed_.reference.certificate_number;
   res.raw_blob_hashes = hashes_;
@@ -587,34 +549,16 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
     const double u = std::isfinite(m.standard_uncertainty) ? m.standard_uncertainty : 0;
     res.metrics.push_back({m.metric, m.value, m.unit, u, now});
   }
-  res.pass = true;
-  std::string failed;
-  for (const storage::SpecLimit& lim : model->spec_limits) {
-    const storage::Metric* m = nullptr;
-    for (const storage::Metric& x : res.metrics) {
-      if (x.metric == lim.metric) m = &x;
-    }
-    if (m == nullptr) continue;  // this job type does not measure it
-    storage::Verdict v{lim.metric, m->value, lim.unit, lim.lower, lim.upper, true};
-    v.pass = (!lim.lower || m->value >= *lim.lower) && (!lim.upper || m->value <= *lim.upper);
-    // A limit stated in another unit than the measurement cannot be checked: FAIL, and say
-    // why, rather than compare numbers of different quantities.
-    const bool unit_mismatch =
-        !lim.unit.empty() && NormalizeUnit(lim.unit) != NormalizeUnit(m->unit);
-    if (unit_mismatch) v.pass = false;
-    if (!v.pass) {
-      failed += (failed.empty() ? "" : ", ") + lim.metric;
-      if (unit_mismatch) failed += " (limit in " + lim.unit + ", measured in " + m->unit + ")";
-    }
-    res.pass = res.pass && v.pass;
-    res.verdicts.push_back(v);
+  Judgement judged =
+      JudgeMetrics(FindJobType(claimed_.job.job_type), model->spec_limits, res.metrics);
+  res.verdicts = std::move(judged.verdicts);
+  res.pass = judged.pass;
+  // Only when there is one: otherwise the stored analysis equals `gyrocal analyze`'s.
+  if (out->analysis.is_object() && !judged.unchecked.empty()) {
+    out->analysis["unchecked_limits"] = UncheckedLimitsJson(judged.unchecked);
   }
-  std::string msg = res.pass ? "PASS" : "FAIL: outside the spec limits: " + failed;
-  if (!unchecked_text.empty()) {
-    if (res.pass) msg = "NOT_EVALUATED";
-    res.pass = false;  // a limit went unchecked: not a pass (ResultVerdict)
-    msg += "; spec limits not evaluated (this job did not report the metric): " + unchecked_text;
-  }
+  res.summary_json = out->analysis.dump();
+  std::string msg = std::move(judged.message);
   if (!rest.empty()) msg += "; " + rest;
   // The result and the job's completion in one transaction: a crash keeps both or neither.
   auto stored = store.CompleteJob(res, fence_, msg, Ctx("completed"));

@@ -95,16 +95,10 @@ Result<StationTable> ReadStationTable(const ServeStation& s, std::uint64_t owner
   GYROCAL_ASSIGN_OR_RETURN(out.capabilities, t->GetCapabilities());
   GYROCAL_ASSIGN_OR_RETURN(const hardware::TableStatus st, t->ReadStatus());
   if (st.owner_id != 0 && st.owner_id != owner_id) {
-    out.held_by =
-        fmt::format("turntable at {}:{} is owned by {} (lease {:.1f} s left)", s.modbus_host,
-                    s.modbus_port, hardware::FormatOwnerId(st.owner_id), st.lease_left_s);
+    out.held_by = fmt::format("turntable at {}:{} is {}", s.modbus_host, s.modbus_port,
+                              hardware::OwnerText(st.owner_id, st.lease_left_s));
   }
   return out;
-}
-
-Result<hardware::Capabilities> ReadStationCapabilities(const ServeStation& s) {
-  GYROCAL_ASSIGN_OR_RETURN(StationTable t, ReadStationTable(s, 0));
-  return t.capabilities;
 }
 
 Result<double> ReadStationSampleRate(const ServeStation& s, std::chrono::milliseconds timeout) {
@@ -158,9 +152,6 @@ ServeStations ConnectStations(const ServeConfig& config, std::uint64_t owner_id)
       held_by = caps->held_by;
       spdlog::info("station {}: {} at {}:{}", s.id, caps->capabilities.model, s.modbus_host,
                    s.modbus_port);
-      if (!held_by.empty()) {
-        spdlog::warn("station {}: {}; its jobs wait until the table is free", s.id, held_by);
-      }
       ctx.sample_rate_hz = ReadSampleRateOrUnknown(s);
     } else {
       spdlog::warn(

@@ -7,6 +7,8 @@
 
 #include <algorithm>
 
+#include "gyrocal/server/spec_limits.h"
+
 namespace gyrocal::server {
 
 Verdict ResultVerdict(const storage::NewResult& r) {
@@ -16,6 +18,55 @@ Verdict ResultVerdict(const storage::NewResult& r) {
   const bool failed = std::any_of(r.verdicts.begin(), r.verdicts.end(),
                                   [](const storage::Verdict& v) { return !v.pass; });
   return !failed && !UncheckedLimits(r).empty() ? Verdict::kNotEvaluated : Verdict::kFail;
+}
+
+Judgement JudgeMetrics(const JobTypeInfo* type, const std::vector<storage::SpecLimit>& limits,
+                       const std::vector<storage::Metric>& metrics) {
+  Judgement j;
+  j.pass = true;
+  std::string failed, unchecked;
+  for (const storage::SpecLimit& lim : limits) {
+    const storage::Metric* m = nullptr;
+    for (const storage::Metric& x : metrics) {
+      if (x.metric == lim.metric) m = &x;
+    }
+    if (m == nullptr) {
+      if (type != nullptr && IsMetricKeyOf(*type, lim.metric)) {
+        j.unchecked.push_back(lim);
+        unchecked += (unchecked.empty() ? "" : ", ") + lim.metric;
+      }
+      continue;  // else this job type does not measure it
+    }
+    storage::Verdict v{lim.metric, m->value, lim.unit, lim.lower, lim.upper, true};
+    v.pass = (!lim.lower || m->value >= *lim.lower) && (!lim.upper || m->value <= *lim.upper);
+    const bool unit_mismatch =
+        !lim.unit.empty() && NormalizeUnit(lim.unit) != NormalizeUnit(m->unit);
+    if (unit_mismatch) v.pass = false;
+    if (!v.pass) {
+      failed += (failed.empty() ? "" : ", ") + lim.metric;
+      if (unit_mismatch) failed += " (limit in " + lim.unit + ", measured in " + m->unit + ")";
+    }
+    j.pass = j.pass && v.pass;
+    j.verdicts.push_back(std::move(v));
+  }
+  j.message = j.pass ? "PASS" : "FAIL: outside the spec limits: " + failed;
+  if (!unchecked.empty()) {
+    if (j.pass) j.message = "NOT_EVALUATED";
+    j.pass = false;  // a limit went unchecked: not a pass (ResultVerdict)
+    j.message += "; spec limits not evaluated (this job did not report the metric): " + unchecked;
+  }
+  return j;
+}
+
+nlohmann::json UncheckedLimitsJson(const std::vector<storage::SpecLimit>& limits) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const storage::SpecLimit& lim : limits) {
+    nlohmann::json l = {{"metric", lim.metric}, {"unit", lim.unit}};
+    if (lim.lower) l["lower"] = *lim.lower;
+    if (lim.upper) l["upper"] = *lim.upper;
+    out.push_back(std::move(l));
+  }
+  return out;
 }
 
 std::vector<storage::SpecLimit> UncheckedLimits(const storage::NewResult& r) {

@@ -128,6 +128,9 @@ struct TableStatus {
 
 // An owner id as messages print it: "0x" and 16 hex digits.
 std::string FormatOwnerId(std::uint64_t owner_id);
+// "owned by 0x… (lease S s left)": who holds a table's owner lease, from its status, for
+// messages (the register map §9).
+std::string OwnerText(std::uint64_t owner_id, double lease_left_s);
 
 // Commands. Each names its axis; values are checked against Capabilities::axes[axis].
 struct MoveToCommand {

@@ -226,6 +226,8 @@ class JobEngine {
   void SetProgress(const JobProgress& p);
   void PollStations();                              // one round of the station poller
   std::vector<std::string> ServedStations() const;  // available, held elsewhere or not
+  // BackoffDelay of the retry policy for `attempt`, drawn from the engine's generator.
+  std::chrono::microseconds Backoff(int attempt);
   void ClearProgress(std::int64_t job_id);
 
   storage::Store& store_;

@@ -95,8 +95,6 @@ struct StationTable {
   std::string held_by;  // "" when nobody else holds the table
 };
 Result<StationTable> ReadStationTable(const ServeStation& station, std::uint64_t owner_id);
-// ReadStationTable's capabilities.
-Result<hardware::Capabilities> ReadStationCapabilities(const ServeStation& station);
 // Subscribes to the station's sample stream and returns its rate (1 / the first block's
 // dt_s, station Hz); DEADLINE_EXCEEDED when no publisher or no block comes within `timeout`
 // each.

@@ -7,6 +7,9 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "gyrocal/server/job_types.h"
 #include "gyrocal/storage/store.h"
 
 namespace gyrocal::server {
@@ -24,6 +27,28 @@ Verdict ResultVerdict(const storage::NewResult& result);
 // resolve): the analysis JSON's "unchecked_limits" (docs/analysis-json.md), each a limit
 // with its metric, unit and bounds. Empty for results stored without the key.
 std::vector<storage::SpecLimit> UncheckedLimits(const storage::NewResult& result);
+
+// A result's metrics judged against its model's spec limits.
+struct Judgement {
+  std::vector<storage::Verdict> verdicts;  // one per limit on a reported metric
+  // The limits for metrics `type` reports but these metrics lack (UncheckedLimits).
+  std::vector<storage::SpecLimit> unchecked;
+  bool pass = false;  // every checked limit passed, and none went unchecked
+  // For the job: "PASS", "FAIL: outside the spec limits: K1, K2 (limit in U, measured in
+  // V)", or "NOT_EVALUATED", followed by "; spec limits not evaluated (this job did not
+  // report the metric): K3" when a limit went unchecked.
+  std::string message;
+};
+
+// Each limit on a reported metric is checked, bounds inclusive; a limit stated in another
+// unit than the measurement (NormalizeUnit) cannot be compared and FAILs, saying so. A limit
+// for a metric `type` reports (IsMetricKeyOf) that `metrics` lack is unchecked; one for a
+// metric the type never reports does not apply (`type` null: none is unchecked).
+Judgement JudgeMetrics(const JobTypeInfo* type, const std::vector<storage::SpecLimit>& limits,
+                       const std::vector<storage::Metric>& metrics);
+
+// The analysis JSON's "unchecked_limits" for `limits` (read back by UncheckedLimits).
+nlohmann::json UncheckedLimitsJson(const std::vector<storage::SpecLimit>& limits);
 
 // One job of a plan, as the plan verdict reads it.
 struct PlanJob {
