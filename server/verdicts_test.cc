@@ -47,6 +47,42 @@ TEST(VerdictsTest, AResultWithAnUncheckedLimitIsNotEvaluated) {
   EXPECT_TRUE(UncheckedLimits(r).empty());
 }
 
+TEST(VerdictsTest, MetricsAreJudgedAgainstTheLimitsThatApplyToThem) {
+  const JobTypeInfo* rate = FindJobType("rate_scale_factor");
+  ASSERT_NE(rate, nullptr);
+  const std::vector<storage::Metric> metrics = {{"rate.scale_factor", 6.6, "mV/(deg/s)", 1e-5, 0},
+                                                {"rate.bias", 0.1, "mV", 1e-3, 0}};
+  const storage::SpecLimit sf{"rate.scale_factor", "mV / (deg/s)", 6.5, 6.7};
+  const storage::SpecLimit bias_in_v{"rate.bias", "V", std::nullopt, 1.0};
+  const storage::SpecLimit asym{"rate.asymmetry_ppm", "ppm", -300, 300};  // not reported
+  const storage::SpecLimit arw{"allan.arw_deg_per_sqrt_h", "deg/sqrt(h)", std::nullopt, 1};
+
+  Judgement j = JudgeMetrics(rate, {sf, arw}, metrics);
+  EXPECT_TRUE(j.pass);
+  EXPECT_EQ(j.message,
+            "PASS");  // the spellings of the unit are one; the Allan limit does not apply
+  ASSERT_EQ(j.verdicts.size(), 1u);
+  EXPECT_TRUE(j.unchecked.empty());
+
+  j = JudgeMetrics(rate, {sf, bias_in_v}, metrics);
+  EXPECT_FALSE(j.pass);
+  EXPECT_EQ(j.message, "FAIL: outside the spec limits: rate.bias (limit in V, measured in mV)");
+
+  j = JudgeMetrics(rate, {sf, asym}, metrics);
+  EXPECT_FALSE(j.pass);
+  EXPECT_EQ(j.message,
+            "NOT_EVALUATED; spec limits not evaluated (this job did not report the metric): "
+            "rate.asymmetry_ppm");
+  ASSERT_EQ(j.unchecked.size(), 1u);
+  storage::NewResult r;
+  r.summary_json = nlohmann::json{{"unchecked_limits", UncheckedLimitsJson(j.unchecked)}}.dump();
+  const std::vector<storage::SpecLimit> back = UncheckedLimits(r);
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_EQ(back[0].metric, "rate.asymmetry_ppm");
+  EXPECT_EQ(back[0].lower, -300);
+  EXPECT_EQ(back[0].upper, 300);
+}
+
 TEST(VerdictsTest, APlanWithAnUncheckedLimitIsNotEvaluatedNamingIt) {
   PlanJob allan = Job(2, JobState::kCompleted, Verdict::kNotEvaluated);
   allan.label = "job 2 (allan_variance)";

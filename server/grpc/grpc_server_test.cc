@@ -255,6 +255,45 @@ TEST_F(GrpcServerTest, BadChannelIsInvalidArgumentNamingTheField) {
   EXPECT_EQ(list.models_size(), 0);
 }
 
+// Spec limits are checked against what the job types report (docs/api.md "Spec limits"):
+// a misspelt key, a missing unit and a unit of another quantity are refused, nothing is
+// stored; an equivalent spelling is stored as the results spell it.
+TEST_F(GrpcServerTest, SpecLimitsAreCheckedWhenTheModelIsCreated) {
+  v1::CreateDutModelRequest mr;
+  mr.mutable_model()->set_model_id("fog-limits");
+  mr.mutable_model()->set_kind(v1::DUT_KIND_SINGLE_AXIS_GYRO);
+  v1::Channel* ch = mr.mutable_model()->add_channels();
+  ch->set_name("gz");
+  ch->set_unit("deg/s");
+  v1::SpecLimit* ok = mr.mutable_model()->add_spec_limits();
+  ok->set_metric("allan.arw_deg_per_sqrt_h");
+  ok->set_unit("deg/rt-hr");
+  ok->set_upper(0.1);
+  v1::SpecLimit* bad = mr.mutable_model()->add_spec_limits();
+  struct Case {
+    std::string metric, unit, want;
+  };
+  v1::DutModel m;
+  for (const Case& c : {Case{"rate.scalefactor", "deg/s/(deg/s)", "model.spec_limits[1].metric"},
+                        Case{"rate.scale_factor", "", "no unit"},
+                        Case{"rate.scale_factor", "ppm", "model.spec_limits[1].unit"}}) {
+    bad->set_metric(c.metric);
+    bad->set_unit(c.unit);
+    const grpc::Status s = catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.want;
+    EXPECT_THAT(s.error_message(), HasSubstr(c.want));
+  }
+  v1::ListDutModelsResponse list;
+  ASSERT_TRUE(catalog_->ListDutModels(Ctx(kOp).get(), {}, &list).ok());
+  EXPECT_EQ(list.models_size(), 0);
+  bad->set_metric("rate.scale_factor");
+  bad->set_unit("deg/s / (deg/s)");
+  ASSERT_TRUE(catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &m).ok());
+  ASSERT_EQ(m.spec_limits_size(), 2);
+  EXPECT_EQ(m.spec_limits(0).unit(), "deg/sqrt(h)");
+  EXPECT_EQ(m.spec_limits(1).unit(), "deg/s/(deg/s)");
+}
+
 TEST_F(GrpcServerTest, BadFieldsAreInvalidArgumentNamingTheField) {
   v1::CreateDutModelRequest mr;
   mr.mutable_model()->set_model_id("Bad Id!");

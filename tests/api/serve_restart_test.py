@@ -7,9 +7,11 @@ Usage: serve_restart_test.py GYROCAL_BINARY
 - A restart with an unchanged config updates nothing; a station whose job types change in
   the config is updated in the store when the server restarts (audited as update_station),
   and the API shows the new job types.
+- A damaged DATA_DIR/owner_id: the server exits naming the file; restored, it serves again.
 """
 import json
 import os
+import signal
 import subprocess
 import sys
 
@@ -48,4 +50,24 @@ with Lab(binary, stations=[station], prefix="gyrocal_restart_") as lab:
     assert out.returncode == 0, out.stderr
     types = json.loads(out.stdout)["job_types"]
     assert types == ["rate_scale_factor"], types
+
+    # A damaged DATA_DIR/owner_id stops the server with one clear line naming the file
+    # (docs/server.md, "One owner per table"); a deleted one is made again.
+    owner_file = os.path.join(lab.data_dir, "owner_id")
+    with open(owner_file) as f:
+        owner = f.read().strip()
+    lab.serve.send_signal(signal.SIGTERM)
+    lab.serve.wait(timeout=20)
+    lab.procs.remove(lab.serve)
+    with open(owner_file, "w") as f:
+        f.write("not-an-id\n")
+    damaged = subprocess.run([binary, "serve", "--config", config], capture_output=True,
+                             text=True, env=lab.env, timeout=30)
+    assert damaged.returncode != 0, (damaged.stdout, damaged.stderr)
+    assert f"{owner_file}: not an owner id ('not-an-id')" in damaged.stderr, damaged.stderr
+    with open(owner_file, "w") as f:
+        f.write(owner + "\n")
+    lab.start_serve()  # serves again under the same id, which it keeps
+    with open(owner_file) as f:
+        assert f.read().strip() == owner
 print("serve restart: ok")
