@@ -1,5 +1,7 @@
 #include "gyrocal/analysis/rate_scale_factor.h"
 
+#include <fmt/format.h>
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -287,7 +289,29 @@ struct JointFit {
   double k_pos = 0, k_neg = 0, bias = 0;
   double var_pos = kNaN, var_neg = kNaN, cov_pos_neg = kNaN;  // NaN when dof = 0
   int dof = 0;
+  // From the steps' noise (HaveStepNoise) rather than the residuals; then the rows of A⁺
+  // for K₊ and K₋ (their coefficients on each U_i), for the dof.
+  bool propagated = false;
+  std::vector<double> pinv_pos, pinv_neg;
 };
+
+// Every step states the noise of its mean (RateStep::standard_error).
+bool HaveStepNoise(std::span<const RateStep> steps) {
+  return std::ranges::all_of(steps, [](const RateStep& s) {
+    return s.standard_error > 0 && std::isfinite(s.standard_error) && s.standard_error_dof > 0;
+  });
+}
+
+// Welch–Satterthwaite dof of y = Σ c_i U_i with u(U_i) = standard_error_i.
+double PropagatedDof(std::span<const RateStep> steps, const std::vector<double>& c) {
+  double var = 0, den = 0;
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const double v = c[i] * c[i] * steps[i].standard_error * steps[i].standard_error;
+    var += v;
+    if (std::isfinite(steps[i].standard_error_dof)) den += v * v / steps[i].standard_error_dof;
+  }
+  return den > 0 ? var * var / den : std::numeric_limits<double>::infinity();
+}
 
 std::optional<JointFit> FitJoint(std::span<const RateStep> steps) {
   const int n = static_cast<int>(steps.size());
@@ -314,7 +338,26 @@ std::optional<JointFit> FitJoint(std::span<const RateStep> steps) {
   f.k_neg = beta(1) / col_norm(1);
   f.bias = beta(2) / col_norm(2);
   f.dof = n - 3;
-  if (f.dof > 0) {
+  if (HaveStepNoise(steps)) {
+    // The rows of the pseudo-inverse A⁺ = R⁻¹Qᵀ (scaled columns): β = A⁺u, so
+    // cov(β) = A⁺ diag(σ_i²) A⁺ᵀ, whatever the residuals hold.
+    const Eigen::MatrixXd pinv = qr.solve(Eigen::MatrixXd::Identity(n, n));
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (int i = 0; i < n; ++i) {
+      const double v = steps[i].standard_error * steps[i].standard_error;
+      cov += v * pinv.col(i) * pinv.col(i).transpose();
+    }
+    f.var_pos = cov(0, 0) / (col_norm(0) * col_norm(0));
+    f.var_neg = cov(1, 1) / (col_norm(1) * col_norm(1));
+    f.cov_pos_neg = cov(0, 1) / (col_norm(0) * col_norm(1));
+    f.propagated = true;
+    f.pinv_pos.resize(n);
+    f.pinv_neg.resize(n);
+    for (int i = 0; i < n; ++i) {
+      f.pinv_pos[i] = pinv(0, i) / col_norm(0);
+      f.pinv_neg[i] = pinv(1, i) / col_norm(1);
+    }
+  } else if (f.dof > 0) {
     // (AᵀA)⁻¹ of the scaled columns from R: P R⁻¹ R⁻ᵀ Pᵀ.
     const Eigen::Matrix3d r = qr.matrixR().topLeftCorner(3, 3).triangularView<Eigen::Upper>();
     const Eigen::Matrix3d r_inv =
@@ -416,7 +459,35 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
   }
   res.dof = static_cast<int>(n) - 2;
   res.residual_rms = std::sqrt(ssr / nd);
-  if (res.dof > 0) {
+  const bool step_noise = HaveStepNoise(steps);
+  double k_dof = res.dof, b_dof = res.dof;
+  if (step_noise) {
+    // K = Σ c_i U_i with c_i = (Ω_i − Ω̄)/Sxx, B = Σ d_i U_i with d_i = 1/n − Ω̄·c_i.
+    std::vector<double> c(n), d(n);
+    double var_k = 0, var_b = 0, chi2 = 0;
+    for (size_t i = 0; i < n; ++i) {
+      c[i] = (steps[i].rate_dps - mean_rate) / sxx;
+      d[i] = 1 / nd - mean_rate * c[i];
+      const double v = steps[i].standard_error * steps[i].standard_error;
+      var_k += c[i] * c[i] * v;
+      var_b += d[i] * d[i] * v;
+      chi2 += res.steps[i].residual * res.steps[i].residual / v;
+    }
+    res.scale_factor_uncertainty = std::sqrt(var_k);
+    res.bias_uncertainty = std::sqrt(var_b);
+    k_dof = PropagatedDof(steps, c);
+    b_dof = PropagatedDof(steps, d);
+    // The residuals against the noise: a line that fits leaves χ² ≈ n − 2; far more is the
+    // DUT's nonlinearity (or a drift), which the nonlinearity reports and the line's
+    // uncertainty does not hold (K and B are the least-squares line's by definition).
+    if (res.dof > 0 && chi2 > 9 * res.dof) {
+      res.warnings.push_back(fmt::format(
+          "the residuals are {:.3g} times the steps' noise (rms): the output is not a straight "
+          "line over these rates; K and B are the least-squares line's, their uncertainties "
+          "the noise's, and the departure is the nonlinearity",
+          std::sqrt(chi2 / static_cast<double>(n))));
+    }
+  } else if (res.dof > 0) {
     const double s2 = ssr / res.dof;
     res.scale_factor_uncertainty = std::sqrt(s2 / sxx);
     res.bias_uncertainty = std::sqrt(s2 * (1 / nd + mean_rate * mean_rate / sxx));
@@ -436,7 +507,12 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
       (options.reference_name.empty() ? std::string() : ", " + options.reference_name) + ")";
   res.scale_factor_budget = UncertaintyBudget("scale_factor", "output/(deg/s)", k);
   res.bias_budget = UncertaintyBudget("bias", "output", b);
-  if (res.dof > 0) {
+  if (step_noise) {
+    const char* name = "steps' noise (within-step scatter, propagated through the fit)";
+    res.scale_factor_budget.Add(name, UncertaintyKind::kTypeA, res.scale_factor_uncertainty,
+                                "output/(deg/s)", 1, k_dof);
+    res.bias_budget.Add(name, UncertaintyKind::kTypeA, res.bias_uncertainty, "output", 1, b_dof);
+  } else if (res.dof > 0) {
     res.scale_factor_budget.Add("fit covariance", UncertaintyKind::kTypeA,
                                 res.scale_factor_uncertainty, "output/(deg/s)", 1, res.dof);
     res.bias_budget.Add("fit covariance", UncertaintyKind::kTypeA, res.bias_uncertainty, "output",
@@ -478,12 +554,18 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
       res.asymmetry_uncertainty_ppm = kPpm * std::sqrt(std::max(0.0, var));
       res.asymmetry_dof = jf->dof;
       UncertaintyBudget ab("asymmetry_ppm", "ppm", *res.asymmetry_ppm);
-      if (jf->dof > 0) {
+      if (jf->propagated) {
+        std::vector<double> ca(n);
+        for (size_t i = 0; i < n; ++i) ca[i] = gp * jf->pinv_pos[i] + gn * jf->pinv_neg[i];
+        ab.Add("steps' noise (within-step scatter, propagated through the joint fit)",
+               UncertaintyKind::kTypeA, *res.asymmetry_uncertainty_ppm, "ppm", 1,
+               PropagatedDof(steps, ca));
+      } else if (jf->dof > 0) {
         ab.Add("joint fit covariance", UncertaintyKind::kTypeA, *res.asymmetry_uncertainty_ppm,
                "ppm", 1, jf->dof);
       }
       res.asymmetry_budget = std::move(ab);
-      if (jf->dof == 0) {
+      if (jf->dof == 0 && !jf->propagated) {
         res.warnings.push_back(
             "3 steps for the joint fit of K+, K- and b: no residual degrees of freedom, so the "
             "asymmetry's uncertainty is not defined (null)");

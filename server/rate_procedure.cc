@@ -70,9 +70,21 @@ class RateScaleFactorProcedure final : public Procedure {
       GYROCAL_ASSIGN_OR_RETURN(std::size_t c, d.window.Find("dut." + channel_));
       const SampleView v = d.window.column(c);
       unit_out = d.window.channels[c].unit;
-      double sum = 0;
-      for (std::size_t i = 0; i < v.size(); ++i) sum += v[i];
-      means.push_back({d.meta.at("rate_dps").get<double>(), sum / static_cast<double>(v.size())});
+      double sum = 0, sum_d2 = 0;
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        sum += v[i];
+        if (i > 0) sum_d2 += (v[i] - v[i - 1]) * (v[i] - v[i - 1]);
+      }
+      // The noise of the step's mean (docs/methods.md §5): the sample σ from successive
+      // differences, σ² = Σ(Δv)²/(2(N − 1)) — blind to the once-per-revolution Earth rate
+      // and table errors that whole revolutions cancel in the mean — over √N.
+      const auto n = static_cast<double>(v.size());
+      analysis::RateStep step{d.meta.at("rate_dps").get<double>(), sum / n};
+      if (v.size() >= 3) {
+        step.standard_error = std::sqrt(sum_d2 / (2 * (n - 1)) / n);
+        step.standard_error_dof = n - 1;
+      }
+      means.push_back(step);
     }
     analysis::RateScaleFactorOptions opt;
     opt.fit_polynomial = polynomial_;

@@ -21,6 +21,7 @@
 // Pure; thread-safe.
 #pragma once
 
+#include <limits>
 #include <optional>
 #include <span>
 #include <string>
@@ -34,6 +35,12 @@ namespace gyrocal::analysis {
 struct RateStep {
   double rate_dps = 0;  // applied table rate Ω_i, deg/s
   double output = 0;    // mean DUT output U_i, DUT output unit
+  // Standard uncertainty of U_i from the DUT's noise within the step (output unit) and its
+  // degrees of freedom; NaN: not known. When every step states one, the fits' covariances
+  // propagate these (docs/methods.md §5) instead of taking σ from the residuals, which
+  // would count the DUT's nonlinearity as noise.
+  double standard_error = std::numeric_limits<double>::quiet_NaN();
+  double standard_error_dof = std::numeric_limits<double>::infinity();
 };
 
 struct RateScaleFactorOptions {
