@@ -153,6 +153,17 @@ struct RecordArgs {
 int RunRecord(const GlobalArgs& g, const RecordArgs& a);
 
 // gyrocal verify: audit chain, blobs, results and database integrity (docs/storage.md).
+// gyrocal validate: a procedure run M times against the simulated lab, every metric compared
+// with the truth (docs/validation.md).
+struct ValidateArgs {
+  std::string procedure;
+  int runs = 20;
+  std::uint64_t seed = 1;
+  double speed = 0;  // 0: the procedure's default
+  bool json = false;
+};
+int RunValidate(const GlobalArgs& g, const ValidateArgs& a);
+
 struct VerifyArgs {
   std::string data_dir;  // empty: $GYROCAL_DATA_DIR, else ./gyrocal-data
 };

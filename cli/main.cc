@@ -229,6 +229,24 @@ void AddVerify(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>&
   });
 }
 
+void AddValidate(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
+  static gyrocal::cli::ValidateArgs val;
+  CLI::App* v = app.add_subcommand(
+      "validate",
+      "Run a procedure M times against the simulated lab and compare every metric with the "
+      "truth (docs/validation.md)");
+  v->add_option("--procedure", val.procedure,
+                "multiposition|rate_scale_factor|allan_variance|frequency_response|shock_delay")
+      ->required();
+  v->add_option("--runs", val.runs, "Runs M (default 20)")->check(CLI::PositiveNumber);
+  v->add_option("--seed", val.seed, "Seed of the first run; run i uses S + i (default 1)");
+  v->add_option("--speed", val.speed,
+                "Simulated seconds per clock second of the stations (default: the procedure's)")
+      ->check(CLI::NonNegativeNumber);
+  v->add_flag("--json", val.json, "Print JSON");
+  v->callback([&] { run = [&] { return gyrocal::cli::RunValidate(g, val); }; });
+}
+
 void AddServe(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
   static gyrocal::cli::ServeArgs serve;
   CLI::App* v =
@@ -429,6 +447,7 @@ int main(int argc, char** argv) {
   AddSim(app, g, run);
   AddRecord(app, g, run);
   AddVerify(app, g, run);
+  AddValidate(app, g, run);
   AddServe(app, g, run);
   AddCatalogVerbs(app, g, run);
   AddJobVerbs(app, g, run);

@@ -53,6 +53,7 @@ Status Run(const SimArgs& a) {
     sim::StationSpec& spec = lab.stations[i];
     spec.config.table.speed = a.speed;
     spec.config.seed = sim::DeriveSeed(a.seed, i);
+    spec.config.DrawReferenceErrors();
     GYROCAL_ASSIGN_OR_RETURN(std::unique_ptr<sim::SimDut> dut,
                              sim::MakeDut(spec, spec.config.sample_rate_hz, a.seed, i));
     Result<std::unique_ptr<sim::SimStation>> st =

@@ -28,12 +28,13 @@ target_link_libraries(gyrocal_serve_config PUBLIC gyrocal::server gyrocal::stora
 
 # Procedures against the simulated lab over loopback Modbus and DDS.
 gyrocal_add_test(NAME server_procedure_test SOURCES procedure_test.cc procedures_dynamic_test.cc
-                 LIBS gyrocal::server gyrocal::sim_lab gyrocal::hardware_testing gyrocal::analysis)
+                 LIBS gyrocal::server gyrocal::sim_lab gyrocal::hardware_testing gyrocal::analysis
+                      gyrocal::validation)
 
 # The job engine against a real SQLite store and a simulated station.
 gyrocal_add_test(NAME server_job_engine_test SOURCES job_engine_test.cc step_codec_test.cc
                  LIBS gyrocal::server gyrocal::storage gyrocal::sim_lab gyrocal::hardware_testing
-                      gyrocal::test_support)
+                      gyrocal::test_support gyrocal::validation)
 
 # The registry, job admission and verdicts (no station needed), and the server config.
 gyrocal_add_test(NAME server_core_test SOURCES job_types_test.cc verdicts_test.cc spec_limits_test.cc

@@ -133,6 +133,18 @@ Status ReadDut(const toml::table& t, std::string_view src, const std::string& ct
   return r.Finish();
 }
 
+// [station.reference]: the standard uncertainties its reference errors are drawn within.
+Status ReadReference(const toml::table& t, std::string_view src, const std::string& ctx,
+                     ReferenceUncertainties* u) {
+  Reader r(t, src, ctx);
+  GYROCAL_RETURN_IF_ERROR(r.Number("scale_relative", &u->scale_relative));
+  GYROCAL_RETURN_IF_ERROR(r.Number("angle_arcsec", &u->angle_arcsec));
+  GYROCAL_RETURN_IF_ERROR(r.Number("axis_arcsec", &u->axis_arcsec));
+  GYROCAL_RETURN_IF_ERROR(r.Number("time_offset_s", &u->time_offset_s));
+  GYROCAL_RETURN_IF_ERROR(r.Finish());
+  return u->Validate().WithContext(Where(t, src));
+}
+
 Status ReadEncoder(const toml::table& t, std::string_view src, const std::string& ctx,
                    EncoderConfig* e) {
   Reader r(t, src, ctx);
@@ -217,6 +229,10 @@ Result<LabConfig> ParseLabConfig(std::string_view text, std::string_view src) {
     c.table.table.capabilities.has_quadrature_output = c.encoder.quadrature;
     if (const toml::table* dut = r.Table("dut")) {
       GYROCAL_RETURN_IF_ERROR(ReadDut(*dut, src, ctx + ".dut", &spec.dut));
+    }
+    if (const toml::table* ref = r.Table("reference")) {
+      GYROCAL_RETURN_IF_ERROR(
+          ReadReference(*ref, src, ctx + ".reference", &c.reference_uncertainties));
     }
     GYROCAL_RETURN_IF_ERROR(r.Finish());
     if (c.table.table.capabilities.serial.empty()) {

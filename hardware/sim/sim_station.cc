@@ -20,7 +20,90 @@ double Hermite(double y0, double d0, double y1, double d1, double h, double u) {
   return (2 * u3 - 3 * u2 + 1) * y0 + (u3 - 2 * u2 + u) * h * d0 + (-2 * u3 + 3 * u2) * y1 +
          (u3 - u2) * h * d1;
 }
+constexpr double kArcsecRad = kPi / (180.0 * 3600.0);
+
+// `a` turned by the small angles t[0], t[1] about two unit vectors normal to it.
+Vec3d Tilted(const Vec3d& a, const std::array<double, 2>& t) {
+  const double n = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+  const Vec3d u = {a[0] / n, a[1] / n, a[2] / n};
+  // e1: normal to u (from the coordinate axis least aligned with it), e2 = u × e1.
+  const int k = std::abs(u[0]) <= std::abs(u[1]) && std::abs(u[0]) <= std::abs(u[2])
+                    ? 0
+                    : (std::abs(u[1]) <= std::abs(u[2]) ? 1 : 2);
+  Vec3d c = {0, 0, 0};
+  c[k] = 1;
+  const double d = c[0] * u[0] + c[1] * u[1] + c[2] * u[2];
+  Vec3d e1 = {c[0] - d * u[0], c[1] - d * u[1], c[2] - d * u[2]};
+  const double m = std::sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+  for (double& x : e1) x /= m;
+  const Vec3d e2 = {u[1] * e1[2] - u[2] * e1[1], u[2] * e1[0] - u[0] * e1[2],
+                    u[0] * e1[1] - u[1] * e1[0]};
+  Vec3d r;
+  for (int i = 0; i < 3; ++i) r[i] = u[i] + t[0] * e1[i] + t[1] * e2[i];
+  const double rn = std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+  for (double& x : r) x /= rn;
+  return r;
+}
 }  // namespace
+
+bool ReferenceErrors::any() const {
+  const auto nonzero = [](double x) { return x != 0; };
+  return scale != 0 || time_offset_s != 0 || std::ranges::any_of(angle_offset_deg, nonzero) ||
+         std::ranges::any_of(axis_tilt_rad, [&](const std::array<double, 2>& t) {
+           return nonzero(t[0]) || nonzero(t[1]);
+         });
+}
+
+nlohmann::json ReferenceErrors::ToJson() const {
+  nlohmann::json tilt = nlohmann::json::array();
+  for (const auto& t : axis_tilt_rad) tilt.push_back({t[0], t[1]});
+  return {{"scale", scale},
+          {"angle_offset_deg", angle_offset_deg},
+          {"axis_tilt_rad", tilt},
+          {"time_offset_s", time_offset_s}};
+}
+
+Status ReferenceUncertainties::Validate() const {
+  for (auto [v, name] : {std::pair{scale_relative, "scale_relative"},
+                         {angle_arcsec, "angle_arcsec"},
+                         {axis_arcsec, "axis_arcsec"},
+                         {time_offset_s, "time_offset_s"}}) {
+    if (!(v >= 0) || !std::isfinite(v)) {
+      return InvalidArgumentError(
+          fmt::format("reference uncertainty {} must be >= 0 and finite, got {}", name, v));
+    }
+  }
+  return Status();
+}
+
+nlohmann::json ReferenceUncertainties::ToJson() const {
+  return {{"scale_relative", scale_relative},
+          {"angle_arcsec", angle_arcsec},
+          {"axis_arcsec", axis_arcsec},
+          {"time_offset_s", time_offset_s}};
+}
+
+ReferenceErrors DrawReferenceErrors(const ReferenceUncertainties& u, std::size_t axes,
+                                    std::uint64_t seed) {
+  // One stream per component, so that a new component never changes the others' draws.
+  ReferenceErrors e;
+  e.scale = u.scale_relative * Rng(DeriveSeed(seed, 0)).Gaussian();
+  e.time_offset_s = u.time_offset_s * Rng(DeriveSeed(seed, 1)).Gaussian();
+  if (u.angle_arcsec > 0) {
+    Rng r(DeriveSeed(seed, 2));
+    for (std::size_t a = 0; a < axes; ++a) {
+      e.angle_offset_deg.push_back(u.angle_arcsec / 3600.0 * r.Gaussian());
+    }
+  }
+  if (u.axis_arcsec > 0) {
+    Rng r(DeriveSeed(seed, 3));
+    for (std::size_t a = 0; a < axes; ++a) {
+      const double t0 = r.Gaussian(), t1 = r.Gaussian();
+      e.axis_tilt_rad.push_back({u.axis_arcsec * kArcsecRad * t0, u.axis_arcsec * kArcsecRad * t1});
+    }
+  }
+  return e;
+}
 
 Status SimStationConfig::Validate() const {
   GYROCAL_RETURN_IF_ERROR(hardware::SampleTopicName(id).status());
@@ -42,7 +125,23 @@ Status SimStationConfig::Validate() const {
   if (encoder.quadrature && !(encoder.pitch_deg > 0)) {
     return InvalidArgumentError(fmt::format("station {}: encoder pitch must be > 0", id));
   }
+  GYROCAL_RETURN_IF_ERROR(reference_uncertainties.Validate().WithContext("station " + id));
+  const ReferenceErrors& e = reference_errors;
+  if (!(std::abs(e.scale) < 0.1) || !std::isfinite(e.time_offset_s) ||
+      (!e.angle_offset_deg.empty() && e.angle_offset_deg.size() != axes.size()) ||
+      (!e.axis_tilt_rad.empty() && e.axis_tilt_rad.size() != axes.size())) {
+    return InvalidArgumentError(fmt::format(
+        "station {}: reference errors need |scale| < 0.1, a finite time offset and one angle "
+        "offset and tilt per axis (or none)",
+        id));
+  }
   return Status();
+}
+
+void SimStationConfig::DrawReferenceErrors() {
+  // Stream 7 of the station seed: apart from the encoder noise's streams 0 and 1.
+  reference_errors =
+      sim::DrawReferenceErrors(reference_uncertainties, axes.size(), DeriveSeed(seed, 7));
 }
 
 SimStation::SimStation(SimStationConfig config) : config_(std::move(config)) {}
@@ -58,7 +157,13 @@ Result<std::unique_ptr<SimStation>> SimStation::Start(SimStationConfig config,
   }
   std::unique_ptr<SimStation> st(new SimStation(std::move(config)));
   SimStationConfig& c = st->config_;
-  GYROCAL_ASSIGN_OR_RETURN(TableKinematics k, TableKinematics::Create(c.axes, c.mount, c.site));
+  // The DUT turns about the true axes: the nominal ones tilted by the reference's errors.
+  std::vector<Vec3d> true_axes = c.axes;
+  for (std::size_t a = 0; a < c.reference_errors.axis_tilt_rad.size(); ++a) {
+    true_axes[a] = Tilted(true_axes[a], c.reference_errors.axis_tilt_rad[a]);
+  }
+  GYROCAL_ASSIGN_OR_RETURN(TableKinematics k,
+                           TableKinematics::Create(std::move(true_axes), c.mount, c.site));
   st->kinematics_ = std::move(k);
   st->dut_ = std::move(dut);
   const int n_axes = static_cast<int>(c.axes.size());
@@ -80,7 +185,14 @@ Result<std::unique_ptr<SimStation>> SimStation::Start(SimStationConfig config,
   st->steps_per_sample_ = std::llround(1.0 / (c.sample_rate_hz * c.table.physics_step_s));
   // History long enough for the DUT's delay plus margin (the delay is in its truth).
   const double delay = st->dut_->Truth().value("/dynamics/delay_s"_json_pointer, 0.0);
-  st->history_max_ = static_cast<std::size_t>(std::ceil(delay / c.table.physics_step_s)) + 4;
+  const double lag = delay + c.reference_errors.time_offset_s;
+  if (lag < 0) {
+    return InvalidArgumentError(fmt::format(
+        "station {}: a reference time offset of {} s would have the DUT sense the future (its "
+        "delay is {} s)",
+        c.id, c.reference_errors.time_offset_s, delay));
+  }
+  st->history_max_ = static_cast<std::size_t>(std::ceil(lag / c.table.physics_step_s)) + 4;
   SimStation* self = st.get();
   c.table.on_step = [self](const TableController& tc) { self->OnStep(tc); };
   c.table.after_steps = [self] { self->Publish(); };
@@ -117,7 +229,19 @@ std::vector<AxisMotion> SimStation::MotionAt(double t_s) const {
   return m;
 }
 
-SensedInput SimStation::InputAt(double t_s) const { return kinematics_->Sense(MotionAt(t_s)); }
+SensedInput SimStation::InputAt(double t_s) const {
+  const ReferenceErrors& e = config_.reference_errors;
+  std::vector<AxisMotion> m = MotionAt(t_s - e.time_offset_s);
+  if (e.scale != 0 || !e.angle_offset_deg.empty()) {
+    for (std::size_t k = 0; k < m.size(); ++k) {
+      m[k].angle_deg *= 1 + e.scale;
+      m[k].rate_dps *= 1 + e.scale;
+      m[k].accel_dps2 *= 1 + e.scale;
+      if (!e.angle_offset_deg.empty()) m[k].angle_deg += e.angle_offset_deg[k];
+    }
+  }
+  return kinematics_->Sense(m);
+}
 
 void SimStation::OnStep(const TableController& c) {
   HistoryPoint hp;
@@ -245,6 +369,9 @@ nlohmann::json SimStation::Truth() const {
           {"axes", axes},
           {"mount", nlohmann::json::array({config_.mount[0], config_.mount[1], config_.mount[2]})},
           {"encoder", enc},
+          {"reference_errors",
+           {{"errors", config_.reference_errors.ToJson()},
+            {"standard_uncertainties", config_.reference_uncertainties.ToJson()}}},
           {"dut", dut_->Truth()}};
 }
 

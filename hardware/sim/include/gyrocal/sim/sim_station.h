@@ -16,6 +16,7 @@
 // Thread-safety: public methods are safe from any thread.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <deque>
@@ -47,6 +48,47 @@ struct EncoderConfig {
   double angle_resolution_deg = 0;  // quantization of the angle channel; 0: none
 };
 
+// The errors of a station's reference standard (docs/simulator.md "Reference errors"): what
+// the DUT senses differs from what the station commands, reports and records by these.
+//   scale           relative: the DUT senses (1 + scale) × every axis's angle, rate and
+//                   acceleration — a rate table's rate scale error, a position table's angle
+//                   scale, an exciter's amplitude error, a quadrature encoder's pitch error
+//   angle_offset    per axis [deg]: added to the angle the DUT senses (a position table's
+//                   zero error); empty: none
+//   axis_tilt       per axis [rad], two components (about the two directions normal to the
+//                   axis): the axis the DUT turns about is tilted from the nominal one
+//                   (non-orthogonality, and the table base's level for the outermost axis);
+//                   empty: none
+//   time_offset_s   the reference's clock against the DUT's: the DUT senses the motion the
+//                   station records time_offset_s earlier (appears that much later; with an
+//                   exciter, a phase error of 360°·f·time_offset_s)
+struct ReferenceErrors {
+  double scale = 0;
+  std::vector<double> angle_offset_deg;
+  std::vector<std::array<double, 2>> axis_tilt_rad;
+  double time_offset_s = 0;
+
+  bool any() const;
+  nlohmann::json ToJson() const;
+};
+
+// The standard uncertainties (k = 1) a station's reference is known to, as its certificate
+// would state them; DrawReferenceErrors draws one station's errors within them.
+struct ReferenceUncertainties {
+  double scale_relative = 0;
+  double angle_arcsec = 0;  // each axis's zero
+  double axis_arcsec = 0;   // each tilt component
+  double time_offset_s = 0;
+
+  Status Validate() const;
+  nlohmann::json ToJson() const;
+};
+
+// Errors drawn from N(0, u²) for each component, from `seed` (the same seed, the same
+// errors), for a table of `axes` axes.
+ReferenceErrors DrawReferenceErrors(const ReferenceUncertainties& u, std::size_t axes,
+                                    std::uint64_t seed);
+
 struct SimStationConfig {
   std::string id;                         // station id ([A-Za-z0-9_], docs/dds.md)
   TableStationOptions table;              // capabilities, port, speed, physics step
@@ -58,8 +100,15 @@ struct SimStationConfig {
   EncoderConfig encoder;
   std::uint64_t seed = 1;  // encoder noise stream (the DUT has its own seed)
   int dds_domain = 0;
+  // The reference standard's true errors, and the uncertainties they were drawn within (both
+  // stated in Truth() under "reference_errors"); zero: a perfect reference.
+  ReferenceErrors reference_errors;
+  ReferenceUncertainties reference_uncertainties;
 
   Status Validate() const;
+  // reference_errors := DrawReferenceErrors(reference_uncertainties, axes, seed): the
+  // station's reference errors follow from its seed.
+  void DrawReferenceErrors();
 };
 
 class SimStation {

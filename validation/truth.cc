@@ -1,0 +1,176 @@
+#include "gyrocal/validation/truth.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "gyrocal/analysis/earth.h"
+#include "gyrocal/analysis/rate_scale_factor.h"
+#include "gyrocal/sim/gyro_model.h"
+#include "gyrocal/sim/imu_model.h"
+#include "gyrocal/sim/lab_config.h"
+#include "gyrocal/sim/presets.h"
+#include "gyrocal/sim/random.h"
+
+namespace gyrocal::validation {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// The site of every validation station: the demo lab's (deploy/lab-sim.toml).
+constexpr double kLatitudeDeg = 52.2965;
+constexpr double kHeightM = 81.0;
+
+// Seed streams of a run (sim::DeriveSeed(seed, stream)): stable, so a run is reproducible.
+constexpr std::uint64_t kDutTruthStream = 0;  // the unit's error parameters (IMU grades)
+constexpr std::uint64_t kDutNoiseStream = 1;  // the DUT's noise
+constexpr std::uint64_t kStationStream = 2;   // the station: encoder noise, reference errors
+
+Result<sim::SimStationConfig> Station(std::string_view kind, std::string id, std::uint64_t seed,
+                                      double sample_rate_hz, double speed,
+                                      double certificate_relative) {
+  GYROCAL_ASSIGN_OR_RETURN(sim::SimStationConfig c, sim::StationKindDefaults(kind));
+  c.id = std::move(id);
+  c.site.latitude_deg = kLatitudeDeg;
+  c.site.height_m = kHeightM;
+  if (sample_rate_hz > 0 && sample_rate_hz != c.sample_rate_hz) {
+    c.sample_rate_hz = sample_rate_hz;
+    c.table.physics_step_s = 1 / sample_rate_hz;
+  }
+  c.block_samples = static_cast<std::size_t>(std::max(1.0, std::round(c.sample_rate_hz / 4)));
+  c.table.speed = speed;
+  c.seed = sim::DeriveSeed(seed, kStationStream);
+  c.reference_uncertainties.scale_relative = certificate_relative;
+  c.DrawReferenceErrors();
+  return c;
+}
+
+// rate_scale_factor: the analog FOG preset (its cubic sag and asymmetry exercise every rate
+// metric) on a rate table at 200 Hz. Truth: the rate analysis of the DUT's noise-free step
+// means at the rates the table really turned, (1 + ε)·Ω_i, plus the axial Earth rate the
+// DUT senses on the vertical axis (docs/methods.md §5: it stays in the bias).
+Result<ValidationSetup> RateSetup(std::uint64_t seed, std::string id, double speed) {
+  constexpr double kRate = 200;
+  ValidationSetup s;
+  s.certificate_relative = 5e-6;
+  s.certificate = "VALIDATION-RT";
+  GYROCAL_ASSIGN_OR_RETURN(s.station, Station("rate_table", std::move(id), seed, kRate,
+                                              speed > 0 ? speed : 2000, s.certificate_relative));
+  GYROCAL_ASSIGN_OR_RETURN(sim::GyroErrorParams g, sim::GyroPreset("fog-analog"));
+  g.sample_rate_hz = kRate;
+  GYROCAL_ASSIGN_OR_RETURN(
+      s.dut, sim::MakeSingleAxisGyroDut(g, {}, 2, sim::DeriveSeed(seed, kDutNoiseStream)));
+  const std::vector<double> rates = {10, 50, 200, 450};
+  s.params = {{"rates_dps", rates}, {"min_dwell_s", 10}};
+  const double scale = 1 + s.station.reference_errors.scale;
+  const double axial_dps = analysis::EarthRateEnuDph(kLatitudeDeg)[2] / 3600;
+  s.truth = [g, rates, scale, axial_dps](const server::ProcedureOutput&) {
+    std::map<std::string, double> t;
+    auto model = sim::GyroModel::Create(g, 1);
+    if (!model.ok()) return t;
+    std::vector<analysis::RateStep> steps;
+    for (double r : rates) {
+      for (double omega : {r, -r}) {
+        const double real = scale * omega;
+        steps.push_back({real, (*model)->MeanOutput(real + axial_dps)});
+      }
+    }
+    auto fit = analysis::AnalyzeRateScaleFactor(steps);
+    if (!fit.ok()) return t;
+    t["rate.scale_factor"] = fit->scale_factor;
+    t["rate.bias"] = fit->bias;
+    t["rate.nonlinearity_ppm"] = fit->nonlinearity_ppm;
+    if (fit->asymmetry_ppm) t["rate.asymmetry_ppm"] = *fit->asymmetry_ppm;
+    return t;
+  };
+  return s;
+}
+
+// allan_variance: the tactical preset (Δθ output, all five noise terms) on a rate table at
+// rest, 200 Hz for one hour. Truth: the model's IEEE 952 coefficients (docs/simulator.md
+// "DUT models": Q of the Allan model is the pulse weight/√12).
+Result<ValidationSetup> AllanSetup(std::uint64_t seed, std::string id, double speed) {
+  constexpr double kRate = 200;
+  ValidationSetup s;
+  s.certificate_relative = 5e-6;
+  s.certificate = "VALIDATION-RT";
+  GYROCAL_ASSIGN_OR_RETURN(s.station, Station("rate_table", std::move(id), seed, kRate,
+                                              speed > 0 ? speed : 5000, s.certificate_relative));
+  GYROCAL_ASSIGN_OR_RETURN(sim::GyroErrorParams g, sim::GyroPreset("tactical"));
+  g.sample_rate_hz = kRate;
+  GYROCAL_ASSIGN_OR_RETURN(
+      s.dut, sim::MakeSingleAxisGyroDut(g, {}, 2, sim::DeriveSeed(seed, kDutNoiseStream)));
+  s.params = {{"duration_s", 3600}};
+  s.truth = [g](const server::ProcedureOutput&) {
+    return std::map<std::string, double>{
+        {"allan.quantization_deg", g.angle_quantum_deg / std::sqrt(12.0)},
+        {"allan.arw_deg_per_sqrt_h", g.arw_deg_per_sqrt_h},
+        {"allan.bias_instability_dph", g.bias_instability_deg_per_h},
+        {"allan.rrw_dph_per_sqrt_h", g.rrw_deg_per_h_per_sqrt_h},
+        {"allan.rate_ramp_dph2", g.rate_ramp_deg_per_h2}};
+  };
+  return s;
+}
+
+// multiposition: a tactical IMU drawn from the run's seed (a new unit each run), 16
+// positions on the three-axis table at 100 Hz. Truth: the unit's error parameters.
+Result<ValidationSetup> MultipositionSetup(std::uint64_t seed, std::string id, double speed) {
+  constexpr double kRate = 100;
+  ValidationSetup s;
+  s.certificate_relative = 5e-6;
+  s.certificate = "VALIDATION-PT";
+  GYROCAL_ASSIGN_OR_RETURN(s.station, Station("position_table", std::move(id), seed, kRate,
+                                              speed > 0 ? speed : 2000, s.certificate_relative));
+  sim::ImuErrorParams imu =
+      sim::DrawImu(sim::ImuGrade::kTactical, sim::DeriveSeed(seed, kDutTruthStream));
+  imu.sample_rate_hz = kRate;
+  GYROCAL_ASSIGN_OR_RETURN(s.dut, sim::MakeImuDut(imu, {}, sim::DeriveSeed(seed, kDutNoiseStream)));
+  s.params = {{"positions", 16}, {"dwell_s", 30}, {"settle_s", 2}};
+  s.truth = [imu](const server::ProcedureOutput&) {
+    std::map<std::string, double> t;
+    constexpr const char* kXyz[] = {"x", "y", "z"};
+    for (std::size_t i = 0; i < 3; ++i) {
+      const std::string x = kXyz[i];
+      t["accel.bias_" + x + "_mps2"] = imu.accel_bias_mps2[i];
+      t["accel.k2_" + x + "_per_mps2"] = imu.accel_k2_per_mps2[i];
+      t["gyro.bias_" + x + "_dph"] = imu.gyro_bias_dph[i];
+      for (std::size_t j = 0; j < 3; ++j) {
+        const std::string xy = x + kXyz[j];
+        t["accel.scale_misalignment_" + xy] = imu.accel_scale_misalignment[i][j];
+        t["gyro.g_sensitivity_" + xy + "_dph_per_g"] = imu.gyro_g_sensitivity_dph_per_g[i][j];
+        t["gyro.scale_misalignment_" + xy] = imu.gyro_scale_misalignment[i][j];
+      }
+    }
+    return t;
+  };
+  return s;
+}
+
+using SetupFn = Result<ValidationSetup> (*)(std::uint64_t, std::string, double);
+
+const std::vector<std::pair<std::string, SetupFn>>& Setups() {
+  static const std::vector<std::pair<std::string, SetupFn>> kSetups = {
+      {"multiposition", MultipositionSetup},
+      {"rate_scale_factor", RateSetup},
+      {"allan_variance", AllanSetup},
+  };
+  return kSetups;
+}
+
+}  // namespace
+
+std::vector<std::string> ValidationProcedures() {
+  std::vector<std::string> names;
+  for (const auto& [name, fn] : Setups()) names.push_back(name);
+  return names;
+}
+
+Result<ValidationSetup> MakeValidationSetup(std::string_view procedure, std::uint64_t seed,
+                                            std::string station_id, double speed) {
+  for (const auto& [name, fn] : Setups()) {
+    if (name == procedure) return fn(seed, std::move(station_id), speed);
+  }
+  return InvalidArgumentError(fmt::format("unknown procedure '{}'; known: {}", procedure,
+                                          fmt::join(ValidationProcedures(), ", ")));
+}
+
+}  // namespace gyrocal::validation
