@@ -730,6 +730,57 @@ TEST(RateScaleFactorTest, AsymmetryUncertaintyCoversItsError) {
   cov.Check("asymmetry");
 }
 
+// Steps that state the noise of their means (RateStep::standard_error): K, B and the
+// asymmetry of a DUT with a cubic sag and asymmetry, whose residuals are mostly the sag,
+// take their uncertainty from the propagated noise — u(K)² = Σ c_i²σ², c_i = (Ω_i − Ω̄)/Sxx
+// — not from the residuals; and it covers their errors against the noiseless fit
+// (z-scores of unit SD: the σ are known exactly, so the normal distribution, dof = ∞,
+// which Coverage approximates with a large dof).
+TEST(RateScaleFactorTest, StatedStepNoiseIsPropagatedAndTheNonlinearityIsNotNoise) {
+  constexpr double kK = 10, kB = 1, kA = 2e-4, kSigma = 0.002;
+  constexpr double kD = kK * -500e-6 / (1000.0 * 1000.0);  // −500 ppm FS sag at 1000 deg/s
+  const std::vector<double> rates = Symmetric(kMagnitudesDps);
+  const auto truth_of = [&](double w) {
+    return kB + kK * (w > 0 ? 1 + kA / 2 : 1 - kA / 2) * w + kD * w * w * w;
+  };
+  std::vector<RateStep> exact = Generate(rates, truth_of);
+  const RateScaleFactorResult t = Analyze(exact);
+  double mean_rate = 0, sxx = 0;
+  for (double w : rates) mean_rate += w / static_cast<double>(rates.size());
+  for (double w : rates) sxx += (w - mean_rate) * (w - mean_rate);
+  Coverage k_cov{.dof = 100000, .z = {}}, b_cov{.dof = 100000, .z = {}},
+      a_cov{.dof = 100000, .z = {}};
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> noise(0, kSigma);
+    std::vector<RateStep> steps =
+        Generate(rates, [&](double w) { return truth_of(w) + noise(rng); });
+    for (RateStep& s : steps) {
+      s.standard_error = kSigma;
+      s.standard_error_dof = 50;
+    }
+    const RateScaleFactorResult r = Analyze(steps);
+    if (seed == 1) {
+      EXPECT_NEAR(r.scale_factor_uncertainty, kSigma / std::sqrt(sxx),
+                  1e-12 * kSigma / std::sqrt(sxx));
+      EXPECT_EQ(r.scale_factor_budget.components().at(0).name,
+                "steps' noise (within-step scatter, propagated through the fit)");
+      // The sag's residuals are far above the noise: said, and not taken for noise.
+      EXPECT_GT(r.residual_rms, 20 * kSigma);
+      EXPECT_TRUE(std::ranges::any_of(r.warnings, [](const std::string& w) {
+        return w.find("not a straight line") != std::string::npos;
+      }));
+    }
+    k_cov.z.push_back((r.scale_factor - t.scale_factor) / r.scale_factor_uncertainty);
+    b_cov.z.push_back((r.bias - t.bias) / r.bias_uncertainty);
+    ASSERT_TRUE(r.asymmetry_ppm && r.asymmetry_uncertainty_ppm);
+    a_cov.z.push_back((*r.asymmetry_ppm - *t.asymmetry_ppm) / *r.asymmetry_uncertainty_ppm);
+  }
+  k_cov.Check("scale factor");
+  b_cov.Check("bias");
+  a_cov.Check("asymmetry");
+}
+
 // The scale factor's budget: the fit's covariance (type A, n − 2 dof) and the rate
 // reference's relative uncertainty (type B, sensitivity K), combined in quadrature; so its
 // relative standard uncertainty is never below the certificate's.

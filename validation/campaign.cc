@@ -43,7 +43,7 @@ RunOutcome RunOne(const CampaignOptions& o, std::uint64_t seed, int worker) {
     return out;
   }
   Result<SimBench> bench =
-      StartSimBench(std::move(setup->station), std::move(setup->dut), /*paced=*/true);
+      StartSimBench(std::move(setup->station), std::move(setup->dut), setup->paced);
   if (!bench.ok()) {
     out.status = bench.status();
     return out;

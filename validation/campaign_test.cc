@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <set>
 
 #include "gyrocal/validation/truth.h"
@@ -57,6 +58,36 @@ TEST(CampaignTest, RateScaleFactorRunsCompareEveryMetricWithItsTruth) {
   for (const char* key : {"runs", "mean_normalized_error", "rms_normalized_error", "coverage_95",
                           "mean_standard_uncertainty", "mean_expanded_uncertainty"}) {
     EXPECT_TRUE(j.at("metrics").at(0).contains(key)) << key;
+  }
+}
+
+// Every procedure runs twice: each metric the procedure reports with a stated truth is
+// compared in both runs, within 5u.
+TEST(CampaignTest, EveryProcedureComparesItsMetricsWithTheTruth) {
+  const std::map<std::string, std::vector<std::string>> want = {
+      {"multiposition", {"accel.bias_x_mps2", "gyro.bias_z_dph", "gyro.scale_misalignment_zz"}},
+      {"rate_scale_factor", {"rate.scale_factor", "rate.bias", "rate.asymmetry_ppm"}},
+      {"allan_variance", {"allan.arw_deg_per_sqrt_h"}},
+      {"frequency_response", {"response.dc_sensitivity", "response.delay_s"}},
+      {"shock_delay", {"shock.sensitivity", "shock.delay_s", "shock.delay_s_w10ms"}},
+  };
+  ASSERT_EQ(ValidationProcedures().size(), want.size());
+  for (const std::string& proc : ValidationProcedures()) {
+    CampaignOptions o;
+    o.procedure = proc;
+    o.runs = 2;
+    o.seed = 5;
+    o.jobs = 2;
+    Result<CampaignResult> r = RunCampaign(o);
+    ASSERT_TRUE(r.ok()) << proc << ": " << r.status();
+    EXPECT_EQ(r->failed_runs, 0) << proc << ": " << (r->failures.empty() ? "" : r->failures[0]);
+    ASSERT_TRUE(want.contains(proc)) << proc;
+    for (const std::string& key : want.at(proc)) {
+      const MetricSummary* m = Find(*r, key);
+      ASSERT_NE(m, nullptr) << proc << ": " << key;
+      EXPECT_EQ(m->runs, 2) << key;
+      EXPECT_LE(m->max_abs_normalized_error, 5) << key;
+    }
   }
 }
 

@@ -3,9 +3,11 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <complex>
 
 #include "gyrocal/analysis/earth.h"
 #include "gyrocal/analysis/rate_scale_factor.h"
+#include "gyrocal/analysis/response_model.h"
 #include "gyrocal/sim/gyro_model.h"
 #include "gyrocal/sim/imu_model.h"
 #include "gyrocal/sim/lab_config.h"
@@ -145,18 +147,114 @@ Result<ValidationSetup> MultipositionSetup(std::uint64_t seed, std::string id, d
   return s;
 }
 
+// A gyro whose only sensitivity error is ε₀ (no asymmetry, nonlinearity or drift terms),
+// so that its sensitivity is K(1 + ε₀) at every rate, frequency and pulse: the dynamic
+// procedures' truths are then the dynamics' alone.
+Result<sim::GyroErrorParams> CleanGyro(double rate_hz) {
+  GYROCAL_ASSIGN_OR_RETURN(sim::GyroErrorParams g, sim::GyroPreset("tactical"));
+  g.asymmetry_ppm = g.nonlinearity_square_ppm_fs = g.nonlinearity_cube_ppm_fs = 0;
+  g.nonlinearity_abs_square_ppm_fs = 0;
+  g.bias_instability_deg_per_h = g.rrw_deg_per_h_per_sqrt_h = g.rate_ramp_deg_per_h2 = 0;
+  g.angle_quantum_deg = 0;
+  g.sample_rate_hz = rate_hz;
+  return g;
+}
+
+// frequency_response: the clean gyro with a 1 ms delay and a 120 Hz, ζ = 0.7 low-pass on the
+// exciter at 10 kHz, four points 5–100 Hz. Truth: the response model fitted to the exact
+// response of the simulated system (sim::DutDynamics::Response) at the same frequencies —
+// the measurand is the model's delay and DC sensitivity (docs/methods.md §7.3).
+Result<ValidationSetup> ResponseSetup(std::uint64_t seed, std::string id, double speed) {
+  constexpr double kRate = 10000;
+  ValidationSetup s;
+  s.certificate_relative = 1e-4;
+  s.certificate = "VALIDATION-VE";
+  GYROCAL_ASSIGN_OR_RETURN(s.station, Station("vibration_exciter", std::move(id), seed, kRate,
+                                              speed > 0 ? speed : 50, s.certificate_relative));
+  GYROCAL_ASSIGN_OR_RETURN(sim::GyroErrorParams g, CleanGyro(kRate));
+  const sim::DutDynamics dyn{.delay_s = 1e-3, .bandwidth_hz = 120, .damping = 0.7};
+  GYROCAL_ASSIGN_OR_RETURN(
+      s.dut, sim::MakeSingleAxisGyroDut(g, dyn, 2, sim::DeriveSeed(seed, kDutNoiseStream)));
+  const std::vector<std::pair<double, double>> fa = {{5, 1}, {20, 0.4}, {50, 0.15}, {100, 0.08}};
+  nlohmann::json points = nlohmann::json::array();
+  for (const auto& [f, amp] : fa) points.push_back({{"frequency_hz", f}, {"amplitude_deg", amp}});
+  s.params = {{"points", points}, {"periods", 10}};
+  const double k = g.scale_factor * (1 + 1e-6 * g.scale_factor_error_ppm);
+  s.truth = [fa, dyn, k](const server::ProcedureOutput&) {
+    std::map<std::string, double> t;
+    std::vector<analysis::ResponsePoint> exact;
+    for (const auto& [f, amp] : fa) {
+      const std::complex<double> h = k * DynamicsResponse(dyn, f, kRate);
+      exact.push_back({f, std::abs(h), -std::arg(h) * 180 / kPi, 0, 0});
+    }
+    analysis::ResponseModelOptions mo;
+    mo.model = analysis::ResponseModelKind::kLowPass2Delay;
+    Result<analysis::ResponseModelResult> m = analysis::FitResponseModel(exact, mo);
+    if (!m.ok()) return t;
+    t["response.dc_sensitivity"] = m->dc_sensitivity;
+    t["response.delay_s"] = m->delay_s;
+    if (m->bandwidth_3db_hz) t["response.bandwidth_3db_hz"] = *m->bandwidth_3db_hz;
+    return t;
+  };
+  return s;
+}
+
+// shock_delay: the clean gyro with a pure 0.5 ms delay (no low-pass: the delay is the same
+// for every pulse width) on the shock table's quadrature encoder at 20 kHz, two widths, two
+// pulses each. Truth: K(1 + ε₀) and the delay, for the overall and each width's metrics.
+Result<ValidationSetup> ShockSetup(std::uint64_t seed, std::string id, double speed) {
+  constexpr double kRate = 20000;
+  ValidationSetup s;
+  s.certificate_relative = 1e-3;
+  s.certificate = "VALIDATION-ST";
+  s.paced = false;
+  GYROCAL_ASSIGN_OR_RETURN(s.station, Station("shock_table", std::move(id), seed, kRate,
+                                              speed > 0 ? speed : 5, s.certificate_relative));
+  GYROCAL_ASSIGN_OR_RETURN(sim::GyroErrorParams g, CleanGyro(kRate));
+  const sim::DutDynamics dyn{.delay_s = 5e-4, .bandwidth_hz = 0, .damping = 0.7};
+  GYROCAL_ASSIGN_OR_RETURN(
+      s.dut, sim::MakeSingleAxisGyroDut(g, dyn, 2, sim::DeriveSeed(seed, kDutNoiseStream)));
+  s.params = {
+      {"pulses",
+       {{{"width_s", 0.01}, {"peak_dps2", 10000}}, {{"width_s", 0.02}, {"peak_dps2", 5000}}}},
+      {"repeats", 2},
+      {"grating_pitch_deg", s.station.encoder.pitch_deg}};
+  const double k = g.scale_factor * (1 + 1e-6 * g.scale_factor_error_ppm);
+  s.truth = [k, dyn](const server::ProcedureOutput&) {
+    std::map<std::string, double> t;
+    for (const char* w : {"", "_w10ms", "_w20ms"}) {
+      t[std::string("shock.sensitivity") + w] = k;
+      t[std::string("shock.delay_s") + w] = dyn.delay_s;
+    }
+    return t;
+  };
+  return s;
+}
+
 using SetupFn = Result<ValidationSetup> (*)(std::uint64_t, std::string, double);
 
 const std::vector<std::pair<std::string, SetupFn>>& Setups() {
   static const std::vector<std::pair<std::string, SetupFn>> kSetups = {
-      {"multiposition", MultipositionSetup},
-      {"rate_scale_factor", RateSetup},
-      {"allan_variance", AllanSetup},
+      {"multiposition", MultipositionSetup}, {"rate_scale_factor", RateSetup},
+      {"allan_variance", AllanSetup},        {"frequency_response", ResponseSetup},
+      {"shock_delay", ShockSetup},
   };
   return kSetups;
 }
 
 }  // namespace
+
+std::complex<double> DynamicsResponse(const sim::DutDynamics& d, double f, double rate_hz) {
+  // The bilinear transform prewarped at ω_n that the simulator runs (sim/dut.h): the analog
+  // response at ω' = ω_n·tan(ωT/2)/tan(ω_nT/2); times the pure delay.
+  std::complex<double> h = 1;
+  if (d.bandwidth_hz > 0) {
+    const double wn = 2 * kPi * d.bandwidth_hz, T = 1 / rate_hz;
+    const double w = wn * std::tan(2 * kPi * f * T / 2) / std::tan(wn * T / 2);
+    h = wn * wn / std::complex<double>(wn * wn - w * w, 2 * d.damping * wn * w);
+  }
+  return h * std::polar(1.0, -2 * kPi * f * d.delay_s);
+}
 
 std::vector<std::string> ValidationProcedures() {
   std::vector<std::string> names;

@@ -10,6 +10,7 @@
 // Pure except for MakeValidationSetup's DUT (a fresh model); thread-safe.
 #pragma once
 
+#include <complex>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -26,6 +27,10 @@
 
 namespace gyrocal::validation {
 
+// The complex response H(f) of the DUT dynamics `d` as the simulator runs them at `rate_hz`
+// (delay and discretised low-pass; 1 at DC).
+std::complex<double> DynamicsResponse(const sim::DutDynamics& d, double f, double rate_hz);
+
 // The procedures `gyrocal validate` runs: the job types of the registry.
 std::vector<std::string> ValidationProcedures();
 
@@ -35,6 +40,10 @@ struct ValidationSetup {
   nlohmann::json params;            // the procedure's parameters (docs/api.md)
   double certificate_relative = 0;  // the station's certificate, relative, k = 1
   std::string certificate;          // its number, as a station would state it
+  // The station on a clock its stream's reader advances (PacedAcquisition): as fast as the
+  // machine allows. False: the station runs at its speed on the system clock (stations
+  // whose steps time commands against the stream, as a shock's trigger does).
+  bool paced = true;
   // Truth of each metric key, from the procedure's output (for metrics whose definition
   // depends on what was measured, e.g. the rates of the steps).
   std::function<std::map<std::string, double>(const server::ProcedureOutput&)> truth;
