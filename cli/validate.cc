@@ -1,4 +1,6 @@
 // gyrocal validate (docs/validation.md, docs/cli.md).
+#include <unistd.h>
+
 #include <cstdio>
 
 #include "cli/commands.h"
@@ -13,10 +15,13 @@ int RunValidate(const GlobalArgs& g, const ValidateArgs& a) {
   o.seed = a.seed;
   o.speed = a.speed;
   o.jobs = g.threads;
-  o.progress = [](int done, int total) {
-    std::fprintf(stderr, "\rrun %d/%d", done, total);
-    if (done == total) std::fprintf(stderr, "\n");
-  };
+  // Progress on a terminal only: a log file gets the table alone.
+  if (::isatty(2)) {
+    o.progress = [](int done, int total) {
+      std::fprintf(stderr, "\rrun %d/%d", done, total);
+      if (done == total) std::fprintf(stderr, "\n");
+    };
+  }
   Result<validation::CampaignResult> r = validation::RunCampaign(o);
   if (!r.ok()) return ReportError(r.status());
   if (a.json) {
