@@ -102,20 +102,10 @@ TEST(DynamicProceduresTest, SixteenPositionsRecoverTheImuModel) {
   std::printf("multiposition: worst |error|/sigma = %.2f\n", worst);
 }
 
-// The DUT's 2nd-order low-pass as the simulator realises it: bilinear transform prewarped
-// at ω_n (hardware/sim/dut.h), i.e. the analog response at ω' = ω_n·tan(ωT/2)/tan(ω_nT/2);
-// times the pure delay.
-std::complex<double> DiscretisedResponse(const sim::DutDynamics& d, double f, double rate_hz) {
-  const double wn = 2 * kPi * d.bandwidth_hz, T = 1 / rate_hz;
-  const double w = wn * std::tan(2 * kPi * f * T / 2) / std::tan(wn * T / 2);
-  const std::complex<double> h =
-      wn * wn / std::complex<double>(wn * wn - w * w, 2 * d.damping * wn * w);
-  return h * std::polar(1.0, -2 * kPi * f * d.delay_s);
-}
-
 // Vibration exciter (lab_config.cc vibration_exciter defaults: ±20° travel, 10 kHz, physics
 // 2e-5 s), a gyro with 1 ms delay and a 120 Hz, ζ = 0.7 low-pass. Expected metrics: the
-// response model fitted to the exact discretised response at the same frequencies. The
+// response model fitted to the exact response of the digital DUT the simulator runs
+// (DutDynamics::Response, docs/simulator.md "DUT dynamics") at the same frequencies. The
 // bilinear warping shortens the phase delay at 5–50 Hz by 0.88 µs (3e-4 relative of
 // τ + 2ζ/ω_n = 2.857 ms), about 1.1σ of the measured delay (σ ≈ 0.8 µs), so the analog value
 // is only checked to 1 %. Bound 5σ of the reported uncertainty (a seeded draw beyond 5σ is a
@@ -142,7 +132,7 @@ TEST(DynamicProceduresTest, FrequencyResponseRecoversDelayAndDcSensitivity) {
   const double k = g.scale_factor * (1 + 1e-6 * g.scale_factor_error_ppm);
   std::vector<analysis::ResponsePoint> exact;
   for (const auto& [f, amp] : fa) {
-    const std::complex<double> h = k * DiscretisedResponse(dyn, f, kRate);
+    const std::complex<double> h = k * dyn.Response(f, kRate);
     exact.push_back({f, std::abs(h), -std::arg(h) * 180 / kPi, 0, 0});
   }
   analysis::ResponseModelOptions mo;

@@ -29,7 +29,7 @@ target_link_libraries(gyrocal_sim_lab PUBLIC gyrocal::hardware gyrocal::sim_mode
                       nlohmann_json::nlohmann_json Threads::Threads
                       PRIVATE gyrocal_analysis_base fmt::fmt PkgConfig::MODBUS
                               gyrocal::io_toml)
-gyrocal_add_test(NAME sim_lab_test SOURCES table_controller_test.cc kinematics_test.cc
+gyrocal_add_test(NAME sim_lab_test SOURCES table_controller_test.cc kinematics_test.cc dut_test.cc
                  LIBS gyrocal::sim_lab gyrocal::hardware_testing)
 # Our Modbus client against the simulated station over real loopback TCP.
 gyrocal_add_test(NAME modbus_loopback_test SOURCES modbus_loopback_test.cc

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <limits>
 #include <optional>
 
 namespace gyrocal::sim {
@@ -11,6 +12,12 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 nlohmann::json Mat(const Mat3d& m) { return nlohmann::json::array({m[0], m[1], m[2]}); }
+
+// f_3dB/f_n of the analog 2nd-order low-pass of damping ζ: √(1 − 2ζ² + √((1 − 2ζ²)² + 1)).
+double ThreeDbOverNatural(double zeta) {
+  const double q = 1 - 2 * zeta * zeta;
+  return std::sqrt(q + std::sqrt(q * q + 1));
+}
 }  // namespace
 
 Status DutDynamics::Validate(double sample_rate_hz) const {
@@ -28,12 +35,45 @@ Status DutDynamics::Validate(double sample_rate_hz) const {
   return Status();
 }
 
-nlohmann::json DutDynamics::ToJson() const {
-  return {
-      {"delay_s", delay_s},
-      {"bandwidth_hz", bandwidth_hz},
-      {"damping", damping},
-      {"group_delay_s", delay_s + (bandwidth_hz > 0 ? 2 * damping / (2 * kPi * bandwidth_hz) : 0)}};
+std::complex<double> DutDynamics::Response(double f_hz, double sample_rate_hz) const {
+  const SecondOrderLowPass lp(bandwidth_hz, damping, sample_rate_hz);
+  return lp.Response(f_hz, sample_rate_hz) * std::polar(1.0, -2 * kPi * f_hz * delay_s);
+}
+
+double DutDynamics::GroupDelay(double sample_rate_hz) const {
+  if (!(bandwidth_hz > 0)) return delay_s;
+  // H(e^{jωT}) = H_analog(jω'), ω' = k·tan(ωT/2), k = ω_n/tan(ω_nT/2): the group delay is
+  // the analog one at ω' times dω'/dω, at ω → 0 (2ζ/ω_n)·(kT/2) = ζT/tan(ω_nT/2)
+  // (docs/simulator.md "DUT dynamics").
+  const double half_wn_t = kPi * bandwidth_hz / sample_rate_hz;
+  return delay_s + damping / sample_rate_hz / std::tan(half_wn_t);
+}
+
+double DutDynamics::Bandwidth3dB(double sample_rate_hz) const {
+  if (!(bandwidth_hz > 0)) return std::numeric_limits<double>::infinity();
+  // The analog −3 dB frequency g·f_n, mapped back through the prewarped frequency warping.
+  const double g = ThreeDbOverNatural(damping);
+  return sample_rate_hz / kPi * std::atan(g * std::tan(kPi * bandwidth_hz / sample_rate_hz));
+}
+
+nlohmann::json DutDynamics::ToJson(double sample_rate_hz) const {
+  const bool lowpass = bandwidth_hz > 0;
+  const SecondOrderLowPass lp(bandwidth_hz, damping, sample_rate_hz);
+  const auto or_null = [&](double v) { return lowpass ? nlohmann::json(v) : nlohmann::json(); };
+  return {{"delay_s", delay_s},
+          {"bandwidth_hz", bandwidth_hz},
+          {"damping", damping},
+          {"sample_rate_hz", sample_rate_hz},
+          {"discretisation", lowpass ? "bilinear_prewarped" : "none"},
+          {"biquad", {{"b", lp.b()}, {"a", lp.a()}}},
+          // Exactly 1 for the bilinear transform (its rounded coefficients realise it to
+          // ~1e-13, tested in dut_test.cc).
+          {"dc_gain", 1.0},
+          {"group_delay_s", GroupDelay(sample_rate_hz)},
+          {"bandwidth_3db_hz", or_null(Bandwidth3dB(sample_rate_hz))},
+          {"continuous_group_delay_s",
+           delay_s + (lowpass ? 2 * damping / (2 * kPi * bandwidth_hz) : 0)},
+          {"continuous_bandwidth_3db_hz", or_null(bandwidth_hz * ThreeDbOverNatural(damping))}};
 }
 
 SecondOrderLowPass::SecondOrderLowPass(double f_n, double zeta, double fs) {
@@ -55,6 +95,11 @@ double SecondOrderLowPass::Step(double x) {
   z1_ = b1_ * x - a1_ * y + z2_;
   z2_ = b2_ * x - a2_ * y;
   return y;
+}
+
+std::complex<double> SecondOrderLowPass::Response(double f_hz, double sample_rate_hz) const {
+  const std::complex<double> zi = std::polar(1.0, -2 * kPi * f_hz / sample_rate_hz);  // z⁻¹
+  return (b0_ + zi * (b1_ + zi * b2_)) / (1.0 + zi * (a1_ + zi * a2_));
 }
 
 void SecondOrderLowPass::Reset(double x) {
@@ -109,7 +154,7 @@ class SingleAxisGyroDut final : public SimDut {
       params[e.key] = {{"value", e.value}, {"unit", e.unit}};
     return {{"kind", "single_axis_gyro"},
             {"input_axis", std::string(1, "xyz"[axis_])},
-            {"dynamics", dyn_.ToJson()},
+            {"dynamics", dyn_.ToJson(model_->sample_rate_hz())},
             {"gyro", params}};
   }
 
@@ -142,7 +187,7 @@ class ImuDut final : public SimDut {
   nlohmann::json Truth() const override {
     const ImuErrorParams& p = model_.params();
     return {{"kind", "imu"},
-            {"dynamics", dyn_.ToJson()},
+            {"dynamics", dyn_.ToJson(p.sample_rate_hz)},
             {"sample_rate_hz", p.sample_rate_hz},
             {"accelerometer",
              {{"bias_mps2", p.accel_bias_mps2},

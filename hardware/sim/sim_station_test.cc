@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 #include "gyrocal/hardware/modbus_turntable.h"
 #include "gyrocal/hardware/testing/turntables.h"
@@ -110,6 +111,62 @@ TEST(SimStationTest, RateStepOverModbusArrivesOverDdsWithWholeRevolutions) {
   // Noiseless DUT: the residual is the servo's cogging ripple averaged over one revolution
   // (24 cycles, whole: cancels to the integration rounding) — bound it by 1e-6 relative.
   EXPECT_NEAR(mean, expect, 1e-6 * std::abs(expect));
+}
+
+// The station's timing (docs/simulator.md "DUT dynamics"): the DUT's sample and the table's
+// channels of one row are stamped with the same instant, so on a constant-acceleration ramp
+// the DUT's rate lags the row's own table rate by exactly the group delay the truth states.
+// An ideal table (no cogging) follows its reference exactly; the DUT has no errors or noise,
+// and its 0.5 ms delay is half a physics step (interpolated, exact on a ramp).
+TEST(SimStationTest, DutLagsTheTableChannelsByTheStatedGroupDelay) {
+  const std::string id = Id("lag");
+  auto sub = hardware::DdsAcquisition::Create(id);
+  ASSERT_TRUE(sub.ok()) << sub.status();
+  SimStationConfig c = RateTableConfig(id);
+  c.table.table.cogging_accel_dps2 = 0;
+  GyroErrorParams g;  // K = 1, no errors, no noise
+  g.sample_rate_hz = c.sample_rate_hz;
+  const DutDynamics dyn{.delay_s = 5e-4, .bandwidth_hz = 120, .damping = 0.6};
+  Result<std::unique_ptr<SimDut>> dut = MakeSingleAxisGyroDut(g, dyn, 2, 3);
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  auto st = SimStation::Start(c, *std::move(dut));
+  ASSERT_TRUE(st.ok()) << st.status();
+  const double tau = (*st)->Truth()["dut"]["dynamics"]["group_delay_s"].get<double>();
+  EXPECT_EQ(tau, dyn.GroupDelay(c.sample_rate_hz));
+  hardware::ModbusTurntableOptions mo;
+  mo.port = (*st)->modbus_port();
+  auto table = hardware::ModbusTurntable::Connect(mo);
+  ASSERT_TRUE(table.ok()) << table.status();
+  constexpr double kAccel = 500, kRate = 400;
+  ASSERT_TRUE((*table)->HoldRate({0, kRate, kAccel}).ok());
+  // At rest the DUT reads the vertical Earth rate, in steady state; on the ramp it reads
+  // that plus the table rate τ earlier. Rows from 0.2 s into the ramp (the DUT's start-up
+  // transient, pole radius ≈ 0.64 per sample, is gone) to 0.1 s before its end.
+  double at_rest = NAN, worst = 0;
+  std::size_t on_ramp = 0;
+  bool ramp_over = false;
+  while (!ramp_over) {
+    Result<hardware::SampleBlock> b = (*sub)->Next(5s);
+    ASSERT_TRUE(b.ok()) << b.status();
+    const std::size_t c_out = *b->FindChannel("dut.out");
+    const std::size_t c_rate = *b->FindChannel("table.axis0.rate");
+    for (std::size_t i = 0; i < b->n_samples; ++i) {
+      const double rate = b->column(c_rate)[i], out = b->column(c_out)[i];
+      if (rate == 0 && on_ramp == 0) at_rest = out;
+      if (rate >= kRate) ramp_over = true;
+      if (rate < 0.2 * kAccel || rate > kRate - 0.1 * kAccel) continue;
+      ++on_ramp;
+      worst = std::max(worst, std::abs((rate - (out - at_rest)) / kAccel - tau));
+    }
+  }
+  ASSERT_FALSE(std::isnan(at_rest));
+  EXPECT_GT(on_ramp, 400u);
+  // Rounding: rates up to 400 deg/s carry ~6e-14 deg/s per ulp, the biquad amplifies its
+  // rounding less than tenfold, over 500 deg/s² that is ~1e-15 s; 1e-12 s bounds it with
+  // margin and is 1e-4 of 1 % of the ~1 µs a delay measurement resolves.
+  EXPECT_LT(worst, 1e-12) << "stated group delay " << tau << " s";
+  std::printf("on-ramp lag vs the stated group delay %.9g s: at most %.2g s off (%zu rows)\n", tau,
+              worst, on_ramp);
 }
 
 TEST(SimStationTest, DroppedBlocksAreDetectedDownstream) {

@@ -2,18 +2,32 @@
 // DUT's own rate; each sample reads the DUT's sensed input (kinematics.h) through its
 // dynamics and error model.
 //
-// Dynamics (docs/simulator.md "Physics"), applied to every input
-// the DUT senses (angular rate, specific force, angular acceleration):
+// Dynamics (docs/simulator.md "DUT dynamics"), applied to every input the DUT senses
+// (angular rate, specific force, angular acceleration), in this order:
 //   pure delay      the input is evaluated at t − delay_s (exact in a simulator: the station
-//                   keeps the input history at its physics rate and interpolates linearly);
+//                   keeps the input history at its physics rate and interpolates it by cubic
+//                   Hermite between steps, which is exact at the steps and shifts nothing);
 //   2nd-order       H(s) = ω_n²/(s² + 2ζω_n s + ω_n²), ω_n = 2π·bandwidth_hz, discretised
-//   low-pass        at the DUT rate by the bilinear transform prewarped at ω_n (0 = none).
-//                   Its low-frequency group delay is 2ζ/ω_n.
+//   low-pass        at the DUT rate f_s = 1/T by the bilinear transform prewarped at ω_n
+//                   (0 = none). The DUT therefore IS the digital system
+//                   H(z) = b0(1 + z⁻¹)²/(1 + a1 z⁻¹ + a2 z⁻²), whose response at ω is the
+//                   analog one at ω' = ω_n·tan(ωT/2)/tan(ω_nT/2). Its own numbers, which
+//                   the truth states (DutDynamics::ToJson), are not the analog H(s)'s:
+//                     DC gain                    1 (analog 1)
+//                     low-frequency group delay  ζT/tan(ω_nT/2) (analog 2ζ/ω_n)
+//                     −3 dB frequency            (f_s/π)·atan(g·tan(πf_n/f_s)) (analog g·f_n)
+//                   with g = √(1 − 2ζ² + √((1 − 2ζ²)² + 1)).
+// The output of the sample at t_k is the filter's output at t_k (no extra sample of
+// latency), and the station stamps it with the same t_k as the table's own channels of that
+// row: nothing else shifts a delay.
 // Saturation and quantization belong to the error models (GyroModel; ImuModel has neither).
 //
-// Thread-safety: one owner (the station's physics thread).
+// Thread-safety: SimDut has one owner (the station's physics thread); DutDynamics and
+// SecondOrderLowPass are values (const members safe from any thread).
 #pragma once
 
+#include <array>
+#include <complex>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -36,10 +50,23 @@ struct DutDynamics {
   double damping = 0.7;     // ζ; > 0
 
   Status Validate(double sample_rate_hz) const;
-  nlohmann::json ToJson() const;
+  // The discrete system a DUT sampling at sample_rate_hz runs (the header above): its
+  // response e^{−jωτ}·H(e^{jωT}) at f_hz, evaluated from the biquad's own coefficients.
+  std::complex<double> Response(double f_hz, double sample_rate_hz) const;
+  // Its low-frequency group delay −dφ/dω at ω → 0: delay_s + ζT/tan(ω_nT/2) (delay_s
+  // without a low-pass). A slow ramp comes out this much late, exactly.
+  double GroupDelay(double sample_rate_hz) const;
+  // Its −3 dB frequency (|H| = |H(0)|/√2; the delay does not change it); +inf without a
+  // low-pass.
+  double Bandwidth3dB(double sample_rate_hz) const;
+  // The truth of `gyrocal sim --truth-dir` (docs/simulator.md "Truth files"): the parameters,
+  // the discrete system's group delay, DC gain, −3 dB frequency and biquad coefficients,
+  // and the analog system's for comparison. Needs Validate(sample_rate_hz) to pass.
+  nlohmann::json ToJson(double sample_rate_hz) const;
 };
 
-// Direct-form-II-transposed biquad of the 2nd-order low-pass above (DC gain exactly 1).
+// Direct-form-II-transposed biquad of the 2nd-order low-pass above (DC gain 1 up to
+// rounding: (b0 + b1 + b2)/(1 + a1 + a2) = 1 algebraically).
 class SecondOrderLowPass {
  public:
   SecondOrderLowPass() = default;  // pass-through
@@ -47,6 +74,12 @@ class SecondOrderLowPass {
   double Step(double x);
   // Starts in steady state at input x (no start-up transient).
   void Reset(double x);
+  // H(z) = (b0 + b1 z⁻¹ + b2 z⁻²)/(a0 + a1 z⁻¹ + a2 z⁻²), a0 = 1; the pass-through is
+  // b = {1, 0, 0}, a = {1, 0, 0}.
+  std::array<double, 3> b() const { return {b0_, b1_, b2_}; }
+  std::array<double, 3> a() const { return {1, a1_, a2_}; }
+  // H(e^{jωT}) at ω = 2π·f_hz, T = 1/sample_rate_hz (the rate the filter was built for).
+  std::complex<double> Response(double f_hz, double sample_rate_hz) const;
 
  private:
   bool active_ = false;
