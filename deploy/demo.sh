@@ -97,9 +97,8 @@ echo "== results =="
 echo "(every result as JSON: $OUT/results.json)"
 
 echo
-echo "== measured against the simulator's truth for this IMU =="
-python3 "$GYROCAL_ROOT/deploy/demo/compare_truth.py" "$OUT/results.json" \
-  "$OUT/lab-truth/position_table.json"
+echo "== measured against the simulator's truth for this IMU (each job: its station's) =="
+python3 "$GYROCAL_ROOT/deploy/demo/compare_truth.py" "$OUT/results.json" "$OUT/lab-truth"
 
 echo
 echo "== a trend: rate.scale_factor of model demo-imu =="

@@ -30,6 +30,14 @@ endif()
 gyrocal_add_test(NAME sim_lab_integration_test SOURCES sim_lab_integration_test.cc
   LIBS gyrocal::sim_lab gyrocal::hardware gyrocal::hardware_testing gyrocal::analysis)
 
+# deploy/demo/compare_truth.py against the truth files of the demo's lab: every metric it
+# prints has an E or says why not, each against its station's truth; its shock truth is
+# what the shock estimator measures on noiseless records (docs/simulator.md "DUT dynamics").
+add_test(NAME demo_compare_truth
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/demo/compare_truth_test.py
+                 $<TARGET_FILE:gyrocal> ${PROJECT_SOURCE_DIR})
+set_tests_properties(demo_compare_truth PROPERTIES TIMEOUT 300 ENVIRONMENT "${GYROCAL_TEST_ENV}")
+
 # The .proto files as a third-party contract: Python stubs from Debian's protoc + grpcio.
 add_test(NAME api_python_stubs
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/api/python_stubs.sh ${PROJECT_SOURCE_DIR}/api)
