@@ -28,8 +28,9 @@ int RunValidate(const GlobalArgs& g, const ValidateArgs& a) {
     std::printf("%s\n", r->ToJson().dump(2).c_str());
     return kExitOk;
   }
-  std::printf("%s: %d runs from seed %llu, %d failed, %.0f s\n", r->procedure.c_str(), r->runs,
-              static_cast<unsigned long long>(r->seed), r->failed_runs, r->wall_s);
+  std::printf("%s: %d runs from seed %llu, %d failed, %d steps retried, %.0f s\n",
+              r->procedure.c_str(), r->runs, static_cast<unsigned long long>(r->seed),
+              r->failed_runs, r->retried_steps, r->wall_s);
   for (const std::string& f : r->failures) std::printf("  failed: %s\n", f.c_str());
   std::printf("%-36s %5s %9s %9s %9s %8s %12s %s\n", "metric", "runs", "mean_ne", "rms_ne",
               "cov_95", "max|ne|", "mean u", "unit");

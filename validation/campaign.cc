@@ -25,6 +25,7 @@ struct Observation {
 
 struct RunOutcome {
   Status status;
+  int retries = 0;
   std::vector<Observation> observations;
 };
 
@@ -57,7 +58,7 @@ RunOutcome RunOne(const CampaignOptions& o, std::uint64_t seed, int worker) {
     return out;
   }
   BenchContext ctx(*bench->table, bench->stream());
-  Result<server::ProcedureOutput> r = RunProcedure(**p, ctx);
+  Result<server::ProcedureOutput> r = RunProcedure(**p, ctx, 3, &out.retries);
   (void)bench->table->Stop();
   if (!r.ok()) {
     out.status = r.status();
@@ -90,9 +91,14 @@ nlohmann::json CampaignResult::ToJson() const {
                   {"mean_expanded_uncertainty", m.mean_expanded_uncertainty},
                   {"mean_coverage_factor", m.mean_coverage_factor}});
   }
-  return {
-      {"procedure", procedure}, {"runs", runs},     {"seed", seed}, {"failed_runs", failed_runs},
-      {"failures", failures},   {"wall_s", wall_s}, {"metrics", ms}};
+  return {{"procedure", procedure},
+          {"runs", runs},
+          {"seed", seed},
+          {"failed_runs", failed_runs},
+          {"retried_steps", retried_steps},
+          {"failures", failures},
+          {"wall_s", wall_s},
+          {"metrics", ms}};
 }
 
 Result<CampaignResult> RunCampaign(const CampaignOptions& o) {
@@ -132,6 +138,7 @@ Result<CampaignResult> RunCampaign(const CampaignOptions& o) {
   std::map<std::string, Acc> acc;
   for (int i = 0; i < o.runs; ++i) {
     const RunOutcome& r = outcomes[static_cast<std::size_t>(i)];
+    res.retried_steps += r.retries;
     if (!r.status.ok()) {
       ++res.failed_runs;
       if (res.failures.size() < 10) {

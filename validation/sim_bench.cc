@@ -57,11 +57,26 @@ Result<SimBench> StartSimBench(sim::SimStationConfig c, std::unique_ptr<sim::Sim
   return b;
 }
 
-Result<server::ProcedureOutput> RunProcedure(server::Procedure& p, server::ProcedureContext& ctx) {
+Result<server::ProcedureOutput> RunProcedure(server::Procedure& p, server::ProcedureContext& ctx,
+                                             int max_attempts, int* retries) {
   std::vector<server::StepData> steps;
   for (int i = 0; i < static_cast<int>(p.steps().size()); ++i) {
-    GYROCAL_ASSIGN_OR_RETURN(server::StepData d, p.RunStep(i, ctx));
-    steps.push_back(std::move(d));
+    for (int attempt = 1;; ++attempt) {
+      Result<server::StepData> d = p.RunStep(i, ctx);
+      if (d.ok()) {
+        steps.push_back(*std::move(d));
+        break;
+      }
+      const StatusCode c = d.status().code();
+      const bool retryable = c == StatusCode::kUnavailable || c == StatusCode::kDeadlineExceeded ||
+                             c == StatusCode::kDataLoss || c == StatusCode::kAborted;
+      if (!retryable || attempt >= max_attempts) return d.status();
+      // As the engine does before another attempt: the table stopped, a latched fault (a
+      // heartbeat the loaded machine delivered late) cleared.
+      (void)ctx.table().Stop();
+      (void)ctx.table().ResetFault();
+      if (retries) ++*retries;
+    }
   }
   return p.Analyze(steps);
 }

@@ -162,8 +162,8 @@ Result<sim::GyroErrorParams> CleanGyro(double rate_hz) {
 
 // frequency_response: the clean gyro with a 1 ms delay and a 120 Hz, ζ = 0.7 low-pass on the
 // exciter at 10 kHz, four points 5–100 Hz. Truth: the response model fitted to the exact
-// response of the simulated system (sim::DutDynamics::Response) at the same frequencies —
-// the measurand is the model's delay and DC sensitivity (docs/methods.md §7.3).
+// response of the simulated system (sim::DutDynamics::Response, as the simulator states it) at the
+// same frequencies — the measurand is the model's delay and DC sensitivity (docs/methods.md §7.3).
 Result<ValidationSetup> ResponseSetup(std::uint64_t seed, std::string id, double speed) {
   constexpr double kRate = 10000;
   ValidationSetup s;
@@ -184,7 +184,7 @@ Result<ValidationSetup> ResponseSetup(std::uint64_t seed, std::string id, double
     std::map<std::string, double> t;
     std::vector<analysis::ResponsePoint> exact;
     for (const auto& [f, amp] : fa) {
-      const std::complex<double> h = k * DynamicsResponse(dyn, f, kRate);
+      const std::complex<double> h = k * dyn.Response(f, kRate);
       exact.push_back({f, std::abs(h), -std::arg(h) * 180 / kPi, 0, 0});
     }
     analysis::ResponseModelOptions mo;
@@ -243,18 +243,6 @@ const std::vector<std::pair<std::string, SetupFn>>& Setups() {
 }
 
 }  // namespace
-
-std::complex<double> DynamicsResponse(const sim::DutDynamics& d, double f, double rate_hz) {
-  // The bilinear transform prewarped at ω_n that the simulator runs (sim/dut.h): the analog
-  // response at ω' = ω_n·tan(ωT/2)/tan(ω_nT/2); times the pure delay.
-  std::complex<double> h = 1;
-  if (d.bandwidth_hz > 0) {
-    const double wn = 2 * kPi * d.bandwidth_hz, T = 1 / rate_hz;
-    const double w = wn * std::tan(2 * kPi * f * T / 2) / std::tan(wn * T / 2);
-    h = wn * wn / std::complex<double>(wn * wn - w * w, 2 * d.damping * wn * w);
-  }
-  return h * std::polar(1.0, -2 * kPi * f * d.delay_s);
-}
 
 std::vector<std::string> ValidationProcedures() {
   std::vector<std::string> names;

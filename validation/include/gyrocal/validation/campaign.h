@@ -51,11 +51,12 @@ struct CampaignResult {
   int runs = 0;  // asked for
   std::uint64_t seed = 0;
   int failed_runs = 0;
+  int retried_steps = 0;               // steps run again (RunProcedure's engine rule)
   std::vector<std::string> failures;   // "seed N: message", at most the first 10
   std::vector<MetricSummary> metrics;  // in the order the procedure reports them
   double wall_s = 0;
 
-  // {"procedure", "runs", "seed", "failed_runs", "failures", "wall_s",
+  // {"procedure", "runs", "seed", "failed_runs", "retried_steps", "failures", "wall_s",
   //  "metrics": [{"metric", "unit", "runs", "not_evaluated", "mean_normalized_error",
   //  "rms_normalized_error", "coverage_95", "max_abs_normalized_error",
   //  "mean_standard_uncertainty", "mean_expanded_uncertainty", "mean_coverage_factor"}]}

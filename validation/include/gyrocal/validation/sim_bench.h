@@ -87,8 +87,12 @@ class BenchContext final : public server::ProcedureContext {
   std::stop_source stop_;
 };
 
-// Every step in order, then the analysis, as the engine runs a procedure (without retries:
-// a failed step fails the run).
-Result<server::ProcedureOutput> RunProcedure(server::Procedure& p, server::ProcedureContext& ctx);
+// Every step in order, then the analysis, as the engine runs a procedure: a step that
+// fails UNAVAILABLE, DEADLINE_EXCEEDED, DATA_LOSS or ABORTED is run again, up to
+// `max_attempts` in all, after stopping the table and clearing a latched fault (the
+// engine's rule, job_engine.h, without its backoff and checkpoints); `retries` (if given)
+// counts the attempts after a first.
+Result<server::ProcedureOutput> RunProcedure(server::Procedure& p, server::ProcedureContext& ctx,
+                                             int max_attempts = 3, int* retries = nullptr);
 
 }  // namespace gyrocal::validation

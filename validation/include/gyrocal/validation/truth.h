@@ -10,7 +10,6 @@
 // Pure except for MakeValidationSetup's DUT (a fresh model); thread-safe.
 #pragma once
 
-#include <complex>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -26,10 +25,6 @@
 #include "gyrocal/sim/sim_station.h"
 
 namespace gyrocal::validation {
-
-// The complex response H(f) of the DUT dynamics `d` as the simulator runs them at `rate_hz`
-// (delay and discretised low-pass; 1 at DC).
-std::complex<double> DynamicsResponse(const sim::DutDynamics& d, double f, double rate_hz);
 
 // The procedures `gyrocal validate` runs: the job types of the registry.
 std::vector<std::string> ValidationProcedures();
