@@ -2,10 +2,11 @@
 # its own). Built as one static library per method so each compiles and tests alone;
 # gyrocal::analysis links them all.
 
-# earth.cc: Earth rate and WGS-84 gravity, shared with the simulated lab.
+# earth.cc: Earth rate and WGS-84 gravity, shared with the simulated lab. uncertainty.cc takes
+# the Student-t quantile of its coverage factors from Boost.Math.
 add_library(gyrocal_analysis_base STATIC units.cc uncertainty.cc earth.cc)
 target_include_directories(gyrocal_analysis_base PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(gyrocal_analysis_base PUBLIC gyrocal::common fmt::fmt)
+target_link_libraries(gyrocal_analysis_base PUBLIC gyrocal::common fmt::fmt PRIVATE Boost::headers)
 
 # Equivalent degrees of freedom, chi-square intervals, noise identification.
 add_library(gyrocal_analysis_edf STATIC edf.cc)

@@ -2,13 +2,26 @@
 
 #include <fmt/format.h>
 
+#include <boost/math/distributions/normal.hpp>
+#include <boost/math/distributions/students_t.hpp>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 namespace gyrocal::analysis {
 
 const char* UncertaintyKindName(UncertaintyKind kind) {
   return kind == UncertaintyKind::kTypeA ? "A" : "B";
+}
+
+double CoverageFactor(double dof) {
+  // Two-sided: the quantile at (1 + p)/2 = 0.975.
+  constexpr double kUpper = 0.5 * (1 + kCoverageProbability);
+  if (!(dof > 0)) return std::numeric_limits<double>::quiet_NaN();
+  if (std::isinf(dof)) {
+    return boost::math::quantile(boost::math::normal_distribution<double>(), kUpper);
+  }
+  return boost::math::quantile(boost::math::students_t_distribution<double>(dof), kUpper);
 }
 
 double UncertaintyComponent::contribution() const {
@@ -66,14 +79,18 @@ double UncertaintyBudget::effective_dof() const {
   return denom > 0 ? 1.0 / denom : std::numeric_limits<double>::infinity();
 }
 
+double UncertaintyBudget::coverage_factor() const {
+  return coverage_factor_ ? *coverage_factor_ : CoverageFactor(effective_dof());
+}
+
 double UncertaintyBudget::expanded_uncertainty() const {
-  return coverage_factor_ * combined_standard_uncertainty();
+  return coverage_factor() * combined_standard_uncertainty();
 }
 
 Status UncertaintyBudget::Validate() const {
-  if (!(coverage_factor_ > 0) || !std::isfinite(coverage_factor_)) {
+  if (coverage_factor_ && (!(*coverage_factor_ > 0) || !std::isfinite(*coverage_factor_))) {
     return InvalidArgumentError(
-        fmt::format("{}: coverage factor must be positive, got {}", quantity_, coverage_factor_));
+        fmt::format("{}: coverage factor must be positive, got {}", quantity_, *coverage_factor_));
   }
   for (const UncertaintyComponent& c : components_) {
     if (!std::isfinite(c.standard_uncertainty) || c.standard_uncertainty < 0) {

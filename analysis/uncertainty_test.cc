@@ -4,11 +4,104 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
 
 namespace gyrocal::analysis {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kPi = 3.14159265358979323846;
+// The standard normal distribution's 0.975 quantile.
+constexpr double kNormal975 = 1.959963984540054;
+
+// ∫_0^k of Student's t density with ν dof, by composite Simpson's rule on 4000 intervals
+// (error ~ (k/4000)⁴·max|f⁗| < 1e-13 for the k and ν below): an evaluation of the t
+// distribution that shares nothing with Boost.Math's quantile.
+double TProbabilityFromZero(double k, double nu) {
+  const double c = std::exp(std::lgamma((nu + 1) / 2) - std::lgamma(nu / 2)) / std::sqrt(nu * kPi);
+  const auto f = [&](double t) { return c * std::pow(1 + t * t / nu, -(nu + 1) / 2); };
+  constexpr int kIntervals = 4000;
+  const double h = k / kIntervals;
+  double s = f(0) + f(k);
+  for (int i = 1; i < kIntervals; ++i) s += (i % 2 ? 4 : 2) * f(i * h);
+  return s * h / 3;
+}
+
+TEST(CoverageFactorTest, MatchesGumTableG2At95Percent) {
+  // GUM (JCGM 100:2008) Table G.2, column p = 95 %, printed to two decimals: each value is
+  // within half a unit of its last digit.
+  constexpr double kPrinted = 0.005;
+  const std::pair<double, double> table[] = {{1, 12.71}, {2, 4.30},  {3, 3.18},
+                                             {4, 2.78},  {5, 2.57},  {10, 2.23},
+                                             {20, 2.09}, {50, 2.01}, {kInf, 1.96}};
+  for (const auto& [nu, t] : table) EXPECT_NEAR(CoverageFactor(nu), t, kPrinted) << "nu " << nu;
+}
+
+TEST(CoverageFactorTest, ExactWhereTheQuantileHasAClosedForm) {
+  // Rounding: a quantile found by iteration to about 1e-15 relative; 1e-12 leaves room.
+  constexpr double kRel = 1e-12;
+  // ν = 1 (Cauchy): t = tan(π(p − 1/2)).
+  EXPECT_NEAR(CoverageFactor(1), std::tan(kPi * 0.475), kRel * 12.7);
+  // ν = 2: F(t) = 1/2 + t/(2√(2 + t²)), so t = a·√(2/(1 − a²)) with a = 2p − 1 = 0.95.
+  EXPECT_NEAR(CoverageFactor(2), 0.95 * std::sqrt(2 / (1 - 0.95 * 0.95)), kRel * 4.3);
+  // ν = 4: t = 2√(q − 1), q = cos(arccos(√α)/3)/√α, α = 4p(1 − p).
+  const double alpha = 4 * 0.975 * 0.025;
+  const double q = std::cos(std::acos(std::sqrt(alpha)) / 3) / std::sqrt(alpha);
+  EXPECT_NEAR(CoverageFactor(4), 2 * std::sqrt(q - 1), kRel * 2.8);
+  EXPECT_NEAR(CoverageFactor(kInf), kNormal975, kRel * 2);
+}
+
+TEST(CoverageFactorTest, NonIntegerDofIsTheExactQuantile) {
+  // Welch–Satterthwaite gives ν such as 3.5: the factor must cover 95 % of t(ν) exactly, not
+  // be read from the nearest row of the table. Simpson's rule above bounds the check at 1e-10.
+  constexpr double kIntegration = 1e-10;
+  double previous = kInf;
+  for (double nu : {0.7, 1.5, 2.5, 3.5, 4.2, 7.77, 11.08, 150.5}) {
+    const double k = CoverageFactor(nu);
+    EXPECT_NEAR(TProbabilityFromZero(k, nu), 0.475, kIntegration) << "nu " << nu;
+    EXPECT_LT(k, previous) << "k falls as nu grows, nu " << nu;
+    previous = k;
+  }
+  EXPECT_GT(CoverageFactor(3.5), CoverageFactor(4));
+  EXPECT_LT(CoverageFactor(3.5), CoverageFactor(3));
+  // Very many dof approach the normal quantile (Cornish–Fisher expansion): t_0.975(ν) − z =
+  // (z³ + z)/(4ν) + (5z⁵ + 16z³ + 3z)/(96ν²) + …, the second term 2.8/ν²; plus the rounding
+  // of a difference of two numbers near 2 (a few 1e-16).
+  for (double nu : {1e3, 1e6, 1e9}) {
+    EXPECT_NEAR(CoverageFactor(nu) - kNormal975, (std::pow(kNormal975, 3) + kNormal975) / (4 * nu),
+                3.0 / (nu * nu) + 1e-15)
+        << "nu " << nu;
+  }
+}
+
+TEST(CoverageFactorTest, UndefinedWithoutPositiveDof) {
+  EXPECT_TRUE(std::isnan(CoverageFactor(0)));
+  EXPECT_TRUE(std::isnan(CoverageFactor(-1)));
+  EXPECT_TRUE(std::isnan(CoverageFactor(std::nan(""))));
+}
+
+TEST(UncertaintyBudgetTest, DefaultCoverageFactorFollowsTheEffectiveDof) {
+  // One type A component with 3 dof (an 8-position accelerometer fit, σ from its residuals):
+  // k = t_0.975(3) = 3.18, where k = 2 would cover only about 86 %.
+  UncertaintyBudget fit("bias", "m/s^2", 0.01);
+  fit.Add("fit covariance", UncertaintyKind::kTypeA, 2e-5, "m/s^2", 1, 3);
+  EXPECT_EQ(fit.effective_dof(), 3);
+  EXPECT_EQ(fit.coverage_factor(), CoverageFactor(3));
+  EXPECT_NEAR(fit.coverage_factor(), 3.18, 0.005);
+  EXPECT_DOUBLE_EQ(fit.expanded_uncertainty(), CoverageFactor(3) * 2e-5);
+  // An equal type B component (infinite dof) raises ν_eff to 3·(2u²)²/u⁴ = 12 and lowers k.
+  fit.Add("reference", UncertaintyKind::kTypeB, 2e-5, "m/s^2");
+  EXPECT_DOUBLE_EQ(fit.effective_dof(), 12);
+  EXPECT_EQ(fit.coverage_factor(), CoverageFactor(fit.effective_dof()));
+  // Type B only: ν_eff = ∞ and k = 1.96.
+  UncertaintyBudget b("scale_factor", "1", 1);
+  b.AddRelative("reference standard", UncertaintyKind::kTypeB, 1e-5);
+  EXPECT_EQ(b.coverage_factor(), CoverageFactor(kInf));
+  // A method may still state its own k; it replaces k(ν_eff).
+  fit.set_coverage_factor(2);
+  EXPECT_EQ(fit.coverage_factor(), 2);
+  EXPECT_DOUBLE_EQ(fit.expanded_uncertainty(), 2 * fit.combined_standard_uncertainty());
+}
 
 TEST(UncertaintyBudgetTest, EmptyBudgetIsZero) {
   UncertaintyBudget b("sensitivity", "1", 1.0);
@@ -24,7 +117,8 @@ TEST(UncertaintyBudgetTest, RootSumOfSquaresWithSensitivities) {
       .Add("fit", UncertaintyKind::kTypeA, 8, "us", -0.5);
   EXPECT_DOUBLE_EQ(b.components()[1].contribution(), 4);
   EXPECT_DOUBLE_EQ(b.combined_standard_uncertainty(), 5);
-  EXPECT_DOUBLE_EQ(b.expanded_uncertainty(), 10);
+  // No dof given: ν_eff = ∞, so k is the normal 95 % quantile.
+  EXPECT_DOUBLE_EQ(b.expanded_uncertainty(), 5 * kNormal975);
   b.set_coverage_factor(3);
   EXPECT_DOUBLE_EQ(b.expanded_uncertainty(), 15);
 }

@@ -4,9 +4,10 @@
 // component is one input quantity x_i with its standard uncertainty u(x_i) in its own
 // unit and its sensitivity coefficient c_i = ∂y/∂x_i, so its contribution to y is
 // u_i(y) = |c_i|·u(x_i) in y's unit. The combined standard uncertainty is
-// u_c = sqrt(Σ u_i(y)²), the expanded uncertainty U = k·u_c (k = 2 unless stated), and
-// the effective degrees of freedom follow Welch–Satterthwaite (components with no dof
-// given count as infinite, as type B components usually do).
+// u_c = sqrt(Σ u_i(y)²), the effective degrees of freedom ν_eff follow Welch–Satterthwaite
+// (components with no dof given count as infinite, as type B components usually do), and
+// the expanded uncertainty is U = k·u_c with k = CoverageFactor(ν_eff), the Student-t
+// factor for a 95 % coverage interval (GUM Annex G), unless the budget sets k itself.
 //
 // The reference standard enters as an ordinary component (kind kTypeB, named by its
 // certificate), so a station's certificate flows into every result that uses it.
@@ -15,6 +16,7 @@
 #pragma once
 
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +31,15 @@ enum class UncertaintyKind {
 
 // "A" or "B".
 const char* UncertaintyKindName(UncertaintyKind kind);
+
+// The coverage probability of every expanded uncertainty gyrocal states by default.
+inline constexpr double kCoverageProbability = 0.95;
+
+// k(ν) = t_0.975(ν), the two-sided 95 % coverage factor for a result whose combined standard
+// uncertainty has ν (effective) degrees of freedom (GUM G.3–G.4, docs/methods.md §10): the
+// exact quantile of Student's t for any real ν > 0 — Welch–Satterthwaite gives non-integer
+// ν — and the normal quantile 1.959964 for ν = ∞. NaN for ν ≤ 0 or NaN.
+double CoverageFactor(double dof);
 
 struct UncertaintyComponent {
   std::string name;  // e.g. "reference standard (certificate PTB-1234)", "fit covariance"
@@ -68,19 +79,21 @@ class UncertaintyBudget {
   double combined_standard_uncertainty() const;
   // Welch–Satterthwaite ν_eff = u_c⁴ / Σ (c_i u_i)⁴/ν_i; infinity when every ν_i is.
   double effective_dof() const;
-  double coverage_factor() const { return coverage_factor_; }
+  // The k of U = k·u_c: the one set_coverage_factor gave, else CoverageFactor(ν_eff).
+  double coverage_factor() const;
+  // A coverage factor of the method's own choice, in place of the 95 % factor k(ν_eff).
   void set_coverage_factor(double k) { coverage_factor_ = k; }
   // k·u_c.
   double expanded_uncertainty() const;
 
-  // Every component finite, u ≥ 0, dof > 0 (or infinite), k > 0.
+  // Every component finite, u ≥ 0, dof > 0 (or infinite), a k that was set > 0.
   Status Validate() const;
 
  private:
   std::string quantity_;
   std::string unit_;
   double value_ = 0;
-  double coverage_factor_ = 2;
+  std::optional<double> coverage_factor_;  // unset: k(ν_eff)
   std::vector<UncertaintyComponent> components_;
 };
 
