@@ -127,7 +127,12 @@ TEST(FrequencyResponseTest, BudgetsCarryReferenceStandardAndTimingSkew) {
   // Noiseless fits contribute ~0: the combined uncertainty is the type B part exactly.
   EXPECT_NEAR(r->sensitivity_uncertainty, 1e-3 * r->sensitivity, 1e-9);
   EXPECT_NEAR(r->phase_lag_uncertainty_deg, std::hypot(0.05, 0.072), 1e-9);
-  EXPECT_NEAR(r->phase_lag_budget.expanded_uncertainty(), 2 * std::hypot(0.05, 0.072), 1e-9);
+  // The type B part (infinite dof) dominates and the fits carry N − p ≈ 10⁴ dof, so ν_eff is
+  // effectively infinite and k the normal 1.96 (k − 1.959964 < 2.4/ν_eff, methods.md §10).
+  const double k = r->phase_lag_budget.coverage_factor();
+  EXPECT_EQ(k, CoverageFactor(r->phase_lag_budget.effective_dof()));
+  EXPECT_NEAR(k, 1.959963984540054, 2.4e-4);
+  EXPECT_NEAR(r->phase_lag_budget.expanded_uncertainty(), k * std::hypot(0.05, 0.072), 1e-9);
   std::vector<std::string> names;
   for (const UncertaintyComponent& x : r->phase_lag_budget.components()) names.push_back(x.name);
   EXPECT_THAT(names, ::testing::Contains("timing skew"));

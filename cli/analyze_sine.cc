@@ -72,9 +72,10 @@ void PrintTable(const SineResponseResult& r, const std::string& path) {
     std::printf("  DUT frequency       %.12g ± %.2g Hz (clock offset %.4f ppm)\n",
                 r.dut_frequency_hz, r.dut_frequency_uncertainty_hz, *r.dut_clock_offset_ppm);
   }
-  std::printf("  expanded (k=2)      sensitivity ± %.2g, phase lag ± %.2g deg\n",
-              r.sensitivity_budget.expanded_uncertainty(),
-              r.phase_lag_budget.expanded_uncertainty());
+  // 95 %: each budget's k is the Student-t factor of its ν_eff (docs/methods.md §10).
+  std::printf("  expanded (95 %%)     sensitivity ± %.2g (k=%.3g), phase lag ± %.2g deg (k=%.3g)\n",
+              r.sensitivity_budget.expanded_uncertainty(), r.sensitivity_budget.coverage_factor(),
+              r.phase_lag_budget.expanded_uncertainty(), r.phase_lag_budget.coverage_factor());
   for (const std::string& w : r.warnings) std::printf("note: %s\n", w.c_str());
 }
 

@@ -68,7 +68,15 @@ TEST_F(SineCliTest, SineJsonHasTheIssueKeys) {
   EXPECT_TRUE(j["sensitivity_uncertainty"].is_number());
   EXPECT_TRUE(j["phase_lag_deg_uncertainty"].is_number());
   EXPECT_EQ(j["uncertainty"]["sensitivity"]["quantity"], "sensitivity");
-  EXPECT_EQ(j["uncertainty"]["phase_lag_deg"]["coverage_factor"], 2);
+  // k is the 95 % Student-t factor of ν_eff; both fits have N − p ≈ 4000 dof, so it lies
+  // between the normal 1.959964 and 1.959964 + 2.4/3995 (methods.md §10), and U = k·u_c.
+  const json& lag = j["uncertainty"]["phase_lag_deg"];
+  EXPECT_GE(lag["coverage_factor"].get<double>(), 1.959963984540054);
+  EXPECT_LE(lag["coverage_factor"].get<double>(), 1.959963984540054 + 2.4 / 3995);
+  EXPECT_NEAR(
+      lag["expanded_uncertainty"].get<double>(),
+      lag["coverage_factor"].get<double>() * lag["combined_standard_uncertainty"].get<double>(),
+      1e-15 * lag["expanded_uncertainty"].get<double>());
   EXPECT_EQ(j["options"]["reference"], "angle");
   EXPECT_EQ(j["options"]["dut"], "rate");
   EXPECT_TRUE(j["dut_clock_offset_ppm"].is_null());

@@ -31,7 +31,7 @@
 //                solved linearly for each d; x by cubic interpolation; a grid over
 //                ±max_delay then Brent). Positive = the output lags.
 // Uncertainties are standard uncertainties (k = 1); the budgets give the components and
-// the expanded (k = 2) value.
+// the expanded value (95 %, k from the effective dof: uncertainty.h).
 //
 // Pure; thread-safe.
 #pragma once
