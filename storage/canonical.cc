@@ -2,6 +2,7 @@
 
 #include <openssl/evp.h>
 
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <memory>
@@ -44,6 +45,11 @@ std::string FormatDouble(double v) {
 
 namespace {
 std::string Opt(const std::optional<double>& v) { return v ? FormatDouble(*v) : std::string(); }
+
+// What a metrics row stored before migration 6 reads as: k = 2, dof unknown, evaluated.
+bool AtPreMigration6Defaults(const Metric& m) {
+  return m.coverage_factor == 2 && !m.dof && m.uncertainty_evaluated;
+}
 }  // namespace
 
 std::string AuditCanonical(const AuditEntry& e) {
@@ -65,7 +71,10 @@ std::string AuditEntryHash(const AuditEntry& e) {
 
 std::string ResultCanonical(const StoredResult& s) {
   const NewResult& r = s.r;
-  std::string out = "gyrocal-result-v1";
+  // v1 unless a metric carries more than v1 could say, so results stored before migration 6
+  // keep their hashes; the two prefixes make the forms distinct.
+  const bool v2 = !std::all_of(r.metrics.begin(), r.metrics.end(), AtPreMigration6Defaults);
+  std::string out = v2 ? "gyrocal-result-v2" : "gyrocal-result-v1";
   AppendField(out, std::to_string(s.id));
   AppendField(out, std::to_string(r.job_id));
   AppendField(out, std::to_string(r.dut_id));
@@ -93,6 +102,11 @@ std::string ResultCanonical(const StoredResult& s) {
     AppendField(out, m.unit);
     AppendField(out, FormatDouble(m.uncertainty));
     AppendField(out, std::to_string(m.measured_at_us));
+    if (v2) {
+      AppendField(out, FormatDouble(m.coverage_factor));
+      AppendField(out, Opt(m.dof));  // "inf" when infinite
+      AppendField(out, m.uncertainty_evaluated ? "1" : "0");
+    }
   }
   return out;
 }

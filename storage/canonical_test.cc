@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 namespace gyrocal::storage {
 namespace {
 
@@ -27,6 +29,41 @@ TEST(Canonical, AuditEntryFormIsNetstringsInFixedOrder) {
   AuditEntry f = e;
   f.prev_hash = AuditEntryHash(e);
   EXPECT_NE(AuditEntryHash(f), AuditEntryHash(e));  // the link is part of the hash
+}
+
+// A result whose metrics read as rows stored before migration 6 (k = 2, dof unknown,
+// evaluated) keeps the v1 form, byte for byte; anything more makes every metric carry the
+// three fields of v2.
+TEST(Canonical, ResultFormIsV1UntilAMetricSaysMore) {
+  StoredResult s;
+  s.id = 3;
+  s.created_at_us = 10;
+  s.r.job_id = 2;
+  s.r.dut_id = 1;
+  s.r.summary_json = "{}";
+  s.r.software_version = "0.1";
+  s.r.reference_certificate = "C";
+  s.r.pass = true;
+  s.r.raw_blob_hashes = {"ab"};
+  s.r.verdicts = {{"m", 1.5, "u", std::nullopt, 2.0, true}};
+  s.r.metrics = {{"m", 1.5, "u", 0.25, 7}};
+  const std::string head =
+      "1:3,1:2,1:1,2:10,2:{},3:0.1,1:C,1:1,0:,"
+      "1:1,2:ab,"
+      "1:1,1:m,3:1.5,1:u,0:,1:2,1:1,"
+      "1:1,1:m,3:1.5,1:u,4:0.25,1:7,";
+  EXPECT_EQ(ResultCanonical(s), "gyrocal-result-v1" + head);
+  s.r.metrics[0].dof = 4;
+  s.r.metrics[0].coverage_factor = 2.7764451051977987;
+  EXPECT_EQ(ResultCanonical(s), "gyrocal-result-v2" + head + "18:2.7764451051977987,1:4,1:1,");
+  s.r.metrics[0].dof = std::numeric_limits<double>::infinity();
+  s.r.metrics[0].coverage_factor = 2;
+  EXPECT_EQ(ResultCanonical(s), "gyrocal-result-v2" + head + "1:2,3:inf,1:1,");
+  s.r.metrics[0].dof.reset();
+  s.r.metrics[0].uncertainty_evaluated = false;
+  EXPECT_EQ(ResultCanonical(s), "gyrocal-result-v2" + head + "1:2,0:,1:0,");
+  s.r.metrics[0].uncertainty_evaluated = true;
+  EXPECT_EQ(ResultCanonical(s), "gyrocal-result-v1" + head);
 }
 
 TEST(Canonical, DoublesUseTheShortestRoundTripForm) {

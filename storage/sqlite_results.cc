@@ -18,6 +18,9 @@ std::optional<double> OptFromJson(const json& j) {
   return j.is_number() ? std::optional<double>(j.get<double>()) : std::nullopt;
 }
 
+// metrics.coverage_factor: NULL in rows stored before migration 6, whose U was 2u.
+double CoverageFactorOfRow(const Stmt& q, int col) { return q.OptDouble(col).value_or(2); }
+
 json VerdictsJson(const std::vector<Verdict>& vs) {
   json a = json::array();
   for (const Verdict& v : vs) {
@@ -107,6 +110,17 @@ Result<std::string> CheckedVerdicts(const NewResult& r) {
     if (!std::isfinite(m.value) || !std::isfinite(m.uncertainty)) {
       return InvalidArgumentError("metrics[" + m.metric +
                                   "]: value and uncertainty must be finite");
+    }
+    if (!(m.coverage_factor > 0) || !std::isfinite(m.coverage_factor)) {
+      return InvalidArgumentError("metrics[" + m.metric +
+                                  "]: coverage_factor must be finite and > 0");
+    }
+    if (m.dof && !(*m.dof > 0)) {
+      return InvalidArgumentError("metrics[" + m.metric + "]: dof must be > 0 (or infinite)");
+    }
+    if (!m.uncertainty_evaluated && (m.uncertainty != 0 || m.dof)) {
+      return InvalidArgumentError("metrics[" + m.metric +
+                                  "]: an uncertainty not evaluated has uncertainty 0 and no dof");
     }
   }
   for (const Verdict& v : r.verdicts) {
@@ -232,8 +246,8 @@ Result<StoredResult> SqliteStore::InsertResult(const NewResult& r, const std::st
     }
     GYROCAL_ASSIGN_OR_RETURN(
         auto mi, db_->Prepare("INSERT INTO metrics(result_id, dut_id, model_id, metric, value, "
-                              "unit, uncertainty, measured_at_us, pass) VALUES "
-                              "(?,?,?,?,?,?,?,?,?)"));
+                              "unit, uncertainty, measured_at_us, pass, coverage_factor, dof, "
+                              "uncertainty_evaluated) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)"));
     GYROCAL_RETURN_IF_ERROR(mi->Bind(1, s.id)
                                 .Bind(2, r.dut_id)
                                 .Bind(3, model_id)
@@ -243,6 +257,9 @@ Result<StoredResult> SqliteStore::InsertResult(const NewResult& r, const std::st
                                 .Bind(7, m.uncertainty)
                                 .Bind(8, m.measured_at_us)
                                 .Bind(9, pass)
+                                .Bind(10, m.coverage_factor)
+                                .Bind(11, m.dof)  // +infinity is stored as the REAL Inf
+                                .Bind(12, std::int64_t{m.uncertainty_evaluated ? 1 : 0})
                                 .Run());
   }
   json details{{"content_hash", s.content_hash},
@@ -296,13 +313,15 @@ Result<StoredResult> SqliteStore::LoadResult(std::int64_t id) {
     }
   }
   GYROCAL_ASSIGN_OR_RETURN(auto m, db_->Prepare("SELECT metric, value, unit, uncertainty, "
-                                                "measured_at_us FROM metrics WHERE result_id = ? "
-                                                "ORDER BY id"));
+                                                "measured_at_us, coverage_factor, dof, "
+                                                "uncertainty_evaluated FROM metrics WHERE "
+                                                "result_id = ? ORDER BY id"));
   m->Bind(1, id);
   while (true) {
     GYROCAL_ASSIGN_OR_RETURN(const bool row, m->Step());
     if (!row) break;
-    s.r.metrics.push_back({m->Text(0), m->Double(1), m->Text(2), m->Double(3), m->Int(4)});
+    s.r.metrics.push_back({m->Text(0), m->Double(1), m->Text(2), m->Double(3), m->Int(4),
+                           CoverageFactorOfRow(*m, 5), m->OptDouble(6), m->Int(7) != 0});
   }
   return s;
 }
@@ -373,7 +392,8 @@ Result<std::vector<MetricPoint>> SqliteStore::QueryTrend(std::int64_t model_id,
   std::lock_guard<std::mutex> lock(mu_);
   GYROCAL_ASSIGN_OR_RETURN(
       auto q, db_->Prepare("SELECT m.result_id, m.dut_id, m.value, m.unit, m.uncertainty, "
-                           "m.measured_at_us, d.serial, m.pass FROM metrics m JOIN duts d ON "
+                           "m.measured_at_us, d.serial, m.pass, m.coverage_factor, m.dof, "
+                           "m.uncertainty_evaluated FROM metrics m JOIN duts d ON "
                            "d.id = m.dut_id WHERE m.model_id = ? AND m.metric = ? AND "
                            "m.measured_at_us >= ? AND m.measured_at_us < ? "
                            "ORDER BY m.measured_at_us, m.id LIMIT ?"));
@@ -386,7 +406,7 @@ Result<std::vector<MetricPoint>> SqliteStore::QueryTrend(std::int64_t model_id,
     std::optional<bool> pass;
     if (const std::optional<std::int64_t> p = q->OptInt(7)) pass = *p != 0;
     out.push_back({q->Int(0), q->Int(1), q->Double(2), q->Text(3), q->Double(4), q->Int(5),
-                   q->Text(6), pass});
+                   q->Text(6), pass, CoverageFactorOfRow(*q, 8), q->OptDouble(9), q->Int(10) != 0});
   }
   return out;
 }

@@ -186,6 +186,18 @@ WHEN NEW.job_id IS NOT NULL AND NEW.supersedes IS NULL AND EXISTS (
 BEGIN SELECT RAISE(ABORT, 'a job has one result; a correction supersedes it'); END;
 )sql";
 
+// A metric's uncertainty states its coverage factor and effective degrees of freedom, and
+// whether it was evaluated at all (docs/storage.md, "metrics"). Rows stored before read NULL
+// for both numbers (k = 2, dof unknown) and 1 for evaluated, which is how they were meant;
+// their content hashes do not change (the canonical form adds these fields only when they
+// differ from those defaults). Adding columns fires no UPDATE trigger.
+constexpr const char* kMigration6 = R"sql(
+ALTER TABLE metrics ADD COLUMN coverage_factor REAL CHECK (coverage_factor > 0);
+ALTER TABLE metrics ADD COLUMN dof REAL CHECK (dof > 0);
+ALTER TABLE metrics ADD COLUMN uncertainty_evaluated INTEGER NOT NULL DEFAULT 1
+  CHECK (uncertainty_evaluated IN (0, 1));
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -205,6 +217,7 @@ const std::vector<Migration>& Migrations() {
     m.push_back({3, "model manufacturer, display name and channels", kMigration3});
     m.push_back({4, "jobs by DUT", kMigration4});
     m.push_back({5, "one result per job", kMigration5});
+    m.push_back({6, "metric coverage factor, dof and evaluated", kMigration6});
     return m;
   }();
   return kMigrations;

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <thread>
 #include <vector>
 
@@ -92,10 +93,20 @@ class SqliteStoreTest : public StoreTest {
     ADD_FAILURE() << "no check " << check;
     return {};
   }
-  // Back from the version-5 shape to the version-2 one (migrations apply above the
+  // Back from the version-6 shape to the version-5 one: metrics rows as they were stored
+  // before migration 6.
+  static void UndoMigrationSix(RawDb& raw) {
+    for (const char* column : {"coverage_factor", "dof", "uncertainty_evaluated"}) {
+      ASSERT_EQ(raw.Exec(std::string("ALTER TABLE metrics DROP COLUMN ") + column), SQLITE_OK)
+          << column;
+    }
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 6"), SQLITE_OK);
+  }
+  // Back from the version-6 shape to the version-2 one (migrations apply above the
   // recorded maximum, so a test reshaping to an older version undoes the newer ones too).
   static void UndoMigrationThree(RawDb& raw) {
-    // The later migrations first: 5, then 4.
+    // The later migrations first: 6, 5, then 4.
+    UndoMigrationSix(raw);
     ASSERT_EQ(raw.Exec("DROP TRIGGER results_one_per_job"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 5"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DROP INDEX jobs_by_dut"), SQLITE_OK);
@@ -259,6 +270,77 @@ TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
   EXPECT_EQ(store().GetDutModel(created->id)->channel_list,
             (std::vector<DutChannel>{{"gz", "deg/s"}}));
   EXPECT_TRUE(Problems("audit chain").empty());
+}
+
+// A store written before migration 6: its metrics rows have no coverage factor, dof or
+// evaluated flag. After the migration they read as what they meant (k = 2, dof unknown,
+// evaluated), their results' content hashes still verify, and new results carry the new
+// fields under their own (v2) canonical form.
+TEST_P(SqliteStoreTest, ResultsStoredBeforeMigrationSixKeepTheirHashes) {
+  const std::int64_t id = MakeResult();
+  const std::string hash_before = store().GetResult(id)->content_hash;
+  {
+    RawDb raw(dir());
+    UndoMigrationSix(raw);
+  }
+  Reopen();
+  RawDb raw(dir());
+  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
+            std::to_string(internal::Migrations().size()));
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM metrics WHERE coverage_factor IS NULL AND dof IS "
+                       "NULL AND uncertainty_evaluated = 1"),
+            "1");
+  auto old = store().GetResult(id);
+  ASSERT_TRUE(old.ok()) << old.status();
+  ASSERT_EQ(old->r.metrics.size(), 1u);
+  EXPECT_EQ(old->r.metrics[0].coverage_factor, 2);
+  EXPECT_EQ(old->r.metrics[0].dof, std::nullopt);
+  EXPECT_TRUE(old->r.metrics[0].uncertainty_evaluated);
+  EXPECT_EQ(old->content_hash, hash_before);
+  EXPECT_EQ(ResultContentHash(*old), hash_before);
+  EXPECT_EQ(ResultCanonical(*old).rfind("gyrocal-result-v1", 0), 0u);
+  EXPECT_TRUE(Problems("results").empty());
+
+  // A new result on the migrated store: a k from 3 dof, an infinite dof (stored as the REAL
+  // Inf) and a metric not evaluated.
+  NewResult r = old->r;
+  r.supersedes = id;
+  r.metrics = {{"bias_dph", 0.1, "deg/h", 0.01, kT0, 3.182446305284263, 3.0, true},
+               {"scale_dph", 2.0, "1", 1e-4, kT0, 1.959963984540054,
+                std::numeric_limits<double>::infinity(), true},
+               {"nonlinearity_ppm", 40, "ppm", 0, kT0, 2, std::nullopt, false}};
+  auto added = store().AddResult(r, std::nullopt, Ctx(kT0 + 1));
+  ASSERT_TRUE(added.ok()) << added.status();
+  EXPECT_EQ(raw.Scalar("SELECT dof FROM metrics WHERE metric = 'scale_dph'"), "Inf");
+  EXPECT_EQ(raw.Scalar("SELECT uncertainty_evaluated FROM metrics WHERE metric = "
+                       "'nonlinearity_ppm'"),
+            "0");
+  EXPECT_TRUE(Problems("results").empty());
+  Reopen();
+  auto again = store().GetResult(added->id);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->r.metrics[1].dof, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(ResultContentHash(*again), added->content_hash);
+}
+
+// The new fields are part of the content hash: changing one under the store is detected,
+// including lifting a row stored before migration 6 off its defaults.
+TEST_P(SqliteStoreTest, EditedCoverageFactorDofOrEvaluatedFlagIsDetected) {
+  const std::int64_t id = MakeResult();
+  RawDb raw(dir());
+  ASSERT_EQ(raw.Exec("DROP TRIGGER metrics_no_update"), SQLITE_OK);
+  for (const char* edit : {"UPDATE metrics SET coverage_factor = 3", "UPDATE metrics SET dof = 4",
+                           "UPDATE metrics SET uncertainty_evaluated = 0"}) {
+    ASSERT_EQ(raw.Exec(edit), SQLITE_OK) << edit;
+    const auto problems = Problems("results");
+    ASSERT_FALSE(problems.empty()) << edit;
+    EXPECT_THAT(problems[0], HasSubstr("result " + std::to_string(id) + ": stored content hash"))
+        << edit;
+    ASSERT_EQ(raw.Exec("UPDATE metrics SET coverage_factor = 2, dof = NULL, "
+                       "uncertainty_evaluated = 1"),
+              SQLITE_OK);
+    EXPECT_TRUE(Problems("results").empty()) << "restored after: " << edit;
+  }
 }
 
 // The schema refuses a second result of a job whatever writes it; a duplicate stored before

@@ -4,6 +4,8 @@
 #include <gmock/gmock.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <optional>
 #include <string>
 #include <tuple>
@@ -422,6 +424,61 @@ TEST_P(StoreTest, CorrectionsAreNewResultsAndTrendsAreOrdered) {
   r.supersedes.reset();
   r.raw_blob_hashes = {Sha256Hex("never stored")};
   EXPECT_EQ(store().AddResult(r, std::nullopt, Ctx(kT0)).status().code(), StatusCode::kNotFound);
+}
+
+// A metric's coverage factor, dof and "not evaluated" round-trip through results and trends
+// (docs/storage.md, "metrics"), and the store refuses values that would make them mean
+// nothing.
+TEST_P(StoreTest, MetricCoverageFactorDofAndNotEvaluatedRoundTrip) {
+  const std::int64_t dut = MakeDut();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  NewResult r;
+  r.dut_id = dut;
+  r.software_version = "0.1.0";
+  r.reference_certificate = "CERT-X";
+  // An 8-position fit's bias (4 residual dof), a type-B-only scale factor (infinite dof) and
+  // a nonlinearity whose uncertainty no method evaluates.
+  r.metrics = {{"gyro.bias_x_dph", 0.5, "deg/h", 0.02, kT0, 2.7764451051977987, 4.0, true},
+               {"rate.scale_factor", 6.6, "mV/(deg/s)", 6.6e-5, kT0, 1.959963984540054, kInf, true},
+               {"rate.nonlinearity_ppm", 120, "ppm", 0, kT0, 2, std::nullopt, false}};
+  auto stored = store().AddResult(r, std::nullopt, Ctx(kT0));
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  auto got = store().GetResult(stored->id);
+  ASSERT_TRUE(got.ok()) << got.status();
+  ASSERT_EQ(got->r.metrics.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(got->r.metrics[i].coverage_factor, r.metrics[i].coverage_factor) << i;
+    EXPECT_EQ(got->r.metrics[i].dof, r.metrics[i].dof) << i;
+    EXPECT_EQ(got->r.metrics[i].uncertainty_evaluated, r.metrics[i].uncertainty_evaluated) << i;
+  }
+  EXPECT_EQ(got->content_hash, ResultContentHash(*got));
+  EXPECT_EQ(ResultCanonical(*got).rfind("gyrocal-result-v2", 0), 0u);
+  const std::int64_t model = store().GetDut(dut)->model_id;
+  auto trend = store().QueryTrend(model, "rate.nonlinearity_ppm", kT0, kT0 + 1, 10);
+  ASSERT_TRUE(trend.ok()) << trend.status();
+  ASSERT_EQ(trend->size(), 1u);
+  EXPECT_FALSE((*trend)[0].uncertainty_evaluated);
+  EXPECT_EQ((*trend)[0].dof, std::nullopt);
+  trend = store().QueryTrend(model, "gyro.bias_x_dph", kT0, kT0 + 1, 10);
+  ASSERT_TRUE(trend.ok() && trend->size() == 1u);
+  EXPECT_EQ((*trend)[0].coverage_factor, 2.7764451051977987);
+  EXPECT_EQ((*trend)[0].dof, 4.0);
+  EXPECT_TRUE((*trend)[0].uncertainty_evaluated);
+  EXPECT_TRUE(store().Verify()->ok());
+
+  const auto refused = [&](Metric m, const std::string& why) {
+    NewResult bad = r;
+    bad.metrics = {std::move(m)};
+    Status s = store().AddResult(bad, std::nullopt, Ctx(kT0)).status();
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << why;
+    EXPECT_NE(s.message().find("metrics[x]"), std::string::npos) << s.message();
+  };
+  refused({"x", 1, "1", 0.1, kT0, 0}, "k = 0");
+  refused({"x", 1, "1", 0.1, kT0, kInf}, "k = inf");
+  refused({"x", 1, "1", 0.1, kT0, 2, 0.0}, "dof = 0");
+  refused({"x", 1, "1", 0.1, kT0, 2, std::nan("")}, "dof NaN");
+  refused({"x", 1, "1", 0.1, kT0, 2, std::nullopt, false}, "not evaluated, u = 0.1");
+  refused({"x", 1, "1", 0, kT0, 2, 3.0, false}, "not evaluated with a dof");
 }
 
 TEST_P(StoreTest, ListDutsPagesByModel) {

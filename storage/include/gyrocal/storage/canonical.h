@@ -4,7 +4,8 @@
 // Field encoding: each field is written as a netstring "<decimal byte length>:<bytes>,".
 // Integers are decimal ASCII with a leading '-' when negative; absent optionals are the
 // empty string; doubles are the shortest decimal that reads back to the same value
-// (std::to_chars), "nan"/"inf"/"-inf" never occur (rejected on input).
+// (std::to_chars); "nan" and "-inf" never occur (rejected on input), "inf" only as the
+// infinite degrees of freedom of a metric.
 //
 // Thread-safety: pure functions.
 #pragma once
@@ -40,7 +41,11 @@ std::string AuditEntryHash(const AuditEntry& e);
 // software_version, reference_certificate, pass ("1"/"0"), supersedes, the count of raw
 // hashes and each hash, the count of verdicts and each verdict (metric, value, unit,
 // lower, upper, pass), the count of metrics and each metric (metric, value, unit,
-// uncertainty, measured_at_us), in the order given.
+// uncertainty, measured_at_us), in the order given. When any metric's coverage_factor,
+// dof or uncertainty_evaluated differs from what a row stored before migration 6 reads as
+// (2, unknown, true), the prefix is "gyrocal-result-v2" instead and every metric adds
+// coverage_factor, dof (empty when unknown, "inf" when infinite) and uncertainty_evaluated
+// ("1"/"0"): the hashes of results stored before stay valid.
 std::string ResultCanonical(const StoredResult& r);
 std::string ResultContentHash(const StoredResult& r);
 

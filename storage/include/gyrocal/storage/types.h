@@ -178,13 +178,23 @@ struct Verdict {
   bool pass = false;
 };
 
-// One reported number (indexed for trends by model, metric and time).
+// One reported number (indexed for trends by model, metric and time). The defaults of the
+// last three fields are what a row stored before migration 6 reads as (docs/storage.md).
 struct Metric {
   std::string metric;  // name
   double value = 0;
   std::string unit;
-  double uncertainty = 0;  // standard uncertainty, in `unit`; 0 when not reported
+  // Standard uncertainty, in `unit`; 0 when not reported or not evaluated (below).
+  double uncertainty = 0;
   TimeUs measured_at_us = 0;
+  // The coverage factor k of the expanded uncertainty k·uncertainty (docs/methods.md §10).
+  double coverage_factor = 2;
+  // Effective degrees of freedom of `uncertainty`: > 0, +infinity when infinite;
+  // nullopt when not known (rows stored before migration 6, an uncertainty not evaluated).
+  std::optional<double> dof = std::nullopt;
+  // False: the method did not evaluate an uncertainty for this value (`uncertainty` is
+  // then 0): "not evaluated", which is not an uncertainty of 0.
+  bool uncertainty_evaluated = true;
 };
 
 struct NewResult {
@@ -217,6 +227,10 @@ struct MetricPoint {
   TimeUs measured_at_us = 0;
   std::string serial;        // the DUT's serial
   std::optional<bool> pass;  // the metric's verdict; nullopt when no limit applied
+  // As Metric's.
+  double coverage_factor = 2;
+  std::optional<double> dof = std::nullopt;
+  bool uncertainty_evaluated = true;
 };
 
 // One hash-chained audit entry (docs/storage.md gives the canonical form).
