@@ -475,7 +475,8 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
       const double gp = 4 * jf->k_neg / (sum * sum), gn = -4 * jf->k_pos / (sum * sum);
       const double var =
           gp * gp * jf->var_pos + gn * gn * jf->var_neg + 2 * gp * gn * jf->cov_pos_neg;
-      res.asymmetry_uncertainty_ppm = kPpm * std::sqrt(std::max(0.0, var));
+      // NaN without residual dof (the covariance is NaN then; std::max would turn it into 0).
+      res.asymmetry_uncertainty_ppm = jf->dof > 0 ? kPpm * std::sqrt(std::max(0.0, var)) : kNaN;
       res.asymmetry_dof = jf->dof;
       UncertaintyBudget ab("asymmetry_ppm", "ppm", *res.asymmetry_ppm);
       if (jf->dof > 0) {

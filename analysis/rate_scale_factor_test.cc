@@ -684,6 +684,16 @@ TEST(RateScaleFactorTest, OneRatePairLeavesTheAsymmetryNotIdentifiable) {
   EXPECT_NEAR(*with_zero.asymmetry_ppm, 1e6 * kA, jt.asym);
   EXPECT_NEAR(*with_zero.asymmetry_bias, kB, jt.b);
   EXPECT_EQ(with_zero.asymmetry_dof, 2);
+
+  // Three steps identify the asymmetry with no residual dof: its uncertainty is not defined
+  // (NaN, null in the JSON), not 0, and its budget evaluates nothing.
+  const RateScaleFactorResult exact = Analyze(Generate({100, -100, 0}, u));
+  ASSERT_TRUE(exact.asymmetry_ppm.has_value());
+  EXPECT_EQ(exact.asymmetry_dof, 0);
+  ASSERT_TRUE(exact.asymmetry_uncertainty_ppm.has_value());
+  EXPECT_TRUE(std::isnan(*exact.asymmetry_uncertainty_ppm));
+  ASSERT_TRUE(exact.asymmetry_budget.has_value());
+  EXPECT_TRUE(exact.asymmetry_budget->components().empty());
 }
 
 // An exact synthetic 1000 ppm asymmetry is recovered on every rate set that identifies it,
