@@ -3,12 +3,14 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <limits>
 
 #include "gyrocal/analysis/allan.h"
 #include "gyrocal/analysis/result_json.h"
 #include "gyrocal/common/check.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/v1/jobs.pb.h"
+#include "metric_values.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {
@@ -108,9 +110,18 @@ class AllanVarianceProcedure final : public Procedure {
                                   {"factor", k},
                                   {"sample_rate_hz", o.sample_rate_hz},
                                   {"method", "means of non-overlapping groups of factor samples"}};
+    // The terms' uncertainties rest on the fit's residuals (points − free parameters dof)
+    // when the covariance was scaled by the reduced χ²; otherwise on the points' EDF-based
+    // variances, taken as known (docs/methods.md §4, §10).
+    const analysis::NoiseFitSummary& fit = r.noise_fit;
+    const double dof = fit.covariance_scaled && fit.dof > 0
+                           ? static_cast<double>(fit.dof)
+                           : std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < r.noise.size() && i < 5; ++i) {
       const analysis::NoiseTermReport& t = r.noise[i];
-      if (t.resolved) out.metrics.push_back({kMetricKeys[i], t.value, t.unit, t.uncertainty});
+      if (t.resolved) {
+        out.metrics.push_back(MetricWithDof(kMetricKeys[i], t.value, t.unit, t.uncertainty, dof));
+      }
     }
     return out;
   }

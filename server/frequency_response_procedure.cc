@@ -11,6 +11,7 @@
 #include "gyrocal/common/check.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/v1/jobs.pb.h"
+#include "metric_values.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {
@@ -107,12 +108,14 @@ class FrequencyResponseProcedure final : public Procedure {
                     {"json_version", 1},
                     {"points", std::move(per_point)},
                     {"model", analysis::ResponseModelResultToJson(m)}};
-    out.metrics.push_back({"response.dc_sensitivity", m.dc_sensitivity,
-                           unit_out + "/" + QuantityUnit(quantity_), m.dc_sensitivity_uncertainty});
-    out.metrics.push_back({"response.delay_s", m.delay_s, "s", m.delay_uncertainty_s});
+    // The model's budgets: u_c, ν_eff and k (docs/methods.md §7.3, §10).
+    out.metrics.push_back(MetricFromBudget("response.dc_sensitivity",
+                                           unit_out + "/" + QuantityUnit(quantity_),
+                                           m.dc_sensitivity_budget));
+    out.metrics.push_back(MetricFromBudget("response.delay_s", "s", m.delay_budget));
     if (m.bandwidth_3db_hz) {
       out.metrics.push_back(
-          {"response.bandwidth_3db_hz", *m.bandwidth_3db_hz, "Hz", m.bandwidth_3db_uncertainty_hz});
+          MetricFromBudget("response.bandwidth_3db_hz", "Hz", m.bandwidth_budget));
     }
     return out;
   }

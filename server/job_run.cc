@@ -3,7 +3,10 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <limits>
+#include <optional>
 
+#include "gyrocal/analysis/uncertainty.h"
 #include "gyrocal/common/failpoint.h"
 #include "gyrocal/server/job_types.h"
 #include "gyrocal/server/step_codec.h"
@@ -546,8 +549,21 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
   const std::int64_t now = engine_.clock_.NowUs();
   for (const MetricValue& m : out->metrics) {
     if (!std::isfinite(m.value)) continue;  // not reportable
-    const double u = std::isfinite(m.standard_uncertainty) ? m.standard_uncertainty : 0;
-    res.metrics.push_back({m.metric, m.value, m.unit, u, now});
+    storage::Metric stored{m.metric, m.value, m.unit, 0, now};
+    if (std::isfinite(m.standard_uncertainty)) {
+      // The uncertainty with its dof and k (docs/methods.md §10); a dof that is not positive
+      // is not known, and its k that of infinitely many.
+      const bool known = m.dof > 0;
+      stored.uncertainty = m.standard_uncertainty;
+      stored.dof = known ? std::optional<double>(m.dof) : std::nullopt;
+      stored.coverage_factor =
+          m.coverage_factor > 0
+              ? m.coverage_factor
+              : analysis::CoverageFactor(known ? m.dof : std::numeric_limits<double>::infinity());
+    } else {
+      stored.uncertainty_evaluated = false;  // stored as not evaluated, not as ±0
+    }
+    res.metrics.push_back(std::move(stored));
   }
   Judgement judged =
       JudgeMetrics(FindJobType(claimed_.job.job_type), model->spec_limits, res.metrics);

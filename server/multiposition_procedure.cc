@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "gyrocal/analysis/multiposition.h"
 #include "gyrocal/analysis/result_json.h"
@@ -13,6 +14,7 @@
 #include "gyrocal/hardware/orientation.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/v1/jobs.pb.h"
+#include "metric_values.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {
@@ -128,40 +130,62 @@ class MultipositionProcedure final : public Procedure {
     out.analysis = analysis::MultipositionResultToJson(r);
     const analysis::AccelerometerEstimate& a = r.accelerometer;
     const analysis::GyroEstimate& g = r.gyro;
+    // The accelerometer biases and scale factors and the gyro biases have budgets (fit, gravity
+    // reference, table angle: docs/methods.md §9.6), in the order of MultipositionResult::
+    // budgets: accelerometer bias x, scale factor xx, bias y, …, then gyro bias x, y, z.
+    if (r.budgets.size() != 9 || r.fits.size() != 6) {
+      return InternalError(fmt::format("multiposition: {} budgets and {} fits, expected 9 and 6",
+                                       r.budgets.size(), r.fits.size()));
+    }
+    const auto budget = [&](std::string key, std::string unit, std::size_t index) {
+      return MetricFromBudget(std::move(key), std::move(unit), r.budgets[index]);
+    };
+    // The other parameters carry the dof of their axis' fit: n − p with σ from the residuals
+    // (the procedure gives none), else infinite (§9.5); fits are accelerometer x, y, z, gyro
+    // x, y, z.
+    const auto fitted = [&](std::string key, double value, std::string unit, double u,
+                            std::size_t fit) {
+      const analysis::AxisFit& f = r.fits[fit];
+      const double dof = f.sigma_source == analysis::SigmaSource::kResiduals
+                             ? static_cast<double>(f.dof)
+                             : std::numeric_limits<double>::infinity();
+      return MetricWithDof(std::move(key), value, std::move(unit), u, dof);
+    };
     for (std::size_t i = 0; i < 3; ++i) {
       const std::string x = kAxisLetter[i];
-      out.metrics.push_back(
-          {"accel.bias_" + x + "_mps2", a.bias_mps2[i], "m/s^2", a.bias_mps2_uncertainty[i]});
+      out.metrics.push_back(budget("accel.bias_" + x + "_mps2", "m/s^2", 2 * i));
     }
     for (std::size_t i = 0; i < 3; ++i) {
       for (std::size_t j = 0; j < 3; ++j) {
-        out.metrics.push_back(
-            {fmt::format("accel.scale_misalignment_{}{}", kAxisLetter[i], kAxisLetter[j]),
-             a.scale_misalignment[i][j], "1", a.scale_misalignment_uncertainty[i][j]});
+        std::string key =
+            fmt::format("accel.scale_misalignment_{}{}", kAxisLetter[i], kAxisLetter[j]);
+        out.metrics.push_back(i == j ? budget(std::move(key), "1", 2 * i + 1)
+                                     : fitted(std::move(key), a.scale_misalignment[i][j], "1",
+                                              a.scale_misalignment_uncertainty[i][j], i));
       }
     }
     for (std::size_t i = 0; i < 3; ++i) {
-      out.metrics.push_back({fmt::format("accel.k2_{}_per_mps2", kAxisLetter[i]), a.k2_per_mps2[i],
-                             "1/(m/s^2)", a.k2_per_mps2_uncertainty[i]});
+      out.metrics.push_back(fitted(fmt::format("accel.k2_{}_per_mps2", kAxisLetter[i]),
+                                   a.k2_per_mps2[i], "1/(m/s^2)", a.k2_per_mps2_uncertainty[i], i));
     }
     for (std::size_t i = 0; i < 3; ++i) {
-      out.metrics.push_back({fmt::format("gyro.bias_{}_dph", kAxisLetter[i]), g.bias_dph[i],
-                             "deg/h", g.bias_dph_uncertainty[i]});
+      out.metrics.push_back(
+          budget(fmt::format("gyro.bias_{}_dph", kAxisLetter[i]), "deg/h", 6 + i));
     }
     for (std::size_t i = 0; i < 3; ++i) {
       for (std::size_t j = 0; j < 3; ++j) {
         out.metrics.push_back(
-            {fmt::format("gyro.g_sensitivity_{}{}_dph_per_g", kAxisLetter[i], kAxisLetter[j]),
-             g.g_sensitivity_dph_per_g[i][j], "deg/h/g",
-             g.g_sensitivity_dph_per_g_uncertainty[i][j]});
+            fitted(fmt::format("gyro.g_sensitivity_{}{}_dph_per_g", kAxisLetter[i], kAxisLetter[j]),
+                   g.g_sensitivity_dph_per_g[i][j], "deg/h/g",
+                   g.g_sensitivity_dph_per_g_uncertainty[i][j], 3 + i));
       }
     }
     if (g.scale_misalignment_estimated) {  // 16-position only
       for (std::size_t i = 0; i < 3; ++i) {
         for (std::size_t j = 0; j < 3; ++j) {
-          out.metrics.push_back(
-              {fmt::format("gyro.scale_misalignment_{}{}", kAxisLetter[i], kAxisLetter[j]),
-               g.scale_misalignment[i][j], "1", g.scale_misalignment_uncertainty[i][j]});
+          out.metrics.push_back(fitted(
+              fmt::format("gyro.scale_misalignment_{}{}", kAxisLetter[i], kAxisLetter[j]),
+              g.scale_misalignment[i][j], "1", g.scale_misalignment_uncertainty[i][j], 3 + i));
         }
       }
     }

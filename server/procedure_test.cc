@@ -5,7 +5,9 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <limits>
 
+#include "gyrocal/analysis/uncertainty.h"
 #include "gyrocal/hardware/testing/turntables.h"
 #include "gyrocal/sim/presets.h"
 #include "server/test_rig.h"
@@ -16,6 +18,8 @@ namespace {
 using testing::FindMetric;
 using testing::RunAll;
 using testing::SimContext;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // The rate table of testing::RateTableConfig with a gyro of `preset` at `rate_hz`; `dut` is
 // the gyro's truth. `paced`: the station's clock moves only as its stream is read
@@ -72,7 +76,44 @@ TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
     }
   }
   EXPECT_NEAR(k1, r.dut.scale_factor * (1 + r.dut.scale_factor_error_ppm * 1e-6), 5 * u1);
-  ASSERT_NE(FindMetric(*out, "rate.asymmetry_ppm"), nullptr);
+  // K's dof and k are its budget's: ν_eff of the fit (12 − 2 = 10 dof) and the certificate
+  // (type B), and the 95 % factor k(ν_eff), above the normal 1.96 (docs/methods.md §10).
+  EXPECT_DOUBLE_EQ(budget.at("effective_dof").get<double>(), k->dof);
+  EXPECT_GE(k->dof, 10);
+  EXPECT_EQ(budget.at("coverage_factor").get<double>(), k->coverage_factor);
+  EXPECT_EQ(k->coverage_factor, analysis::CoverageFactor(k->dof));
+  EXPECT_GT(k->coverage_factor, analysis::CoverageFactor(kInf));
+  // The nonlinearity's uncertainty is not evaluated: NaN, which the engine stores as such.
+  const MetricValue* nl = FindMetric(*out, "rate.nonlinearity_ppm");
+  ASSERT_NE(nl, nullptr);
+  EXPECT_TRUE(std::isnan(nl->standard_uncertainty));
+  // The asymmetry rests on the joint fit alone, 12 − 3 = 9 dof: k = t_0.975(9) = 2.26 (GUM
+  // Table G.2), where k = 2 would cover 92 %.
+  const MetricValue* a = FindMetric(*out, "rate.asymmetry_ppm");
+  ASSERT_NE(a, nullptr);
+  EXPECT_DOUBLE_EQ(a->dof, 9);
+  EXPECT_EQ(a->coverage_factor, analysis::CoverageFactor(9));
+  EXPECT_NEAR(a->coverage_factor, 2.26, 0.005);
+  EXPECT_GT(a->standard_uncertainty, 0);
+}
+
+// Two steps leave the fit no residual dof: K's and B's uncertainties are not evaluated (NaN),
+// not the certificate's part alone, and the nonlinearity's never is.
+TEST(ProcedureTest, RateScaleFactorWithTwoStepsEvaluatesNoUncertainty) {
+  Rig r = Start("proc_rate2", "fog-analog", 200, 400);
+  r.station.reference_relative_uncertainty = 5e-6;
+  auto p = MakeProcedure("rate_scale_factor", {{"rates_dps", {100}}}, r.station);
+  ASSERT_TRUE(p.ok()) << p.status();
+  SimContext ctx(*r.table, *r.acq);
+  Result<ProcedureOutput> out = RunAll(**p, ctx);
+  ASSERT_TRUE(out.ok()) << out.status();
+  for (const char* key : {"rate.scale_factor", "rate.bias", "rate.nonlinearity_ppm"}) {
+    const MetricValue* m = FindMetric(*out, key);
+    ASSERT_NE(m, nullptr) << key;
+    EXPECT_TRUE(std::isfinite(m->value)) << key;
+    EXPECT_TRUE(std::isnan(m->standard_uncertainty)) << key;
+  }
+  EXPECT_EQ(FindMetric(*out, "rate.asymmetry_ppm"), nullptr);  // not identifiable
 }
 
 TEST(ProcedureTest, AllanVarianceRecoversTheAngleRandomWalk) {

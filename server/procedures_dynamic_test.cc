@@ -8,6 +8,7 @@
 #include <complex>
 
 #include "gyrocal/analysis/response_model.h"
+#include "gyrocal/analysis/uncertainty.h"
 #include "gyrocal/common/clock.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/sim/imu_model.h"
@@ -98,6 +99,22 @@ TEST(DynamicProceduresTest, SixteenPositionsRecoverTheImuModel) {
     }
   }
   EXPECT_EQ(Get(*out, "gyro.bias_x_dph").unit, "deg/h");
+  // σ from the residuals (the procedure gives none): the gyro biases rest on 16 − 7 = 9 dof
+  // (their budgets' other components have sensitivity or input 0), the other gyro
+  // parameters on the same fit, the accelerometer's on 16 − 5 = 11; each k = t_0.975(ν).
+  for (const std::string x : kXyz) {
+    const MetricValue& b = Get(*out, "gyro.bias_" + x + "_dph");
+    EXPECT_DOUBLE_EQ(b.dof, 9) << x;
+    EXPECT_NEAR(b.coverage_factor, analysis::CoverageFactor(9), 1e-14) << x;
+    EXPECT_EQ(Get(*out, "gyro.g_sensitivity_" + x + "x_dph_per_g").dof, 9) << x;
+    EXPECT_EQ(Get(*out, "accel.k2_" + x + "_per_mps2").dof, 11) << x;
+    EXPECT_EQ(Get(*out, "accel.k2_" + x + "_per_mps2").coverage_factor,
+              analysis::CoverageFactor(11))
+        << x;
+    // The scale factor's budget adds the gravity reference (type B, normal gravity here):
+    // ν_eff ≥ 11.
+    EXPECT_GE(Get(*out, "accel.scale_misalignment_" + x + x).dof, 11) << x;
+  }
   RecordProperty("worst_normalised_error", std::to_string(worst));
   std::printf("multiposition: worst |error|/sigma = %.2f\n", worst);
 }

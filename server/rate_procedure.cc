@@ -9,6 +9,7 @@
 #include "gyrocal/common/check.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/v1/jobs.pb.h"
+#include "metric_values.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {
@@ -82,15 +83,22 @@ class RateScaleFactorProcedure final : public Procedure {
                              analysis::AnalyzeRateScaleFactor(means, opt));
     ProcedureOutput out;
     out.analysis = analysis::RateScaleFactorResultToJson(r);
-    // The combined standard uncertainties of the budgets (fit and reference standard).
-    out.metrics.push_back({"rate.scale_factor", r.scale_factor, unit_out + "/(deg/s)",
-                           r.scale_factor_budget.combined_standard_uncertainty()});
+    // The budgets' combined standard uncertainties with their ν_eff and k (fit and reference
+    // standard, docs/methods.md §5, §10). Two steps leave the fit no residual dof: its part
+    // of K's and B's uncertainty, and so theirs, is not evaluated.
+    const auto fitted = [&](MetricValue m) {
+      if (r.dof <= 0) m.standard_uncertainty = std::nan("");
+      return m;
+    };
+    out.metrics.push_back(fitted(
+        MetricFromBudget("rate.scale_factor", unit_out + "/(deg/s)", r.scale_factor_budget)));
+    out.metrics.push_back(fitted(MetricFromBudget("rate.bias", unit_out, r.bias_budget)));
+    // No method evaluates the nonlinearity's uncertainty (a maximum of residuals).
     out.metrics.push_back(
-        {"rate.bias", r.bias, unit_out, r.bias_budget.combined_standard_uncertainty()});
-    out.metrics.push_back({"rate.nonlinearity_ppm", r.nonlinearity_ppm, "ppm", std::nan("")});
-    if (r.asymmetry_ppm) {
-      out.metrics.push_back({"rate.asymmetry_ppm", *r.asymmetry_ppm, "ppm",
-                             r.asymmetry_uncertainty_ppm.value_or(std::nan(""))});
+        MetricWithDof("rate.nonlinearity_ppm", r.nonlinearity_ppm, "ppm", std::nan("")));
+    if (r.asymmetry_ppm && r.asymmetry_budget) {
+      // Without residual dof of the joint fit its budget is empty: not evaluated.
+      out.metrics.push_back(MetricFromBudget("rate.asymmetry_ppm", "ppm", *r.asymmetry_budget));
     }
     return out;
   }

@@ -29,6 +29,7 @@
 #include "gyrocal/common/check.h"
 #include "gyrocal/server/procedure.h"
 #include "gyrocal/v1/jobs.pb.h"
+#include "metric_values.h"
 #include "procedure_params.h"
 
 namespace gyrocal::server {
@@ -112,8 +113,8 @@ class ShockDelayProcedure final : public Procedure {
     o.dut_quantity = quantity_;
     o.reference_scale_relative_uncertainty = reference_rel_u_;
     nlohmann::json per_step = nlohmann::json::array();
-    // Per commanded width: (sensitivity, its u, delay, its u) of every pulse.
-    std::map<double, std::vector<std::array<double, 4>>> by_width;
+    // Per commanded width: the sensitivity and delay budgets of every pulse.
+    std::map<double, std::vector<Pulse>> by_width;
     std::string unit_out;
     for (const StepData& d : steps) {
       const hardware::Window& w = d.window;
@@ -152,42 +153,52 @@ class ShockDelayProcedure final : public Procedure {
       }
       const analysis::ShockPulse& p = r->pulses[0];
       by_width[d.meta.at("width_s").get<double>()].push_back(
-          {p.sensitivity, p.sensitivity_uncertainty, p.delay_s, p.delay_s_uncertainty});
+          {p.sensitivity_budget, p.delay_budget});
       per_step.push_back(analysis::ShockResultToJson(*r));
     }
     ProcedureOutput out;
     out.analysis = {{"kind", "shock_delay"}, {"json_version", 1}, {"steps", std::move(per_step)}};
     const std::string s_unit = unit_out + "/(" + analysis::ShockQuantityUnit(quantity_) + ")";
-    std::vector<std::array<double, 4>> all;
+    std::vector<Pulse> all;
     for (const auto& [width, pulses] : by_width) {
       const std::string w = fmt::format("{:g}", width * 1e3);
-      const std::array<double, 4> m = Mean(pulses);
-      out.metrics.push_back({"shock.sensitivity_w" + w + "ms", m[0], s_unit, m[1]});
-      out.metrics.push_back({"shock.delay_s_w" + w + "ms", m[2], "s", m[3]});
+      out.metrics.push_back(
+          MetricFromBudget("shock.sensitivity_w" + w + "ms", s_unit, Mean(pulses, &Pulse::s)));
+      out.metrics.push_back(
+          MetricFromBudget("shock.delay_s_w" + w + "ms", "s", Mean(pulses, &Pulse::delay)));
       all.insert(all.end(), pulses.begin(), pulses.end());
     }
-    const std::array<double, 4> m = Mean(all);
-    out.metrics.insert(out.metrics.begin(), {{"shock.sensitivity", m[0], s_unit, m[1]},
-                                             {"shock.delay_s", m[2], "s", m[3]}});
+    out.metrics.insert(out.metrics.begin(),
+                       {MetricFromBudget("shock.sensitivity", s_unit, Mean(all, &Pulse::s)),
+                        MetricFromBudget("shock.delay_s", "s", Mean(all, &Pulse::delay))});
     return out;
   }
 
  private:
+  struct Pulse {
+    analysis::UncertaintyBudget s, delay;  // sensitivity and delay
+  };
+
   static double PreS(const PulseSpec& s) { return std::max(0.05, 5 * s.width_s); }
 
-  // Means of the values; their uncertainty is the RMS of the per-pulse standard
-  // uncertainties — not divided by √n: the per-pulse budgets hold type B components
-  // (reference scale, timing) that are common to every pulse and do not average out.
-  static std::array<double, 4> Mean(const std::vector<std::array<double, 4>>& v) {
-    std::array<double, 4> m{};
-    for (const auto& e : v) {
-      m[0] += e[0];
-      m[1] += e[1] * e[1];
-      m[2] += e[2];
-      m[3] += e[3] * e[3];
-    }
+  // The mean over pulses of one quantity, as a budget whose components are the pulses: each
+  // pulse's combined standard uncertainty u_i with sensitivity 1/√n, so that u_c is the RMS
+  // of the u_i — not divided by √n: the per-pulse budgets hold type B components (reference
+  // scale, timing) that are common to every pulse and do not average out — and ν_eff =
+  // u_c⁴ / Σ (u_i²/n)²/ν_i, each pulse's ν_eff its ν_i (docs/methods.md §10).
+  static analysis::UncertaintyBudget Mean(const std::vector<Pulse>& v,
+                                          analysis::UncertaintyBudget Pulse::*quantity) {
     const auto n = static_cast<double>(v.size());
-    return {m[0] / n, std::sqrt(m[1] / n), m[2] / n, std::sqrt(m[3] / n)};
+    double sum = 0;
+    for (const Pulse& p : v) sum += (p.*quantity).value();
+    analysis::UncertaintyBudget mean((v.front().*quantity).quantity(), (v.front().*quantity).unit(),
+                                     sum / n);
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const analysis::UncertaintyBudget& b = v[i].*quantity;
+      mean.Add(fmt::format("pulse {}", i + 1), analysis::UncertaintyKind::kTypeA,
+               b.combined_standard_uncertainty(), b.unit(), 1 / std::sqrt(n), b.effective_dof());
+    }
+    return mean;
   }
 
   std::vector<PulseSpec> specs_;

@@ -10,6 +10,7 @@
 // Thread-safety: a procedure is used by one job thread.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <span>
@@ -78,7 +79,15 @@ struct MetricValue {
   std::string metric;  // docs/api.md keys, e.g. "rate.scale_factor"
   double value = 0;
   std::string unit;
-  double standard_uncertainty = 0;  // NaN when the method gives none
+  // NaN when the method does not evaluate one: stored and reported as "not evaluated",
+  // never as an uncertainty of 0.
+  double standard_uncertainty = 0;
+  // The effective degrees of freedom of standard_uncertainty (ν_eff of its budget, n − p of
+  // the fit it comes from); infinity when every component is type B, or unknown.
+  double dof = std::numeric_limits<double>::infinity();
+  // k of the expanded uncertainty k·u (docs/methods.md §10): the Student-t 95 % factor of
+  // `dof` or the budget's own; 0: not given, the engine takes k(dof).
+  double coverage_factor = 0;
 };
 
 struct ProcedureOutput {
