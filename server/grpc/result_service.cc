@@ -11,12 +11,20 @@ namespace {
 
 using grpc::ServerContext;
 
-void QuantityToProto(double value, const std::string& unit, double u, v1::Quantity* q) {
-  q->set_value(value);
-  q->set_unit(unit);
-  q->set_standard_uncertainty(u);
-  q->set_coverage_factor(2);
-  q->set_expanded_uncertainty(2 * u);
+// A stored metric (storage::Metric or a trend's MetricPoint) as a Quantity: U = k·u with the
+// stored k, and an uncertainty not evaluated flagged with every number of it 0 (docs/api.md).
+template <typename StoredMetric>
+void QuantityToProto(const StoredMetric& m, v1::Quantity* q) {
+  q->set_value(m.value);
+  q->set_unit(m.unit);
+  if (!m.uncertainty_evaluated) {
+    q->set_uncertainty_not_evaluated(true);
+    return;
+  }
+  q->set_standard_uncertainty(m.uncertainty);
+  q->set_coverage_factor(m.coverage_factor);
+  q->set_expanded_uncertainty(m.coverage_factor * m.uncertainty);
+  q->set_effective_dof(m.dof.value_or(0));  // 0: not known
 }
 
 Status ResultToProto(State& st, const storage::StoredResult& s, v1::Result* out) {
@@ -36,7 +44,7 @@ Status ResultToProto(State& st, const storage::StoredResult& s, v1::Result* out)
   for (const storage::Metric& m : r.metrics) {
     v1::Metric* pm = out->add_metrics();
     pm->set_metric(m.metric);
-    QuantityToProto(m.value, m.unit, m.uncertainty, pm->mutable_quantity());
+    QuantityToProto(m, pm->mutable_quantity());
     pm->set_verdict(v1::VERDICT_NOT_EVALUATED);
     for (const storage::Verdict& v : r.verdicts) {
       if (v.metric != m.metric) continue;
@@ -142,7 +150,7 @@ class Results final : public v1::ResultService::Service {
         t->set_dut_id(std::to_string(p.dut_id));
         t->set_serial(p.serial);
         t->set_result_id(std::to_string(p.result_id));
-        QuantityToProto(p.value, p.unit, p.uncertainty, t->mutable_quantity());
+        QuantityToProto(p, t->mutable_quantity());
         t->set_verdict(!p.pass   ? v1::VERDICT_NOT_EVALUATED
                        : *p.pass ? v1::VERDICT_PASS
                                  : v1::VERDICT_FAIL);

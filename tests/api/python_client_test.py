@@ -4,8 +4,11 @@
 Usage: python_client_test.py GYROCAL_BINARY API_DIR
 Starts `gyrocal sim` with a one-station lab and `gyrocal serve` pointing at it
 (tests/api/lab_fixture.py: temp dirs, loopback only), then checks health, reflection, auth,
-CreateDutModel, CreateDut, SubmitJob (idempotent) and GetJob until the job completes.
+CreateDutModel, CreateDut, SubmitJob (idempotent) and GetJob until the job completes, then
+the result's quantities through GetResult: an uncertainty not evaluated comes back flagged
+(not as 0), and one resting on few degrees of freedom states k = t_0.975(dof) > 2.
 """
+import math
 import os
 import shutil
 import sys
@@ -18,6 +21,25 @@ binary, api_dir = sys.argv[1], sys.argv[2]
 tmp = python_stubs(api_dir, "gyrocal_pyapi_")
 import grpc  # noqa: E402
 from gyrocal.v1 import catalog_pb2, catalog_pb2_grpc, jobs_pb2, jobs_pb2_grpc  # noqa: E402
+from gyrocal.v1 import results_pb2, results_pb2_grpc  # noqa: E402
+
+
+def t975(nu):
+    """Student's t 0.975 quantile for real nu > 0, independent of the server's Boost.Math:
+    bisection on P(0 < T < k) = 0.475, the density integrated by Simpson's rule (4000
+    intervals: error far below the 1e-9 the checks use)."""
+    c = math.exp(math.lgamma((nu + 1) / 2) - math.lgamma(nu / 2)) / math.sqrt(nu * math.pi)
+
+    def p(k, n=4000):
+        h = k / n
+        f = [c * (1 + (i * h) ** 2 / nu) ** (-(nu + 1) / 2) for i in range(n + 1)]
+        return h / 3 * (f[0] + f[-1] + 4 * sum(f[1:-1:2]) + 2 * sum(f[2:-1:2]))
+
+    lo, hi = 1.9, 13.0
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if p(mid) < 0.475 else (lo, mid)
+    return (lo + hi) / 2
 
 lab = Lab(binary, stations=[Station(f"py_{os.getpid()}", certificate="PY-1")],
           tokens={"operator": "py-operator-token", "admin": "py-admin-token"},
@@ -56,8 +78,10 @@ try:
                             metadata=op, timeout=5)
     assert code(catalog.CreateDut, catalog_pb2.CreateDutRequest(model_id="py-fog", serial="PY1"),
                 op) == grpc.StatusCode.ALREADY_EXISTS
+    # ±10 and ±100 deg/s: four steps, so the line fit has 2 residual dof and the joint
+    # asymmetry fit 1 (docs/methods.md §5).
     spec = jobs_pb2.JobSpec(type=jobs_pb2.JOB_TYPE_RATE_SCALE_FACTOR, dut_id=dut.dut_id,
-                            rate_scale_factor=jobs_pb2.RateScaleFactorParams(rates_dps=[100]))
+                            rate_scale_factor=jobs_pb2.RateScaleFactorParams(rates_dps=[10, 100]))
     sub = jobs_pb2.SubmitJobRequest(job=spec, request_id="7b1d3c4e-py")
     a = jobs.SubmitJob(sub, metadata=op, timeout=5)
     b = jobs.SubmitJob(sub, metadata=op, timeout=5)
@@ -77,7 +101,36 @@ try:
         time.sleep(0.2)
     assert j.state == jobs_pb2.JOB_STATE_COMPLETED, j
     assert j.result_id, j
-    print("python client: ok, job", j.job_id, "verdict", j.verdict)
+
+    # The result's quantities (docs/api.md, Quantity).
+    results = results_pb2_grpc.ResultServiceStub(channel)
+    res = results.GetResult(results_pb2.GetResultRequest(result_id=j.result_id), metadata=op,
+                            timeout=5)
+    q = {m.metric: m.quantity for m in res.metrics}
+    # Nobody evaluates the nonlinearity's uncertainty: flagged, every number of it 0.
+    nl = q["rate.nonlinearity_ppm"]
+    assert nl.uncertainty_not_evaluated, nl
+    assert (nl.standard_uncertainty, nl.expanded_uncertainty, nl.coverage_factor,
+            nl.effective_dof) == (0, 0, 0, 0), nl
+    # The asymmetry rests on the joint fit's one residual dof: k = t_0.975(1) = 12.71.
+    asym = q["rate.asymmetry_ppm"]
+    assert not asym.uncertainty_not_evaluated and asym.standard_uncertainty > 0, asym
+    assert asym.effective_dof == 1, asym
+    assert abs(asym.coverage_factor - math.tan(0.475 * math.pi)) < 1e-9, asym
+    # The scale factor's budget: the fit (2 dof) and the certificate (type B) give a
+    # Welch-Satterthwaite dof >= 2, and k is the t quantile of exactly that dof.
+    sf = q["rate.scale_factor"]
+    assert not sf.uncertainty_not_evaluated and sf.standard_uncertainty > 0, sf
+    assert 2 <= sf.effective_dof < math.inf, sf
+    assert abs(sf.coverage_factor - t975(sf.effective_dof)) < 1e-9, (sf, t975(sf.effective_dof))
+    for x in (asym, sf):
+        assert x.coverage_factor > 2, x
+        assert abs(x.expanded_uncertainty - x.coverage_factor * x.standard_uncertainty) <= \
+            1e-15 * x.expanded_uncertainty, x
+    print(f"python client: ok, job {j.job_id} verdict {j.verdict}; rate.scale_factor "
+          f"dof {sf.effective_dof:.3g} k {sf.coverage_factor:.4g}, rate.asymmetry_ppm "
+          f"dof {asym.effective_dof:g} k {asym.coverage_factor:.4g}, rate.nonlinearity_ppm "
+          "not evaluated")
 finally:
     lab.stop()
     shutil.rmtree(tmp, ignore_errors=True)
