@@ -15,14 +15,19 @@ namespace gyrocal::cli {
 
 namespace {
 
-// The value and "U (k=2)" with the digits U supports (GUM §7.2.6: U to two significant
-// digits, the value to the same decimal place), or the value to 6 significant digits and
-// "not stated" when the method gives no uncertainty (the API sends 0).
+// The value and "U (k=K)" with the digits U supports (GUM §7.2.6: U to two significant
+// digits, the value to the same decimal place) and the k the server used to three digits
+// (GUM Table G.2 prints two decimals); or the value to 6 significant digits and "not
+// evaluated" when the method evaluated no uncertainty, "not stated" when the server sends
+// none without saying so (u = 0 from a server older than the flag).
 std::pair<std::string, std::string> ValueAndUncertainty(const v1::Quantity& q) {
+  if (q.uncertainty_not_evaluated()) return {Short(q.value()), "not evaluated"};
   if (q.standard_uncertainty() == 0) return {Short(q.value()), "not stated"};
   const analysis::RoundedMeasurement r =
       analysis::RoundToUncertainty(q.value(), q.expanded_uncertainty());
-  return {r.value, r.uncertainty + " (k=" + Short(q.coverage_factor()) + ")"};
+  char k[32];
+  std::snprintf(k, sizeof k, "%.3g", q.coverage_factor());
+  return {r.value, r.uncertainty + " (k=" + k + ")"};
 }
 
 void PrintResult(const Connection& c, const v1::Result& r) {
@@ -162,12 +167,17 @@ int RunTrend(const GlobalArgs&, const TrendArgs& a) {
     return kExitOk;
   }
   if (a.csv) {
-    std::printf("time,dut_id,serial,result_id,value,unit,standard_uncertainty,verdict\n");
+    // The columns are a contract: new ones only at the end (docs/cli.md).
+    std::printf(
+        "time,dut_id,serial,result_id,value,unit,standard_uncertainty,verdict,coverage_factor,"
+        "effective_dof,uncertainty_not_evaluated\n");
     for (const v1::TrendPoint& p : resp.points()) {
-      std::printf("%s,%s,%s,%s,%s,%s,%s,%s\n", FormatTime(p.time()).c_str(), p.dut_id().c_str(),
-                  p.serial().c_str(), p.result_id().c_str(), Num(p.quantity().value()).c_str(),
-                  p.quantity().unit().c_str(), Num(p.quantity().standard_uncertainty()).c_str(),
-                  VerdictShort(p.verdict()).c_str());
+      const v1::Quantity& q = p.quantity();
+      std::printf("%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%d\n", FormatTime(p.time()).c_str(),
+                  p.dut_id().c_str(), p.serial().c_str(), p.result_id().c_str(),
+                  Num(q.value()).c_str(), q.unit().c_str(), Num(q.standard_uncertainty()).c_str(),
+                  VerdictShort(p.verdict()).c_str(), Num(q.coverage_factor()).c_str(),
+                  Num(q.effective_dof()).c_str(), q.uncertainty_not_evaluated() ? 1 : 0);
     }
     return kExitOk;
   }

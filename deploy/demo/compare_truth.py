@@ -5,8 +5,9 @@ Usage: compare_truth.py RESULTS_JSON TRUTH_JSON
 RESULTS_JSON is `gyrocal result --plan P --json`; TRUTH_JSON is the station truth file
 written by `gyrocal sim --truth-dir` (every station of deploy/lab-sim.toml mounts the same
 IMU, so any station's file holds its truth). For each quantity the simulator states
-exactly, prints the measured value, its expanded uncertainty U (k = 2), the true value and
-the normalised error E = |measured - true| / U: |E| <= 1 is agreement at 95 %. The biases
+exactly, prints the measured value, its expanded uncertainty U (95 %: the server's k from the
+metric's effective degrees of freedom, printed beside it), the true value and the normalised
+error E = |measured - true| / U: |E| <= 1 is agreement at 95 %. The biases
 wander (the simulator's Gauss-Markov bias instability, sigma in the truth file) around the
 turn-on value the truth states, so for them U is combined with 2 sigma of that wander.
 
@@ -43,18 +44,20 @@ rows.append(("allan.bias_instability_dph", gyro["bias_instability_dph"], False, 
 rows.append(("response.delay_s", dyn["group_delay_s"], False, 0))
 rows.append(("shock.delay_s", dyn["group_delay_s"], False, 0))
 
-print(f"{'metric':34} {'measured':>14} {'U (k=2)':>11} {'true':>14} {'E':>6}")
+print(f"{'metric':34} {'measured':>14} {'U (95 %)':>11} {'k':>5} {'true':>14} {'E':>6}")
 worst = 0.0
 for metric, truth, with_e, wander in rows:
     q = measured.get(metric)
     if q is None:
-        print(f"{metric:34} {'(not reported)':>14} {'':>11} {truth:14.6g}")
+        print(f"{metric:34} {'(not reported)':>14} {'':>11} {'':>5} {truth:14.6g}")
         continue
     u = q.get("expanded_uncertainty", 0.0)
+    k = q.get("coverage_factor", 0.0)
     e = ""
     if with_e and u > 0:
         en = abs(q["value"] - truth) / (u * u + (2 * wander) ** 2) ** 0.5
         worst = max(worst, en)
         e = f"{en:6.2f}"
-    print(f"{metric:34} {q['value']:14.6g} {u:11.3g} {truth:14.6g} {e:>6}")
+    shown = "not eval." if q.get("uncertainty_not_evaluated") else f"{u:11.3g}"
+    print(f"{metric:34} {q['value']:14.6g} {shown:>11} {k:5.3g} {truth:14.6g} {e:>6}")
 print(f"largest normalised error: {worst:.2f} (|E| <= 1 agrees at 95 %; about 1 in 20 may exceed 1)")

@@ -179,6 +179,11 @@ def main():
         check(field(out, "serial") == "SN-1" and "rate.scale_factor" in out.stdout
               and re.search(r"^verdict: (PASS|FAIL)$", out.stdout, re.M),
               "result human form: serial, metrics, verdict", out)
+        # ±100 deg/s alone: no residual dof, so no uncertainty is evaluated; the table says
+        # so instead of printing 0.
+        check(re.search(r"^rate\.nonlinearity_ppm +\S+ +not evaluated ", out.stdout, re.M)
+              and re.search(r"^rate\.scale_factor +\S+ +not evaluated ", out.stdout, re.M),
+              "result: an uncertainty not evaluated reads 'not evaluated'", out)
         out = ok(lab, "qa", "result", "--job", job, "--json")
         res = json.loads(out.stdout)
         metrics = {m["metric"]: m for m in res.get("metrics", [])}
@@ -195,10 +200,19 @@ def main():
                  "--csv")
         rows = list(csv.reader(io.StringIO(out.stdout)))
         check(rows and ",".join(rows[0]) ==
-              "time,dut_id,serial,result_id,value,unit,standard_uncertainty,verdict",
-              "trend --csv header", out)
+              "time,dut_id,serial,result_id,value,unit,standard_uncertainty,verdict,"
+              "coverage_factor,effective_dof,uncertainty_not_evaluated",
+              "trend --csv header: the first columns as ever, new ones at the end", out)
         check(len(rows) == 4 and all(r[2] == "SN-1" and float(r[4]) != 0 for r in rows[1:]),
               "trend --csv: one row per rate result", out)
+        # The job and the plan's first (one rate: not evaluated) and its second (±100, ±200:
+        # 2 residual dof and the certificate, so 2 <= dof and 1.96 < k <= t_0.975(2) = 4.30).
+        flagged = [r for r in rows[1:] if r[10] == "1"]
+        stated = [r for r in rows[1:] if r[10] == "0"]
+        check(len(flagged) == 2 and all(float(r[6]) == 0 and float(r[8]) == 0 for r in flagged)
+              and len(stated) == 1 and float(stated[0][9]) >= 2
+              and 1.96 < float(stated[0][8]) <= 4.3027,
+              "trend --csv: not evaluated flagged, k and dof of the evaluated one", out)
         out = ok(lab, "qa", "trend", "--model", "cli-fog", "--metric", "rate.scale_factor")
         check(re.search(r"^n: 3$", out.stdout, re.M) and "std_dev:" in out.stdout,
               "trend table with statistics", out)
