@@ -116,6 +116,18 @@ class SqliteStoreTest : public StoreTest {
     ASSERT_EQ(raw.Exec("ALTER TABLE dut_models DROP COLUMN display_name"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 3"), SQLITE_OK);
   }
+  // Reshapes the store's file to an older schema with `undo`, opens it again (the newer
+  // migrations run) and checks that it is at the latest version.
+  void ReopenAfter(void (*undo)(RawDb&)) {
+    {
+      RawDb raw(dir());
+      undo(raw);
+    }
+    Reopen();
+    RawDb raw(dir());
+    EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
+              std::to_string(internal::Migrations().size()));
+  }
   std::string blob_hash_;
 };
 
@@ -244,15 +256,8 @@ TEST_P(SqliteStoreTest, MigrationTwoFillsTheVerdictOfExistingMetrics) {
 TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
   DutModel old{0, "FOG-OLD", "fog", 3, {{"bias_dph", "deg/h", std::nullopt, 1.0}}, 0, "", "", {}};
   ASSERT_TRUE(store().CreateDutModel(old, Ctx(kT0)).ok());
-  {
-    // Back to the version-2 shape: no manufacturer, display name or channel table.
-    RawDb raw(dir());
-    UndoMigrationThree(raw);
-  }
-  Reopen();
-  RawDb raw(dir());
-  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
-            std::to_string(internal::Migrations().size()));
+  // Back to the version-2 shape: no manufacturer, display name or channel table.
+  ReopenAfter(UndoMigrationThree);
   auto models = store().ListDutModels();
   ASSERT_TRUE(models.ok()) << models.status();
   ASSERT_EQ(models->size(), 1u);
@@ -279,14 +284,8 @@ TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
 TEST_P(SqliteStoreTest, ResultsStoredBeforeMigrationSixKeepTheirHashes) {
   const std::int64_t id = MakeResult();
   const std::string hash_before = store().GetResult(id)->content_hash;
-  {
-    RawDb raw(dir());
-    UndoMigrationSix(raw);
-  }
-  Reopen();
+  ReopenAfter(UndoMigrationSix);
   RawDb raw(dir());
-  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
-            std::to_string(internal::Migrations().size()));
   EXPECT_EQ(raw.Scalar("SELECT count(*) FROM metrics WHERE coverage_factor IS NULL AND dof IS "
                        "NULL AND uncertainty_evaluated = 1"),
             "1");
