@@ -134,7 +134,9 @@ class Results final : public v1::ResultService::Service {
       GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"qa"}).status());
       if (req->metric().empty()) return InvalidArgumentError("metric is required");
       if (req->max_points() < 0) return InvalidArgumentError("max_points must be >= 0");
-      // At most 40 000 points: about 80 bytes each on the wire stays inside the 4 MiB limit.
+      // At most 40 000 points: about 100 bytes each on the wire (a 9-character serial, ids
+      // of 5-6 digits, a 10-character unit, every Quantity number set) stays just inside the
+      // 4 MiB limit (97 %); much longer serials would not (docs/performance.md).
       const int limit = req->max_points() == 0 ? 10000 : std::min(req->max_points(), 40000);
       GYROCAL_ASSIGN_OR_RETURN(storage::DutModel m, FindModel(st_, req->model_id()));
       const storage::TimeUs from = req->has_start_time() ? FromTime(req->start_time())
