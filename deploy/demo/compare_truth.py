@@ -10,7 +10,8 @@ it at its own rate, and the DUT's low-pass is digital, so its dynamics differ by
 (docs/simulator.md, "DUT dynamics").
 
 Every metric of every result is printed once. Either in the table, with the measured value,
-its expanded uncertainty U (k = 2), the true value and the normalised error
+its expanded uncertainty U (95 %: the server's coverage factor k from the metric's effective
+degrees of freedom, printed beside U), the true value and the normalised error
 E = (measured - true) / U (|E| <= 1 agrees at 95 %), or in the list after it that says why
 no true value can be stated for it. The true values, all from the station's truth file
 (docs/simulator.md, "Truth files"):
@@ -312,10 +313,10 @@ def main(argv):
     truth_dir = argv[2] if os.path.isdir(argv[2]) else os.path.dirname(argv[2]) or "."
     specs = {j.get("job_id"): j.get("spec", {}) for j in doc.get("plan", {}).get("jobs", [])}
 
-    print("E = (measured - true)/U, U the expanded uncertainty (k = 2); |E| <= 1 agrees at 95 %;")
+    print("E = (measured - true)/U, U the expanded uncertainty at 95 % (k beside it); |E| <= 1 agrees at 95 %;")
     print("each result against the truth file of its station (TRUTH_DIR/<station>.json)")
     print()
-    print(f"  {'metric':34} {'measured':>14} {'U (k=2)':>11} {'true':>14} {'E':>7}")
+    print(f"  {'metric':34} {'measured':>14} {'U':>11} {'k':>5} {'true':>14} {'E':>7}")
     untold, notes, errors = [], set(), []
     for r in doc.get("results", []):
         try:
@@ -335,6 +336,7 @@ def main(argv):
                 untold.append((where, "not reported by the job (its spec limit went unchecked)"))
                 continue
             value, u = q.get("value", 0.0), q.get("expanded_uncertainty", 0.0)
+            k = q.get("coverage_factor", 0.0)
             try:
                 truth, wander, note = job.truth_of(metric)
             except NoTruth as why:
@@ -347,7 +349,8 @@ def main(argv):
             e = (value - truth) / u_e
             errors.append((abs(e), metric, job.station))
             notes.update(note)
-            print(f"  {metric:34} {value:14.6g} {u:11.3g} {truth:14.6g} {e:+7.2f} {note}".rstrip())
+            print(f"  {metric:34} {value:14.6g} {u:11.3g} {k:5.2f} {truth:14.6g} {e:+7.2f} {note}"
+                  .rstrip())
         if job.model_note() and job.type == "frequency_response":
             chi2 = job.reduced_chi2()
             if chi2 is not None:
