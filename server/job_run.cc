@@ -556,10 +556,7 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
       const bool known = m.dof > 0;
       stored.uncertainty = m.standard_uncertainty;
       stored.dof = known ? std::optional<double>(m.dof) : std::nullopt;
-      stored.coverage_factor =
-          m.coverage_factor > 0
-              ? m.coverage_factor
-              : analysis::CoverageFactor(known ? m.dof : std::numeric_limits<double>::infinity());
+      stored.coverage_factor = CoverageFactorOf(m);
     } else {
       stored.uncertainty_evaluated = false;  // stored as not evaluated, not as ±0
     }

@@ -2,7 +2,16 @@
 
 #include <fmt/format.h>
 
+#include <limits>
+
+#include "gyrocal/analysis/uncertainty.h"
+
 namespace gyrocal::server {
+
+double CoverageFactorOf(const MetricValue& m) {
+  if (m.coverage_factor > 0) return m.coverage_factor;
+  return analysis::CoverageFactor(m.dof > 0 ? m.dof : std::numeric_limits<double>::infinity());
+}
 
 Result<double> CommandAndAcknowledge(hardware::Turntable& table,
                                      const std::function<Status()>& command) {

@@ -76,7 +76,7 @@ TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
     }
   }
   EXPECT_NEAR(k1, r.dut.scale_factor * (1 + r.dut.scale_factor_error_ppm * 1e-6), 5 * u1);
-  // K's dof and k are its budget's: ν_eff of the fit (12 − 2 = 10 dof) and the certificate
+  // K's dof and k are its budget's: ν_eff of the steps' noise (N − 1 per step) and the certificate
   // (type B), and the 95 % factor k(ν_eff), above the normal 1.96 (docs/methods.md §10).
   EXPECT_DOUBLE_EQ(budget.at("effective_dof").get<double>(), k->dof);
   EXPECT_GE(k->dof, 10);
@@ -87,13 +87,15 @@ TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
   const MetricValue* nl = FindMetric(*out, "rate.nonlinearity_ppm");
   ASSERT_NE(nl, nullptr);
   EXPECT_TRUE(std::isnan(nl->standard_uncertainty));
-  // The asymmetry rests on the joint fit alone, 12 − 3 = 9 dof: k = t_0.975(9) = 2.26 (GUM
-  // Table G.2), where k = 2 would cover 92 %.
+  // The asymmetry's uncertainty is the steps' noise propagated through the joint fit
+  // (docs/methods.md §5): its dof are the steps' (thousands of samples each, N − 1 per step,
+  // by Welch–Satterthwaite), not the fit's 12 − 3 = 9, and k that of its budget's ν_eff.
   const MetricValue* a = FindMetric(*out, "rate.asymmetry_ppm");
   ASSERT_NE(a, nullptr);
-  EXPECT_DOUBLE_EQ(a->dof, 9);
-  EXPECT_EQ(a->coverage_factor, analysis::CoverageFactor(9));
-  EXPECT_NEAR(a->coverage_factor, 2.26, 0.005);
+  const auto& a_budget = out->analysis.at("uncertainty").at("asymmetry_ppm");
+  EXPECT_DOUBLE_EQ(a_budget.at("effective_dof").get<double>(), a->dof);
+  EXPECT_GT(a->dof, 1000);
+  EXPECT_EQ(a->coverage_factor, analysis::CoverageFactor(a->dof));
   EXPECT_GT(a->standard_uncertainty, 0);
 }
 

@@ -29,9 +29,6 @@ struct RunOutcome {
   std::vector<Observation> observations;
 };
 
-// The expanded uncertainty of a metric and the coverage factor it used: the server's rule
-// (docs/api.md "Quantity").
-double CoverageFactor(const server::MetricValue&) { return 2; }
 
 RunOutcome RunOne(const CampaignOptions& o, std::uint64_t seed, int worker) {
   RunOutcome out;
@@ -69,7 +66,7 @@ RunOutcome RunOne(const CampaignOptions& o, std::uint64_t seed, int worker) {
     auto t = truth.find(m.metric);
     if (t == truth.end()) continue;  // no truth stated: not compared (docs/validation.md)
     out.observations.push_back(
-        {m.metric, m.unit, m.value, t->second, m.standard_uncertainty, CoverageFactor(m)});
+        {m.metric, m.unit, m.value, t->second, m.standard_uncertainty, server::CoverageFactorOf(m)});
   }
   return out;
 }

@@ -206,12 +206,13 @@ def main():
         check(len(rows) == 4 and all(r[2] == "SN-1" and float(r[4]) != 0 for r in rows[1:]),
               "trend --csv: one row per rate result", out)
         # The job and the plan's first (one rate: not evaluated) and its second (±100, ±200:
-        # 2 residual dof and the certificate, so 2 <= dof and 1.96 < k <= t_0.975(2) = 4.30).
+        # the steps' noise, N − 1 dof per step of thousands of samples, and the certificate
+        # (docs/methods.md §5), so dof in the thousands and k just above the normal 1.95996).
         flagged = [r for r in rows[1:] if r[10] == "1"]
         stated = [r for r in rows[1:] if r[10] == "0"]
         check(len(flagged) == 2 and all(float(r[6]) == 0 and float(r[8]) == 0 for r in flagged)
-              and len(stated) == 1 and float(stated[0][9]) >= 2
-              and 1.96 < float(stated[0][8]) <= 4.3027,
+              and len(stated) == 1 and float(stated[0][9]) >= 1000
+              and 1.95996 < float(stated[0][8]) < 1.97,
               "trend --csv: not evaluated flagged, k and dof of the evaluated one", out)
         out = ok(lab, "qa", "trend", "--model", "cli-fog", "--metric", "rate.scale_factor")
         check(re.search(r"^n: 3$", out.stdout, re.M) and "std_dev:" in out.stdout,

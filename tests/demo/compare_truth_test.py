@@ -148,7 +148,9 @@ out = subprocess.run([sys.executable, os.path.join(root, "deploy", "demo", "comp
                       results_path, truth_dir], check=True, capture_output=True, text=True,
                      timeout=300).stdout
 print(out)
-ROW = re.compile(r"^  ([a-z0-9_.]+)\s+(\S+)\s+(\S+)\s+(\S+)\s+([+-]\d+\.\d\d)( [a-z]+)?$")
+# metric, measured, U, k (the server's coverage factor), true, E, note
+ROW = re.compile(
+    r"^  ([a-z0-9_.]+)\s+(\S+)\s+(\S+)\s+(\d+\.\d\d)\s+(\S+)\s+([+-]\d+\.\d\d)( [a-z]+)?$")
 rows, untold, section = {}, {}, "table"
 for line in out.splitlines():
     if line.startswith("no true value stated for:"):
@@ -158,7 +160,7 @@ for line in out.splitlines():
         m = ROW.match(line)
         check(m is not None, f"a printed metric row has no E: {line!r}")
         if m:
-            rows[m.group(1)] = [float(m.group(i)) for i in (2, 3, 4, 5)] + [m.group(6) or ""]
+            rows[m.group(1)] = [float(m.group(i)) for i in (2, 3, 5, 6)] + [m.group(7) or ""]
     elif section == "untold" and line.startswith("  "):
         m = re.match(r"^  ([a-z0-9_.]+) \([^)]*\): (.+)$", line)
         check(m is not None and len(m.group(2)) > 10,

@@ -90,6 +90,10 @@ struct MetricValue {
   double coverage_factor = 0;
 };
 
+// The k a metric's expanded uncertainty uses: its coverage_factor when given, else the
+// Student-t 95 % factor of its dof (of infinitely many when the dof is not positive).
+double CoverageFactorOf(const MetricValue& m);
+
 struct ProcedureOutput {
   nlohmann::json analysis;  // the analysis JSON contract (docs/analysis-json.md)
   std::vector<MetricValue> metrics;

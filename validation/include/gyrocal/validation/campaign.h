@@ -2,7 +2,8 @@
 // simulated lab (seeds S … S+M−1: a new DUT noise stream, reference errors and, for the IMU,
 // a new unit each run), every reported metric compared with the truth of its run.
 //
-// Per metric, over the runs that reported it with a stated uncertainty:
+// Per metric, over the runs that reported it with a stated uncertainty (U = k·u with the k the
+// server stores for it, server::CoverageFactorOf):
 //   mean_normalized_error  mean of (x − truth)/u          (0 for an unbiased estimate)
 //   rms_normalized_error   sqrt(mean of ((x − truth)/u)²) (1 when u is right)
 //   coverage_95            fraction with |x − truth| ≤ U  (0.95 when U is right)
