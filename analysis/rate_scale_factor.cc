@@ -500,6 +500,39 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
         "add steps or repeats");
   }
   res.nonlinearity_ppm = kPpm * max_abs_resid / std::abs(k * res.full_scale_rate_dps);
+  {
+    // u of the largest residual r_j = U_j − (KΩ_j + B) = Σ_i (δ_ij − h_ji)·U_i with the
+    // centred line's hat matrix h_ji = 1/n + (Ω_j − Ω̄)(Ω_i − Ω̄)/Sxx: var(r_j) =
+    // Σ_i (δ_ij − h_ji)²σ_i² from the steps' noise, else s²(1 − h_jj).
+    std::size_t j = 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (std::abs(res.steps[i].residual) > std::abs(res.steps[j].residual)) j = i;
+    }
+    double var_r = kNaN, dof_r = res.dof;
+    if (step_noise) {
+      std::vector<double> c(n);
+      var_r = 0;
+      for (size_t i = 0; i < n; ++i) {
+        const double h =
+            1 / nd + (steps[j].rate_dps - mean_rate) * (steps[i].rate_dps - mean_rate) / sxx;
+        c[i] = (i == j ? 1.0 : 0.0) - h;
+        var_r += c[i] * c[i] * steps[i].standard_error * steps[i].standard_error;
+      }
+      dof_r = PropagatedDof(steps, c);
+    } else if (res.dof > 0) {
+      const double hjj =
+          1 / nd + (steps[j].rate_dps - mean_rate) * (steps[j].rate_dps - mean_rate) / sxx;
+      var_r = ssr / res.dof * (1 - hjj);
+    }
+    res.nonlinearity_budget = UncertaintyBudget("nonlinearity_ppm", "ppm", res.nonlinearity_ppm);
+    if (std::isfinite(var_r)) {
+      res.nonlinearity_budget.Add(
+          step_noise ? "steps' noise in the largest residual (propagated)"
+                     : "fit residual scatter in the largest residual",
+          UncertaintyKind::kTypeA, std::sqrt(var_r), "output",
+          kPpm / std::abs(k * res.full_scale_rate_dps), dof_r);
+    }
+  }
 
   // Budgets of K and B (docs/methods.md §5 and §10).
   const std::string reference =

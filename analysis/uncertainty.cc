@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -118,6 +119,61 @@ RoundedMeasurement RoundToUncertainty(double value, double u) {
   const int ev = vr != 0 ? static_cast<int>(std::floor(std::log10(std::abs(vr)))) : e;
   const int digits = std::max(0, ev - (e - 1));
   return {fmt::format("{:.{}e}", vr, digits), fmt::format("{:.1e}", ur)};
+}
+
+}  // namespace gyrocal::analysis
+
+namespace gyrocal::analysis {
+
+UncertaintyBudget MeanOfRepeats(std::string quantity, std::string unit,
+                                const std::vector<UncertaintyBudget>& repeats) {
+  if (repeats.empty()) return UncertaintyBudget(std::move(quantity), std::move(unit), 0);
+  const auto n = static_cast<double>(repeats.size());
+  double mean = 0;
+  for (const UncertaintyBudget& b : repeats) mean += b.value() / n;
+  UncertaintyBudget out(std::move(quantity), unit, mean);
+  // Type A: each repeat's part, combined; its dof by Welch–Satterthwaite over the repeats.
+  double var_a = 0, den_a = 0;
+  // Type B: by component name, the mean contribution (the first repeat's order).
+  std::vector<std::pair<std::string, double>> common;
+  std::vector<double> common_dof;
+  for (const UncertaintyBudget& b : repeats) {
+    double va = 0, da = 0;
+    for (const UncertaintyComponent& c : b.components()) {
+      const double u = c.contribution();
+      if (c.kind == UncertaintyKind::kTypeA) {
+        va += u * u;
+        if (std::isfinite(c.dof)) da += u * u * u * u / c.dof;
+        continue;
+      }
+      auto it = std::find_if(common.begin(), common.end(),
+                             [&](const auto& e) { return e.first == c.name; });
+      if (it == common.end()) {
+        common.emplace_back(c.name, 0);
+        common_dof.push_back(c.dof);
+        it = common.end() - 1;
+      }
+      it->second += u / n;
+    }
+    var_a += va / (n * n);
+    den_a += da / (n * n * n * n);
+  }
+  double scatter = 0;
+  for (const UncertaintyBudget& b : repeats) scatter += (b.value() - mean) * (b.value() - mean);
+  const double s_mean = repeats.size() > 1 ? std::sqrt(scatter / (n - 1) / n) : 0;
+  const double u_a = std::sqrt(var_a);
+  if (repeats.size() > 1 && s_mean > u_a) {
+    out.Add("scatter of the repeats (observed, s/sqrt(n))", UncertaintyKind::kTypeA, s_mean, unit,
+            1, n - 1);
+  } else if (u_a > 0) {
+    out.Add(fmt::format("type A of the {} repeats (propagated, independent)", repeats.size()),
+            UncertaintyKind::kTypeA, u_a, unit, 1,
+            den_a > 0 ? var_a * var_a / den_a : std::numeric_limits<double>::infinity());
+  }
+  for (std::size_t i = 0; i < common.size(); ++i) {
+    out.Add(common[i].first, UncertaintyKind::kTypeB, common[i].second, unit, 1, common_dof[i]);
+  }
+  return out;
 }
 
 }  // namespace gyrocal::analysis

@@ -106,3 +106,41 @@ TEST(RoundToUncertaintyTest, TwoSignificantDigitsOfUAndTheValueToTheSamePlace) {
 
 }  // namespace
 }  // namespace gyrocal::analysis
+
+namespace gyrocal::analysis {
+namespace {
+
+UncertaintyBudget Repeat(double value, double u_a, double u_b) {
+  UncertaintyBudget b("delay", "s", value);
+  b.Add("fit", UncertaintyKind::kTypeA, u_a, "s", 1, 20);
+  b.Add("synchronisation", UncertaintyKind::kTypeB, u_b, "s");
+  return b;
+}
+
+// Four repeats that agree better than their type A parts say: the type A part averages down
+// to sqrt(4·u_a²)/4 = u_a/2 (its dof 4·20 by Welch–Satterthwaite), the type B part stays u_b;
+// with a scatter larger than that, the observed s/√n (n − 1 dof) replaces it.
+TEST(MeanOfRepeatsTest, TypeAAveragesDownTypeBStaysAndALargerScatterWins) {
+  const std::vector<UncertaintyBudget> close = {Repeat(1.0, 0.2, 0.1), Repeat(1.01, 0.2, 0.1),
+                                                Repeat(0.99, 0.2, 0.1), Repeat(1.0, 0.2, 0.1)};
+  const UncertaintyBudget m = MeanOfRepeats("delay", "s", close);
+  EXPECT_DOUBLE_EQ(m.value(), 1.0);
+  ASSERT_EQ(m.components().size(), 2u);
+  EXPECT_EQ(m.components()[0].kind, UncertaintyKind::kTypeA);
+  EXPECT_DOUBLE_EQ(m.components()[0].contribution(), 0.1);
+  EXPECT_DOUBLE_EQ(m.components()[0].dof, 80);
+  EXPECT_EQ(m.components()[1].name, "synchronisation");
+  EXPECT_DOUBLE_EQ(m.components()[1].contribution(), 0.1);
+  EXPECT_NEAR(m.combined_standard_uncertainty(), std::sqrt(0.02), 1e-15);
+
+  const std::vector<UncertaintyBudget> spread = {Repeat(0.0, 0.2, 0.1), Repeat(2.0, 0.2, 0.1)};
+  const UncertaintyBudget s = MeanOfRepeats("delay", "s", spread);
+  // s = sqrt(2), s/√2 = 1 > 0.2·√2/2.
+  EXPECT_DOUBLE_EQ(s.components()[0].contribution(), 1.0);
+  EXPECT_DOUBLE_EQ(s.components()[0].dof, 1);
+  EXPECT_NE(s.components()[0].name.find("scatter"), std::string::npos);
+  EXPECT_TRUE(MeanOfRepeats("x", "s", {}).components().empty());
+}
+
+}  // namespace
+}  // namespace gyrocal::analysis

@@ -99,7 +99,10 @@ class RateScaleFactorProcedure final : public Procedure {
                            r.scale_factor_budget.combined_standard_uncertainty()});
     out.metrics.push_back(
         {"rate.bias", r.bias, unit_out, r.bias_budget.combined_standard_uncertainty()});
-    out.metrics.push_back({"rate.nonlinearity_ppm", r.nonlinearity_ppm, "ppm", std::nan("")});
+    out.metrics.push_back({"rate.nonlinearity_ppm", r.nonlinearity_ppm, "ppm",
+                           r.nonlinearity_budget.components().empty()
+                               ? std::nan("")
+                               : r.nonlinearity_budget.combined_standard_uncertainty()});
     if (r.asymmetry_ppm) {
       out.metrics.push_back({"rate.asymmetry_ppm", *r.asymmetry_ppm, "ppm",
                              r.asymmetry_uncertainty_ppm.value_or(std::nan(""))});

@@ -112,8 +112,10 @@ class ShockDelayProcedure final : public Procedure {
     o.dut_quantity = quantity_;
     o.reference_scale_relative_uncertainty = reference_rel_u_;
     nlohmann::json per_step = nlohmann::json::array();
-    // Per commanded width: (sensitivity, its u, delay, its u) of every pulse.
-    std::map<double, std::vector<std::array<double, 4>>> by_width;
+    // Per commanded width: the sensitivity and delay budgets of every pulse.
+    std::map<double, std::pair<std::vector<analysis::UncertaintyBudget>,
+                               std::vector<analysis::UncertaintyBudget>>>
+        by_width;
     std::string unit_out;
     for (const StepData& d : steps) {
       const hardware::Window& w = d.window;
@@ -151,44 +153,49 @@ class ShockDelayProcedure final : public Procedure {
                                                 d.index, r->pulses.size()));
       }
       const analysis::ShockPulse& p = r->pulses[0];
-      by_width[d.meta.at("width_s").get<double>()].push_back(
-          {p.sensitivity, p.sensitivity_uncertainty, p.delay_s, p.delay_s_uncertainty});
+      auto& w_budgets = by_width[d.meta.at("width_s").get<double>()];
+      w_budgets.first.push_back(p.sensitivity_budget);
+      w_budgets.second.push_back(p.delay_budget);
       per_step.push_back(analysis::ShockResultToJson(*r));
     }
     ProcedureOutput out;
     out.analysis = {{"kind", "shock_delay"}, {"json_version", 1}, {"steps", std::move(per_step)}};
     const std::string s_unit = unit_out + "/(" + analysis::ShockQuantityUnit(quantity_) + ")";
-    std::vector<std::array<double, 4>> all;
+    // Each width's metrics are the means of its pulses, the overall ones the means of the
+    // widths' (each width counts once: a width-dependent quantity is not pooled over
+    // pulses), with budgets of means of repeats (docs/methods.md §8.5, §10).
+    nlohmann::json budgets = nlohmann::json::object();
+    std::vector<analysis::UncertaintyBudget> width_s, width_d;
+    std::vector<MetricValue> per_width;
     for (const auto& [width, pulses] : by_width) {
       const std::string w = fmt::format("{:g}", width * 1e3);
-      const std::array<double, 4> m = Mean(pulses);
-      out.metrics.push_back({"shock.sensitivity_w" + w + "ms", m[0], s_unit, m[1]});
-      out.metrics.push_back({"shock.delay_s_w" + w + "ms", m[2], "s", m[3]});
-      all.insert(all.end(), pulses.begin(), pulses.end());
+      const std::string ks = "shock.sensitivity_w" + w + "ms", kd = "shock.delay_s_w" + w + "ms";
+      width_s.push_back(analysis::MeanOfRepeats(ks, s_unit, pulses.first));
+      width_d.push_back(analysis::MeanOfRepeats(kd, "s", pulses.second));
+      per_width.push_back(
+          {ks, width_s.back().value(), s_unit, width_s.back().combined_standard_uncertainty()});
+      per_width.push_back(
+          {kd, width_d.back().value(), "s", width_d.back().combined_standard_uncertainty()});
+      budgets[ks] = analysis::UncertaintyBudgetToJson(width_s.back());
+      budgets[kd] = analysis::UncertaintyBudgetToJson(width_d.back());
     }
-    const std::array<double, 4> m = Mean(all);
-    out.metrics.insert(out.metrics.begin(), {{"shock.sensitivity", m[0], s_unit, m[1]},
-                                             {"shock.delay_s", m[2], "s", m[3]}});
+    const analysis::UncertaintyBudget all_s =
+        analysis::MeanOfRepeats("shock.sensitivity", s_unit, width_s);
+    const analysis::UncertaintyBudget all_d =
+        analysis::MeanOfRepeats("shock.delay_s", "s", width_d);
+    budgets["shock.sensitivity"] = analysis::UncertaintyBudgetToJson(all_s);
+    budgets["shock.delay_s"] = analysis::UncertaintyBudgetToJson(all_d);
+    out.metrics.push_back(
+        {"shock.sensitivity", all_s.value(), s_unit, all_s.combined_standard_uncertainty()});
+    out.metrics.push_back(
+        {"shock.delay_s", all_d.value(), "s", all_d.combined_standard_uncertainty()});
+    out.metrics.insert(out.metrics.end(), per_width.begin(), per_width.end());
+    out.analysis["uncertainty"] = std::move(budgets);
     return out;
   }
 
  private:
   static double PreS(const PulseSpec& s) { return std::max(0.05, 5 * s.width_s); }
-
-  // Means of the values; their uncertainty is the RMS of the per-pulse standard
-  // uncertainties — not divided by √n: the per-pulse budgets hold type B components
-  // (reference scale, timing) that are common to every pulse and do not average out.
-  static std::array<double, 4> Mean(const std::vector<std::array<double, 4>>& v) {
-    std::array<double, 4> m{};
-    for (const auto& e : v) {
-      m[0] += e[0];
-      m[1] += e[1] * e[1];
-      m[2] += e[2];
-      m[3] += e[3] * e[3];
-    }
-    const auto n = static_cast<double>(v.size());
-    return {m[0] / n, std::sqrt(m[1] / n), m[2] / n, std::sqrt(m[3] / n)};
-  }
 
   std::vector<PulseSpec> specs_;
   std::string channel_;

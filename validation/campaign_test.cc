@@ -37,7 +37,8 @@ TEST(CampaignTest, RateScaleFactorRunsCompareEveryMetricWithItsTruth) {
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(calls, 4);
   EXPECT_EQ(r->failed_runs, 0) << (r->failures.empty() ? "" : r->failures.front());
-  for (const char* key : {"rate.scale_factor", "rate.bias", "rate.asymmetry_ppm"}) {
+  for (const char* key :
+       {"rate.scale_factor", "rate.bias", "rate.nonlinearity_ppm", "rate.asymmetry_ppm"}) {
     const MetricSummary* m = Find(*r, key);
     ASSERT_NE(m, nullptr) << key;
     EXPECT_EQ(m->runs, 4) << key;
@@ -49,11 +50,12 @@ TEST(CampaignTest, RateScaleFactorRunsCompareEveryMetricWithItsTruth) {
   const MetricSummary* k = Find(*r, "rate.scale_factor");
   ASSERT_NE(k, nullptr);
   EXPECT_GE(k->mean_standard_uncertainty, 5e-6 * 6.6);
-  // The nonlinearity has no uncertainty (docs/methods.md §5): counted apart, not compared.
+  // The nonlinearity carries the noise of its largest residual (docs/methods.md §5).
   const MetricSummary* nl = Find(*r, "rate.nonlinearity_ppm");
   ASSERT_NE(nl, nullptr);
-  EXPECT_EQ(nl->runs, 0);
-  EXPECT_EQ(nl->not_evaluated, 4);
+  EXPECT_EQ(nl->runs, 4);
+  EXPECT_EQ(nl->not_evaluated, 0);
+  EXPECT_LE(nl->max_abs_normalized_error, 5);
   const nlohmann::json j = r->ToJson();
   for (const char* key : {"runs", "mean_normalized_error", "rms_normalized_error", "coverage_95",
                           "mean_standard_uncertainty", "mean_expanded_uncertainty"}) {

@@ -117,6 +117,7 @@ json RateScaleFactorResultToJson(const RateScaleFactorResult& r) {
   j["uncertainty"] = {
       {"scale_factor", UncertaintyBudgetToJson(r.scale_factor_budget)},
       {"bias", UncertaintyBudgetToJson(r.bias_budget)},
+      {"nonlinearity_ppm", UncertaintyBudgetToJson(r.nonlinearity_budget)},
       {"asymmetry_ppm",
        r.asymmetry_budget ? UncertaintyBudgetToJson(*r.asymmetry_budget) : nlohmann::json()}};
   j["scale_factor_positive"] = Num(r.scale_factor_positive);

@@ -127,6 +127,10 @@ struct RateScaleFactorResult {
   // uncertainties with the coverage factor for 95 % at their effective degrees of freedom.
   UncertaintyBudget scale_factor_budget;
   UncertaintyBudget bias_budget;
+  // The nonlinearity: the noise in the largest residual (a max of |residuals| read off noisy
+  // steps is biased up by about its u when the true nonlinearity is not far above it);
+  // no component (u not evaluated) with two steps and no stated noise.
+  UncertaintyBudget nonlinearity_budget;
   std::optional<UncertaintyBudget> asymmetry_budget;
   std::vector<std::string> warnings;
 };

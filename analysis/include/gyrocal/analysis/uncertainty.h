@@ -98,3 +98,18 @@ struct RoundedMeasurement {
 RoundedMeasurement RoundToUncertainty(double value, double expanded_uncertainty);
 
 }  // namespace gyrocal::analysis
+
+namespace gyrocal::analysis {
+
+// The budget of the mean of n repeated measurements of one quantity (docs/methods.md §10
+// "Means of repeats"), each with its own budget: the value is the mean of theirs; the type A
+// components are independent between repeats, so their part is sqrt(Σ u_A,i²)/n — or, when
+// larger, the observed scatter s/√n (n − 1 dof: what the repeats really did, including any
+// variation no per-repeat budget knows of); each type B component (a reference certificate,
+// a time base, a synchronisation: common to every repeat) is carried once, at the mean of
+// its contributions, as it does not average down. `quantity` and `unit` name the result.
+// The repeats must share the unit; an empty span gives an empty budget.
+UncertaintyBudget MeanOfRepeats(std::string quantity, std::string unit,
+                                const std::vector<UncertaintyBudget>& repeats);
+
+}  // namespace gyrocal::analysis
