@@ -526,11 +526,10 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
     }
     res.nonlinearity_budget = UncertaintyBudget("nonlinearity_ppm", "ppm", res.nonlinearity_ppm);
     if (std::isfinite(var_r)) {
-      res.nonlinearity_budget.Add(
-          step_noise ? "steps' noise in the largest residual (propagated)"
-                     : "fit residual scatter in the largest residual",
-          UncertaintyKind::kTypeA, std::sqrt(var_r), "output",
-          kPpm / std::abs(k * res.full_scale_rate_dps), dof_r);
+      res.nonlinearity_budget.Add(step_noise ? "steps' noise in the largest residual (propagated)"
+                                             : "fit residual scatter in the largest residual",
+                                  UncertaintyKind::kTypeA, std::sqrt(var_r), "output",
+                                  kPpm / std::abs(k * res.full_scale_rate_dps), dof_r);
     }
   }
 
