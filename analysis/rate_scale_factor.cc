@@ -509,7 +509,10 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
       if (std::abs(res.steps[i].residual) > std::abs(res.steps[j].residual)) j = i;
     }
     double var_r = kNaN, dof_r = res.dof;
-    if (step_noise) {
+    if (res.dof <= 0) {
+      // Two steps: the line passes through both, every residual is 0 whatever the noise,
+      // and so is the nonlinearity; nothing to evaluate.
+    } else if (step_noise) {
       std::vector<double> c(n);
       var_r = 0;
       for (size_t i = 0; i < n; ++i) {
@@ -519,7 +522,7 @@ Result<RateScaleFactorResult> AnalyzeRateScaleFactor(std::span<const RateStep> s
         var_r += c[i] * c[i] * steps[i].standard_error * steps[i].standard_error;
       }
       dof_r = PropagatedDof(steps, c);
-    } else if (res.dof > 0) {
+    } else {
       const double hjj =
           1 / nd + (steps[j].rate_dps - mean_rate) * (steps[j].rate_dps - mean_rate) / sxx;
       var_r = ssr / res.dof * (1 - hjj);
