@@ -2,6 +2,7 @@
 // rate-table analysis (docs/methods.md §5).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "gyrocal/analysis/rate_scale_factor.h"
@@ -95,21 +96,25 @@ class RateScaleFactorProcedure final : public Procedure {
                              analysis::AnalyzeRateScaleFactor(means, opt));
     ProcedureOutput out;
     out.analysis = analysis::RateScaleFactorResultToJson(r);
-    // The budgets' combined standard uncertainties with their ν_eff and k (fit and reference
-    // standard, docs/methods.md §5, §10). Two steps leave the fit no residual dof: its part
-    // of K's and B's uncertainty, and so theirs, is not evaluated.
+    // The budgets' combined standard uncertainties with their ν_eff and k (the steps' noise
+    // or the fit, and the reference standard, docs/methods.md §5, §10). Two steps without
+    // stated noise leave the fit no residual dof: its part of K's and B's uncertainty, and so
+    // theirs, is not evaluated.
+    const bool step_noise = std::ranges::all_of(
+        means, [](const analysis::RateStep& s) { return std::isfinite(s.standard_error); });
     const auto fitted = [&](MetricValue m) {
-      if (r.dof <= 0) m.standard_uncertainty = std::nan("");
+      if (r.dof <= 0 && !step_noise) m.standard_uncertainty = std::nan("");
       return m;
     };
     out.metrics.push_back(fitted(
         MetricFromBudget("rate.scale_factor", unit_out + "/(deg/s)", r.scale_factor_budget)));
     out.metrics.push_back(fitted(MetricFromBudget("rate.bias", unit_out, r.bias_budget)));
-    // No method evaluates the nonlinearity's uncertainty (a maximum of residuals).
-    out.metrics.push_back(
-        MetricWithDof("rate.nonlinearity_ppm", r.nonlinearity_ppm, "ppm", std::nan("")));
+    // The nonlinearity: the noise in its largest residual; none with two steps (both
+    // residuals are 0): not evaluated.
+    out.metrics.push_back(MetricFromBudget("rate.nonlinearity_ppm", "ppm", r.nonlinearity_budget));
     if (r.asymmetry_ppm && r.asymmetry_budget) {
-      // Without residual dof of the joint fit its budget is empty: not evaluated.
+      // Without residual dof of the joint fit (and no stated noise) its budget is empty: not
+      // evaluated.
       out.metrics.push_back(MetricFromBudget("rate.asymmetry_ppm", "ppm", *r.asymmetry_budget));
     }
     return out;

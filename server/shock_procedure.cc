@@ -114,7 +114,9 @@ class ShockDelayProcedure final : public Procedure {
     o.reference_scale_relative_uncertainty = reference_rel_u_;
     nlohmann::json per_step = nlohmann::json::array();
     // Per commanded width: the sensitivity and delay budgets of every pulse.
-    std::map<double, std::vector<Pulse>> by_width;
+    std::map<double, std::pair<std::vector<analysis::UncertaintyBudget>,
+                               std::vector<analysis::UncertaintyBudget>>>
+        by_width;
     std::string unit_out;
     for (const StepData& d : steps) {
       const hardware::Window& w = d.window;
@@ -152,54 +154,45 @@ class ShockDelayProcedure final : public Procedure {
                                                 d.index, r->pulses.size()));
       }
       const analysis::ShockPulse& p = r->pulses[0];
-      by_width[d.meta.at("width_s").get<double>()].push_back(
-          {p.sensitivity_budget, p.delay_budget});
+      auto& w_budgets = by_width[d.meta.at("width_s").get<double>()];
+      w_budgets.first.push_back(p.sensitivity_budget);
+      w_budgets.second.push_back(p.delay_budget);
       per_step.push_back(analysis::ShockResultToJson(*r));
     }
     ProcedureOutput out;
     out.analysis = {{"kind", "shock_delay"}, {"json_version", 1}, {"steps", std::move(per_step)}};
     const std::string s_unit = unit_out + "/(" + analysis::ShockQuantityUnit(quantity_) + ")";
-    std::vector<Pulse> all;
+    // Each width's metrics are the means of its pulses, the overall ones the means of the
+    // widths' (each width counts once: a width-dependent quantity is not pooled over
+    // pulses), with budgets of means of repeats (docs/methods.md §8.5, §10).
+    nlohmann::json budgets = nlohmann::json::object();
+    std::vector<analysis::UncertaintyBudget> width_s, width_d;
+    std::vector<MetricValue> per_width;
     for (const auto& [width, pulses] : by_width) {
       const std::string w = fmt::format("{:g}", width * 1e3);
-      out.metrics.push_back(
-          MetricFromBudget("shock.sensitivity_w" + w + "ms", s_unit, Mean(pulses, &Pulse::s)));
-      out.metrics.push_back(
-          MetricFromBudget("shock.delay_s_w" + w + "ms", "s", Mean(pulses, &Pulse::delay)));
-      all.insert(all.end(), pulses.begin(), pulses.end());
+      const std::string ks = "shock.sensitivity_w" + w + "ms", kd = "shock.delay_s_w" + w + "ms";
+      width_s.push_back(analysis::MeanOfRepeats(ks, s_unit, pulses.first));
+      width_d.push_back(analysis::MeanOfRepeats(kd, "s", pulses.second));
+      per_width.push_back(MetricFromBudget(ks, s_unit, width_s.back()));
+      per_width.push_back(MetricFromBudget(kd, "s", width_d.back()));
+      budgets[ks] = analysis::UncertaintyBudgetToJson(width_s.back());
+      budgets[kd] = analysis::UncertaintyBudgetToJson(width_d.back());
     }
-    out.metrics.insert(out.metrics.begin(),
-                       {MetricFromBudget("shock.sensitivity", s_unit, Mean(all, &Pulse::s)),
-                        MetricFromBudget("shock.delay_s", "s", Mean(all, &Pulse::delay))});
+    const analysis::UncertaintyBudget all_s =
+        analysis::MeanOfRepeats("shock.sensitivity", s_unit, width_s);
+    const analysis::UncertaintyBudget all_d =
+        analysis::MeanOfRepeats("shock.delay_s", "s", width_d);
+    budgets["shock.sensitivity"] = analysis::UncertaintyBudgetToJson(all_s);
+    budgets["shock.delay_s"] = analysis::UncertaintyBudgetToJson(all_d);
+    out.metrics.push_back(MetricFromBudget("shock.sensitivity", s_unit, all_s));
+    out.metrics.push_back(MetricFromBudget("shock.delay_s", "s", all_d));
+    out.metrics.insert(out.metrics.end(), per_width.begin(), per_width.end());
+    out.analysis["uncertainty"] = std::move(budgets);
     return out;
   }
 
  private:
-  struct Pulse {
-    analysis::UncertaintyBudget s, delay;  // sensitivity and delay
-  };
-
   static double PreS(const PulseSpec& s) { return std::max(0.05, 5 * s.width_s); }
-
-  // The mean over pulses of one quantity, as a budget whose components are the pulses: each
-  // pulse's combined standard uncertainty u_i with sensitivity 1/√n, so that u_c is the RMS
-  // of the u_i — not divided by √n: the per-pulse budgets hold type B components (reference
-  // scale, timing) that are common to every pulse and do not average out — and ν_eff =
-  // u_c⁴ / Σ (u_i²/n)²/ν_i, each pulse's ν_eff its ν_i (docs/methods.md §10).
-  static analysis::UncertaintyBudget Mean(const std::vector<Pulse>& v,
-                                          analysis::UncertaintyBudget Pulse::*quantity) {
-    const auto n = static_cast<double>(v.size());
-    double sum = 0;
-    for (const Pulse& p : v) sum += (p.*quantity).value();
-    analysis::UncertaintyBudget mean((v.front().*quantity).quantity(), (v.front().*quantity).unit(),
-                                     sum / n);
-    for (std::size_t i = 0; i < v.size(); ++i) {
-      const analysis::UncertaintyBudget& b = v[i].*quantity;
-      mean.Add(fmt::format("pulse {}", i + 1), analysis::UncertaintyKind::kTypeA,
-               b.combined_standard_uncertainty(), b.unit(), 1 / std::sqrt(n), b.effective_dof());
-    }
-    return mean;
-  }
 
   std::vector<PulseSpec> specs_;
   std::string channel_;
