@@ -83,10 +83,14 @@ TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
   EXPECT_EQ(budget.at("coverage_factor").get<double>(), k->coverage_factor);
   EXPECT_EQ(k->coverage_factor, analysis::CoverageFactor(k->dof));
   EXPECT_GT(k->coverage_factor, analysis::CoverageFactor(kInf));
-  // The nonlinearity's uncertainty is not evaluated: NaN, which the engine stores as such.
+  // The nonlinearity's uncertainty: the steps' noise in its largest residual (methods.md §5),
+  // its budget's.
   const MetricValue* nl = FindMetric(*out, "rate.nonlinearity_ppm");
   ASSERT_NE(nl, nullptr);
-  EXPECT_TRUE(std::isnan(nl->standard_uncertainty));
+  EXPECT_DOUBLE_EQ(
+      out->analysis.at("uncertainty").at("nonlinearity_ppm").at("combined_standard_uncertainty"),
+      nl->standard_uncertainty);
+  EXPECT_GT(nl->standard_uncertainty, 0);
   // The asymmetry's uncertainty is the steps' noise propagated through the joint fit
   // (docs/methods.md §5): its dof are the steps' (thousands of samples each, N − 1 per step,
   // by Welch–Satterthwaite), not the fit's 12 − 3 = 9, and k that of its budget's ν_eff.
@@ -99,9 +103,11 @@ TEST(ProcedureTest, RateScaleFactorRecoversTheGyrosPolynomialTerms) {
   EXPECT_GT(a->standard_uncertainty, 0);
 }
 
-// Two steps leave the fit no residual dof: K's and B's uncertainties are not evaluated (NaN),
-// not the certificate's part alone, and the nonlinearity's never is.
-TEST(ProcedureTest, RateScaleFactorWithTwoStepsEvaluatesNoUncertainty) {
+// Two steps leave the fit no residual dof, but each states the noise of its mean: K's and B's
+// uncertainties are that noise propagated and the certificate (docs/methods.md §5); the
+// nonlinearity of two steps is 0 whatever the noise (the line passes through both), its
+// uncertainty not evaluated.
+TEST(ProcedureTest, RateScaleFactorWithTwoStepsEvaluatesTheStepNoise) {
   Rig r = Start("proc_rate2", "fog-analog", 200, 400);
   r.station.reference_relative_uncertainty = 5e-6;
   auto p = MakeProcedure("rate_scale_factor", {{"rates_dps", {100}}}, r.station);
@@ -109,12 +115,18 @@ TEST(ProcedureTest, RateScaleFactorWithTwoStepsEvaluatesNoUncertainty) {
   SimContext ctx(*r.table, *r.acq);
   Result<ProcedureOutput> out = RunAll(**p, ctx);
   ASSERT_TRUE(out.ok()) << out.status();
-  for (const char* key : {"rate.scale_factor", "rate.bias", "rate.nonlinearity_ppm"}) {
+  for (const char* key : {"rate.scale_factor", "rate.bias"}) {
     const MetricValue* m = FindMetric(*out, key);
     ASSERT_NE(m, nullptr) << key;
     EXPECT_TRUE(std::isfinite(m->value)) << key;
-    EXPECT_TRUE(std::isnan(m->standard_uncertainty)) << key;
+    EXPECT_GT(m->standard_uncertainty, 0) << key;
   }
+  const MetricValue* k = FindMetric(*out, "rate.scale_factor");
+  EXPECT_GE(k->standard_uncertainty / std::abs(k->value), 5e-6);  // the certificate
+  const MetricValue* nl = FindMetric(*out, "rate.nonlinearity_ppm");
+  ASSERT_NE(nl, nullptr);
+  EXPECT_EQ(nl->value, 0);
+  EXPECT_TRUE(std::isnan(nl->standard_uncertainty));
   EXPECT_EQ(FindMetric(*out, "rate.asymmetry_ppm"), nullptr);  // not identifiable
 }
 

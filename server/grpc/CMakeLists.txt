@@ -15,7 +15,7 @@ target_link_options(gyrocal_server_grpc INTERFACE "LINKER:--no-as-needed")
 gyrocal_add_test(NAME server_grpc_test SOURCES grpc_server_test.cc
                  LIBS gyrocal::server_grpc gyrocal::serve_config gyrocal::api_grpc gyrocal::sim_lab
                       gyrocal::storage gyrocal::hardware_testing gyrocal::test_support
-                      gyrocal::validation)
+                      gyrocal::validation gyrocal::analysis)
 if(GYROCAL_BUILD_TESTS)
   target_include_directories(server_grpc_test PRIVATE ${PROJECT_SOURCE_DIR})  # server/test_rig.h
 endif()

@@ -23,6 +23,7 @@
 #include "gyrocal/v1/catalog.grpc.pb.h"
 #include "gyrocal/v1/jobs.grpc.pb.h"
 #include "gyrocal/v1/results.grpc.pb.h"
+#include "gyrocal/analysis/uncertainty.h"
 #include "server/test_rig.h"
 
 namespace gyrocal::server {
@@ -366,8 +367,9 @@ TEST_F(GrpcServerTest, IdempotentSubmitRunsToCompletedWithResultAndWatch) {
   EXPECT_EQ(r.type(), v1::JOB_TYPE_RATE_SCALE_FACTOR);
   EXPECT_EQ(r.reference_certificate(), "CERT-1");
   EXPECT_EQ(r.model_id(), "fog-c");
-  // ±100, ±200 deg/s: four steps. The scale factor's fit has 2 residual dof, the joint
-  // asymmetry fit 1, and the nonlinearity's uncertainty is never evaluated (methods.md §10).
+  // ±100, ±200 deg/s: four steps, each stating the noise of its mean, which the fits
+  // propagate (docs/methods.md §5): every rate metric has an uncertainty, with the dof of
+  // thousands of samples per step (Welch–Satterthwaite) and its 95 % factor k(ν_eff).
   std::map<std::string, v1::Quantity> q;
   for (const v1::Metric& m : r.metrics()) {
     q[m.metric()] = m.quantity();
@@ -379,29 +381,16 @@ TEST_F(GrpcServerTest, IdempotentSubmitRunsToCompletedWithResultAndWatch) {
   ASSERT_EQ(q.count("rate.scale_factor"), 1u);
   ASSERT_EQ(q.count("rate.nonlinearity_ppm"), 1u);
   ASSERT_EQ(q.count("rate.asymmetry_ppm"), 1u);
-  // Not evaluated: flagged, and no number of it pretends to be an uncertainty.
-  const v1::Quantity& nl = q["rate.nonlinearity_ppm"];
-  EXPECT_TRUE(nl.uncertainty_not_evaluated());
-  EXPECT_EQ(nl.standard_uncertainty(), 0);
-  EXPECT_EQ(nl.expanded_uncertainty(), 0);
-  EXPECT_EQ(nl.coverage_factor(), 0);
-  // One dof: t_0.975(1) = tan(0.475π) = 12.71 (Cauchy), not 2 (which covers 70 %); the
-  // quantile is found by iteration, to ~1e-15 relative.
-  const v1::Quantity& asym = q["rate.asymmetry_ppm"];
-  EXPECT_FALSE(asym.uncertainty_not_evaluated());
-  EXPECT_GT(asym.standard_uncertainty(), 0);
-  EXPECT_DOUBLE_EQ(asym.effective_dof(), 1);
-  EXPECT_NEAR(asym.coverage_factor(), std::tan(0.475 * M_PI), 1e-12 * 12.7);
-  EXPECT_DOUBLE_EQ(asym.expanded_uncertainty(),
-                   asym.coverage_factor() * asym.standard_uncertainty());
-  // K: 2 dof of the fit and the certificate (type B) give ν_eff ≥ 2, so 1.96 < k ≤ t_0.975(2)
-  // = 0.95·√(2/0.0975) = 4.30.
+  for (const char* key : {"rate.scale_factor", "rate.nonlinearity_ppm", "rate.asymmetry_ppm"}) {
+    const v1::Quantity& qq = q[key];
+    EXPECT_FALSE(qq.uncertainty_not_evaluated()) << key;
+    EXPECT_GT(qq.standard_uncertainty(), 0) << key;
+    EXPECT_GT(qq.effective_dof(), 100) << key;
+    EXPECT_DOUBLE_EQ(qq.coverage_factor(), analysis::CoverageFactor(qq.effective_dof())) << key;
+    EXPECT_DOUBLE_EQ(qq.expanded_uncertainty(), qq.coverage_factor() * qq.standard_uncertainty())
+        << key;
+  }
   const v1::Quantity& sfq = q["rate.scale_factor"];
-  EXPECT_FALSE(sfq.uncertainty_not_evaluated());
-  EXPECT_GE(sfq.effective_dof(), 2);
-  EXPECT_GT(sfq.coverage_factor(), 1.96);
-  EXPECT_LE(sfq.coverage_factor(), 0.95 * std::sqrt(2 / 0.0975) * (1 + 1e-12));
-  EXPECT_DOUBLE_EQ(sfq.expanded_uncertainty(), sfq.coverage_factor() * sfq.standard_uncertainty());
   EXPECT_EQ(r.raw_data_sha256_size(), 4);
   v1::ListResultsRequest lr;
   lr.set_model_id("fog-c");
@@ -420,7 +409,7 @@ TEST_F(GrpcServerTest, IdempotentSubmitRunsToCompletedWithResultAndWatch) {
   tr.set_metric("rate.nonlinearity_ppm");
   ASSERT_TRUE(results_->QueryTrend(Ctx(kQa).get(), tr, &tresp).ok());
   ASSERT_EQ(tresp.points_size(), 1);
-  EXPECT_TRUE(tresp.points(0).quantity().uncertainty_not_evaluated());
+  EXPECT_FALSE(tresp.points(0).quantity().uncertainty_not_evaluated());
   tr.set_metric("rate.scale_factor");
   EXPECT_EQ(results_->QueryTrend(Ctx(kOp).get(), tr, &tresp).error_code(),
             grpc::StatusCode::PERMISSION_DENIED);

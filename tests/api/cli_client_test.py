@@ -179,10 +179,11 @@ def main():
         check(field(out, "serial") == "SN-1" and "rate.scale_factor" in out.stdout
               and re.search(r"^verdict: (PASS|FAIL)$", out.stdout, re.M),
               "result human form: serial, metrics, verdict", out)
-        # ±100 deg/s alone: no residual dof, so no uncertainty is evaluated; the table says
-        # so instead of printing 0.
+        # ±100 deg/s alone: the line passes through both steps, so the nonlinearity is 0
+        # whatever the noise and its uncertainty is not evaluated; the table says so instead
+        # of printing 0. K's is the steps' noise and the certificate (docs/methods.md §5).
         check(re.search(r"^rate\.nonlinearity_ppm +\S+ +not evaluated ", out.stdout, re.M)
-              and re.search(r"^rate\.scale_factor +\S+ +not evaluated ", out.stdout, re.M),
+              and not re.search(r"^rate\.scale_factor +\S+ +not evaluated ", out.stdout, re.M),
               "result: an uncertainty not evaluated reads 'not evaluated'", out)
         out = ok(lab, "qa", "result", "--job", job, "--json")
         res = json.loads(out.stdout)
@@ -205,14 +206,12 @@ def main():
               "trend --csv header: the first columns as ever, new ones at the end", out)
         check(len(rows) == 4 and all(r[2] == "SN-1" and float(r[4]) != 0 for r in rows[1:]),
               "trend --csv: one row per rate result", out)
-        # The job and the plan's first (one rate: not evaluated) and its second (±100, ±200:
-        # the steps' noise, N − 1 dof per step of thousands of samples, and the certificate
-        # (docs/methods.md §5), so dof in the thousands and k just above the normal 1.95996).
+        # Every one states the steps' noise (N − 1 dof per step of thousands of samples) and
+        # the certificate (docs/methods.md §5): dof in the thousands, k just above 1.95996.
         flagged = [r for r in rows[1:] if r[10] == "1"]
         stated = [r for r in rows[1:] if r[10] == "0"]
-        check(len(flagged) == 2 and all(float(r[6]) == 0 and float(r[8]) == 0 for r in flagged)
-              and len(stated) == 1 and float(stated[0][9]) >= 1000
-              and 1.95996 < float(stated[0][8]) < 1.97,
+        check(not flagged and len(stated) == 3
+              and all(float(r[9]) >= 1000 and 1.95996 < float(r[8]) < 1.97 for r in stated),
               "trend --csv: not evaluated flagged, k and dof of the evaluated one", out)
         out = ok(lab, "qa", "trend", "--model", "cli-fog", "--metric", "rate.scale_factor")
         check(re.search(r"^n: 3$", out.stdout, re.M) and "std_dev:" in out.stdout,

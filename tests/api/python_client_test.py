@@ -35,6 +35,11 @@ def t975(nu):
         f = [c * (1 + (i * h) ** 2 / nu) ** (-(nu + 1) / 2) for i in range(n + 1)]
         return h / 3 * (f[0] + f[-1] + 4 * sum(f[1:-1:2]) + 2 * sum(f[2:-1:2]))
 
+    if nu > 1e4:
+        # lgamma's difference loses ~1e-16 * nu of c here; the expansion about the normal
+        # quantile z = 1.959963984540054 is exact to O(1/nu^2) < 1e-12 instead.
+        z = 1.959963984540054
+        return z + (z ** 3 + z) / (4 * nu)
     lo, hi = 1.9, 13.0
     for _ in range(60):
         mid = (lo + hi) / 2
@@ -78,8 +83,7 @@ try:
                             metadata=op, timeout=5)
     assert code(catalog.CreateDut, catalog_pb2.CreateDutRequest(model_id="py-fog", serial="PY1"),
                 op) == grpc.StatusCode.ALREADY_EXISTS
-    # ±10 and ±100 deg/s: four steps, so the line fit has 2 residual dof and the joint
-    # asymmetry fit 1 (docs/methods.md §5).
+    # ±10 and ±100 deg/s: four steps (docs/methods.md §5).
     spec = jobs_pb2.JobSpec(type=jobs_pb2.JOB_TYPE_RATE_SCALE_FACTOR, dut_id=dut.dut_id,
                             rate_scale_factor=jobs_pb2.RateScaleFactorParams(rates_dps=[10, 100]))
     sub = jobs_pb2.SubmitJobRequest(job=spec, request_id="7b1d3c4e-py")
@@ -107,30 +111,20 @@ try:
     res = results.GetResult(results_pb2.GetResultRequest(result_id=j.result_id), metadata=op,
                             timeout=5)
     q = {m.metric: m.quantity for m in res.metrics}
-    # Nobody evaluates the nonlinearity's uncertainty: flagged, every number of it 0.
-    nl = q["rate.nonlinearity_ppm"]
-    assert nl.uncertainty_not_evaluated, nl
-    assert (nl.standard_uncertainty, nl.expanded_uncertainty, nl.coverage_factor,
-            nl.effective_dof) == (0, 0, 0, 0), nl
-    # The asymmetry rests on the joint fit's one residual dof: k = t_0.975(1) = 12.71.
-    asym = q["rate.asymmetry_ppm"]
-    assert not asym.uncertainty_not_evaluated and asym.standard_uncertainty > 0, asym
-    assert asym.effective_dof == 1, asym
-    assert abs(asym.coverage_factor - math.tan(0.475 * math.pi)) < 1e-9, asym
-    # The scale factor's budget: the fit (2 dof) and the certificate (type B) give a
-    # Welch-Satterthwaite dof >= 2, and k is the t quantile of exactly that dof.
-    sf = q["rate.scale_factor"]
-    assert not sf.uncertainty_not_evaluated and sf.standard_uncertainty > 0, sf
-    assert 2 <= sf.effective_dof < math.inf, sf
-    assert abs(sf.coverage_factor - t975(sf.effective_dof)) < 1e-9, (sf, t975(sf.effective_dof))
-    for x in (asym, sf):
-        assert x.coverage_factor > 2, x
-        assert abs(x.expanded_uncertainty - x.coverage_factor * x.standard_uncertainty) <= \
-            1e-15 * x.expanded_uncertainty, x
+    # Each step states the noise of its mean, which the fits propagate (docs/methods.md §5):
+    # every rate metric has an uncertainty, resting on thousands of samples per step, with k
+    # the t quantile of exactly its Welch-Satterthwaite dof (expanded = k * u).
+    for key in ("rate.nonlinearity_ppm", "rate.asymmetry_ppm", "rate.scale_factor"):
+        qq = q[key]
+        assert not qq.uncertainty_not_evaluated and qq.standard_uncertainty > 0, (key, qq)
+        assert 100 < qq.effective_dof < math.inf, (key, qq)
+        assert abs(qq.coverage_factor - t975(qq.effective_dof)) < 1e-9, (key, qq)
+        assert abs(qq.expanded_uncertainty - qq.coverage_factor * qq.standard_uncertainty) \
+            <= 1e-12 * qq.expanded_uncertainty, (key, qq)
+    sf, asym = q["rate.scale_factor"], q["rate.asymmetry_ppm"]
     print(f"python client: ok, job {j.job_id} verdict {j.verdict}; rate.scale_factor "
           f"dof {sf.effective_dof:.3g} k {sf.coverage_factor:.4g}, rate.asymmetry_ppm "
-          f"dof {asym.effective_dof:g} k {asym.coverage_factor:.4g}, rate.nonlinearity_ppm "
-          "not evaluated")
+          f"dof {asym.effective_dof:g} k {asym.coverage_factor:.4g}")
 finally:
     lab.stop()
     shutil.rmtree(tmp, ignore_errors=True)
