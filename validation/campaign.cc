@@ -29,7 +29,6 @@ struct RunOutcome {
   std::vector<Observation> observations;
 };
 
-
 RunOutcome RunOne(const CampaignOptions& o, std::uint64_t seed, int worker) {
   RunOutcome out;
   // A station id (and DDS topic) of its own: the pid keeps parallel processes apart, the
@@ -65,8 +64,8 @@ RunOutcome RunOne(const CampaignOptions& o, std::uint64_t seed, int worker) {
   for (const server::MetricValue& m : r->metrics) {
     auto t = truth.find(m.metric);
     if (t == truth.end()) continue;  // no truth stated: not compared (docs/validation.md)
-    out.observations.push_back(
-        {m.metric, m.unit, m.value, t->second, m.standard_uncertainty, server::CoverageFactorOf(m)});
+    out.observations.push_back({m.metric, m.unit, m.value, t->second, m.standard_uncertainty,
+                                server::CoverageFactorOf(m)});
   }
   return out;
 }

@@ -14,6 +14,7 @@
 #include <map>
 #include <thread>
 
+#include "gyrocal/analysis/uncertainty.h"
 #include "gyrocal/hardware/dds_samples.h"
 #include "gyrocal/hardware/modbus_turntable.h"
 #include "gyrocal/server/serve_config.h"
@@ -23,7 +24,6 @@
 #include "gyrocal/v1/catalog.grpc.pb.h"
 #include "gyrocal/v1/jobs.grpc.pb.h"
 #include "gyrocal/v1/results.grpc.pb.h"
-#include "gyrocal/analysis/uncertainty.h"
 #include "server/test_rig.h"
 
 namespace gyrocal::server {
