@@ -45,12 +45,13 @@ gyrocal_add_test(NAME analysis_shock_test
 
 # 8/16-position calibration with Earth rate and gravity.
 add_library(gyrocal_analysis_multiposition STATIC multiposition.cc multiposition_solver.cc
-            multiposition_result.cc multiposition_model.cc multiposition_scheme.cc)
+            multiposition_result.cc multiposition_model.cc multiposition_scheme.cc
+            stop_noise.cc)
 target_link_libraries(gyrocal_analysis_multiposition PUBLIC gyrocal_analysis_base
                       PRIVATE Ceres::ceres Eigen3::Eigen)
 gyrocal_add_test(NAME analysis_multiposition_test
                  SOURCES earth_test.cc multiposition_scheme_test.cc multiposition_test.cc
-                         multiposition_mc_test.cc
+                         multiposition_mc_test.cc stop_noise_test.cc
                  LIBS gyrocal_analysis_multiposition gyrocal::sim_models Eigen3::Eigen
                       Boost::headers)
 
