@@ -81,6 +81,13 @@ Status CheckPositions(const std::vector<PositionMeans>& pos, MultipositionScheme
       }
     }
   }
+  for (const PositionMeans& p : pos) {
+    if (!std::isfinite(p.start_s) || !std::isfinite(p.duration_s) || p.duration_s < 0) {
+      return InvalidArgumentError(
+          fmt::format("position {}: start_s {} and duration_s {} must be finite, the duration >= 0",
+                      p.position, p.start_s, p.duration_s));
+    }
+  }
   for (int q = 1; q <= n; ++q) {
     if (!seen.contains(q)) return InvalidArgumentError(fmt::format("position {} is missing", q));
   }
@@ -142,6 +149,29 @@ Eigen::VectorXd Sigmas(const std::vector<PositionMeans>& pos, Vec3 PositionMeans
   return s;
 }
 
+// The noise model's covariance of the stop means of one channel, or an empty matrix when
+// the model gives no term.
+Result<Eigen::MatrixXd> StopCovariance(const std::vector<PositionMeans>& pos,
+                                       const StopNoiseModel& model, const char* sensor, int axis) {
+  if (!model.given()) return Eigen::MatrixXd();
+  std::vector<StopInterval> stops;
+  for (const PositionMeans& p : pos) {
+    if (!(p.duration_s > 0)) {
+      return InvalidArgumentError(fmt::format(
+          "position {}: the {} {} noise model needs every position's start_s and duration_s",
+          p.position, sensor, kAxisName[axis]));
+    }
+    stops.push_back({p.start_s, p.duration_s});
+  }
+  Result<std::vector<double>> c = StopMeanCovariance(model, stops);
+  if (!c.ok()) {
+    return c.status().WithContext(fmt::format("the {} {} noise model", sensor, kAxisName[axis]));
+  }
+  const auto n = static_cast<Eigen::Index>(pos.size());
+  return Eigen::MatrixXd(
+      Eigen::Map<const Eigen::Matrix<double, -1, -1, Eigen::RowMajor>>(c->data(), n, n));
+}
+
 std::string Idx(const char* sensor, const char* name, int i) {
   return fmt::format("{}.{}[{}]", sensor, name, i);
 }
@@ -163,6 +193,25 @@ const char* SigmaSourceName(SigmaSource s) {
   return "?";
 }
 
+const char* CovarianceSourceName(CovarianceSource s) {
+  switch (s) {
+    case CovarianceSource::kGivenSigma:
+      return "given sigma";
+    case CovarianceSource::kResidualScatter:
+      return "residual scatter";
+    case CovarianceSource::kNoiseModel:
+      return "noise model";
+  }
+  return "?";
+}
+
+const UncertaintyBudget* MultipositionResult::FindBudget(std::string_view parameter) const {
+  for (std::size_t i = 0; i < budgets.size() && i < budget_parameters.size(); ++i) {
+    if (budget_parameters[i] == parameter) return &budgets[i];
+  }
+  return nullptr;
+}
+
 Status MultipositionOptions::Validate() const {
   if (scheme != MultipositionScheme::kEightPosition &&
       scheme != MultipositionScheme::kSixteenPosition) {
@@ -177,7 +226,9 @@ Status MultipositionOptions::Validate() const {
   for (const auto& [v, name] :
        {std::pair{gravity_uncertainty_mps2, "gravity_uncertainty_mps2"},
         {normal_gravity_uncertainty_mps2, "normal_gravity_uncertainty_mps2"},
-        {table_angle_uncertainty_rad, "table_angle_uncertainty_rad"}}) {
+        {table_angle_uncertainty_rad, "table_angle_uncertainty_rad"},
+        {latitude_uncertainty_deg, "latitude_uncertainty_deg"},
+        {heading_uncertainty_deg, "heading_uncertainty_deg"}}) {
     if (!std::isfinite(v) || v < 0) {
       return InvalidArgumentError(fmt::format("{} must be finite and >= 0", name));
     }
@@ -200,6 +251,12 @@ Status MultipositionOptions::Validate() const {
   }
   if (!(orientation_tolerance_g > 0 && orientation_tolerance_g < 1)) {
     return InvalidArgumentError("orientation_tolerance_g must be in (0, 1)");
+  }
+  for (int i = 0; i < 3; ++i) {
+    GYROCAL_RETURN_IF_ERROR(
+        accel_noise[i].Validate().WithContext(fmt::format("accel_noise[{}]", kAxisName[i])));
+    GYROCAL_RETURN_IF_ERROR(
+        gyro_noise[i].Validate().WithContext(fmt::format("gyro_noise[{}]", kAxisName[i])));
   }
   return Status();
 }
@@ -263,6 +320,8 @@ Result<MultipositionResult> AnalyzeMultiposition(const std::vector<PositionMeans
     pr.sigma_source = acc_src;
     pr.start = Eigen::VectorXd::Zero(5);
     pr.start(1 + i) = 1.0;
+    GYROCAL_ASSIGN_OR_RETURN(pr.stop_covariance,
+                             StopCovariance(pos, opt.accel_noise[i], "accelerometer", i));
     const RankReport rank = mp_internal::AnalyzeRank(pr.X, opt.rank_threshold);
     if (rank.rank < 5) {
       return InvalidArgumentError(fmt::format(
@@ -323,6 +382,7 @@ Result<MultipositionResult> AnalyzeMultiposition(const std::vector<PositionMeans
     pr.sigma = Sigmas(pos, &PositionMeans::omega_sigma_dph, opt.gyro_sigma_dph, gyr_src, i);
     pr.sigma_known = gyr_src != SigmaSource::kResiduals;
     pr.sigma_source = gyr_src;
+    GYROCAL_ASSIGN_OR_RETURN(pr.stop_covariance, StopCovariance(pos, opt.gyro_noise[i], "gyro", i));
     pr.y.resize(n);
     if (estimate_mg) {
       pr.names = names;

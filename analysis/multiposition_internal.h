@@ -23,6 +23,9 @@ struct AxisProblem {
   bool sigma_known = false;        // false: covariance scaled by the residual variance
   SigmaSource sigma_source = SigmaSource::kResiduals;
   Eigen::VectorXd start;  // p: the nominal parameters (Ceres' start)
+  // n × n covariance of y from the channel's noise model (stop_noise.h); empty: none. With
+  // it the solution's covariance is the sandwich A·Σ·Aᵀ.
+  Eigen::MatrixXd stop_covariance;
 };
 
 struct RankReport {
@@ -39,8 +42,9 @@ struct RankReport {
 RankReport AnalyzeRank(const Eigen::MatrixXd& X, double relative_threshold);
 
 struct AxisSolution {
-  Eigen::VectorXd theta;       // p
-  Eigen::MatrixXd covariance;  // p × p (scaled by s² when sigma is not known)
+  Eigen::VectorXd theta;  // p
+  // p × p: A·Σ·Aᵀ with a stop covariance Σ; else (scaled by s² when sigma is not known).
+  Eigen::MatrixXd covariance;
   // p × p covariance with the given σ (or unit σ), before any residual scaling.
   Eigen::MatrixXd unscaled_covariance;
   Eigen::MatrixXd estimator;  // p × n: θ = estimator·y for this problem's weights

@@ -20,6 +20,7 @@
 //    independent-stop prediction (kMaxBiasInflation).
 // 2. Are the RMS errors near the reference Monte Carlo's? Its acceptance rule:
 //    RMS ≤ 1.5 × its RMS (the upper end of each stated range).
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -30,6 +31,7 @@
 
 #include "gyrocal/analysis/earth.h"
 #include "gyrocal/analysis/multiposition.h"
+#include "gyrocal/sim/random.h"
 #include "multiposition_test_util.h"
 
 namespace gyrocal::analysis {
@@ -221,6 +223,149 @@ void RunGrade(sim::ImuGrade grade, const Target& target) {
   for (const Group* grp : {&acc_bias, &gyr_bias}) {
     EXPECT_GE(grp->Inflation(), 1.0) << grp->name;
     EXPECT_LE(grp->Inflation(), kMaxBiasInflation) << grp->name;
+  }
+}
+
+// With a noise model of every channel the fit's σ covers the errors of correlated stops.
+// A tactical IMU (white noise + its Gauss–Markov instability, ImuModel) plus a rate random
+// walk this test adds to every channel, through 16 stops of 120 s, each after a 5 s move
+// and 10 s of settling during which the noise runs on. 10 Hz keeps the 200 runs fast: the
+// mean of m samples of white noise has σ_w²/m = N²/T exactly, and the sampled Gauss–Markov
+// and random walk differ from their continuous forms by O(dt/T_c) = 2e-3.
+// The fit weights the stops equally (no σ given, as the multiposition job) and takes its
+// covariance from the noise models (stop_noise.h): z = e/σ_reported is then N(0, 1), and
+// the RMS of z over a group of ν independent values is within ±1/√(2ν) (1σ) of 1; the band
+// is 3× that, with ν the independent rows (runs × 3 axes, as ExpectChiSquareBand). The same
+// data without the noise models (today's independent stops, σ from the residuals) must
+// fall outside that band for the biases, which the correlated instability and random walk
+// leave under-covered.
+TEST(MultipositionMonteCarloTest, NoiseModelCoversCorrelatedStops) {
+  constexpr int kModelRuns = 200;
+  constexpr double kRate = 10, kMoveS = 5, kSettle = 10, kDwell = 120;
+  constexpr double kBandSigmas = 3;
+  // Random walks of the size of the tactical instabilities over the ~2200 s test:
+  // K·√2200 s ≈ 0.24 deg/h (gyro, 0.3 deg/h/√h) and 23 µg (accelerometer).
+  constexpr double kGyroRrwDphPerSqrtS = 0.3 / 60;
+  constexpr double kAccelRrwMps2PerSqrtS = 5e-6;
+  const double g = NormalGravityMps2(kLat, kHeight);
+  const sim::ImuGradeSpec spec = sim::GradeSpec(sim::ImuGrade::kTactical);
+  struct Z {
+    std::string name;
+    double zz_model = 0, zz_plain = 0;
+    int n = 0;
+    void Add(double e, double u_model, double u_plain) {
+      zz_model += (e / u_model) * (e / u_model);
+      zz_plain += (e / u_plain) * (e / u_plain);
+      ++n;
+    }
+  };
+  std::vector<Z> groups = {{"accelerometer bias"},
+                           {"accelerometer scale factor"},
+                           {"accelerometer misalignment"},
+                           {"accelerometer K2"},
+                           {"gyro bias"},
+                           {"gyro scale factor"},
+                           {"gyro misalignment"},
+                           {"gyro g-sensitivity"}};
+  for (int run = 0; run < kModelRuns; ++run) {
+    const std::uint64_t seed = 7000 + run;
+    sim::ImuErrorParams t = sim::DrawImu(sim::ImuGrade::kTactical, seed);
+    t.sample_rate_hz = kRate;
+    sim::ImuModel imu = *sim::ImuModel::Create(t, seed);
+    sim::Rng rng(sim::DeriveSeed(seed, 99));
+    const double dt = 1 / kRate, step_a = kAccelRrwMps2PerSqrtS * std::sqrt(dt),
+                 step_g = kGyroRrwDphPerSqrtS * std::sqrt(dt);
+    Vec3 rw_a{}, rw_g{};  // 0 at the first averaged sample: the bias is the one there
+    bool started = false;
+    std::vector<PositionMeans> pos;
+    for (int k = 1; k <= 16; ++k) {
+      const PositionReference r = ReferenceAt(k, kLat, 0, g);
+      const sim::StopMean m = imu.Stop(r.f_body_mps2, r.omega_body_dph, kMoveS + kSettle, kDwell);
+      PositionMeans pm;
+      pm.position = k;
+      pm.f_mps2 = m.f_mps2;
+      pm.omega_dph = m.omega_dph;
+      pm.start_s = (k - 1) * (kMoveS + kSettle + kDwell) + kMoveS + kSettle;
+      pm.duration_s = static_cast<double>(m.samples) * dt;
+      const auto gap = std::llround((kMoveS + kSettle) / dt);
+      for (std::int64_t q = 0; started && q < gap; ++q) {
+        for (int i = 0; i < 3; ++i) {
+          rw_a[i] += step_a * rng.Gaussian();
+          rw_g[i] += step_g * rng.Gaussian();
+        }
+      }
+      started = true;
+      Vec3 sum_a{}, sum_g{};
+      for (std::int64_t q = 0; q < m.samples; ++q) {
+        for (int i = 0; i < 3; ++i) {
+          sum_a[i] += rw_a[i];
+          sum_g[i] += rw_g[i];
+          rw_a[i] += step_a * rng.Gaussian();
+          rw_g[i] += step_g * rng.Gaussian();
+        }
+      }
+      for (int i = 0; i < 3; ++i) {
+        pm.f_mps2[i] += sum_a[i] / static_cast<double>(m.samples);
+        pm.omega_dph[i] += sum_g[i] / static_cast<double>(m.samples);
+      }
+      pos.push_back(pm);
+    }
+    MultipositionOptions o;
+    o.latitude_deg = kLat;
+    o.height_m = kHeight;
+    Result<MultipositionResult> plain = AnalyzeMultiposition(pos, o);
+    for (int i = 0; i < 3; ++i) {
+      o.accel_noise[i] = {.white = spec.accel_noise_density_mps2_per_sqrt_hz,
+                          .bias_instability = spec.accel_bias_instability_mps2,
+                          .correlation_time_s = t.bias_instability_tau_c_s,
+                          .rate_random_walk = kAccelRrwMps2PerSqrtS,
+                          .source = "test"};
+      o.gyro_noise[i] = {.white = 60 * spec.gyro_arw_deg_per_sqrt_h,
+                         .bias_instability = spec.gyro_bias_instability_dph,
+                         .correlation_time_s = t.bias_instability_tau_c_s,
+                         .rate_random_walk = kGyroRrwDphPerSqrtS,
+                         .source = "test"};
+    }
+    Result<MultipositionResult> model = AnalyzeMultiposition(pos, o);
+    ASSERT_TRUE(plain.ok() && model.ok()) << model.status();
+    ASSERT_TRUE(model->gyro.scale_misalignment_estimated);
+    const AccelerometerEstimate &a = model->accelerometer, &ap = plain->accelerometer;
+    const GyroEstimate &gy = model->gyro, &gp = plain->gyro;
+    for (int i = 0; i < 3; ++i) {
+      groups[0].Add(a.bias_mps2[i] - t.accel_bias_mps2[i], a.bias_mps2_uncertainty[i],
+                    ap.bias_mps2_uncertainty[i]);
+      groups[3].Add(a.k2_per_mps2[i] - t.accel_k2_per_mps2[i], a.k2_per_mps2_uncertainty[i],
+                    ap.k2_per_mps2_uncertainty[i]);
+      groups[4].Add(gy.bias_dph[i] - t.gyro_bias_dph[i], gy.bias_dph_uncertainty[i],
+                    gp.bias_dph_uncertainty[i]);
+      for (int j = 0; j < 3; ++j) {
+        groups[i == j ? 1 : 2].Add(a.scale_misalignment[i][j] - t.accel_scale_misalignment[i][j],
+                                   a.scale_misalignment_uncertainty[i][j],
+                                   ap.scale_misalignment_uncertainty[i][j]);
+        groups[i == j ? 5 : 6].Add(gy.scale_misalignment[i][j] - t.gyro_scale_misalignment[i][j],
+                                   gy.scale_misalignment_uncertainty[i][j],
+                                   gp.scale_misalignment_uncertainty[i][j]);
+        groups[7].Add(gy.g_sensitivity_dph_per_g[i][j] - t.gyro_g_sensitivity_dph_per_g[i][j],
+                      gy.g_sensitivity_dph_per_g_uncertainty[i][j],
+                      gp.g_sensitivity_dph_per_g_uncertainty[i][j]);
+      }
+    }
+    if (run == 0) {
+      EXPECT_THAT(model->warnings,
+                  ::testing::Not(::testing::Contains(::testing::HasSubstr("independent"))));
+    }
+  }
+  const double nu = 3.0 * kModelRuns;
+  const double half_band = kBandSigmas / std::sqrt(2 * nu);
+  std::printf("tactical + RRW, %d runs: RMS of e/sigma (band 1 +- %.3f)\n", kModelRuns, half_band);
+  std::printf("  %-28s %12s %14s\n", "", "noise model", "independent");
+  for (const Z& z : groups) {
+    const double model = std::sqrt(z.zz_model / z.n), plain = std::sqrt(z.zz_plain / z.n);
+    std::printf("  %-28s %12.3f %14.3f\n", z.name.c_str(), model, plain);
+    EXPECT_NEAR(model, 1.0, half_band) << z.name;
+  }
+  for (const int b : {0, 4}) {
+    EXPECT_GT(std::sqrt(groups[b].zz_plain / groups[b].n), 1 + half_band) << groups[b].name;
   }
 }
 

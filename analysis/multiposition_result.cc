@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include "gyrocal/analysis/earth.h"
 #include "multiposition_internal.h"
@@ -47,53 +48,173 @@ double AngleSensitivity(const AxisSolution& s, Eigen::Index j, const std::vector
   return std::sqrt(var);
 }
 
+double Dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+// The fitted model's output of sensor axis k (0..2 accelerometer x..z, 3..5 gyro x..z) at the
+// references `ref`: what the DUT would read there.
+double Predict(const MultipositionResult& r, int k, const PositionReference& ref) {
+  const int i = k % 3;
+  const Vec3& f = ref.f_body_mps2;
+  if (k < 3) {
+    const AccelerometerEstimate& a = r.accelerometer;
+    return a.bias_mps2[i] + Dot(a.scale_misalignment[i], f) + a.k2_per_mps2[i] * f[i] * f[i];
+  }
+  const GyroEstimate& g = r.gyro;
+  return g.bias_dph[i] + Dot(g.scale_misalignment_used()[i], ref.omega_body_dph) +
+         Dot(g.g_sensitivity_dph_per_g[i], f) / kStandardGravityMps2;
+}
+
+// ∂θ/∂x for a reference input x the fit used (g, latitude, heading), to first order: the
+// outputs follow the true x and the fit the one it used, so θ = A·y moves by −A·∂h/∂x,
+// h_q the model's output at position q (docs/methods.md §9.6).
+Eigen::VectorXd InputSensitivity(const AxisSolution& s, const Eigen::VectorXd& dh_dx) {
+  return -(s.estimator * dh_dx);
+}
+
+// ∂h/∂x of every sensor axis (6 × n) from the references at x − δ and x + δ.
+Eigen::MatrixXd CentralDifference(const MultipositionResult& r,
+                                  const std::vector<PositionReference>& minus,
+                                  const std::vector<PositionReference>& plus, double delta) {
+  Eigen::MatrixXd d(6, static_cast<Eigen::Index>(minus.size()));
+  for (int k = 0; k < 6; ++k) {
+    for (std::size_t q = 0; q < minus.size(); ++q) {
+      d(k, static_cast<Eigen::Index>(q)) =
+          (Predict(r, k, plus[q]) - Predict(r, k, minus[q])) / (2 * delta);
+    }
+  }
+  return d;
+}
+
+// Budgets of every parameter (multiposition.h: MultipositionResult::budgets, their order and
+// components).
 void AddBudgets(const std::vector<PositionReference>& refs, const std::vector<AxisProblem>& pr,
-                const std::vector<AxisSolution>& sols, MultipositionResult* r) {
+                const std::vector<AxisSolution>& sols, const std::vector<Eigen::VectorXd>& th,
+                MultipositionResult* r) {
   const MultipositionOptions& o = r->effective_options;
   const std::string gravity_name = "gravity reference (" + r->gravity_source + ")";
+  const bool normal_gravity = o.gravity_mps2 == 0;
   const double g = r->gravity_mps2;
-  for (int k = 0; k < 6; ++k) {
-    const bool acc = k < 3;
-    const int i = k % 3;
-    const AxisSolution& s = sols[k];
-    const double fit_dof =
-        pr[k].sigma_known ? std::numeric_limits<double>::infinity() : static_cast<double>(s.dof);
-    // |a_k|² per position: accelerometer a = f × S_i (δy = S_i·(δφ × f)); gyro
-    // a = ω × S_g,i + f × G_i/g_n. The K2 term's share (2·K2·f·δf) is second order.
-    std::vector<double> a2;
+  const auto n = static_cast<Eigen::Index>(refs.size());
+
+  // ∂h/∂g: every specific force scales with g (f ∝ g), ω does not.
+  Eigen::MatrixXd dh_dg(6, n);
+  for (Eigen::Index q = 0; q < n; ++q) {
+    const Vec3& f = refs[static_cast<std::size_t>(q)].f_body_mps2;
+    for (int i = 0; i < 3; ++i) {
+      dh_dg(i, q) = (Dot(r->accelerometer.scale_misalignment[i], f) +
+                     2 * r->accelerometer.k2_per_mps2[i] * f[i] * f[i]) /
+                    g;
+      dh_dg(3 + i, q) = Dot(r->gyro.g_sensitivity_dph_per_g[i], f) / (kStandardGravityMps2 * g);
+    }
+  }
+  // Latitude (deg): the Earth rate, and normal gravity when it is the reference. Heading
+  // (deg): one turn of every position about Up. Central differences of 1e-3°: truncation
+  // ~(δ in rad)²/6 ≈ 5e-11 relative, rounding ~1e-16·|h|/(|∂h|·δ) about the same.
+  constexpr double kDeltaDeg = 1e-3;
+  auto refs_at = [&](double lat, double heading) {
+    const double gg = normal_gravity ? NormalGravityMps2(lat, o.height_m) : g;
+    std::vector<PositionReference> out;
     for (const PositionReference& ref : refs) {
-      if (acc) {
-        a2.push_back(Norm2(Cross(ref.f_body_mps2, r->accelerometer.scale_misalignment[i])));
+      out.push_back(ReferenceAt(ref.position, lat, heading, gg));
+    }
+    return out;
+  };
+  const Eigen::MatrixXd dh_dlat =
+      CentralDifference(*r, refs_at(o.latitude_deg - kDeltaDeg, o.heading_deg),
+                        refs_at(o.latitude_deg + kDeltaDeg, o.heading_deg), kDeltaDeg);
+  const Eigen::MatrixXd dh_dheading =
+      CentralDifference(*r, refs_at(o.latitude_deg, o.heading_deg - kDeltaDeg),
+                        refs_at(o.latitude_deg, o.heading_deg + kDeltaDeg), kDeltaDeg);
+
+  struct AxisInputs {
+    std::vector<double> a2;                      // |a_q|² of the table angle, per position
+    Eigen::VectorXd gravity, latitude, heading;  // ∂θ/∂x, per parameter
+  };
+  std::vector<AxisInputs> in(6);
+  for (int k = 0; k < 6; ++k) {
+    const int i = k % 3;
+    // |a_q|² per position: accelerometer a = f × S_i (δy = S_i·(δφ × f)); gyro
+    // a = ω × S_g,i + f × G_i/g_n. The K2 term's share (2·K2·f·δf) is second order.
+    for (const PositionReference& ref : refs) {
+      if (k < 3) {
+        in[k].a2.push_back(Norm2(Cross(ref.f_body_mps2, r->accelerometer.scale_misalignment[i])));
       } else {
         const Vec3 wa = Cross(ref.omega_body_dph, r->gyro.scale_misalignment_used()[i]);
         Vec3 gi = r->gyro.g_sensitivity_dph_per_g[i];
         for (double& x : gi) x /= kStandardGravityMps2;
         const Vec3 fa = Cross(ref.f_body_mps2, gi);
-        a2.push_back(Norm2({wa[0] + fa[0], wa[1] + fa[1], wa[2] + fa[2]}));
+        in[k].a2.push_back(Norm2({wa[0] + fa[0], wa[1] + fa[1], wa[2] + fa[2]}));
       }
     }
-    auto budget = [&](const std::string& quantity, const std::string& unit, double value,
-                      Eigen::Index j, double gravity_sensitivity) {
-      UncertaintyBudget b(quantity, unit, value);
-      b.Add("fit covariance (" +
-                std::string(pr[k].sigma_known ? "given sigma" : "residual scatter") + ")",
-            UncertaintyKind::kTypeA, std::sqrt(s.covariance(j, j)), unit, 1.0, fit_dof);
-      b.Add(gravity_name, UncertaintyKind::kTypeB, r->gravity_uncertainty_mps2, "m/s^2",
-            gravity_sensitivity);
-      b.Add("table angle (per position and axis, independent)", UncertaintyKind::kTypeB,
-            o.table_angle_uncertainty_rad, "rad", AngleSensitivity(s, j, a2));
-      r->budgets.push_back(std::move(b));
-    };
-    if (acc) {
-      // A reference scaled by (1 + ε) scales the fitted (I + M_a) by 1/(1 + ε) and leaves
-      // the bias unchanged: ∂b/∂g = 0, ∂S_ii/∂g = −S_ii/g.
-      budget(fmt::format("accelerometer {} bias", kAxisName[i]), "m/s^2",
-             r->accelerometer.bias_mps2[i], 0, 0.0);
-      const double sii = r->accelerometer.scale_misalignment[i][i];
-      budget(fmt::format("accelerometer {} scale factor (I + M_a)[{}][{}]", kAxisName[i], i, i),
-             "1", sii, 1 + i, -sii / g);
+    in[k].gravity = InputSensitivity(sols[k], dh_dg.row(k).transpose());
+    in[k].latitude = InputSensitivity(sols[k], dh_dlat.row(k).transpose());
+    in[k].heading = InputSensitivity(sols[k], dh_dheading.row(k).transpose());
+  }
+
+  // Axis problem k, parameter j (pr[k].names[j]) as `quantity` in `unit`.
+  auto budget = [&](int k, Eigen::Index j, const std::string& quantity, const std::string& unit) {
+    const AxisSolution& s = sols[k];
+    const bool model = pr[k].stop_covariance.size() > 0;
+    const double fit_dof = model || pr[k].sigma_known ? std::numeric_limits<double>::infinity()
+                                                      : static_cast<double>(s.dof);
+    UncertaintyBudget b(quantity, unit, th[static_cast<std::size_t>(k)](j));
+    // The noise model's covariance is evaluated from the channel's noise terms, not from
+    // the scatter of this test: type B.
+    b.Add("fit covariance (" +
+              std::string(model               ? "noise model, correlated stops"
+                          : pr[k].sigma_known ? "given sigma"
+                                              : "residual scatter") +
+              ")",
+          model ? UncertaintyKind::kTypeB : UncertaintyKind::kTypeA, std::sqrt(s.covariance(j, j)),
+          unit, 1.0, fit_dof);
+    b.Add(gravity_name, UncertaintyKind::kTypeB, r->gravity_uncertainty_mps2, "m/s^2",
+          in[k].gravity(j));
+    b.Add("table angle (per position and axis, independent)", UncertaintyKind::kTypeB,
+          o.table_angle_uncertainty_rad, "rad", AngleSensitivity(s, j, in[k].a2));
+    b.Add(normal_gravity ? "site latitude (Earth rate and normal gravity)"
+                         : "site latitude (Earth rate)",
+          UncertaintyKind::kTypeB, o.latitude_uncertainty_deg, "deg", in[k].latitude(j));
+    b.Add("table heading (one error common to every position)", UncertaintyKind::kTypeB,
+          o.heading_uncertainty_deg, "deg", in[k].heading(j));
+    r->budgets.push_back(std::move(b));
+    r->budget_parameters.push_back(pr[k].names[static_cast<std::size_t>(j)]);
+  };
+  // First the nine of the original layout (docs/analysis-json.md), in its order.
+  for (int k = 0; k < 6; ++k) {
+    const int i = k % 3;
+    if (k < 3) {
+      budget(k, 0, fmt::format("accelerometer {} bias", kAxisName[i]), "m/s^2");
+      budget(k, 1 + i,
+             fmt::format("accelerometer {} scale factor (I + M_a)[{}][{}]", kAxisName[i], i, i),
+             "1");
     } else {
-      budget(fmt::format("gyro {} bias", kAxisName[i]), "deg/h", r->gyro.bias_dph[i], 0, 0.0);
+      budget(k, 0, fmt::format("gyro {} bias", kAxisName[i]), "deg/h");
+    }
+  }
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      if (j == i) continue;
+      budget(
+          i, 1 + j,
+          fmt::format("accelerometer {} scale/misalignment (I + M_a)[{}][{}]", kAxisName[i], i, j),
+          "1");
+    }
+    budget(i, 4, fmt::format("accelerometer {} K2", kAxisName[i]), "1/(m/s^2)");
+  }
+  for (int i = 0; i < 3; ++i) {
+    const int k = 3 + i;
+    const Eigen::Index g0 = r->gyro.scale_misalignment_estimated ? 4 : 1;
+    if (r->gyro.scale_misalignment_estimated) {
+      for (int j = 0; j < 3; ++j) {
+        budget(k, 1 + j,
+               fmt::format("gyro {} {} (I + M_g)[{}][{}]", kAxisName[i],
+                           i == j ? "scale factor" : "scale/misalignment", i, j),
+               "1");
+      }
+    }
+    for (int j = 0; j < 3; ++j) {
+      budget(k, g0 + j, fmt::format("gyro {} g-sensitivity G[{}][{}]", kAxisName[i], i, j),
+             "deg/h/g");
     }
   }
 }
@@ -160,6 +281,9 @@ void FillResult(const std::vector<PositionMeans>& pos, const std::vector<Positio
     f.parameters = static_cast<int>(pr[k].X.cols());
     f.dof = s.dof;
     f.sigma_source = pr[k].sigma_source;
+    f.covariance_source = pr[k].stop_covariance.size() > 0 ? CovarianceSource::kNoiseModel
+                          : pr[k].sigma_known              ? CovarianceSource::kGivenSigma
+                                                           : CovarianceSource::kResidualScatter;
     f.residual_rms = std::sqrt(res.squaredNorm() / static_cast<double>(res.size()));
     f.residual_sigma = sigma_res;
     f.parameter_names = pr[k].names;
@@ -171,6 +295,8 @@ void FillResult(const std::vector<PositionMeans>& pos, const std::vector<Positio
       chi2 += z * z;
       PositionResidual& pres = r->residuals[static_cast<std::size_t>(q)];
       pres.position = pos[static_cast<std::size_t>(q)].position;
+      pres.start_s = pos[static_cast<std::size_t>(q)].start_s;
+      pres.duration_s = pos[static_cast<std::size_t>(q)].duration_s;
       pres.f_reference_mps2 = refs[static_cast<std::size_t>(q)].f_body_mps2;
       pres.omega_reference_dph = refs[static_cast<std::size_t>(q)].omega_body_dph;
       if (k < 3) {
@@ -184,7 +310,7 @@ void FillResult(const std::vector<PositionMeans>& pos, const std::vector<Positio
     f.chi2 = chi2;
     r->fits.push_back(std::move(f));
   }
-  AddBudgets(refs, pr, sols, r);
+  AddBudgets(refs, pr, sols, th, r);
 
   for (int k = 0; k < 6; ++k) {
     if (!pr[k].sigma_known && sols[k].dof == 0) {
@@ -194,10 +320,27 @@ void FillResult(const std::vector<PositionMeans>& pos, const std::vector<Positio
           pr[k].sensor, kAxisName[pr[k].axis]));
     }
   }
-  r->warnings.push_back(
-      "uncertainties treat the position means as independent; bias instability correlated "
-      "across stops makes the actual errors larger (about 1.1-1.9x for a Gauss-Markov "
-      "instability at the dwell time, docs/methods.md §9)");
+  // The axes left to the independent-stop covariance (no noise model for their channel).
+  std::vector<std::string> independent;
+  for (int k = 0; k < 6; ++k) {
+    if (pr[k].stop_covariance.size() == 0) {
+      independent.push_back(pr[k].sensor + " " + kAxisName[pr[k].axis]);
+    }
+  }
+  if (independent.size() == 6) {
+    r->warnings.push_back(
+        "uncertainties treat the position means as independent; bias instability correlated "
+        "across stops makes the actual errors larger (about 1.1-1.9x for a Gauss-Markov "
+        "instability at the dwell time, docs/methods.md §9)");
+  } else if (!independent.empty()) {
+    std::string list;
+    for (const std::string& a : independent) list += (list.empty() ? "" : ", ") + a;
+    r->warnings.push_back(
+        "uncertainties of " + list +
+        " treat the position means as independent (no noise model for their channels); bias "
+        "instability correlated across stops makes the actual errors larger (about 1.1-1.9x "
+        "for a Gauss-Markov instability at the dwell time, docs/methods.md §9)");
+  }
 }
 
 }  // namespace gyrocal::analysis::mp_internal

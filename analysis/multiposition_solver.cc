@@ -109,6 +109,10 @@ AxisSolution SolveDirect(const AxisProblem& pr) {
     s.residual_sigma = s.dof > 0 ? std::sqrt(s.rss / s.dof) : kNaN;
     s.covariance *= s.residual_sigma * s.residual_sigma;
   }
+  if (pr.stop_covariance.size() > 0) {
+    // Correlated stops (docs/methods.md §9.5): the sandwich of the estimator's linear map.
+    s.covariance = s.estimator * pr.stop_covariance * s.estimator.transpose();
+  }
   return s;
 }
 

@@ -8,7 +8,10 @@
 #include <Eigen/Dense>
 #include <cmath>
 
+#include <fmt/format.h>
+
 #include "gyrocal/analysis/earth.h"
+#include "gyrocal/sim/imu_model.h"
 #include "multiposition_test_util.h"
 
 namespace gyrocal::analysis {
@@ -270,16 +273,164 @@ TEST(MultipositionTest, GivenSigmaSetsTheCovarianceAndResidualsScaleItOtherwise)
   EXPECT_NEAR(ratio, 2e-4 / s, 1e-12);
   // χ² with estimated σ is the dof by construction.
   EXPECT_NEAR(est->fits[0].chi2, est->fits[0].dof, 1e-9);
-  // Budgets: accelerometer bias and scale factor per axis, gyro bias per axis.
-  ASSERT_EQ(given->budgets.size(), 9u);
+  // Budgets: every parameter, the original nine first (accelerometer bias and scale factor
+  // per axis, gyro bias per axis), then 6 accelerometer off-diagonals, 3 K2, 9 I + M_g
+  // (estimated: 16 positions) and 9 G.
+  ASSERT_EQ(given->budgets.size(), 36u);
+  ASSERT_EQ(given->budget_parameters.size(), 36u);
+  EXPECT_EQ(given->budget_parameters[1], "accelerometer.scale_misalignment[0][0]");
+  EXPECT_EQ(given->budget_parameters[6], "gyro.bias_dph[0]");
+  EXPECT_EQ(given->FindBudget("gyro.g_sensitivity_dph_per_g[2][1]")->unit(), "deg/h/g");
   const UncertaintyBudget& sf = given->budgets[1];
   EXPECT_THAT(sf.quantity(), HasSubstr("scale factor"));
-  ASSERT_EQ(sf.components().size(), 3u);
+  ASSERT_EQ(sf.components().size(), 5u);
+  EXPECT_EQ(sf.value(), given->accelerometer.scale_misalignment[0][0]);
   // Gravity: a reference scaled by (1 + ε) scales the fitted S by 1/(1 + ε).
   EXPECT_NEAR(sf.components()[1].contribution(),
               given->accelerometer.scale_misalignment[0][0] * 3e-4 / kG, 1e-15);
   EXPECT_EQ(sf.components()[0].standard_uncertainty,
             given->accelerometer.scale_misalignment_uncertainty[0][0]);
+  // K2 and G follow g too: f ∝ g turns K2·f² into K2·(1 + ε)²·f² and G·f into G·(1 + ε)·f.
+  const UncertaintyBudget* k2 = given->FindBudget("accelerometer.k2_per_mps2[0]");
+  // (−A·∂h/∂g: exact up to the rounding of A·X = I, ~1e-12 relative of the larger terms
+  // S·f that K2 and G ride on, so 1e-8 of these small values.)
+  constexpr double kRoundingRelative = 1e-8;
+  EXPECT_NEAR(k2->components()[1].sensitivity, -2 * given->accelerometer.k2_per_mps2[0] / kG,
+              kRoundingRelative * std::abs(given->accelerometer.k2_per_mps2[0]) / kG);
+  const UncertaintyBudget* gs = given->FindBudget("gyro.g_sensitivity_dph_per_g[1][2]");
+  EXPECT_NEAR(gs->components()[1].sensitivity, -given->gyro.g_sensitivity_dph_per_g[1][2] / kG,
+              kRoundingRelative * std::abs(given->gyro.g_sensitivity_dph_per_g[1][2]) / kG);
+  // The gyro biases and scale factors do not depend on g.
+  EXPECT_NEAR(given->FindBudget("gyro.bias_dph[0]")->components()[1].sensitivity, 0, 1e-9);
+}
+
+// The latitude and heading components: their sensitivities predict what a refit of exact
+// data taken at a slightly different latitude or heading gives. δ = 0.01°: the second-order
+// remainder is ~δ (in rad, 1.7e-4) relative, so 1e-3 of the shift, plus the rounding of
+// exact data (kExact*).
+TEST(MultipositionTest, LatitudeAndHeadingSensitivitiesPredictARefit) {
+  constexpr double kDeltaDeg = 0.01;
+  constexpr double kRelative = 1e-3;
+  for (const MultipositionScheme scheme :
+       {MultipositionScheme::kEightPosition, MultipositionScheme::kSixteenPosition}) {
+    const sim::ImuErrorParams t = sim::DrawImu(sim::ImuGrade::kTactical, 5);
+    MultipositionOptions o = Options(scheme, 20);
+    // The 8-position scheme cannot estimate I + M_g: give it the truth, else the model's
+    // outputs (and so its sensitivities) are off by M_g (300 ppm) of the Earth rate.
+    o.gyro_scale_misalignment_fixed = t.gyro_scale_misalignment;
+    Result<MultipositionResult> base =
+        AnalyzeMultiposition(ExactPositions(t, scheme, kLat, 20, kG), o);
+    ASSERT_TRUE(base.ok()) << base.status();
+    const double g_moved = NormalGravityMps2(kLat + kDeltaDeg, kHeight);
+    Result<MultipositionResult> lat =
+        AnalyzeMultiposition(ExactPositions(t, scheme, kLat + kDeltaDeg, 20, g_moved), o);
+    Result<MultipositionResult> head =
+        AnalyzeMultiposition(ExactPositions(t, scheme, kLat, 20 + kDeltaDeg, kG), o);
+    ASSERT_TRUE(lat.ok() && head.ok());
+    for (std::size_t b = 0; b < base->budgets.size(); ++b) {
+      const UncertaintyBudget& u = base->budgets[b];
+      const double exact = u.unit() == "m/s^2"   ? kExactAccelBias
+                           : u.unit() == "deg/h" ? kExactGyroBias
+                                                 : kExactGSens;
+      // The fit used kLat (heading 20) while the data followed kLat + δ: θ moved by −c·δ.
+      for (const auto& [moved, c] : {std::pair{&*lat, 3}, std::pair{&*head, 4}}) {
+        const double shift = moved->budgets[b].value() - u.value();
+        const double predicted = -u.components()[c].sensitivity * kDeltaDeg;
+        EXPECT_NEAR(shift, predicted, kRelative * std::abs(predicted) + 2 * exact)
+            << PositionCount(scheme) << " positions, " << u.quantity() << ", "
+            << u.components()[c].name;
+      }
+    }
+    // A common heading error δA turns the horizontal Earth rate Ω·cos φ: in the 8-position
+    // scheme the x and y gyros see ∓Ω·cos φ·δA along the tumble axis in half of the
+    // positions, so their biases move by ½·Ω·cos φ·δA; the heading reversal of the
+    // 16-position scheme cancels it.
+    // At heading 0 (at A it is cos A of that); the tactical draw's I + M_g differs from I by
+    // a few 1e-4, which scales these terms: 2e-3 relative.
+    constexpr double kGyroScaleRelative = 2e-3;
+    Result<MultipositionResult> north =
+        AnalyzeMultiposition(ExactPositions(t, scheme, kLat, 0, kG), Options(scheme, 0));
+    ASSERT_TRUE(north.ok());
+    const double half = 0.5 * kEarthRateDph * std::cos(kLat * M_PI / 180) * M_PI / 180;
+    for (int i = 0; i < 2; ++i) {
+      const double c =
+          north->FindBudget(fmt::format("gyro.bias_dph[{}]", i))->components()[4].sensitivity;
+      if (scheme == MultipositionScheme::kEightPosition) {
+        EXPECT_NEAR(std::abs(c), half, kGyroScaleRelative * half) << i;
+      } else {
+        EXPECT_NEAR(c, 0, kGyroScaleRelative * half) << i;
+      }
+    }
+  }
+}
+
+// A noise model of a channel replaces its independent-stop covariance by A·Σ·Aᵀ with the
+// model's Σ (here white + Gauss–Markov, checked against the simulator's exact discrete
+// covariance of its means: the continuous form differs by O(dt/T_c) ≈ 2e-4); the estimates
+// do not change, and the independence warning names only the axes without a model.
+TEST(MultipositionTest, NoiseModelGivesTheSandwichCovarianceOfCorrelatedStops) {
+  constexpr double kDt = 0.01, kSettle = 10, kDwell = 120;
+  constexpr double kContinuousVsSampled = 2e-3;
+  const sim::ImuErrorParams t = sim::DrawImu(sim::ImuGrade::kTactical, 3);
+  auto pos = ExactPositions(t, MultipositionScheme::kSixteenPosition, kLat, 0, kG);
+  for (std::size_t k = 0; k < pos.size(); ++k) {
+    pos[k].f_mps2[1] += (k % 2 == 0 ? 3e-5 : -2e-5);  // residuals, so s > 0
+    pos[k].start_s = static_cast<double>(k) * (kSettle + kDwell) + kSettle;
+    pos[k].duration_s = kDwell;
+  }
+  MultipositionOptions o = Options(MultipositionScheme::kSixteenPosition);
+  Result<MultipositionResult> plain = AnalyzeMultiposition(pos, o);
+  const double n_a = 5e-4, b_a = 2.5e-4, tau_c = 120 / kGaussMarkovPeakTauPerTauC;
+  o.accel_noise[1] = {
+      .white = n_a, .bias_instability = b_a, .correlation_time_s = tau_c, .source = "test"};
+  Result<MultipositionResult> model = AnalyzeMultiposition(pos, o);
+  ASSERT_TRUE(plain.ok() && model.ok()) << model.status();
+  EXPECT_EQ(model->accelerometer.bias_mps2[1], plain->accelerometer.bias_mps2[1]);
+  EXPECT_EQ(model->fits[1].covariance_source, CovarianceSource::kNoiseModel);
+  EXPECT_EQ(model->fits[0].covariance_source, CovarianceSource::kResidualScatter);
+  // Σ of the simulator's sampled process: consecutive stops of settle + dwell samples.
+  const std::vector<double> c = sim::StopMeanCovariance(
+      16, std::llround(kSettle / kDt), std::llround(kDwell / kDt), n_a / std::sqrt(kDt),
+      sim::kGaussMarkovSigmaPerBiasInstability * b_a, tau_c, kDt);
+  const Eigen::MatrixXd sigma =
+      Eigen::Map<const Eigen::Matrix<double, -1, -1, Eigen::RowMajor>>(c.data(), 16, 16);
+  Eigen::MatrixXd x(16, 5);
+  for (int k = 0; k < 16; ++k) {
+    const Vec3 f = ReferenceAt(k + 1, kLat, 0, kG).f_body_mps2;
+    x.row(k) << 1, f[0], f[1], f[2], f[1] * f[1];
+  }
+  const Eigen::MatrixXd a = x.completeOrthogonalDecomposition().pseudoInverse();
+  const Eigen::MatrixXd want = a * sigma * a.transpose();
+  const Eigen::Map<const Eigen::Matrix<double, 5, 5, Eigen::RowMajor>> got(
+      model->fits[1].covariance.data());
+  for (int j = 0; j < 5; ++j) {
+    EXPECT_NEAR(std::sqrt(got(j, j)) / std::sqrt(want(j, j)), 1, kContinuousVsSampled) << j;
+  }
+  EXPECT_EQ(model->accelerometer.bias_mps2_uncertainty[1], std::sqrt(got(0, 0)));
+  // Type B with infinite dof: evaluated from the noise terms, not from this test's scatter.
+  const UncertaintyComponent& fit = model->budgets[2].components()[0];
+  EXPECT_THAT(fit.name, HasSubstr("noise model"));
+  EXPECT_EQ(fit.kind, UncertaintyKind::kTypeB);
+  EXPECT_TRUE(std::isinf(fit.dof));
+  EXPECT_THAT(model->warnings,
+              ::testing::Contains(AllOf(HasSubstr("uncertainties of accelerometer x, accelerometer "
+                                                  "z, gyro x, gyro y, gyro z treat"),
+                                        HasSubstr("independent"))));
+  for (int i = 0; i < 3; ++i) {
+    o.accel_noise[i] = o.accel_noise[1];
+    o.gyro_noise[i] = {.white = 0.05 * 60, .source = "test"};
+  }
+  Result<MultipositionResult> all = AnalyzeMultiposition(pos, o);
+  ASSERT_TRUE(all.ok());
+  EXPECT_THAT(all->warnings, ::testing::Not(::testing::Contains(HasSubstr("independent"))));
+  // A model needs the stops' times.
+  pos[3].duration_s = 0;
+  EXPECT_THAT(AnalyzeMultiposition(pos, o).status().message(),
+              HasSubstr("position 4: the accelerometer x noise model needs every position's "
+                        "start_s and duration_s"));
+  pos[3].duration_s = kDwell;
+  pos[3].start_s = pos[2].start_s + 1;
+  EXPECT_THAT(AnalyzeMultiposition(pos, o).status().message(), HasSubstr("overlap"));
 }
 
 // Table angle: independent random rotations of each position (σ_θ about each axis) acting

@@ -163,7 +163,13 @@ TEST_F(MultipositionCliTest, SixteenPositionJsonHasTheContractKeysAndRecoversThe
   EXPECT_EQ(j["options"]["latitude_deg"], 45.0);
   EXPECT_EQ(j["reference"]["gravity_source"], "WGS-84 normal gravity");
   EXPECT_NEAR(j["reference"]["gravity_mps2"].get<double>(), kG, 0.5e-8);  // check value, 8 dp
-  EXPECT_EQ(j["uncertainty"].size(), 9u);
+  // A budget per parameter: 15 accelerometer, 21 gyro (M_g estimated), each naming it.
+  ASSERT_EQ(j["uncertainty"].size(), 36u);
+  EXPECT_EQ(j["uncertainty"][0]["parameter"], "accelerometer.bias_mps2[0]");
+  EXPECT_EQ(j["uncertainty"][0]["components"].size(), 5u);
+  ASSERT_EQ(j["noise_model"].size(), 6u);
+  EXPECT_TRUE(j["noise_model"][0]["source"].is_null());  // the CLI takes no noise model
+  EXPECT_EQ(j["fits"][3]["covariance_source"], "residual scatter");
   EXPECT_EQ(j["solver"]["converged"], true);
   EXPECT_EQ(j["input"]["path"], path);
   EXPECT_EQ(j["software"]["name"], "gyrocal");

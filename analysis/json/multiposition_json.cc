@@ -15,6 +15,22 @@ using nlohmann::json;
 json V(const Vec3& v) { return json::array({Num(v[0]), Num(v[1]), Num(v[2])}); }
 json M(const Mat3& m) { return json::array({V(m[0]), V(m[1]), V(m[2])}); }
 
+// One channel's noise model (stop_noise.h) in the sensor's unit u: null source when none.
+json Noise(const char* sensor, int axis, const StopNoiseModel& m, const char* u) {
+  const std::string unit = u;
+  return {{"sensor", sensor},
+          {"axis", axis},
+          {"source", m.given() ? json(m.source) : json()},
+          {"white", Num(m.white)},
+          {"white_unit", unit + "*sqrt(s)"},
+          {"bias_instability", Num(m.bias_instability)},
+          {"bias_instability_unit", unit},
+          {"bias_instability_kind", m.correlation_time_s > 0 ? "gauss-markov" : "flicker"},
+          {"correlation_time_s", Num(m.correlation_time_s)},
+          {"rate_random_walk", Num(m.rate_random_walk)},
+          {"rate_random_walk_unit", unit + "/sqrt(s)"}};
+}
+
 }  // namespace
 
 json MultipositionResultToJson(const MultipositionResult& r) {
@@ -88,7 +104,9 @@ json MultipositionResultToJson(const MultipositionResult& r) {
                    {"f_residual_mps2", V(p.f_residual_mps2)},
                    {"omega_residual_dph", V(p.omega_residual_dph)},
                    {"f_normalized_residual", V(p.f_normalized_residual)},
-                   {"omega_normalized_residual", V(p.omega_normalized_residual)}});
+                   {"omega_normalized_residual", V(p.omega_normalized_residual)},
+                   {"start_s", Num(p.start_s)},
+                   {"duration_s", Num(p.duration_s)}});
   }
   j["residuals"] = res;
 
@@ -100,6 +118,7 @@ json MultipositionResultToJson(const MultipositionResult& r) {
                     {"parameters", f.parameters},
                     {"dof", f.dof},
                     {"sigma_source", SigmaSourceName(f.sigma_source)},
+                    {"covariance_source", CovarianceSourceName(f.covariance_source)},
                     {"chi2", Num(f.chi2)},
                     {"residual_rms", Num(f.residual_rms)},
                     {"residual_sigma", Num(f.residual_sigma)},
@@ -132,9 +151,19 @@ json MultipositionResultToJson(const MultipositionResult& r) {
                                       : "estimate-if-identifiable"},
       {"gyro_scale_misalignment_fixed", M(o.gyro_scale_misalignment_fixed)},
       {"rank_threshold", Num(o.rank_threshold)},
-      {"orientation_tolerance_g", Num(o.orientation_tolerance_g)}};
+      {"orientation_tolerance_g", Num(o.orientation_tolerance_g)},
+      {"latitude_uncertainty_deg", Num(o.latitude_uncertainty_deg)},
+      {"heading_uncertainty_deg", Num(o.heading_uncertainty_deg)}};
+  json noise = json::array();
+  for (int i = 0; i < 3; ++i) noise.push_back(Noise("accelerometer", i, o.accel_noise[i], "m/s^2"));
+  for (int i = 0; i < 3; ++i) noise.push_back(Noise("gyro", i, o.gyro_noise[i], "deg/h"));
+  j["noise_model"] = noise;
   json budgets = json::array();
-  for (const UncertaintyBudget& b : r.budgets) budgets.push_back(UncertaintyBudgetToJson(b));
+  for (std::size_t i = 0; i < r.budgets.size(); ++i) {
+    json b = UncertaintyBudgetToJson(r.budgets[i]);
+    if (i < r.budget_parameters.size()) b["parameter"] = r.budget_parameters[i];
+    budgets.push_back(std::move(b));
+  }
   j["uncertainty"] = budgets;
   j["solver"] = {{"converged", r.solver.converged},
                  {"iterations", r.solver.iterations},

@@ -18,11 +18,18 @@
 //
 // Weights: 1/σ² per position and axis, σ = the standard deviation of the position mean:
 // per position (PositionMeans::*_sigma_*) if given, else per sensor axis
-// (MultipositionOptions::*_sigma_*) if given, else unknown. Covariance (XᵀWX)⁻¹ with the
-// given σ; with σ unknown, equal weights and the covariance scaled by the residual
-// variance s² = Σr²/(n − p) (NaN with n = p). Either way the position means are taken as
-// independent: a bias instability correlated across stops makes the true errors larger
-// (1.1–1.9× for a Gauss–Markov instability peaking at the dwell time; docs/methods.md §9).
+// (MultipositionOptions::*_sigma_*) if given, else unknown (equal weights). The estimator
+// is θ = A·y, A = (XᵀWX)⁻¹XᵀW. Its covariance:
+// - with a noise model of the axis' channel (MultipositionOptions::accel_noise/gyro_noise,
+//   stop_noise.h): the sandwich A·Σ·Aᵀ with Σ the model's covariance of the stop means,
+//   correlated in time (the stops' times are PositionMeans::start_s/duration_s). The
+//   weights stay as above, so a noise model changes the uncertainties, never the estimates
+//   (docs/methods.md §9.5 says why not GLS);
+// - else (XᵀWX)⁻¹ with the given σ, or with σ unknown scaled by the residual variance
+//   s² = Σr²/(n − p) (NaN with n = p). These take the position means as independent: a
+//   bias instability correlated across stops makes the true errors larger (1.1–1.9× for a
+//   Gauss–Markov instability peaking at the dwell time; docs/methods.md §9), and a warning
+//   names the axes so treated.
 //
 // Identifiability: the design matrix of each sensor, columns scaled to unit length, is
 // decomposed by SVD; a singular value below rank_threshold × the largest is zero, and its
@@ -41,12 +48,15 @@
 // Pure; thread-safe.
 #pragma once
 
+#include <array>
 #include <limits>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "gyrocal/analysis/multiposition_model.h"
 #include "gyrocal/analysis/multiposition_scheme.h"
+#include "gyrocal/analysis/stop_noise.h"
 #include "gyrocal/analysis/uncertainty.h"
 #include "gyrocal/common/status.h"
 
@@ -62,6 +72,11 @@ struct PositionMeans {
   // every position gives all three or none does.
   Vec3 f_sigma_mps2{};
   Vec3 omega_sigma_dph{};
+  // The averaging interval: the time of the first averaged sample (any fixed origin) and
+  // the averaging duration (samples × sample period), s; duration 0: not given. Needed by
+  // a noise model (stop_noise.h), else unused.
+  double start_s = 0;
+  double duration_s = 0;
 };
 
 enum class GyroScaleMisalignmentMode : int {
@@ -99,6 +114,17 @@ struct MultipositionOptions {
   double rank_threshold = 1e-8;
   // Orientation check tolerance per accelerometer axis, fraction of g; (0, 1).
   double orientation_tolerance_g = 0.5;
+  // Noise models of the accelerometer (m/s²) and gyro (deg/h) channels x, y, z
+  // (stop_noise.h); one that gives no term leaves its axis to the independent-stop
+  // covariance. With any model given, every position needs its duration_s.
+  std::array<StopNoiseModel, 3> accel_noise{}, gyro_noise{};
+  // Standard uncertainty of the site latitude, deg (type B: the Earth-rate components and
+  // normal gravity follow it): 0.01° ≈ 1 km, a latitude read off a map.
+  double latitude_uncertainty_deg = 0.01;
+  // Standard uncertainty of the table heading, deg: one error δA common to every position
+  // (type B; it turns the horizontal Earth rate, e.g. the 8-position x/y gyro biases by
+  // ½·Ω·cos φ·δA): 0.1°, a heading set to a surveyed mark without a theodolite.
+  double heading_uncertainty_deg = 0.1;
 
   // INVALID_ARGUMENT naming the first offending field.
   Status Validate() const;
@@ -109,6 +135,11 @@ enum class SigmaSource : int { kPerPosition = 0, kPerSensor = 1, kResiduals = 2 
 // "per-position", "per-sensor", "residuals".
 const char* SigmaSourceName(SigmaSource s);
 
+// Where an axis' covariance comes from.
+enum class CovarianceSource : int { kGivenSigma = 0, kResidualScatter = 1, kNoiseModel = 2 };
+// "given sigma", "residual scatter", "noise model".
+const char* CovarianceSourceName(CovarianceSource s);
+
 // Fit statistics of one sensor axis.
 struct AxisFit {
   std::string sensor;  // "accelerometer" or "gyro"
@@ -117,6 +148,7 @@ struct AxisFit {
   int parameters = 0;  // p (estimated)
   int dof = 0;         // n − p
   SigmaSource sigma_source = SigmaSource::kResiduals;
+  CovarianceSource covariance_source = CovarianceSource::kResidualScatter;
   double chi2 = 0;          // Σ (r/σ)² with the given σ; Σ r²/s² = dof when from residuals
   double residual_rms = 0;  // sqrt(Σ r² / n), sensor unit (m/s² or deg/h)
   // With kResiduals: s = sqrt(Σ r²/(n − p)), sensor unit (NaN when dof = 0); else NaN.
@@ -184,6 +216,7 @@ struct PositionResidual {
   Vec3 omega_residual_dph{};
   Vec3 f_normalized_residual{};  // residual / σ (σ as used by the fit)
   Vec3 omega_normalized_residual{};
+  double start_s = 0, duration_s = 0;  // the position's averaging interval as given
 };
 
 struct SolverSummary {
@@ -207,17 +240,28 @@ struct MultipositionResult {
   std::vector<PositionResidual> residuals;  // in input order
   std::vector<AxisFit> fits;                // accelerometer x, y, z, gyro x, y, z
   SolverSummary solver;
-  // Budgets of accelerometer biases and scale factors (diagonal of I + M_a) and gyro
-  // biases: fit covariance (type A), gravity reference and table angle (type B).
+  // A budget for every estimated parameter (docs/methods.md §9.6): first the accelerometer
+  // bias and scale factor (diagonal of I + M_a) of x, y, z and the gyro biases x, y, z, then
+  // the accelerometer's off-diagonal I + M_a and K2, the gyro's I + M_g (when estimated) and
+  // G. Components, in this order: fit covariance, gravity reference, table angle, site
+  // latitude, table heading.
   std::vector<UncertaintyBudget> budgets;
+  // The parameter of each budget (same order), as AxisFit::parameter_names spells it, e.g.
+  // "accelerometer.bias_mps2[0]".
+  std::vector<std::string> budget_parameters;
   std::vector<std::string> warnings;
+
+  // The budget of `parameter`, or null.
+  const UncertaintyBudget* FindBudget(std::string_view parameter) const;
 };
 
 // Errors: INVALID_ARGUMENT for invalid options; the wrong number of positions for the
 // scheme; a position number out of range, duplicated or missing; a non-finite value or
 // negative σ; σ given for some positions or axes only; an orientation mismatch (naming
 // the position, the axis and what it reads); an accelerometer model the scheme cannot
-// identify. INTERNAL when Ceres fails or disagrees with the direct solution.
+// identify; a noise model that is invalid, or positions without a duration or whose
+// intervals overlap when one is given. INTERNAL when Ceres fails or disagrees with the direct
+// solution.
 Result<MultipositionResult> AnalyzeMultiposition(const std::vector<PositionMeans>& positions,
                                                  const MultipositionOptions& options);
 
