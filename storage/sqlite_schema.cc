@@ -186,6 +186,25 @@ WHEN NEW.job_id IS NOT NULL AND NEW.supersedes IS NULL AND EXISTS (
 BEGIN SELECT RAISE(ABORT, 'a job has one result; a correction supersedes it'); END;
 )sql";
 
+// A model's noise per channel (docs/storage.md): the terms the multi-position fit turns into
+// the covariance of its stop means. Models stored before have no rows: no noise model.
+constexpr const char* kMigration8 = R"sql(
+CREATE TABLE dut_model_noise (
+  model_id INTEGER NOT NULL REFERENCES dut_models(id),
+  position INTEGER NOT NULL CHECK (position >= 0),
+  channel TEXT NOT NULL,
+  white REAL NOT NULL CHECK (white >= 0),
+  white_unit TEXT NOT NULL,
+  bias_instability REAL NOT NULL CHECK (bias_instability >= 0),
+  bias_instability_unit TEXT NOT NULL,
+  correlation_time_s REAL NOT NULL CHECK (correlation_time_s >= 0),
+  rate_random_walk REAL NOT NULL CHECK (rate_random_walk >= 0),
+  rate_random_walk_unit TEXT NOT NULL,
+  PRIMARY KEY (model_id, position),
+  UNIQUE (model_id, channel)
+);
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -205,6 +224,8 @@ const std::vector<Migration>& Migrations() {
     m.push_back({3, "model manufacturer, display name and channels", kMigration3});
     m.push_back({4, "jobs by DUT", kMigration4});
     m.push_back({5, "one result per job", kMigration5});
+    // 6 and 7 come from other branches; this one is 8 (storage.md, "Migrations").
+    m.push_back({8, "model noise per channel", kMigration8});
     return m;
   }();
   return kMigrations;

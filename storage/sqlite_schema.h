@@ -7,7 +7,7 @@
 namespace gyrocal::storage::internal {
 
 struct Migration {
-  int version;       // 1, 2, ... contiguous
+  int version;       // 1, 2, ... increasing; the last is the schema version
   std::string name;  // recorded in schema_migrations
   std::string sql;   // a script of DDL statements
 };

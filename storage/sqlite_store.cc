@@ -48,10 +48,10 @@ Status SqliteStore::Migrate() {
   const std::int64_t current = row ? q->Int(0) : 0;
   q.reset();
   const auto& all = Migrations();
-  if (current > static_cast<std::int64_t>(all.size())) {
+  const std::int64_t known = all.empty() ? 0 : all.back().version;
+  if (current > known) {
     return FailedPreconditionError("database schema version " + std::to_string(current) +
-                                   " is newer than this gyrocal (" + std::to_string(all.size()) +
-                                   ")");
+                                   " is newer than this gyrocal (" + std::to_string(known) + ")");
   }
   for (const Migration& m : all) {
     if (m.version <= current) continue;
@@ -214,6 +214,50 @@ Result<int> CheckChannels(const DutModel& model) {
   return n;
 }
 
+// The noise model's entries (migration 8): each names a channel of the model, at most once;
+// every term finite and >= 0, at least one positive, a positive one with its unit. The
+// units themselves are the server's to check (they depend on the channel's quantity).
+Status CheckNoiseModel(const DutModel& model) {
+  const auto& list = model.noise_model;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string field = "model.noise_model[" + std::to_string(i) + "]";
+    const ChannelNoise& n = list[i];
+    const bool known = std::any_of(model.channel_list.begin(), model.channel_list.end(),
+                                   [&](const DutChannel& c) { return c.name == n.channel; });
+    if (!known) {
+      return InvalidArgumentError(field + ".channel: '" + n.channel +
+                                  "' is not a channel of the model");
+    }
+    for (std::size_t k = 0; k < i; ++k) {
+      if (list[k].channel == n.channel) {
+        return InvalidArgumentError(field + ".channel: '" + n.channel + "' is also noise_model[" +
+                                    std::to_string(k) + "]");
+      }
+    }
+    const std::pair<double, const std::string*> terms[] = {
+        {n.white, &n.white_unit},
+        {n.bias_instability, &n.bias_instability_unit},
+        {n.rate_random_walk, &n.rate_random_walk_unit}};
+    const char* names[] = {"white", "bias_instability", "rate_random_walk"};
+    bool any = false;
+    for (int t = 0; t < 3; ++t) {
+      const auto& [v, unit] = terms[t];
+      if (!std::isfinite(v) || v < 0) {
+        return InvalidArgumentError(field + "." + names[t] + ": must be finite and >= 0");
+      }
+      if (v > 0 && unit->empty()) {
+        return InvalidArgumentError(field + "." + names[t] + ".unit: must not be empty");
+      }
+      any = any || v > 0;
+    }
+    if (!any) return InvalidArgumentError(field + ": states no noise term (all are 0)");
+    if (!std::isfinite(n.correlation_time_s) || n.correlation_time_s < 0) {
+      return InvalidArgumentError(field + ".correlation_time_s: must be finite and >= 0");
+    }
+  }
+  return Status();
+}
+
 }  // namespace
 
 Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Context& ctx) {
@@ -223,6 +267,18 @@ Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Contex
   json channel_list = json::array();
   for (const DutChannel& c : model.channel_list) {
     channel_list.push_back({{"name", c.name}, {"unit", c.unit}});
+  }
+  GYROCAL_RETURN_IF_ERROR(CheckNoiseModel(model));
+  json noise = json::array();
+  for (const ChannelNoise& n : model.noise_model) {
+    noise.push_back({{"channel", n.channel},
+                     {"white", n.white},
+                     {"white_unit", n.white_unit},
+                     {"bias_instability", n.bias_instability},
+                     {"bias_instability_unit", n.bias_instability_unit},
+                     {"correlation_time_s", n.correlation_time_s},
+                     {"rate_random_walk", n.rate_random_walk},
+                     {"rate_random_walk_unit", n.rate_random_walk_unit}});
   }
   json limits = json::array();
   for (const SpecLimit& l : model.spec_limits) {
@@ -264,6 +320,25 @@ Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Contex
                                   .Bind(4, c.unit)
                                   .Run());
     }
+    for (std::size_t i = 0; i < model.noise_model.size(); ++i) {
+      GYROCAL_ASSIGN_OR_RETURN(
+          auto ni, db_->Prepare("INSERT INTO dut_model_noise(model_id, position, channel, white, "
+                                "white_unit, bias_instability, bias_instability_unit, "
+                                "correlation_time_s, rate_random_walk, rate_random_walk_unit) "
+                                "VALUES (?,?,?,?,?,?,?,?,?,?)"));
+      const ChannelNoise& n = model.noise_model[i];
+      GYROCAL_RETURN_IF_ERROR(ni->Bind(1, id)
+                                  .Bind(2, static_cast<std::int64_t>(i))
+                                  .Bind(3, n.channel)
+                                  .Bind(4, n.white)
+                                  .Bind(5, n.white_unit)
+                                  .Bind(6, n.bias_instability)
+                                  .Bind(7, n.bias_instability_unit)
+                                  .Bind(8, n.correlation_time_s)
+                                  .Bind(9, n.rate_random_walk)
+                                  .Bind(10, n.rate_random_walk_unit)
+                                  .Run());
+    }
     for (const SpecLimit& l : model.spec_limits) {
       GYROCAL_ASSIGN_OR_RETURN(auto li, db_->Prepare("INSERT INTO spec_limits(model_id, metric, "
                                                      "unit, lower_limit, upper_limit) VALUES "
@@ -282,7 +357,8 @@ Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Contex
                                        {"display_name", model.display_name},
                                        {"channels", channels},
                                        {"channel_list", channel_list},
-                                       {"spec_limits", limits}}
+                                       {"spec_limits", limits},
+                                       {"noise_model", noise}}
                                       .dump(-1, ' ', false, json::error_handler_t::replace),
                                   ctx));
     return LoadModel(id);
@@ -315,6 +391,20 @@ Result<DutModel> SqliteStore::LoadModel(std::int64_t id) {
     m.channel_list.push_back({c->Text(0), c->Text(1)});
   }
   c.reset();
+  // A model stored before migration 8 has no noise rows: no noise model.
+  GYROCAL_ASSIGN_OR_RETURN(
+      auto nq, db_->Prepare("SELECT channel, white, white_unit, bias_instability, "
+                            "bias_instability_unit, correlation_time_s, rate_random_walk, "
+                            "rate_random_walk_unit FROM dut_model_noise WHERE model_id = ? "
+                            "ORDER BY position"));
+  nq->Bind(1, id);
+  while (true) {
+    GYROCAL_ASSIGN_OR_RETURN(const bool more, nq->Step());
+    if (!more) break;
+    m.noise_model.push_back({nq->Text(0), nq->Double(1), nq->Text(2), nq->Double(3), nq->Text(4),
+                             nq->Double(5), nq->Double(6), nq->Text(7)});
+  }
+  nq.reset();
   GYROCAL_ASSIGN_OR_RETURN(auto l, db_->Prepare("SELECT metric, unit, lower_limit, upper_limit "
                                                 "FROM spec_limits WHERE model_id = ? ORDER BY "
                                                 "metric"));

@@ -92,10 +92,12 @@ class SqliteStoreTest : public StoreTest {
     ADD_FAILURE() << "no check " << check;
     return {};
   }
-  // Back from the version-5 shape to the version-2 one (migrations apply above the
-  // recorded maximum, so a test reshaping to an older version undoes the newer ones too).
+  // Back from the latest shape to the version-2 one (migrations apply above the recorded
+  // maximum, so a test reshaping to an older version undoes the newer ones too).
   static void UndoMigrationThree(RawDb& raw) {
-    // The later migrations first: 5, then 4.
+    // The later migrations first: 8, 5, then 4.
+    ASSERT_EQ(raw.Exec("DROP TABLE dut_model_noise"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 8"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DROP TRIGGER results_one_per_job"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 5"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DROP INDEX jobs_by_dut"), SQLITE_OK);
@@ -117,10 +119,11 @@ INSTANTIATE_TEST_SUITE_P(Sqlite, SqliteStoreTest,
 TEST_P(SqliteStoreTest, ConnectionSettingsAndMigrations) {
   RawDb raw(dir());
   EXPECT_EQ(raw.Scalar("PRAGMA journal_mode"), "wal");
-  const std::string latest = std::to_string(internal::Migrations().size());
+  const std::string latest = std::to_string(internal::Migrations().back().version);
+  const std::string count = std::to_string(internal::Migrations().size());
   EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"), latest);
   Reopen();  // migrations are not re-applied
-  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), latest);
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), count);
 }
 
 TEST_P(SqliteStoreTest, ImmutableTablesRejectUpdateAndDeleteInTheDatabase) {
@@ -241,7 +244,7 @@ TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
   Reopen();
   RawDb raw(dir());
   EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
-            std::to_string(internal::Migrations().size()));
+            std::to_string(internal::Migrations().back().version));
   auto models = store().ListDutModels();
   ASSERT_TRUE(models.ok()) << models.status();
   ASSERT_EQ(models->size(), 1u);

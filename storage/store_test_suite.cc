@@ -134,6 +134,60 @@ TEST_P(StoreTest, ModelManufacturerDisplayNameAndChannelsRoundTrip) {
       HasSubstr(R"("channel_list":[{"name":"gx","unit":"deg/s"},{"name":"ax","unit":"m/s^2"}])"));
 }
 
+// The noise model (migration 8) round-trips in the caller's order, and its audit entry
+// carries it; entries that name no channel of the model, repeat one, or state no term (or a
+// negative one, or a term without its unit) are refused naming the field.
+TEST_P(StoreTest, ModelNoiseModelRoundTripsAndIsValidated) {
+  DutModel m = NamedChannelModel();
+  m.noise_model = {{"gx", 0.05, "deg/sqrt(h)", 0.5, "deg/h", 63.4, 0.3, "deg/h/sqrt(h)"},
+                   {"ax", 4.9e-4, "m/s^2/sqrt(Hz)", 2.5e-4, "m/s^2", 0, 0, ""}};
+  auto created = store().CreateDutModel(m, Ctx(kT0));
+  ASSERT_TRUE(created.ok()) << created.status();
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) Reopen();
+    auto got = store().GetDutModel(created->id);
+    ASSERT_TRUE(got.ok()) << got.status();
+    EXPECT_EQ(got->noise_model, m.noise_model);
+  }
+  auto entries = store().ListAudit(0, 100);
+  ASSERT_TRUE(entries.ok());
+  EXPECT_THAT(
+      entries->back().details_json,
+      HasSubstr(R"("noise_model":[{"bias_instability":0.5,"bias_instability_unit":"deg/h")"));
+  // A model without one has none.
+  DutModel plain = NamedChannelModel();
+  plain.name = "IMU-3";
+  auto p = store().CreateDutModel(plain, Ctx(kT0));
+  ASSERT_TRUE(p.ok());
+  EXPECT_TRUE(p->noise_model.empty());
+  struct Case {
+    ChannelNoise entry;
+    std::string message;
+  };
+  const Case cases[] = {
+      {{"gz", 0.05, "deg/sqrt(h)", 0, "", 0, 0, ""},
+       "model.noise_model[1].channel: 'gz' is not a channel of the model"},
+      {{"gx", 0.05, "deg/sqrt(h)", 0, "", 0, 0, ""},
+       "model.noise_model[1].channel: 'gx' is also noise_model[0]"},
+      {{"ax", 0, "", 0, "", 0, 0, ""}, "model.noise_model[1]: states no noise term"},
+      {{"ax", -1, "m/s/sqrt(h)", 0, "", 0, 0, ""},
+       "model.noise_model[1].white: must be finite and >= 0"},
+      {{"ax", 0, "", 1e-4, "", 0, 0, ""},
+       "model.noise_model[1].bias_instability.unit: must not be empty"},
+      {{"ax", 0, "", 1e-4, "m/s^2", -5, 0, ""},
+       "model.noise_model[1].correlation_time_s: must be finite and >= 0"},
+  };
+  for (const Case& c : cases) {
+    DutModel bad = NamedChannelModel();
+    bad.name = "BAD";
+    bad.noise_model = {m.noise_model[0], c.entry};
+    Status st = store().CreateDutModel(bad, Ctx(kT0)).status();
+    EXPECT_EQ(st.code(), StatusCode::kInvalidArgument) << c.message;
+    EXPECT_THAT(st.message(), HasSubstr(c.message));
+  }
+  EXPECT_EQ(store().ListDutModels()->size(), 2u);
+}
+
 TEST_P(StoreTest, ModelChannelsAreValidated) {
   struct Case {
     std::vector<DutChannel> channels;

@@ -45,6 +45,23 @@ struct DutChannel {
   bool operator==(const DutChannel&) const = default;
 };
 
+// The noise of one channel of a DUT model (docs/api.md "Noise model"): the IEEE 952 terms
+// the multi-position fit needs for the covariance of its stop means, each a value in the
+// unit beside it (the server checks the units against the channel's); 0: the term is not
+// part of the model.
+struct ChannelNoise {
+  std::string channel;                // a channel of the model (DutChannel::name)
+  double white = 0;                   // ARW (gyro) or VRW (accelerometer), a density; >= 0
+  std::string white_unit;             // e.g. "deg/sqrt(h)", "m/s/sqrt(h)"
+  double bias_instability = 0;        // IEEE 952 B; >= 0
+  std::string bias_instability_unit;  // e.g. "deg/h", "m/s^2"
+  double correlation_time_s = 0;      // > 0: B is first-order Gauss–Markov; 0: flicker
+  double rate_random_walk = 0;        // K; >= 0
+  std::string rate_random_walk_unit;  // e.g. "deg/h/sqrt(h)"
+
+  bool operator==(const ChannelNoise&) const = default;
+};
+
 struct DutModel {
   std::int64_t id = 0;
   std::string name;                    // unique
@@ -59,6 +76,9 @@ struct DutModel {
   std::string display_name;              // free text, may be empty
   std::vector<DutChannel> channel_list;  // in channel order; empty for a model stored
                                          // before migration 3 or created with a count only
+  // Added in schema migration 8: at most one entry per channel, in the caller's order;
+  // empty when the model states no noise (every model stored before it).
+  std::vector<ChannelNoise> noise_model;
 };
 
 struct Dut {
