@@ -7,9 +7,9 @@ add_library(gyrocal_server STATIC job_types.cc job_limits.cc procedure.cc rate_p
             shock_procedure.cc)
 add_library(gyrocal::server ALIAS gyrocal_server)
 # What every API adapter shares: admission checks, verdicts, queued jobs' waiting reasons,
-# spec limits checked against the registry's metrics.
+# spec limits checked against the registry's metrics, a DUT's channel noise.
 target_sources(gyrocal_server PRIVATE job_admission.cc verdicts.cc waiting_reasons.cc
-                                     spec_limits.cc)
+                                     spec_limits.cc noise_models.cc)
 # The job engine (job_engine.h) and its step data blobs (step_codec.h).
 target_sources(gyrocal_server PRIVATE step_codec.cc job_engine.cc job_run.cc)
 target_include_directories(gyrocal_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -37,7 +37,7 @@ gyrocal_add_test(NAME server_job_engine_test SOURCES job_engine_test.cc step_cod
 
 # The registry, job admission and verdicts (no station needed), and the server config.
 gyrocal_add_test(NAME server_core_test SOURCES job_types_test.cc verdicts_test.cc spec_limits_test.cc
-                 serve_config_test.cc
+                 serve_config_test.cc noise_models_test.cc
                  LIBS gyrocal::server gyrocal::serve_config gyrocal::storage
                       gyrocal::hardware_testing)
 # The tests share server/test_rig.h (simulated stations for the server tests).

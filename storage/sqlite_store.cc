@@ -220,7 +220,7 @@ Result<int> CheckChannels(const DutModel& model) {
 Status CheckNoiseModel(const DutModel& model) {
   const auto& list = model.noise_model;
   for (std::size_t i = 0; i < list.size(); ++i) {
-    const std::string field = "model.noise_model[" + std::to_string(i) + "]";
+    const std::string field = "model.noise_model.channels[" + std::to_string(i) + "]";
     const ChannelNoise& n = list[i];
     const bool known = std::any_of(model.channel_list.begin(), model.channel_list.end(),
                                    [&](const DutChannel& c) { return c.name == n.channel; });
@@ -230,7 +230,7 @@ Status CheckNoiseModel(const DutModel& model) {
     }
     for (std::size_t k = 0; k < i; ++k) {
       if (list[k].channel == n.channel) {
-        return InvalidArgumentError(field + ".channel: '" + n.channel + "' is also noise_model[" +
+        return InvalidArgumentError(field + ".channel: '" + n.channel + "' is also channels[" +
                                     std::to_string(k) + "]");
       }
     }

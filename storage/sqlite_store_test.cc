@@ -234,7 +234,8 @@ TEST_P(SqliteStoreTest, MigrationTwoFillsTheVerdictOfExistingMetrics) {
 }
 
 TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
-  DutModel old{0, "FOG-OLD", "fog", 3, {{"bias_dph", "deg/h", std::nullopt, 1.0}}, 0, "", "", {}};
+  DutModel old{0, "FOG-OLD", "fog", 3,  {{"bias_dph", "deg/h", std::nullopt, 1.0}},
+               0, "",        "",    {}, {}};
   ASSERT_TRUE(store().CreateDutModel(old, Ctx(kT0)).ok());
   {
     // Back to the version-2 shape: no manufacturer, display name or channel table.
@@ -256,7 +257,7 @@ TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
   EXPECT_EQ(m.display_name, "");
   ASSERT_EQ(m.spec_limits.size(), 1u);
   // The migrated database takes a model with named channels.
-  DutModel named{0, "IMU-NEW", "mems_imu", 0, {}, 0, "ACME", "ACME IMU", {{"gz", "deg/s"}}};
+  DutModel named{0, "IMU-NEW", "mems_imu", 0, {}, 0, "ACME", "ACME IMU", {{"gz", "deg/s"}}, {}};
   auto created = store().CreateDutModel(named, Ctx(kT0));
   ASSERT_TRUE(created.ok()) << created.status();
   EXPECT_EQ(store().GetDutModel(created->id)->channel_list,

@@ -21,7 +21,8 @@ std::int64_t StoreTest::MakeDut(const std::string& serial) {
   if (models.ok() && !models->empty()) {
     model_id = models->front().id;
   } else {
-    DutModel m{0, "FOG-100", "fog", 3, {{"scale_factor_ppm", "ppm", -50.0, 50.0}}, 0, "", "", {}};
+    DutModel m{0, "FOG-100", "fog", 3,  {{"scale_factor_ppm", "ppm", -50.0, 50.0}},
+               0, "",        "",    {}, {}};
     auto created = store().CreateDutModel(m, Ctx(kT0));
     EXPECT_TRUE(created.ok()) << created.status();
     model_id = created.ok() ? created->id : 0;
@@ -59,6 +60,7 @@ TEST_P(StoreTest, ModelsRoundTripAndNamesAreUnique) {
       0,
       "",
       "",
+      {},
       {}};
   auto created = store().CreateDutModel(m, Ctx(kT0));
   ASSERT_TRUE(created.ok()) << created.status();
@@ -115,7 +117,7 @@ TEST_P(StoreTest, ModelManufacturerDisplayNameAndChannelsRoundTrip) {
     EXPECT_EQ(all->front().manufacturer, "ACME Inertial");
   }
   // A model given by count only keeps working: no names, empty texts.
-  DutModel counted{0, "FOG-1", "fog", 1, {}, 0, "", "", {}};
+  DutModel counted{0, "FOG-1", "fog", 1, {}, 0, "", "", {}, {}};
   auto c = store().CreateDutModel(counted, Ctx(kT0));
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->channels, 1);
@@ -166,16 +168,16 @@ TEST_P(StoreTest, ModelNoiseModelRoundTripsAndIsValidated) {
   };
   const Case cases[] = {
       {{"gz", 0.05, "deg/sqrt(h)", 0, "", 0, 0, ""},
-       "model.noise_model[1].channel: 'gz' is not a channel of the model"},
+       "model.noise_model.channels[1].channel: 'gz' is not a channel of the model"},
       {{"gx", 0.05, "deg/sqrt(h)", 0, "", 0, 0, ""},
-       "model.noise_model[1].channel: 'gx' is also noise_model[0]"},
-      {{"ax", 0, "", 0, "", 0, 0, ""}, "model.noise_model[1]: states no noise term"},
+       "model.noise_model.channels[1].channel: 'gx' is also channels[0]"},
+      {{"ax", 0, "", 0, "", 0, 0, ""}, "model.noise_model.channels[1]: states no noise term"},
       {{"ax", -1, "m/s/sqrt(h)", 0, "", 0, 0, ""},
-       "model.noise_model[1].white: must be finite and >= 0"},
+       "model.noise_model.channels[1].white: must be finite and >= 0"},
       {{"ax", 0, "", 1e-4, "", 0, 0, ""},
-       "model.noise_model[1].bias_instability.unit: must not be empty"},
+       "model.noise_model.channels[1].bias_instability.unit: must not be empty"},
       {{"ax", 0, "", 1e-4, "m/s^2", -5, 0, ""},
-       "model.noise_model[1].correlation_time_s: must be finite and >= 0"},
+       "model.noise_model.channels[1].correlation_time_s: must be finite and >= 0"},
   };
   for (const Case& c : cases) {
     DutModel bad = NamedChannelModel();
@@ -237,7 +239,7 @@ TEST_P(StoreTest, DutSerialIsUniquePerModel) {
   EXPECT_EQ(store().CreateDut(d->model_id, "SN1", Ctx(kT0)).status().code(),
             StatusCode::kAlreadyExists);
   EXPECT_EQ(store().ListAudit(0, 1000)->size(), audited);  // a failed call audits nothing
-  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0, "", "", {}}, Ctx(kT0));
+  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0, "", "", {}, {}}, Ctx(kT0));
   ASSERT_TRUE(other.ok());
   EXPECT_TRUE(store().CreateDut(other->id, "SN1", Ctx(kT0)).ok());
   EXPECT_EQ(store().CreateDut(9999, "SN2", Ctx(kT0)).status().code(), StatusCode::kNotFound);
@@ -482,7 +484,7 @@ TEST_P(StoreTest, ListDutsPagesByModel) {
   const std::int64_t a = MakeDut("SN1");
   const std::int64_t b = MakeDut("SN2");
   const std::int64_t model = store().GetDut(a)->model_id;
-  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0, "", "", {}}, Ctx(kT0));
+  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0, "", "", {}, {}}, Ctx(kT0));
   ASSERT_TRUE(other.ok());
   ASSERT_TRUE(store().CreateDut(other->id, "SN1", Ctx(kT0)).ok());
   const std::int64_t c = MakeDut("SN3");

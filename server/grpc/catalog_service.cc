@@ -5,6 +5,7 @@
 #include <cctype>
 
 #include "adapter.h"
+#include "gyrocal/server/noise_models.h"
 #include "gyrocal/server/spec_limits.h"
 #include "gyrocal/v1/catalog.grpc.pb.h"
 
@@ -47,6 +48,18 @@ void ModelToProto(const storage::DutModel& m, v1::DutModel* out) {
     s->set_unit(l.unit);
     if (l.lower) s->set_lower(*l.lower);
     if (l.upper) s->set_upper(*l.upper);
+  }
+  for (const storage::ChannelNoise& n : m.noise_model) {
+    v1::ChannelNoise* c = out->mutable_noise_model()->add_channels();
+    c->set_channel(n.channel);
+    auto term = [](double v, const std::string& unit, v1::NoiseTerm* t) {
+      t->set_value(v);
+      t->set_unit(unit);
+    };
+    term(n.white, n.white_unit, c->mutable_white());
+    term(n.bias_instability, n.bias_instability_unit, c->mutable_bias_instability());
+    c->set_correlation_time_s(n.correlation_time_s);
+    term(n.rate_random_walk, n.rate_random_walk_unit, c->mutable_rate_random_walk());
   }
   SetTime(out->mutable_create_time(), m.created_at_us);
 }
@@ -163,6 +176,15 @@ class Catalog final : public v1::CatalogService::Service {
             s, CheckSpecLimit(std::move(s), units, fmt::format("model.spec_limits[{}]", i)));
         row.spec_limits.push_back(s);
       }
+      std::vector<storage::ChannelNoise> noise;
+      for (const v1::ChannelNoise& c : m.noise_model().channels()) {
+        noise.push_back({c.channel(), c.white().value(), c.white().unit(),
+                         c.bias_instability().value(), c.bias_instability().unit(),
+                         c.correlation_time_s(), c.rate_random_walk().value(),
+                         c.rate_random_walk().unit()});
+      }
+      GYROCAL_ASSIGN_OR_RETURN(row.noise_model, CheckNoiseModel(std::move(noise), row.channel_list,
+                                                                "model.noise_model.channels"));
       GYROCAL_ASSIGN_OR_RETURN(storage::DutModel saved,
                                st_.store.CreateDutModel(row, Ctx(st_, user, "CreateDutModel")));
       ModelToProto(saved, out);

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <functional>
 #include <thread>
 
 #include "gyrocal/hardware/dds_samples.h"
@@ -226,6 +227,85 @@ TEST_F(GrpcServerTest, ModelManufacturerDisplayNameAndChannelsRoundTrip) {
   ASSERT_TRUE(catalog_->ListDutModels(Ctx(kOp).get(), {}, &list).ok());
   ASSERT_EQ(list.models_size(), 1);
   expect_as_given(list.models(0));
+}
+
+// A model's noise model (docs/api.md "Noise model") is stored with its units spelt as the
+// API lists them and read back; a unit of another quantity, a channel that is not a rate
+// or acceleration, a negative value and an entry without a term are refused naming the
+// field, and nothing is stored.
+TEST_F(GrpcServerTest, NoiseModelRoundTripsAndIsChecked) {
+  v1::CreateDutModelRequest mr;
+  v1::DutModel* in = mr.mutable_model();
+  in->set_model_id("imu-n");
+  in->set_kind(v1::DUT_KIND_IMU);
+  for (const auto& [name, unit] :
+       {std::pair{"gz", "deg/s"}, std::pair{"ax", "m/s^2"}, std::pair{"t", "degC"}}) {
+    v1::Channel* ch = in->add_channels();
+    ch->set_name(name);
+    ch->set_unit(unit);
+  }
+  v1::ChannelNoise* gz = in->mutable_noise_model()->add_channels();
+  gz->set_channel("gz");
+  gz->mutable_white()->set_value(0.05);
+  gz->mutable_white()->set_unit("deg/rt-hr");
+  gz->mutable_bias_instability()->set_value(0.5);
+  gz->mutable_bias_instability()->set_unit("dph");
+  gz->set_correlation_time_s(63.4);
+  v1::ChannelNoise* ax = in->mutable_noise_model()->add_channels();
+  ax->set_channel("ax");
+  ax->mutable_white()->set_value(4.9e-4);
+  ax->mutable_white()->set_unit("m/s2/sqrt(Hz)");
+  ax->mutable_rate_random_walk()->set_value(1e-4);
+  ax->mutable_rate_random_walk()->set_unit("m/s^2/sqrt(h)");
+  v1::DutModel created;
+  const grpc::Status s = catalog_->CreateDutModel(Ctx(kAdmin).get(), mr, &created);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  v1::GetDutModelRequest g;
+  g.set_model_id("imu-n");
+  v1::DutModel got;
+  ASSERT_TRUE(catalog_->GetDutModel(Ctx(kQa).get(), g, &got).ok());
+  ASSERT_EQ(got.noise_model().channels_size(), 2);
+  const v1::ChannelNoise& n = got.noise_model().channels(0);
+  EXPECT_EQ(n.channel(), "gz");
+  EXPECT_EQ(n.white().value(), 0.05);
+  EXPECT_EQ(n.white().unit(), "deg/sqrt(h)");
+  EXPECT_EQ(n.bias_instability().unit(), "deg/h");
+  EXPECT_EQ(n.correlation_time_s(), 63.4);
+  EXPECT_EQ(n.rate_random_walk().value(), 0);
+  EXPECT_EQ(got.noise_model().channels(1).white().unit(), "m/s^2/sqrt(Hz)");
+  EXPECT_EQ(got.noise_model().channels(1).rate_random_walk().unit(), "m/s^2/sqrt(h)");
+
+  struct Case {
+    std::function<void(v1::ChannelNoise*)> spoil;
+    std::string message;
+  };
+  const Case cases[] = {
+      {[](v1::ChannelNoise* c) { c->mutable_white()->set_unit("m/s/sqrt(h)"); },
+       "model.noise_model.channels[0].white.unit: 'm/s/sqrt(h)' is not one of deg/sqrt(h)"},
+      {[](v1::ChannelNoise* c) { c->set_channel("t"); },
+       "model.noise_model.channels[0].channel: 't' is in degC"},
+      {[](v1::ChannelNoise* c) { c->set_channel("gy"); },
+       "model.noise_model.channels[0].channel: 'gy' is not a channel of the model"},
+      {[](v1::ChannelNoise* c) { c->mutable_bias_instability()->set_value(-1); },
+       "model.noise_model.channels[0].bias_instability: must be finite and >= 0"},
+      {[](v1::ChannelNoise* c) {
+         c->clear_white();
+         c->clear_bias_instability();
+       },
+       "model.noise_model.channels[0]: states no noise term"},
+  };
+  for (const Case& c : cases) {
+    v1::CreateDutModelRequest bad = mr;
+    bad.mutable_model()->set_model_id("imu-bad");
+    c.spoil(bad.mutable_model()->mutable_noise_model()->mutable_channels(0));
+    v1::DutModel m;
+    const grpc::Status st = catalog_->CreateDutModel(Ctx(kAdmin).get(), bad, &m);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.message;
+    EXPECT_THAT(st.error_message(), HasSubstr(c.message));
+  }
+  v1::ListDutModelsResponse list;
+  ASSERT_TRUE(catalog_->ListDutModels(Ctx(kOp).get(), {}, &list).ok());
+  EXPECT_EQ(list.models_size(), 1);
 }
 
 TEST_F(GrpcServerTest, BadChannelIsInvalidArgumentNamingTheField) {
