@@ -88,6 +88,11 @@ class CountingProcedure final : public Procedure {
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& s) const override {
     return p_->Analyze(s);
   }
+  bool uses_dut_noise() const override { return p_->uses_dut_noise(); }
+  Result<ProcedureOutput> AnalyzeWithDut(const std::vector<StepData>& s,
+                                         const DutContext& dut) const override {
+    return p_->AnalyzeWithDut(s, dut);
+  }
 
  private:
   std::unique_ptr<Procedure> p_;
@@ -183,8 +188,9 @@ class JobEngineTest : public ::testing::Test {
     o.make_procedure = [this](std::string_view t, const nlohmann::json& p,
                               const StationContext& s) -> Result<std::unique_ptr<Procedure>> {
       GYROCAL_ASSIGN_OR_RETURN(auto inner, MakeProcedure(t, p, s));
-      return std::unique_ptr<Procedure>(
+      auto counting = std::unique_ptr<Procedure>(
           new CountingProcedure(std::move(inner), run_steps_, before_step_, fail_step_));
+      return wrap_ ? wrap_(std::move(counting)) : std::move(counting);
     };
     StationEntry e;
     e.context = station_;
@@ -219,6 +225,8 @@ class JobEngineTest : public ::testing::Test {
   std::function<void(int)> before_step_;  // runs before each RunStep (test hooks)
   std::function<Status(int)> fail_step_;  // then: an error fails that step instead
   std::function<void(int)> on_block_;     // after each block of a window (BorrowedAcquisition)
+  // When set, wraps every procedure the engine builds (after the counting one).
+  std::function<std::unique_ptr<Procedure>(std::unique_ptr<Procedure>)> wrap_;
   // File-system faults of the blob files (SqliteStoreOptions::blob_fault): an errno, or 0.
   std::function<int(std::string_view call, const std::string& path)> blob_fault_;
   // The table idle (mode 0), not merely stopping: what a job's end must leave.
@@ -262,6 +270,64 @@ TEST_F(JobEngineTest, CompletesWithResultMetricsBlobsAndAudit) {
   ASSERT_TRUE(v.ok());
   EXPECT_TRUE(v->ok());
   EXPECT_FALSE(e->Progress(id).has_value());  // only running jobs have progress
+}
+
+// A procedure whose analysis uses the DUT's channel noise (as multiposition does) and
+// records what the engine handed it.
+class NoiseSpyProcedure final : public Procedure {
+ public:
+  NoiseSpyProcedure(std::unique_ptr<Procedure> p, std::vector<ResolvedNoise>& seen)
+      : p_(std::move(p)), seen_(seen) {}
+  std::string_view type() const override { return p_->type(); }
+  const std::vector<StepPlan>& steps() const override { return p_->steps(); }
+  Result<StepData> RunStep(int index, ProcedureContext& ctx) override {
+    return p_->RunStep(index, ctx);
+  }
+  Result<ProcedureOutput> Analyze(const std::vector<StepData>& s) const override {
+    return p_->Analyze(s);
+  }
+  bool uses_dut_noise() const override { return true; }
+  Result<ProcedureOutput> AnalyzeWithDut(const std::vector<StepData>& s,
+                                         const DutContext& dut) const override {
+    seen_ = dut.noise;
+    return p_->Analyze(s);
+  }
+
+ private:
+  std::unique_ptr<Procedure> p_;
+  std::vector<ResolvedNoise>& seen_;
+};
+
+// The engine reads the DUT's channel noise for a procedure that uses it: here the noise
+// model of the DUT's model (docs/api.md "Noise model").
+TEST_F(JobEngineTest, AnAnalysisThatUsesTheDutNoiseGetsTheModelsNoiseModel) {
+  storage::Context ctx{"operator:test", "", kStartUs};
+  storage::DutModel m;
+  m.name = "fog-noise";
+  m.kind = "fog";
+  m.channel_list = {{"out", "mV"}};
+  m.noise_model = {{"out", 0.02, "deg/sqrt(h)", 0.05, "deg/h", 0, 0, ""}};
+  auto model = store_->CreateDutModel(m, ctx);
+  ASSERT_TRUE(model.ok()) << model.status();
+  auto dut = store_->CreateDut(model->id, "SN-noise", ctx);
+  ASSERT_TRUE(dut.ok());
+  storage::NewJob j;
+  j.request_id = "req-noise";
+  j.job_type = "rate_scale_factor";
+  j.dut_id = dut->id;
+  j.parameters_json = R"({"rates_dps":[100]})";
+  auto sub = store_->SubmitJob(j, ctx);
+  ASSERT_TRUE(sub.ok()) << sub.status();
+  std::vector<ResolvedNoise> seen;
+  wrap_ = [&](std::unique_ptr<Procedure> p) -> std::unique_ptr<Procedure> {
+    return std::make_unique<NoiseSpyProcedure>(std::move(p), seen);
+  };
+  auto e = Engine();
+  ASSERT_TRUE(e->RunOnce().ok());
+  ASSERT_EQ(Job(sub->job.id).state, JobState::kCompleted) << Job(sub->job.id).message;
+  ASSERT_EQ(seen.size(), 1u);
+  EXPECT_EQ(seen[0].noise, m.noise_model[0]);
+  EXPECT_EQ(seen[0].source, "DUT model fog-noise");
 }
 
 TEST_F(JobEngineTest, LimitInAnotherUnitFailsSayingWhy) {
@@ -792,6 +858,34 @@ TEST_F(StreamedStepTest, AnAllanRecordStreamsToItsBlobAndIsAnalysedFromTheMapped
   EXPECT_EQ(nlohmann::json::parse(r.summary_json), in_memory->analysis);
   EXPECT_FALSE(r.metrics.empty());
   EXPECT_TRUE(store_->Verify()->ok());
+  // The DUT's channel noise is now this result's noise terms (docs/api.md "Noise model"),
+  // unless its model states its own.
+  auto dut = store_->GetDut(j.dut_id);
+  auto model = store_->GetDutModel(dut->model_id);
+  ASSERT_TRUE(dut.ok() && model.ok());
+  auto noise = ResolveDutNoise(*store_, *dut, *model);
+  ASSERT_TRUE(noise.ok()) << noise.status();
+  ASSERT_EQ(noise->size(), 1u);
+  const ResolvedNoise& n = noise->front();
+  EXPECT_EQ(n.noise.channel, "out");
+  EXPECT_EQ(n.source, "Allan result " + std::to_string((*results)[0].id) + " (job " +
+                          std::to_string(id) + ")");
+  EXPECT_EQ(n.noise.correlation_time_s, 0);  // an Allan floor is flicker
+  bool arw = false;
+  for (const storage::Metric& m : r.metrics) {
+    if (m.metric != "allan.arw_deg_per_sqrt_h") continue;
+    arw = true;
+    EXPECT_EQ(n.noise.white, m.value);
+    EXPECT_EQ(n.noise.white_unit, "deg/sqrt(h)");
+  }
+  EXPECT_TRUE(arw);
+  storage::DutModel stated = *model;
+  stated.noise_model = {{"out", 0.05, "deg/sqrt(h)", 0, "", 0, 0, ""}};
+  noise = ResolveDutNoise(*store_, *dut, stated);
+  ASSERT_TRUE(noise.ok());
+  ASSERT_EQ(noise->size(), 1u);
+  EXPECT_EQ(noise->front().source, "DUT model " + model->name);
+  EXPECT_EQ(noise->front().noise, stated.noise_model[0]);
 }
 
 // A full disk while the record streams: its samples cannot be kept, so the job waits,

@@ -524,7 +524,21 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
     Publish();
   }
   Failpoint("engine.analysis");  // analyzing, nothing of the result stored yet
-  auto out = proc_->Analyze(data_);
+  // The DUT and its model: the spec limits, and the channels' noise for a procedure whose
+  // analysis uses it (the model's noise model, else the DUT's Allan results).
+  auto dut = store.GetDut(claimed_.job.dut_id);
+  if (!dut.ok()) return Fail("reading the DUT failed: " + dut.status().ToString());
+  auto model = store.GetDutModel(dut->model_id);
+  if (!model.ok()) return Fail("reading the DUT model failed: " + model.status().ToString());
+  DutContext dut_context;
+  if (proc_->uses_dut_noise()) {
+    auto noise = ResolveDutNoise(store, *dut, *model);
+    if (!noise.ok()) {
+      return Fail("reading the DUT's channel noise failed: " + noise.status().ToString());
+    }
+    dut_context.noise = *std::move(noise);
+  }
+  auto out = proc_->AnalyzeWithDut(data_, dut_context);
   if (!out.ok()) return Fail("the analysis of the steps' data failed: " + out.status().ToString());
   if (std::string w = StreamRestartWarning(data_); !w.empty()) {
     spdlog::warn("job {}: {}", id, w);
@@ -532,10 +546,6 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
     if (!warnings.is_array()) warnings = nlohmann::json::array();
     warnings.push_back(std::move(w));
   }
-  auto dut = store.GetDut(claimed_.job.dut_id);
-  if (!dut.ok()) return Fail("reading the DUT failed: " + dut.status().ToString());
-  auto model = store.GetDutModel(dut->model_id);
-  if (!model.ok()) return Fail("reading the DUT model failed: " + model.status().ToString());
 
   storage::NewResult res;
   res.job_id = id;

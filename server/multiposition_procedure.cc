@@ -79,7 +79,17 @@ class MultipositionProcedure final : public Procedure {
   }
 
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {
+    return AnalyzeWithDut(steps, {});
+  }
+  bool uses_dut_noise() const override { return true; }
+
+  // The stop means, their averaging intervals (station time) and, for each channel with a
+  // noise model (the DUT's, as the engine found it), the covariance of the means follows
+  // it (docs/methods.md §9.5).
+  Result<ProcedureOutput> AnalyzeWithDut(const std::vector<StepData>& steps,
+                                         const DutContext& dut) const override {
     std::vector<analysis::PositionMeans> means;
+    std::vector<std::string> units(6);  // of the six channels, as the stream gives them
     for (const StepData& d : steps) {
       analysis::PositionMeans m;
       m.position = d.meta.at("position").get<int>();
@@ -90,9 +100,12 @@ class MultipositionProcedure final : public Procedure {
         return InvalidArgumentError(
             fmt::format("multiposition: position {} has no samples after settling", m.position));
       }
+      m.start_s = w.t0_s + static_cast<double>(skip) * w.dt_s;
+      m.duration_s = static_cast<double>(w.rows - skip) * w.dt_s;
       for (std::size_t j = 0; j < 6; ++j) {
         GYROCAL_ASSIGN_OR_RETURN(std::size_t c, w.Find("dut." + channels_[j]));
         const std::string& unit = w.channels[c].unit;
+        units[j] = unit;
         double scale = 1;  // to m/s² (accelerometers) or deg/h (gyros)
         if (j < 3 && unit != "m/s^2") {
           return FailedPreconditionError(
@@ -122,38 +135,68 @@ class MultipositionProcedure final : public Procedure {
     o.height_m = station_.height_m;
     o.heading_deg = station_.heading_deg;
     o.gravity_mps2 = station_.gravity_mps2;
+    if (std::isfinite(station_.latitude_uncertainty_deg)) {
+      o.latitude_uncertainty_deg = station_.latitude_uncertainty_deg;
+    }
+    if (std::isfinite(station_.heading_uncertainty_deg)) {
+      o.heading_uncertainty_deg = station_.heading_uncertainty_deg;
+    }
+    std::vector<std::string> noise_warnings;
+    for (std::size_t j = 0; j < 6; ++j) {
+      for (const ResolvedNoise& rn : dut.noise) {
+        if (rn.noise.channel != channels_[j]) continue;
+        Result<FitNoise> f = NoiseInFitUnits(rn.noise, units[j]);
+        if (!f.ok()) {
+          // A noise model that does not fit the stream's channel is not used; the
+          // independence warning then names the axis.
+          noise_warnings.push_back(fmt::format("the noise model of dut.{} ({}) is not used: {}",
+                                               channels_[j], rn.source, f.status().message()));
+          continue;
+        }
+        analysis::StopNoiseModel& m = j < 3 ? o.accel_noise[j] : o.gyro_noise[j - 3];
+        m = {f->white, f->bias_instability, f->correlation_time_s, f->rate_random_walk, rn.source};
+      }
+    }
     GYROCAL_ASSIGN_OR_RETURN(analysis::MultipositionResult r,
                              analysis::AnalyzeMultiposition(means, o));
+    r.warnings.insert(r.warnings.end(), noise_warnings.begin(), noise_warnings.end());
     ProcedureOutput out;
     out.analysis = analysis::MultipositionResultToJson(r);
+    // A metric's standard uncertainty is its budget's combined one (fit and type B inputs).
+    auto u = [&](const std::string& parameter) {
+      const analysis::UncertaintyBudget* b = r.FindBudget(parameter);
+      GYROCAL_CHECK(b != nullptr, "multiposition: no budget for " + parameter);
+      return b->combined_standard_uncertainty();
+    };
     const analysis::AccelerometerEstimate& a = r.accelerometer;
     const analysis::GyroEstimate& g = r.gyro;
     for (std::size_t i = 0; i < 3; ++i) {
       const std::string x = kAxisLetter[i];
-      out.metrics.push_back(
-          {"accel.bias_" + x + "_mps2", a.bias_mps2[i], "m/s^2", a.bias_mps2_uncertainty[i]});
+      out.metrics.push_back({"accel.bias_" + x + "_mps2", a.bias_mps2[i], "m/s^2",
+                             u(fmt::format("accelerometer.bias_mps2[{}]", i))});
     }
     for (std::size_t i = 0; i < 3; ++i) {
       for (std::size_t j = 0; j < 3; ++j) {
         out.metrics.push_back(
             {fmt::format("accel.scale_misalignment_{}{}", kAxisLetter[i], kAxisLetter[j]),
-             a.scale_misalignment[i][j], "1", a.scale_misalignment_uncertainty[i][j]});
+             a.scale_misalignment[i][j], "1",
+             u(fmt::format("accelerometer.scale_misalignment[{}][{}]", i, j))});
       }
     }
     for (std::size_t i = 0; i < 3; ++i) {
       out.metrics.push_back({fmt::format("accel.k2_{}_per_mps2", kAxisLetter[i]), a.k2_per_mps2[i],
-                             "1/(m/s^2)", a.k2_per_mps2_uncertainty[i]});
+                             "1/(m/s^2)", u(fmt::format("accelerometer.k2_per_mps2[{}]", i))});
     }
     for (std::size_t i = 0; i < 3; ++i) {
       out.metrics.push_back({fmt::format("gyro.bias_{}_dph", kAxisLetter[i]), g.bias_dph[i],
-                             "deg/h", g.bias_dph_uncertainty[i]});
+                             "deg/h", u(fmt::format("gyro.bias_dph[{}]", i))});
     }
     for (std::size_t i = 0; i < 3; ++i) {
       for (std::size_t j = 0; j < 3; ++j) {
         out.metrics.push_back(
             {fmt::format("gyro.g_sensitivity_{}{}_dph_per_g", kAxisLetter[i], kAxisLetter[j]),
              g.g_sensitivity_dph_per_g[i][j], "deg/h/g",
-             g.g_sensitivity_dph_per_g_uncertainty[i][j]});
+             u(fmt::format("gyro.g_sensitivity_dph_per_g[{}][{}]", i, j))});
       }
     }
     if (g.scale_misalignment_estimated) {  // 16-position only
@@ -161,7 +204,8 @@ class MultipositionProcedure final : public Procedure {
         for (std::size_t j = 0; j < 3; ++j) {
           out.metrics.push_back(
               {fmt::format("gyro.scale_misalignment_{}{}", kAxisLetter[i], kAxisLetter[j]),
-               g.scale_misalignment[i][j], "1", g.scale_misalignment_uncertainty[i][j]});
+               g.scale_misalignment[i][j], "1",
+               u(fmt::format("gyro.scale_misalignment[{}][{}]", i, j))});
         }
       }
     }

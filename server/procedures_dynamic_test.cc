@@ -55,6 +55,11 @@ sim::GyroErrorParams CleanGyro(double rate_hz) {
 // it): every estimate within 7.5σ of the IMU's truth — k = 5 (a seeded draw beyond 5σ is a
 // bias) times 1.5 for the Gauss–Markov instability that makes the stop-independent fit
 // 1.3–1.5× optimistic (tests/sim_lab_integration_test.cc, analysis/multiposition_mc_test.cc).
+// The same steps analysed with the DUT's noise model (as the engine finds it in the DUT's
+// model: the IMU's white noise and Gauss–Markov instability, docs/api.md "Noise model")
+// need no such factor: their uncertainties hold for the correlated stops, so k = 5; no
+// independence warning is left, and every metric's uncertainty is its budget's combined
+// one, which lists the noise-model fit and the latitude and heading inputs.
 TEST(DynamicProceduresTest, SixteenPositionsRecoverTheImuModel) {
   // lab_config.cc position_table defaults: 3 axes (inner z, middle x, outer z), 300 deg/s,
   // 200 deg/s², 100 Hz, physics 1 ms.
@@ -73,33 +78,110 @@ TEST(DynamicProceduresTest, SixteenPositionsRecoverTheImuModel) {
   ASSERT_TRUE(p.ok()) << p.status();
   ASSERT_EQ((*p)->steps().size(), 16u);
   SimContext ctx(*r.table, *r.acq);
-  Result<ProcedureOutput> out = RunAll(**p, ctx);
+  std::vector<StepData> steps;
+  for (int i = 0; i < 16; ++i) {
+    Result<StepData> d = (*p)->RunStep(i, ctx);
+    ASSERT_TRUE(d.ok()) << d.status();
+    steps.push_back(*std::move(d));
+  }
+  Result<ProcedureOutput> out = (*p)->Analyze(steps);
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_EQ(out->analysis.at("kind"), "multiposition");
-  constexpr double kK = 5 * 1.5;
-  constexpr const char* kXyz[] = {"x", "y", "z"};
-  double worst = 0;
-  const auto check = [&](const std::string& key, double want) {
-    const MetricValue& m = Get(*out, key);
-    ASSERT_GT(m.standard_uncertainty, 0) << key;
-    EXPECT_NEAR(m.value, want, kK * m.standard_uncertainty) << key;
-    worst = std::max(worst, std::abs(m.value - want) / m.standard_uncertainty);
-  };
-  for (std::size_t i = 0; i < 3; ++i) {
-    const std::string x = kXyz[i];
-    check("accel.bias_" + x + "_mps2", truth.accel_bias_mps2[i]);
-    check("accel.k2_" + x + "_per_mps2", truth.accel_k2_per_mps2[i]);
-    check("gyro.bias_" + x + "_dph", truth.gyro_bias_dph[i]);
-    for (std::size_t j = 0; j < 3; ++j) {
-      const std::string xy = x + kXyz[j];
-      check("accel.scale_misalignment_" + xy, truth.accel_scale_misalignment[i][j]);
-      check("gyro.g_sensitivity_" + xy + "_dph_per_g", truth.gyro_g_sensitivity_dph_per_g[i][j]);
-      check("gyro.scale_misalignment_" + xy, truth.gyro_scale_misalignment[i][j]);  // 16-pos.
-    }
+  EXPECT_TRUE((*p)->uses_dut_noise());
+  const sim::ImuGradeSpec spec = sim::GradeSpec(sim::ImuGrade::kTactical);
+  DutContext dut;
+  for (const char* a : {"ax", "ay", "az"}) {
+    dut.noise.push_back(
+        {{a, spec.accel_noise_density_mps2_per_sqrt_hz, "m/s^2/sqrt(Hz)",
+          spec.accel_bias_instability_mps2, "m/s^2", truth.bias_instability_tau_c_s, 0, ""},
+         "DUT model imu-t"});
   }
+  for (const char* g : {"gx", "gy", "gz"}) {
+    dut.noise.push_back(
+        {{g, spec.gyro_arw_deg_per_sqrt_h, "deg/sqrt(h)", spec.gyro_bias_instability_dph, "deg/h",
+          truth.bias_instability_tau_c_s, 0, ""},
+         "DUT model imu-t"});
+  }
+  Result<ProcedureOutput> modelled = (*p)->AnalyzeWithDut(steps, dut);
+  ASSERT_TRUE(modelled.ok()) << modelled.status();
+  constexpr const char* kXyz[] = {"x", "y", "z"};
+  const auto check_all = [&](const ProcedureOutput& o, double k, const char* what) {
+    double worst = 0;
+    const auto check = [&](const std::string& key, double want) {
+      const MetricValue& m = Get(o, key);
+      ASSERT_GT(m.standard_uncertainty, 0) << key;
+      EXPECT_NEAR(m.value, want, k * m.standard_uncertainty) << what << " " << key;
+      worst = std::max(worst, std::abs(m.value - want) / m.standard_uncertainty);
+    };
+    for (std::size_t i = 0; i < 3; ++i) {
+      const std::string x = kXyz[i];
+      check("accel.bias_" + x + "_mps2", truth.accel_bias_mps2[i]);
+      check("accel.k2_" + x + "_per_mps2", truth.accel_k2_per_mps2[i]);
+      check("gyro.bias_" + x + "_dph", truth.gyro_bias_dph[i]);
+      for (std::size_t j = 0; j < 3; ++j) {
+        const std::string xy = x + kXyz[j];
+        check("accel.scale_misalignment_" + xy, truth.accel_scale_misalignment[i][j]);
+        check("gyro.g_sensitivity_" + xy + "_dph_per_g", truth.gyro_g_sensitivity_dph_per_g[i][j]);
+        check("gyro.scale_misalignment_" + xy, truth.gyro_scale_misalignment[i][j]);  // 16-pos.
+      }
+    }
+    std::printf("multiposition (%s): worst |error|/sigma = %.2f\n", what, worst);
+    return worst;
+  };
+  RecordProperty("worst_normalised_error",
+                 std::to_string(check_all(*out, 5 * 1.5, "independent stops")));
+  check_all(*modelled, 5, "noise model");
   EXPECT_EQ(Get(*out, "gyro.bias_x_dph").unit, "deg/h");
-  RecordProperty("worst_normalised_error", std::to_string(worst));
-  std::printf("multiposition: worst |error|/sigma = %.2f\n", worst);
+
+  const nlohmann::json& j = modelled->analysis;
+  for (const nlohmann::json& w : j.at("warnings")) {
+    EXPECT_EQ(w.get<std::string>().find("independent"), std::string::npos) << w;
+  }
+  bool plain_warned = false;
+  for (const nlohmann::json& w : out->analysis.at("warnings")) {
+    plain_warned = plain_warned || w.get<std::string>().find("independent") != std::string::npos;
+  }
+  EXPECT_TRUE(plain_warned);
+  ASSERT_EQ(j.at("noise_model").size(), 6u);
+  for (const nlohmann::json& n : j.at("noise_model")) {
+    EXPECT_EQ(n.at("source"), "DUT model imu-t");
+    EXPECT_EQ(n.at("bias_instability_kind"), "gauss-markov");
+  }
+  EXPECT_NEAR(j.at("noise_model")[3].at("white").get<double>(), 60 * spec.gyro_arw_deg_per_sqrt_h,
+              1e-12);
+  for (const nlohmann::json& f : j.at("fits")) EXPECT_EQ(f.at("covariance_source"), "noise model");
+  // Every metric has its budget; the metric's uncertainty is the budget's combined one.
+  ASSERT_EQ(j.at("uncertainty").size(), 36u);
+  for (const nlohmann::json& b : j.at("uncertainty")) {
+    std::vector<std::string> names;
+    for (const nlohmann::json& c : b.at("components")) names.push_back(c.at("name"));
+    ASSERT_EQ(names.size(), 5u) << b.at("parameter");
+    EXPECT_EQ(names[0], "fit covariance (noise model, correlated stops)");
+    EXPECT_EQ(b.at("components")[0].at("type"), "B");
+    EXPECT_EQ(names[3], "site latitude (Earth rate and normal gravity)");
+    EXPECT_EQ(names[4], "table heading (one error common to every position)");
+  }
+  const auto budget_u = [&](const std::string& parameter) {
+    for (const nlohmann::json& b : j.at("uncertainty")) {
+      if (b.at("parameter") == parameter)
+        return b.at("combined_standard_uncertainty").get<double>();
+    }
+    ADD_FAILURE() << "no budget for " << parameter;
+    return 0.0;
+  };
+  EXPECT_EQ(Get(*modelled, "gyro.bias_y_dph").standard_uncertainty, budget_u("gyro.bias_dph[1]"));
+  EXPECT_EQ(Get(*modelled, "accel.scale_misalignment_zx").standard_uncertainty,
+            budget_u("accelerometer.scale_misalignment[2][0]"));
+  EXPECT_EQ(Get(*modelled, "gyro.g_sensitivity_xz_dph_per_g").standard_uncertainty,
+            budget_u("gyro.g_sensitivity_dph_per_g[0][2]"));
+  // The heading error moves the Earth-rate-driven gyro scale/misalignment (30° here), so its
+  // budget carries it.
+  const nlohmann::json* mg = nullptr;
+  for (const nlohmann::json& b : j.at("uncertainty")) {
+    if (b.at("parameter") == "gyro.scale_misalignment[0][1]") mg = &b;
+  }
+  ASSERT_NE(mg, nullptr);
+  EXPECT_GT(mg->at("components")[4].at("contribution").get<double>(), 0);
 }
 
 // The DUT's 2nd-order low-pass as the simulator realises it: bilinear transform prewarped

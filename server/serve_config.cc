@@ -7,6 +7,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -186,6 +187,12 @@ Result<ServeConfig> ParseServeConfig(const std::string& text, const std::string&
     GYROCAL_RETURN_IF_ERROR(r.Number("height_m", &c.height_m));
     GYROCAL_RETURN_IF_ERROR(r.Number("heading_deg", &c.heading_deg));
     GYROCAL_RETURN_IF_ERROR(r.Number("gravity_mps2", &c.gravity_mps2));
+    for (const auto& [key, v] : {std::pair{"latitude_uncertainty_deg", &c.latitude_uncertainty_deg},
+                                 {"heading_uncertainty_deg", &c.heading_uncertainty_deg}}) {
+      if (!t->contains(key)) continue;  // not stated: the method's default (NaN)
+      GYROCAL_RETURN_IF_ERROR(r.Number(key, v));
+      GYROCAL_RETURN_IF_ERROR(r.Require(std::isfinite(*v) && *v >= 0, key, "must be >= 0"));
+    }
     GYROCAL_RETURN_IF_ERROR(r.Finish());
   }
   if (const toml::array* a = top.Array("station")) {

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace gyrocal::server {
 namespace {
 
@@ -55,6 +57,25 @@ TEST(ServeConfigTest, ParsesWithDefaults) {
   EXPECT_EQ(s.certificate->due_on_us - s.certificate->calibrated_on_us, 365LL * 86'400'000'000);
   EXPECT_EQ(c->stations[1].job_types,
             (std::vector<std::string>{"multiposition", "allan_variance", "rate_scale_factor"}));
+}
+
+// [site] latitude_uncertainty_deg and heading_uncertainty_deg: NaN (the method's defaults)
+// unless stated; a negative one is refused naming the key.
+TEST(ServeConfigTest, SiteUncertaintiesAreOptional) {
+  auto c = ParseServeConfig(kGood, "s.toml");
+  ASSERT_TRUE(c.ok());
+  EXPECT_TRUE(std::isnan(c->latitude_uncertainty_deg));
+  EXPECT_TRUE(std::isnan(c->heading_uncertainty_deg));
+  c = ParseServeConfig(
+      "[site]\nlatitude_deg = 52\nlatitude_uncertainty_deg = 1e-4\nheading_uncertainty_deg = "
+      "0.02\n",
+      "s.toml");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->latitude_uncertainty_deg, 1e-4);
+  EXPECT_EQ(c->heading_uncertainty_deg, 0.02);
+  auto e = ParseServeConfig("[site]\nheading_uncertainty_deg = -1\n", "s.toml");
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.status().message().find("heading_uncertainty_deg"), std::string::npos) << e.status();
 }
 
 TEST(ServeConfigTest, ErrorsNameFileLineAndKey) {

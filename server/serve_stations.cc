@@ -137,6 +137,8 @@ ServeStations ConnectStations(const ServeConfig& config, std::uint64_t owner_id)
     ctx.height_m = config.height_m;
     ctx.heading_deg = config.heading_deg;
     ctx.gravity_mps2 = config.gravity_mps2;
+    ctx.latitude_uncertainty_deg = config.latitude_uncertainty_deg;
+    ctx.heading_uncertainty_deg = config.heading_uncertainty_deg;
     ctx.limits = config.limits;
     if (s.certificate) {
       ctx.certificate = s.certificate->number;

@@ -22,7 +22,7 @@ class VerifyCliTest : public CliTest {
     if (!opened.ok()) return "";
     storage::Store& s = **opened;
     const storage::Context ctx{"test", "cli test", 1'700'000'000'000'000};
-    auto model = s.CreateDutModel({0, "FOG-1", "fog", 1, {}, 0, "", "", {}}, ctx);
+    auto model = s.CreateDutModel({0, "FOG-1", "fog", 1, {}, 0, "", "", {}, {}}, ctx);
     EXPECT_TRUE(model.ok());
     auto dut = s.CreateDut(model->id, "SN1", ctx);
     EXPECT_TRUE(dut.ok());

@@ -10,6 +10,7 @@
 // Thread-safety: a procedure is used by one job thread.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <span>
@@ -23,6 +24,7 @@
 #include "gyrocal/hardware/turntable.h"
 #include "gyrocal/hardware/window.h"
 #include "gyrocal/server/job_limits.h"
+#include "gyrocal/server/noise_models.h"
 
 namespace gyrocal::server {
 
@@ -35,6 +37,10 @@ struct StationContext {
   double height_m = 0;
   double heading_deg = 0;
   double gravity_mps2 = 0;  // 0: WGS-84 normal gravity
+  // Standard uncertainties of the site latitude and of the table heading, deg ([site] of
+  // the server config); NaN: not stated, the method's default applies (docs/methods.md §9.6).
+  double latitude_uncertainty_deg = std::numeric_limits<double>::quiet_NaN();
+  double heading_uncertainty_deg = std::numeric_limits<double>::quiet_NaN();
   std::string certificate;  // reference standard certificate number
   // Relative standard uncertainty of the reference rate/angle scale (certificate, k = 1).
   double reference_relative_uncertainty = 0;
@@ -81,6 +87,13 @@ struct MetricValue {
   double standard_uncertainty = 0;  // NaN when the method gives none
 };
 
+// What the store says about the job's DUT, for a procedure that asks for it
+// (Procedure::uses_dut_noise): the noise of its channels as ResolveDutNoise finds it (empty
+// for a procedure that does not ask).
+struct DutContext {
+  std::vector<ResolvedNoise> noise;  // at most one per channel
+};
+
 struct ProcedureOutput {
   nlohmann::json analysis;  // the analysis JSON contract (docs/analysis-json.md)
   std::vector<MetricValue> metrics;
@@ -116,6 +129,15 @@ class Procedure {
   virtual Result<StepData> RunStep(int index, ProcedureContext& ctx) = 0;
   // Pure: the steps' data (all of them, in order) → analysis JSON and metrics.
   virtual Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const = 0;
+  // True: the analysis uses the DUT's channel noise (DutContext), which the engine then reads
+  // from the store and hands to AnalyzeWithDut.
+  virtual bool uses_dut_noise() const { return false; }
+  // Pure, as Analyze, with what the store says about the DUT; the engine calls this one. The
+  // default ignores the DUT.
+  virtual Result<ProcedureOutput> AnalyzeWithDut(const std::vector<StepData>& steps,
+                                                 const DutContext& /*dut*/) const {
+    return Analyze(steps);
+  }
 };
 
 // Builds the procedure of a job type (the registry of job_types.h: its entry's `make`) from

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <chrono>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -56,6 +57,10 @@ struct ServeConfig {
   // [limits]: every job's bounds (job_limits.h), at admission and in the procedures.
   JobLimits limits;
   double latitude_deg = 0, height_m = 0, heading_deg = 0, gravity_mps2 = 0;
+  // [site] latitude_uncertainty_deg, heading_uncertainty_deg (standard uncertainties, >= 0);
+  // NaN when not stated: the multi-position method's defaults apply (docs/methods.md §9.6).
+  double latitude_uncertainty_deg = std::numeric_limits<double>::quiet_NaN();
+  double heading_uncertainty_deg = std::numeric_limits<double>::quiet_NaN();
   std::vector<ServeStation> stations;
 };
 
