@@ -5,9 +5,10 @@
 # (`gyrocal sim`, deploy/lab-sim.toml: four turntables on loopback Modbus TCP + DDS, one
 # tactical IMU mounted on each) and the server (`gyrocal serve`, deploy/gyrocal-server.toml,
 # embedded SQLite under the output directory). Then, through the gRPC API with the gyrocal
-# CLI: registers a DUT model with spec limits and a DUT, submits a plan with all five job
-# types, follows it live, prints every result with its verdict and the plan's overall
-# verdict, stops the server and checks the records with `gyrocal verify`.
+# CLI: registers a DUT model with spec limits and the IMU's noise model (docs/api.md "Noise
+# model") and a DUT, submits a plan with all five job types, follows it live, prints every
+# result with its verdict and the plan's overall verdict, stops the server and checks the
+# records with `gyrocal verify`.
 #
 # Usage: deploy/demo.sh [output directory, default ./demo-out]
 # Environment: GYROCAL_DEMO_SPEED (simulated time per real second, default 10).
