@@ -81,7 +81,17 @@ class MultipositionProcedure final : public Procedure {
   }
 
   Result<ProcedureOutput> Analyze(const std::vector<StepData>& steps) const override {
+    return AnalyzeWithDut(steps, {});
+  }
+  bool uses_dut_noise() const override { return true; }
+
+  // The stop means, their averaging intervals (station time) and, for each channel with a
+  // noise model (the DUT's, as the engine found it), the covariance of the means follows
+  // it (docs/methods.md §9.5).
+  Result<ProcedureOutput> AnalyzeWithDut(const std::vector<StepData>& steps,
+                                         const DutContext& dut) const override {
     std::vector<analysis::PositionMeans> means;
+    std::vector<std::string> units(6);  // of the six channels, as the stream gives them
     for (const StepData& d : steps) {
       analysis::PositionMeans m;
       m.position = d.meta.at("position").get<int>();
@@ -92,9 +102,12 @@ class MultipositionProcedure final : public Procedure {
         return InvalidArgumentError(
             fmt::format("multiposition: position {} has no samples after settling", m.position));
       }
+      m.start_s = w.t0_s + static_cast<double>(skip) * w.dt_s;
+      m.duration_s = static_cast<double>(w.rows - skip) * w.dt_s;
       for (std::size_t j = 0; j < 6; ++j) {
         GYROCAL_ASSIGN_OR_RETURN(std::size_t c, w.Find("dut." + channels_[j]));
         const std::string& unit = w.channels[c].unit;
+        units[j] = unit;
         double scale = 1;  // to m/s² (accelerometers) or deg/h (gyros)
         if (j < 3 && unit != "m/s^2") {
           return FailedPreconditionError(
@@ -124,68 +137,73 @@ class MultipositionProcedure final : public Procedure {
     o.height_m = station_.height_m;
     o.heading_deg = station_.heading_deg;
     o.gravity_mps2 = station_.gravity_mps2;
-    GYROCAL_ASSIGN_OR_RETURN(analysis::MultipositionResult r,
-                             analysis::AnalyzeMultiposition(means, o));
-    ProcedureOutput out;
-    out.analysis = analysis::MultipositionResultToJson(r);
-    const analysis::AccelerometerEstimate& a = r.accelerometer;
-    const analysis::GyroEstimate& g = r.gyro;
-    // The accelerometer biases and scale factors and the gyro biases have budgets (fit, gravity
-    // reference, table angle: docs/methods.md §9.6), in the order of MultipositionResult::
-    // budgets: accelerometer bias x, scale factor xx, bias y, …, then gyro bias x, y, z.
-    if (r.budgets.size() != 9 || r.fits.size() != 6) {
-      return InternalError(fmt::format("multiposition: {} budgets and {} fits, expected 9 and 6",
-                                       r.budgets.size(), r.fits.size()));
+    if (std::isfinite(station_.latitude_uncertainty_deg)) {
+      o.latitude_uncertainty_deg = station_.latitude_uncertainty_deg;
     }
-    const auto budget = [&](std::string key, std::string unit, std::size_t index) {
-      return MetricFromBudget(std::move(key), std::move(unit), r.budgets[index]);
-    };
-    // The other parameters carry the dof of their axis' fit: n − p with σ from the residuals
-    // (the procedure gives none), else infinite (§9.5); fits are accelerometer x, y, z, gyro
-    // x, y, z.
-    const auto fitted = [&](std::string key, double value, std::string unit, double u,
-                            std::size_t fit) {
-      const analysis::AxisFit& f = r.fits[fit];
-      const double dof = f.sigma_source == analysis::SigmaSource::kResiduals
-                             ? static_cast<double>(f.dof)
-                             : std::numeric_limits<double>::infinity();
-      return MetricWithDof(std::move(key), value, std::move(unit), u, dof);
-    };
-    for (std::size_t i = 0; i < 3; ++i) {
-      const std::string x = kAxisLetter[i];
-      out.metrics.push_back(budget("accel.bias_" + x + "_mps2", "m/s^2", 2 * i));
+    if (std::isfinite(station_.heading_uncertainty_deg)) {
+      o.heading_uncertainty_deg = station_.heading_uncertainty_deg;
     }
-    for (std::size_t i = 0; i < 3; ++i) {
-      for (std::size_t j = 0; j < 3; ++j) {
-        std::string key =
-            fmt::format("accel.scale_misalignment_{}{}", kAxisLetter[i], kAxisLetter[j]);
-        out.metrics.push_back(i == j ? budget(std::move(key), "1", 2 * i + 1)
-                                     : fitted(std::move(key), a.scale_misalignment[i][j], "1",
-                                              a.scale_misalignment_uncertainty[i][j], i));
+    std::vector<std::string> noise_warnings;
+    for (std::size_t j = 0; j < 6; ++j) {
+      for (const ResolvedNoise& rn : dut.noise) {
+        if (rn.noise.channel != channels_[j]) continue;
+        Result<FitNoise> f = NoiseInFitUnits(rn.noise, units[j]);
+        if (!f.ok()) {
+          // A noise model that does not fit the stream's channel is not used; the
+          // independence warning then names the axis.
+          noise_warnings.push_back(fmt::format("the noise model of dut.{} ({}) is not used: {}",
+                                               channels_[j], rn.source, f.status().message()));
+          continue;
+        }
+        analysis::StopNoiseModel& m = j < 3 ? o.accel_noise[j] : o.gyro_noise[j - 3];
+        m = {f->white, f->bias_instability, f->correlation_time_s, f->rate_random_walk, rn.source};
       }
     }
+    GYROCAL_ASSIGN_OR_RETURN(analysis::MultipositionResult r,
+                             analysis::AnalyzeMultiposition(means, o));
+    r.warnings.insert(r.warnings.end(), noise_warnings.begin(), noise_warnings.end());
+    ProcedureOutput out;
+    out.analysis = analysis::MultipositionResultToJson(r);
+    // Every metric is its parameter's budget (fit — from the noise model or the residuals —,
+    // gravity reference, table angle, latitude, heading: docs/methods.md §9.6): its combined
+    // standard uncertainty, ν_eff and k.
+    const auto metric = [&](std::string key, std::string unit, const std::string& parameter) {
+      const analysis::UncertaintyBudget* b = r.FindBudget(parameter);
+      GYROCAL_CHECK(b != nullptr, "multiposition: no budget for " + parameter);
+      return MetricFromBudget(std::move(key), std::move(unit), *b);
+    };
     for (std::size_t i = 0; i < 3; ++i) {
-      out.metrics.push_back(fitted(fmt::format("accel.k2_{}_per_mps2", kAxisLetter[i]),
-                                   a.k2_per_mps2[i], "1/(m/s^2)", a.k2_per_mps2_uncertainty[i], i));
-    }
-    for (std::size_t i = 0; i < 3; ++i) {
-      out.metrics.push_back(
-          budget(fmt::format("gyro.bias_{}_dph", kAxisLetter[i]), "deg/h", 6 + i));
+      out.metrics.push_back(metric("accel.bias_" + std::string(kAxisLetter[i]) + "_mps2", "m/s^2",
+                                   fmt::format("accelerometer.bias_mps2[{}]", i)));
     }
     for (std::size_t i = 0; i < 3; ++i) {
       for (std::size_t j = 0; j < 3; ++j) {
         out.metrics.push_back(
-            fitted(fmt::format("gyro.g_sensitivity_{}{}_dph_per_g", kAxisLetter[i], kAxisLetter[j]),
-                   g.g_sensitivity_dph_per_g[i][j], "deg/h/g",
-                   g.g_sensitivity_dph_per_g_uncertainty[i][j], 3 + i));
+            metric(fmt::format("accel.scale_misalignment_{}{}", kAxisLetter[i], kAxisLetter[j]),
+                   "1", fmt::format("accelerometer.scale_misalignment[{}][{}]", i, j)));
       }
     }
-    if (g.scale_misalignment_estimated) {  // 16-position only
+    for (std::size_t i = 0; i < 3; ++i) {
+      out.metrics.push_back(metric(fmt::format("accel.k2_{}_per_mps2", kAxisLetter[i]), "1/(m/s^2)",
+                                   fmt::format("accelerometer.k2_per_mps2[{}]", i)));
+    }
+    for (std::size_t i = 0; i < 3; ++i) {
+      out.metrics.push_back(metric(fmt::format("gyro.bias_{}_dph", kAxisLetter[i]), "deg/h",
+                                   fmt::format("gyro.bias_dph[{}]", i)));
+    }
+    for (std::size_t i = 0; i < 3; ++i) {
+      for (std::size_t j = 0; j < 3; ++j) {
+        out.metrics.push_back(
+            metric(fmt::format("gyro.g_sensitivity_{}{}_dph_per_g", kAxisLetter[i], kAxisLetter[j]),
+                   "deg/h/g", fmt::format("gyro.g_sensitivity_dph_per_g[{}][{}]", i, j)));
+      }
+    }
+    if (r.gyro.scale_misalignment_estimated) {
       for (std::size_t i = 0; i < 3; ++i) {
         for (std::size_t j = 0; j < 3; ++j) {
-          out.metrics.push_back(fitted(
-              fmt::format("gyro.scale_misalignment_{}{}", kAxisLetter[i], kAxisLetter[j]),
-              g.scale_misalignment[i][j], "1", g.scale_misalignment_uncertainty[i][j], 3 + i));
+          out.metrics.push_back(
+              metric(fmt::format("gyro.scale_misalignment_{}{}", kAxisLetter[i], kAxisLetter[j]),
+                     "1", fmt::format("gyro.scale_misalignment[{}][{}]", i, j)));
         }
       }
     }

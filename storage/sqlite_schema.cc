@@ -198,6 +198,25 @@ ALTER TABLE metrics ADD COLUMN uncertainty_evaluated INTEGER NOT NULL DEFAULT 1
   CHECK (uncertainty_evaluated IN (0, 1));
 )sql";
 
+// A model's noise per channel (docs/storage.md): the terms the multi-position fit turns into
+// the covariance of its stop means. Models stored before have no rows: no noise model.
+constexpr const char* kMigration8 = R"sql(
+CREATE TABLE dut_model_noise (
+  model_id INTEGER NOT NULL REFERENCES dut_models(id),
+  position INTEGER NOT NULL CHECK (position >= 0),
+  channel TEXT NOT NULL,
+  white REAL NOT NULL CHECK (white >= 0),
+  white_unit TEXT NOT NULL,
+  bias_instability REAL NOT NULL CHECK (bias_instability >= 0),
+  bias_instability_unit TEXT NOT NULL,
+  correlation_time_s REAL NOT NULL CHECK (correlation_time_s >= 0),
+  rate_random_walk REAL NOT NULL CHECK (rate_random_walk >= 0),
+  rate_random_walk_unit TEXT NOT NULL,
+  PRIMARY KEY (model_id, position),
+  UNIQUE (model_id, channel)
+);
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -218,6 +237,8 @@ const std::vector<Migration>& Migrations() {
     m.push_back({4, "jobs by DUT", kMigration4});
     m.push_back({5, "one result per job", kMigration5});
     m.push_back({6, "metric coverage factor, dof and evaluated", kMigration6});
+    // 7 comes from the decision-rules change; this one is 8 (storage.md, "Migrations").
+    m.push_back({8, "model noise per channel", kMigration8});
     return m;
   }();
   return kMigrations;

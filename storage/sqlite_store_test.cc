@@ -102,10 +102,12 @@ class SqliteStoreTest : public StoreTest {
     }
     ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 6"), SQLITE_OK);
   }
-  // Back from the version-6 shape to the version-2 one (migrations apply above the
-  // recorded maximum, so a test reshaping to an older version undoes the newer ones too).
+  // Back from the latest shape to the version-2 one (migrations apply above the recorded
+  // maximum, so a test reshaping to an older version undoes the newer ones too).
   static void UndoMigrationThree(RawDb& raw) {
-    // The later migrations first: 6, 5, then 4.
+    // The later migrations first: 8, 6, 5, then 4.
+    ASSERT_EQ(raw.Exec("DROP TABLE dut_model_noise"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 8"), SQLITE_OK);
     UndoMigrationSix(raw);
     ASSERT_EQ(raw.Exec("DROP TRIGGER results_one_per_job"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 5"), SQLITE_OK);
@@ -140,10 +142,11 @@ INSTANTIATE_TEST_SUITE_P(Sqlite, SqliteStoreTest,
 TEST_P(SqliteStoreTest, ConnectionSettingsAndMigrations) {
   RawDb raw(dir());
   EXPECT_EQ(raw.Scalar("PRAGMA journal_mode"), "wal");
-  const std::string latest = std::to_string(internal::Migrations().size());
+  const std::string latest = std::to_string(internal::Migrations().back().version);
+  const std::string count = std::to_string(internal::Migrations().size());
   EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"), latest);
   Reopen();  // migrations are not re-applied
-  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), latest);
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), count);
 }
 
 TEST_P(SqliteStoreTest, ImmutableTablesRejectUpdateAndDeleteInTheDatabase) {
@@ -254,10 +257,16 @@ TEST_P(SqliteStoreTest, MigrationTwoFillsTheVerdictOfExistingMetrics) {
 }
 
 TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
-  DutModel old{0, "FOG-OLD", "fog", 3, {{"bias_dph", "deg/h", std::nullopt, 1.0}}, 0, "", "", {}};
+  DutModel old{0, "FOG-OLD", "fog", 3,  {{"bias_dph", "deg/h", std::nullopt, 1.0}},
+               0, "",        "",    {}, {}};
   ASSERT_TRUE(store().CreateDutModel(old, Ctx(kT0)).ok());
   // Back to the version-2 shape: no manufacturer, display name or channel table.
   ReopenAfter(UndoMigrationThree);
+  {
+    RawDb raw(dir());
+    EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
+              std::to_string(internal::Migrations().back().version));
+  }
   auto models = store().ListDutModels();
   ASSERT_TRUE(models.ok()) << models.status();
   ASSERT_EQ(models->size(), 1u);
@@ -269,7 +278,7 @@ TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
   EXPECT_EQ(m.display_name, "");
   ASSERT_EQ(m.spec_limits.size(), 1u);
   // The migrated database takes a model with named channels.
-  DutModel named{0, "IMU-NEW", "mems_imu", 0, {}, 0, "ACME", "ACME IMU", {{"gz", "deg/s"}}};
+  DutModel named{0, "IMU-NEW", "mems_imu", 0, {}, 0, "ACME", "ACME IMU", {{"gz", "deg/s"}}, {}};
   auto created = store().CreateDutModel(named, Ctx(kT0));
   ASSERT_TRUE(created.ok()) << created.status();
   EXPECT_EQ(store().GetDutModel(created->id)->channel_list,

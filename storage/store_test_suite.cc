@@ -23,7 +23,8 @@ std::int64_t StoreTest::MakeDut(const std::string& serial) {
   if (models.ok() && !models->empty()) {
     model_id = models->front().id;
   } else {
-    DutModel m{0, "FOG-100", "fog", 3, {{"scale_factor_ppm", "ppm", -50.0, 50.0}}, 0, "", "", {}};
+    DutModel m{0, "FOG-100", "fog", 3,  {{"scale_factor_ppm", "ppm", -50.0, 50.0}},
+               0, "",        "",    {}, {}};
     auto created = store().CreateDutModel(m, Ctx(kT0));
     EXPECT_TRUE(created.ok()) << created.status();
     model_id = created.ok() ? created->id : 0;
@@ -61,6 +62,7 @@ TEST_P(StoreTest, ModelsRoundTripAndNamesAreUnique) {
       0,
       "",
       "",
+      {},
       {}};
   auto created = store().CreateDutModel(m, Ctx(kT0));
   ASSERT_TRUE(created.ok()) << created.status();
@@ -117,7 +119,7 @@ TEST_P(StoreTest, ModelManufacturerDisplayNameAndChannelsRoundTrip) {
     EXPECT_EQ(all->front().manufacturer, "ACME Inertial");
   }
   // A model given by count only keeps working: no names, empty texts.
-  DutModel counted{0, "FOG-1", "fog", 1, {}, 0, "", "", {}};
+  DutModel counted{0, "FOG-1", "fog", 1, {}, 0, "", "", {}, {}};
   auto c = store().CreateDutModel(counted, Ctx(kT0));
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->channels, 1);
@@ -134,6 +136,60 @@ TEST_P(StoreTest, ModelManufacturerDisplayNameAndChannelsRoundTrip) {
   EXPECT_THAT(
       (*entries)[0].details_json,
       HasSubstr(R"("channel_list":[{"name":"gx","unit":"deg/s"},{"name":"ax","unit":"m/s^2"}])"));
+}
+
+// The noise model (migration 8) round-trips in the caller's order, and its audit entry
+// carries it; entries that name no channel of the model, repeat one, or state no term (or a
+// negative one, or a term without its unit) are refused naming the field.
+TEST_P(StoreTest, ModelNoiseModelRoundTripsAndIsValidated) {
+  DutModel m = NamedChannelModel();
+  m.noise_model = {{"gx", 0.05, "deg/sqrt(h)", 0.5, "deg/h", 63.4, 0.3, "deg/h/sqrt(h)"},
+                   {"ax", 4.9e-4, "m/s^2/sqrt(Hz)", 2.5e-4, "m/s^2", 0, 0, ""}};
+  auto created = store().CreateDutModel(m, Ctx(kT0));
+  ASSERT_TRUE(created.ok()) << created.status();
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) Reopen();
+    auto got = store().GetDutModel(created->id);
+    ASSERT_TRUE(got.ok()) << got.status();
+    EXPECT_EQ(got->noise_model, m.noise_model);
+  }
+  auto entries = store().ListAudit(0, 100);
+  ASSERT_TRUE(entries.ok());
+  EXPECT_THAT(
+      entries->back().details_json,
+      HasSubstr(R"("noise_model":[{"bias_instability":0.5,"bias_instability_unit":"deg/h")"));
+  // A model without one has none.
+  DutModel plain = NamedChannelModel();
+  plain.name = "IMU-3";
+  auto p = store().CreateDutModel(plain, Ctx(kT0));
+  ASSERT_TRUE(p.ok());
+  EXPECT_TRUE(p->noise_model.empty());
+  struct Case {
+    ChannelNoise entry;
+    std::string message;
+  };
+  const Case cases[] = {
+      {{"gz", 0.05, "deg/sqrt(h)", 0, "", 0, 0, ""},
+       "model.noise_model.channels[1].channel: 'gz' is not a channel of the model"},
+      {{"gx", 0.05, "deg/sqrt(h)", 0, "", 0, 0, ""},
+       "model.noise_model.channels[1].channel: 'gx' is also channels[0]"},
+      {{"ax", 0, "", 0, "", 0, 0, ""}, "model.noise_model.channels[1]: states no noise term"},
+      {{"ax", -1, "m/s/sqrt(h)", 0, "", 0, 0, ""},
+       "model.noise_model.channels[1].white: must be finite and >= 0"},
+      {{"ax", 0, "", 1e-4, "", 0, 0, ""},
+       "model.noise_model.channels[1].bias_instability.unit: must not be empty"},
+      {{"ax", 0, "", 1e-4, "m/s^2", -5, 0, ""},
+       "model.noise_model.channels[1].correlation_time_s: must be finite and >= 0"},
+  };
+  for (const Case& c : cases) {
+    DutModel bad = NamedChannelModel();
+    bad.name = "BAD";
+    bad.noise_model = {m.noise_model[0], c.entry};
+    Status st = store().CreateDutModel(bad, Ctx(kT0)).status();
+    EXPECT_EQ(st.code(), StatusCode::kInvalidArgument) << c.message;
+    EXPECT_THAT(st.message(), HasSubstr(c.message));
+  }
+  EXPECT_EQ(store().ListDutModels()->size(), 2u);
 }
 
 TEST_P(StoreTest, ModelChannelsAreValidated) {
@@ -185,7 +241,7 @@ TEST_P(StoreTest, DutSerialIsUniquePerModel) {
   EXPECT_EQ(store().CreateDut(d->model_id, "SN1", Ctx(kT0)).status().code(),
             StatusCode::kAlreadyExists);
   EXPECT_EQ(store().ListAudit(0, 1000)->size(), audited);  // a failed call audits nothing
-  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0, "", "", {}}, Ctx(kT0));
+  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0, "", "", {}, {}}, Ctx(kT0));
   ASSERT_TRUE(other.ok());
   EXPECT_TRUE(store().CreateDut(other->id, "SN1", Ctx(kT0)).ok());
   EXPECT_EQ(store().CreateDut(9999, "SN2", Ctx(kT0)).status().code(), StatusCode::kNotFound);
@@ -485,7 +541,7 @@ TEST_P(StoreTest, ListDutsPagesByModel) {
   const std::int64_t a = MakeDut("SN1");
   const std::int64_t b = MakeDut("SN2");
   const std::int64_t model = store().GetDut(a)->model_id;
-  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0, "", "", {}}, Ctx(kT0));
+  auto other = store().CreateDutModel({0, "FOG-200", "fog", 1, {}, 0, "", "", {}, {}}, Ctx(kT0));
   ASSERT_TRUE(other.ok());
   ASSERT_TRUE(store().CreateDut(other->id, "SN1", Ctx(kT0)).ok());
   const std::int64_t c = MakeDut("SN3");

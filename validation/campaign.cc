@@ -54,7 +54,7 @@ RunOutcome RunOne(const CampaignOptions& o, std::uint64_t seed, int worker) {
     return out;
   }
   BenchContext ctx(*bench->table, bench->stream());
-  Result<server::ProcedureOutput> r = RunProcedure(**p, ctx, 3, &out.retries);
+  Result<server::ProcedureOutput> r = RunProcedure(**p, ctx, 3, &out.retries, setup->dut_context);
   (void)bench->table->Stop();
   if (!r.ok()) {
     out.status = r.status();

@@ -58,7 +58,8 @@ Result<SimBench> StartSimBench(sim::SimStationConfig c, std::unique_ptr<sim::Sim
 }
 
 Result<server::ProcedureOutput> RunProcedure(server::Procedure& p, server::ProcedureContext& ctx,
-                                             int max_attempts, int* retries) {
+                                             int max_attempts, int* retries,
+                                             const server::DutContext& dut) {
   std::vector<server::StepData> steps;
   for (int i = 0; i < static_cast<int>(p.steps().size()); ++i) {
     for (int attempt = 1;; ++attempt) {
@@ -78,7 +79,7 @@ Result<server::ProcedureOutput> RunProcedure(server::Procedure& p, server::Proce
       if (retries) ++*retries;
     }
   }
-  return p.Analyze(steps);
+  return p.AnalyzeWithDut(steps, dut);
 }
 
 }  // namespace gyrocal::validation

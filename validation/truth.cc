@@ -127,6 +127,22 @@ Result<ValidationSetup> MultipositionSetup(std::uint64_t seed, std::string id, d
   imu.sample_rate_hz = kRate;
   GYROCAL_ASSIGN_OR_RETURN(s.dut, sim::MakeImuDut(imu, {}, sim::DeriveSeed(seed, kDutNoiseStream)));
   s.params = {{"positions", 16}, {"dwell_s", 30}, {"settle_s", 2}};
+  // The DUT model's noise model, as a lab would register it from the grade's datasheet
+  // values (the demo's deploy/demo/model.json does the same): white noise and the
+  // Gauss–Markov bias instability with the unit's correlation time.
+  const sim::ImuGradeSpec spec = sim::GradeSpec(sim::ImuGrade::kTactical);
+  for (const char* a : {"ax", "ay", "az"}) {
+    s.dut_context.noise.push_back(
+        {{a, spec.accel_noise_density_mps2_per_sqrt_hz, "m/s^2/sqrt(Hz)",
+          spec.accel_bias_instability_mps2, "m/s^2", imu.bias_instability_tau_c_s, 0, ""},
+         "DUT model (validation, tactical grade)"});
+  }
+  for (const char* g : {"gx", "gy", "gz"}) {
+    s.dut_context.noise.push_back(
+        {{g, spec.gyro_arw_deg_per_sqrt_h, "deg/sqrt(h)", spec.gyro_bias_instability_dph, "deg/h",
+          imu.bias_instability_tau_c_s, 0, ""},
+         "DUT model (validation, tactical grade)"});
+  }
   s.truth = [imu](const server::ProcedureOutput&) {
     std::map<std::string, double> t;
     constexpr const char* kXyz[] = {"x", "y", "z"};

@@ -92,7 +92,9 @@ class BenchContext final : public server::ProcedureContext {
 // `max_attempts` in all, after stopping the table and clearing a latched fault (the
 // engine's rule, job_engine.h, without its backoff and checkpoints); `retries` (if given)
 // counts the attempts after a first.
+// The analysis is AnalyzeWithDut with `dut` (what the store would say about the DUT).
 Result<server::ProcedureOutput> RunProcedure(server::Procedure& p, server::ProcedureContext& ctx,
-                                             int max_attempts = 3, int* retries = nullptr);
+                                             int max_attempts = 3, int* retries = nullptr,
+                                             const server::DutContext& dut = {});
 
 }  // namespace gyrocal::validation

@@ -32,7 +32,10 @@ std::vector<std::string> ValidationProcedures();
 struct ValidationSetup {
   sim::SimStationConfig station;  // reference errors drawn from the run's seed
   std::unique_ptr<sim::SimDut> dut;
-  nlohmann::json params;            // the procedure's parameters (docs/api.md)
+  nlohmann::json params;  // the procedure's parameters (docs/api.md)
+  // What the store would say about the DUT (its model's noise model) for a procedure that
+  // asks (Procedure::uses_dut_noise).
+  server::DutContext dut_context;
   double certificate_relative = 0;  // the station's certificate, relative, k = 1
   std::string certificate;          // its number, as a station would state it
   // The station on a clock its stream's reader advances (PacedAcquisition): as fast as the
