@@ -2,6 +2,7 @@
 
 #include <openssl/evp.h>
 
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <memory>
@@ -44,6 +45,16 @@ std::string FormatDouble(double v) {
 
 namespace {
 std::string Opt(const std::optional<double>& v) { return v ? FormatDouble(*v) : std::string(); }
+
+// A verdict as every verdict was before decision rules: simple acceptance, PASS or FAIL, no
+// guard band and no reason. A result of such verdicts without a limits revision has the
+// original canonical form, so the hashes of results stored before keep their value.
+bool HasOnlyTheOriginalFields(const Verdict& v) {
+  const Decision d = DecisionOf(v);
+  return v.rule == DecisionRule::kSimpleAcceptance &&
+         (d == Decision::kPass || d == Decision::kFail) && v.guard_band_multiple == 0 &&
+         v.expanded_uncertainty == 0 && v.guard_band == 0 && v.reason.empty();
+}
 }  // namespace
 
 std::string AuditCanonical(const AuditEntry& e) {
@@ -93,6 +104,21 @@ std::string ResultCanonical(const StoredResult& s) {
     AppendField(out, m.unit);
     AppendField(out, FormatDouble(m.uncertainty));
     AppendField(out, std::to_string(m.measured_at_us));
+  }
+  // The decision rules' fields (schema migration 7), appended only when there are any.
+  const bool original = !r.limits_revision &&
+                        std::all_of(r.verdicts.begin(), r.verdicts.end(), HasOnlyTheOriginalFields);
+  if (original) return out;
+  AppendField(out, "decisions-v1");
+  AppendField(out, r.limits_revision ? std::to_string(*r.limits_revision) : std::string());
+  AppendField(out, std::to_string(r.verdicts.size()));
+  for (const Verdict& v : r.verdicts) {
+    AppendField(out, DecisionName(DecisionOf(v)));
+    AppendField(out, DecisionRuleName(v.rule));
+    AppendField(out, FormatDouble(v.guard_band_multiple));
+    AppendField(out, FormatDouble(v.expanded_uncertainty));
+    AppendField(out, FormatDouble(v.guard_band));
+    AppendField(out, v.reason);
   }
   return out;
 }

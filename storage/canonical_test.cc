@@ -35,5 +35,46 @@ TEST(Canonical, DoublesUseTheShortestRoundTripForm) {
   EXPECT_EQ(FormatDouble(3.0), "3");
 }
 
+// A result's form byte for byte: the original fields alone while it has no decision-rule
+// data (so results stored before decision rules keep their hash), then the "decisions-v1"
+// fields once it has a limits revision or a verdict beyond PASS/FAIL by simple acceptance.
+TEST(Canonical, ResultFormAppendsTheDecisionsOnlyWhenThereAreAny) {
+  StoredResult s;
+  s.id = 3;
+  s.created_at_us = 10;
+  s.r.job_id = 2;
+  s.r.dut_id = 1;
+  s.r.summary_json = "{}";
+  s.r.software_version = "v";
+  s.r.reference_certificate = "C";
+  s.r.pass = true;
+  s.r.verdicts = {{"k", 1.5, "u", std::nullopt, 2.0, true}};
+  s.r.metrics = {{"k", 1.5, "u", 0.25, 10}};
+  const std::string original =
+      "gyrocal-result-v1"
+      "1:3,1:2,1:1,2:10,2:{},1:v,1:C,1:1,0:,"  // id … supersedes
+      "1:0,"                                   // no raw hashes
+      "1:1,1:k,3:1.5,1:u,0:,1:2,1:1,"          // one verdict
+      "1:1,1:k,3:1.5,1:u,4:0.25,2:10,";        // one metric
+  EXPECT_EQ(ResultCanonical(s), original);
+  s.r.verdicts[0].decision = Decision::kPass;  // stated, but as before: the same form
+  EXPECT_EQ(ResultCanonical(s), original);
+
+  s.r.limits_revision = 2;
+  EXPECT_EQ(ResultCanonical(s), original +
+                                    "12:decisions-v1,1:2,1:1,"
+                                    "4:PASS,17:simple_acceptance,1:0,1:0,1:0,0:,");
+  s.r.limits_revision.reset();
+  s.r.verdicts[0] = {
+      "k", 1.5, "u", std::nullopt, 2.0, true, Decision::kConditionalPass, DecisionRule::kGuardBand,
+      1,   0.5, 0.5};
+  EXPECT_EQ(ResultCanonical(s), original +
+                                    "12:decisions-v1,0:,1:1,"
+                                    "16:CONDITIONAL_PASS,10:guard_band,1:1,3:0.5,3:0.5,0:,");
+  const std::string conditional = ResultContentHash(s);
+  s.r.verdicts[0].decision = Decision::kPass;  // every decision field is covered
+  EXPECT_NE(ResultContentHash(s), conditional);
+}
+
 }  // namespace
 }  // namespace gyrocal::storage

@@ -18,17 +18,47 @@ std::optional<double> OptFromJson(const json& j) {
   return j.is_number() ? std::optional<double>(j.get<double>()) : std::nullopt;
 }
 
+// The stored verdicts (docs/storage.md "results"): the original keys, then those of the
+// decision rules (migration 7), which a verdict stored before them lacks.
 json VerdictsJson(const std::vector<Verdict>& vs) {
   json a = json::array();
   for (const Verdict& v : vs) {
-    a.push_back({{"metric", v.metric},
-                 {"value", v.value},
-                 {"unit", v.unit},
-                 {"lower", OptJson(v.lower)},
-                 {"upper", OptJson(v.upper)},
-                 {"pass", v.pass}});
+    json j = {{"metric", v.metric},
+              {"value", v.value},
+              {"unit", v.unit},
+              {"lower", OptJson(v.lower)},
+              {"upper", OptJson(v.upper)},
+              {"pass", v.pass},
+              {"verdict", DecisionName(DecisionOf(v))},
+              {"decision_rule", DecisionRuleName(v.rule)},
+              {"guard_band_multiple", v.guard_band_multiple},
+              {"expanded_uncertainty", v.expanded_uncertainty},
+              {"guard_band", v.guard_band}};
+    if (!v.reason.empty()) j["reason"] = v.reason;
+    a.push_back(std::move(j));
   }
   return a;
+}
+
+Verdict VerdictFromJson(const json& v) {
+  Verdict out{v.value("metric", ""),
+              v.value("value", 0.0),
+              v.value("unit", ""),
+              OptFromJson(v.value("lower", json())),
+              OptFromJson(v.value("upper", json())),
+              v.value("pass", false)};
+  if (v.contains("verdict") && v["verdict"].is_string()) {
+    out.decision = ParseDecision(v["verdict"].get<std::string>());
+  }
+  if (v.contains("decision_rule") && v["decision_rule"].is_string()) {
+    out.rule = ParseDecisionRule(v["decision_rule"].get<std::string>())
+                   .value_or(DecisionRule::kSimpleAcceptance);
+  }
+  out.guard_band_multiple = v.value("guard_band_multiple", 0.0);
+  out.expanded_uncertainty = v.value("expanded_uncertainty", 0.0);
+  out.guard_band = v.value("guard_band", 0.0);
+  out.reason = v.value("reason", "");
+  return out;
 }
 
 }  // namespace
@@ -113,6 +143,18 @@ Result<std::string> CheckedVerdicts(const NewResult& r) {
     if (!std::isfinite(v.value)) {
       return InvalidArgumentError("verdicts[" + v.metric + "]: value must be finite");
     }
+    for (const double x : {v.guard_band_multiple, v.expanded_uncertainty, v.guard_band}) {
+      if (!std::isfinite(x) || x < 0) {
+        return InvalidArgumentError("verdicts[" + v.metric +
+                                    "]: the guard band's multiple, uncertainty and width must "
+                                    "be finite and >= 0");
+      }
+    }
+    if (v.decision && IsWithinLimits(*v.decision) != v.pass) {
+      return InvalidArgumentError("verdicts[" + v.metric +
+                                  "]: " + std::string(DecisionName(*v.decision)) + " but pass is " +
+                                  (v.pass ? "true" : "false"));
+    }
   }
   // Strict UTF-8: the stored JSON must read back to exactly the hashed strings.
   std::string verdicts_text;
@@ -163,6 +205,16 @@ Result<StoredResult> SqliteStore::InsertResult(const NewResult& r, const std::st
   if (r.supersedes) {
     GYROCAL_RETURN_IF_ERROR(LoadResult(*r.supersedes).status());
   }
+  if (r.limits_revision) {
+    GYROCAL_ASSIGN_OR_RETURN(auto rev, db_->Prepare("SELECT 1 FROM spec_limit_revisions WHERE "
+                                                    "model_id = ? AND revision = ?"));
+    rev->Bind(1, model_id).Bind(2, *r.limits_revision);
+    GYROCAL_ASSIGN_OR_RETURN(const bool exists, rev->Step());
+    if (!exists) {
+      return NotFoundError("limits_revision: the DUT's model has no spec limit revision " +
+                           std::to_string(*r.limits_revision));
+    }
+  }
   if (r.job_id != 0) {
     GYROCAL_ASSIGN_OR_RETURN(Job j, LoadJob(r.job_id));
     if (!r.supersedes) {
@@ -196,8 +248,8 @@ Result<StoredResult> SqliteStore::InsertResult(const NewResult& r, const std::st
   GYROCAL_ASSIGN_OR_RETURN(
       auto ins, db_->Prepare("INSERT INTO results(id, job_id, dut_id, summary_json, "
                              "software_version, reference_certificate, verdicts_json, pass, "
-                             "supersedes, created_at_us, content_hash) VALUES "
-                             "(?,?,?,?,?,?,?,?,?,?,?)"));
+                             "supersedes, created_at_us, content_hash, limits_revision) VALUES "
+                             "(?,?,?,?,?,?,?,?,?,?,?,?)"));
   ins->Bind(1, s.id);
   if (r.job_id != 0) {
     ins->Bind(2, r.job_id);
@@ -213,6 +265,7 @@ Result<StoredResult> SqliteStore::InsertResult(const NewResult& r, const std::st
                               .Bind(9, r.supersedes)
                               .Bind(10, ctx.now_us)
                               .Bind(11, s.content_hash)
+                              .Bind(12, r.limits_revision)
                               .Run());
   for (std::size_t i = 0; i < r.raw_blob_hashes.size(); ++i) {
     GYROCAL_ASSIGN_OR_RETURN(auto b, db_->Prepare("INSERT INTO result_blobs(result_id, "
@@ -225,15 +278,19 @@ Result<StoredResult> SqliteStore::InsertResult(const NewResult& r, const std::st
     GYROCAL_RETURN_IF_ERROR(bs);
   }
   for (const Metric& m : r.metrics) {
-    // The metric's own verdict, denormalised for trend queries (Verify checks it).
+    // The metric's own verdict, denormalised for trend queries (Verify checks it): pass is
+    // 1 for PASS and CONDITIONAL_PASS, the decision in full beside it.
     std::optional<std::int64_t> pass;
+    std::string_view decision;
     for (const Verdict& v : r.verdicts) {
-      if (v.metric == m.metric) pass = v.pass ? 1 : 0;
+      if (v.metric != m.metric) continue;
+      pass = v.pass ? 1 : 0;
+      decision = DecisionName(DecisionOf(v));
     }
     GYROCAL_ASSIGN_OR_RETURN(
         auto mi, db_->Prepare("INSERT INTO metrics(result_id, dut_id, model_id, metric, value, "
-                              "unit, uncertainty, measured_at_us, pass) VALUES "
-                              "(?,?,?,?,?,?,?,?,?)"));
+                              "unit, uncertainty, measured_at_us, pass, verdict) VALUES "
+                              "(?,?,?,?,?,?,?,?,?,?)"));
     GYROCAL_RETURN_IF_ERROR(mi->Bind(1, s.id)
                                 .Bind(2, r.dut_id)
                                 .Bind(3, model_id)
@@ -243,6 +300,7 @@ Result<StoredResult> SqliteStore::InsertResult(const NewResult& r, const std::st
                                 .Bind(7, m.uncertainty)
                                 .Bind(8, m.measured_at_us)
                                 .Bind(9, pass)
+                                .BindTextOrNull(10, decision)
                                 .Run());
   }
   json details{{"content_hash", s.content_hash},
@@ -250,6 +308,7 @@ Result<StoredResult> SqliteStore::InsertResult(const NewResult& r, const std::st
                {"dut_id", r.dut_id},
                {"pass", r.pass}};
   if (r.supersedes) details["supersedes"] = *r.supersedes;
+  if (r.limits_revision) details["limits_revision"] = *r.limits_revision;
   if (fence) details["epoch"] = fence->epoch;
   GYROCAL_RETURN_IF_ERROR(Audit("add_result", "result", std::to_string(s.id),
                                 details.dump(-1, ' ', false, json::error_handler_t::replace), ctx));
@@ -262,7 +321,8 @@ Result<StoredResult> SqliteStore::LoadResult(std::int64_t id) {
     GYROCAL_ASSIGN_OR_RETURN(
         auto q, db_->Prepare("SELECT id, coalesce(job_id, 0), dut_id, summary_json, "
                              "software_version, reference_certificate, verdicts_json, pass, "
-                             "supersedes, created_at_us, content_hash FROM results WHERE id = ?"));
+                             "supersedes, created_at_us, content_hash, limits_revision FROM "
+                             "results WHERE id = ?"));
     q->Bind(1, id);
     GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
     if (!row) return NotFoundError("result " + std::to_string(id) + " not found");
@@ -274,16 +334,13 @@ Result<StoredResult> SqliteStore::LoadResult(std::int64_t id) {
     s.r.reference_certificate = q->Text(5);
     const json vs = json::parse(q->Text(6), nullptr, false);
     if (vs.is_array()) {
-      for (const json& v : vs) {
-        s.r.verdicts.push_back({v.value("metric", ""), v.value("value", 0.0), v.value("unit", ""),
-                                OptFromJson(v.value("lower", json())),
-                                OptFromJson(v.value("upper", json())), v.value("pass", false)});
-      }
+      for (const json& v : vs) s.r.verdicts.push_back(VerdictFromJson(v));
     }
     s.r.pass = q->Int(7) != 0;
     s.r.supersedes = q->OptInt(8);
     s.created_at_us = q->Int(9);
     s.content_hash = q->Text(10);
+    s.r.limits_revision = q->OptInt(11);
   }
   {
     GYROCAL_ASSIGN_OR_RETURN(auto b, db_->Prepare("SELECT blob_hash FROM result_blobs WHERE "
@@ -373,7 +430,8 @@ Result<std::vector<MetricPoint>> SqliteStore::QueryTrend(std::int64_t model_id,
   std::lock_guard<std::mutex> lock(mu_);
   GYROCAL_ASSIGN_OR_RETURN(
       auto q, db_->Prepare("SELECT m.result_id, m.dut_id, m.value, m.unit, m.uncertainty, "
-                           "m.measured_at_us, d.serial, m.pass FROM metrics m JOIN duts d ON "
+                           "m.measured_at_us, d.serial, m.pass, m.verdict FROM metrics m "
+                           "JOIN duts d ON "
                            "d.id = m.dut_id WHERE m.model_id = ? AND m.metric = ? AND "
                            "m.measured_at_us >= ? AND m.measured_at_us < ? "
                            "ORDER BY m.measured_at_us, m.id LIMIT ?"));
@@ -386,7 +444,7 @@ Result<std::vector<MetricPoint>> SqliteStore::QueryTrend(std::int64_t model_id,
     std::optional<bool> pass;
     if (const std::optional<std::int64_t> p = q->OptInt(7)) pass = *p != 0;
     out.push_back({q->Int(0), q->Int(1), q->Double(2), q->Text(3), q->Double(4), q->Int(5),
-                   q->Text(6), pass});
+                   q->Text(6), pass, ParseDecision(q->Text(8))});
   }
   return out;
 }

@@ -186,6 +186,70 @@ WHEN NEW.job_id IS NOT NULL AND NEW.supersedes IS NULL AND EXISTS (
 BEGIN SELECT RAISE(ABORT, 'a job has one result; a correction supersedes it'); END;
 )sql";
 
+// Spec limits by revision, each with its decision rule (docs/storage.md "Spec limit
+// revisions"): a model's limits are replaced by a new revision, never edited, so that every
+// result keeps the limits it was judged against (results.limits_revision). The limits of
+// every existing model become its revision 1, by the actor and reason of its
+// create_dut_model audit entry; spec_limits is left as it was and is no longer written or
+// read. metrics.verdict states the decision in full (metrics.pass is 1 for PASS and
+// CONDITIONAL_PASS); existing rows, all simple acceptance, are filled from their pass, the
+// update trigger lifted only inside this migration's transaction as in migration 2.
+constexpr const char* kMigration7 = R"sql(
+CREATE TABLE spec_limit_revisions (
+  model_id INTEGER NOT NULL REFERENCES dut_models(id),
+  revision INTEGER NOT NULL CHECK (revision >= 1),
+  created_at_us INTEGER NOT NULL,
+  actor TEXT NOT NULL,
+  reason TEXT NOT NULL,
+  PRIMARY KEY (model_id, revision)
+);
+CREATE TABLE spec_limits_by_revision (
+  model_id INTEGER NOT NULL,
+  revision INTEGER NOT NULL,
+  metric TEXT NOT NULL,
+  unit TEXT NOT NULL,
+  lower_limit REAL,
+  upper_limit REAL,
+  decision_rule TEXT NOT NULL CHECK (decision_rule IN ('simple_acceptance', 'guard_band')),
+  guard_band_multiple REAL NOT NULL DEFAULT 0,
+  CHECK ((decision_rule = 'simple_acceptance' AND guard_band_multiple = 0) OR
+         (decision_rule = 'guard_band' AND guard_band_multiple > 0)),
+  PRIMARY KEY (model_id, revision, metric),
+  FOREIGN KEY (model_id, revision) REFERENCES spec_limit_revisions(model_id, revision)
+);
+INSERT INTO spec_limit_revisions(model_id, revision, created_at_us, actor, reason)
+  SELECT m.id, 1, m.created_at_us,
+    coalesce((SELECT a.actor FROM audit_log a WHERE a.action = 'create_dut_model' AND
+              a.entity_type = 'dut_model' AND a.entity_id = CAST(m.id AS TEXT)
+              ORDER BY a.id LIMIT 1), ''),
+    coalesce((SELECT a.reason FROM audit_log a WHERE a.action = 'create_dut_model' AND
+              a.entity_type = 'dut_model' AND a.entity_id = CAST(m.id AS TEXT)
+              ORDER BY a.id LIMIT 1), '')
+  FROM dut_models m;
+INSERT INTO spec_limits_by_revision(model_id, revision, metric, unit, lower_limit,
+                                    upper_limit, decision_rule, guard_band_multiple)
+  SELECT model_id, 1, metric, unit, lower_limit, upper_limit, 'simple_acceptance', 0
+  FROM spec_limits;
+ALTER TABLE results ADD COLUMN limits_revision INTEGER CHECK (limits_revision >= 1);
+ALTER TABLE metrics ADD COLUMN verdict TEXT CHECK (verdict IN ('PASS', 'FAIL',
+  'CONDITIONAL_PASS', 'CONDITIONAL_FAIL', 'NOT_EVALUATED'));
+DROP TRIGGER metrics_no_update;
+UPDATE metrics SET verdict = CASE pass WHEN 1 THEN 'PASS' WHEN 0 THEN 'FAIL' END;
+CREATE TRIGGER metrics_no_update BEFORE UPDATE ON metrics
+  BEGIN SELECT RAISE(ABORT, 'metrics rows are immutable'); END;
+)sql";
+
+// The immutability triggers of `table`: a BEFORE UPDATE and a BEFORE DELETE that abort.
+std::string ImmutabilityTriggers(const char* table) {
+  std::string out;
+  for (const char* op : {"UPDATE", "DELETE"}) {
+    out += std::string("CREATE TRIGGER ") + table + "_no_" + (op[0] == 'U' ? "update" : "delete") +
+           " BEFORE " + op + " ON " + table + " BEGIN SELECT RAISE(ABORT, '" + table +
+           " rows are immutable'); END;\n";
+  }
+  return out;
+}
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -194,17 +258,18 @@ const std::vector<Migration>& Migrations() {
     std::string one = kMigration1;
     // The immutability triggers: the same pair for each append-only table.
     for (const char* table : {"results", "result_blobs", "metrics", "blobs", "audit_log"}) {
-      for (const char* op : {"UPDATE", "DELETE"}) {
-        one += std::string("CREATE TRIGGER ") + table + "_no_" +
-               (op[0] == 'U' ? "update" : "delete") + " BEFORE " + op + " ON " + table +
-               " BEGIN SELECT RAISE(ABORT, '" + table + " rows are immutable'); END;\n";
-      }
+      one += ImmutabilityTriggers(table);
     }
     m.push_back({1, "initial schema", std::move(one)});
     m.push_back({2, "metric verdicts", kMigration2});
     m.push_back({3, "model manufacturer, display name and channels", kMigration3});
     m.push_back({4, "jobs by DUT", kMigration4});
     m.push_back({5, "one result per job", kMigration5});
+    // Versions increase but need not be contiguous: SqliteStore::Migrate applies each one
+    // the database has not recorded.
+    m.push_back({7, "spec limit revisions and decision rules",
+                 std::string(kMigration7) + ImmutabilityTriggers("spec_limit_revisions") +
+                     ImmutabilityTriggers("spec_limits_by_revision")});
     return m;
   }();
   return kMigrations;

@@ -7,12 +7,12 @@
 namespace gyrocal::storage::internal {
 
 struct Migration {
-  int version;       // 1, 2, ... contiguous
+  int version;       // 1, 2, ...: increasing, not necessarily contiguous
   std::string name;  // recorded in schema_migrations
   std::string sql;   // a script of DDL statements
 };
 
-// All migrations, oldest first. Add-only: never edit a released entry.
+// All migrations, by increasing version. Add-only: never edit a released entry.
 const std::vector<Migration>& Migrations();
 
 }  // namespace gyrocal::storage::internal

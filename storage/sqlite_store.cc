@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "gyrocal/io/os_error.h"
 #include "gyrocal/storage/canonical.h"
@@ -42,19 +43,31 @@ Status SqliteStore::Migrate() {
   GYROCAL_RETURN_IF_ERROR(
       db_->Exec("CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, "
                 "name TEXT NOT NULL)"));
-  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT coalesce(max(version), 0) FROM "
-                                                "schema_migrations"));
-  GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
-  const std::int64_t current = row ? q->Int(0) : 0;
-  q.reset();
+  // Every migration the database has not recorded is applied, in order. The versions are
+  // increasing but not necessarily contiguous (a version may be appended after a later one
+  // was released on another branch), so neither the count nor the maximum is "the" version.
   const auto& all = Migrations();
-  if (current > static_cast<std::int64_t>(all.size())) {
-    return FailedPreconditionError("database schema version " + std::to_string(current) +
-                                   " is newer than this gyrocal (" + std::to_string(all.size()) +
-                                   ")");
+  std::set<std::int64_t> applied;
+  {
+    GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT version FROM schema_migrations"));
+    while (true) {
+      GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+      if (!row) break;
+      applied.insert(q->Int(0));
+    }
+  }
+  for (const std::int64_t v : applied) {
+    const bool known =
+        std::any_of(all.begin(), all.end(), [v](const Migration& m) { return m.version == v; });
+    if (!known) {
+      return FailedPreconditionError("database schema version " + std::to_string(v) +
+                                     " is not known to this gyrocal (it knows up to " +
+                                     std::to_string(all.back().version) +
+                                     "): a newer one wrote it");
+    }
   }
   for (const Migration& m : all) {
-    if (m.version <= current) continue;
+    if (applied.count(m.version) != 0) continue;
     GYROCAL_RETURN_IF_ERROR(db_->Exec("BEGIN IMMEDIATE"));
     Status s = db_->ExecScript(m.sql);
     if (s.ok()) {
@@ -214,7 +227,75 @@ Result<int> CheckChannels(const DutModel& model) {
   return n;
 }
 
+// The spec limits of a model or revision, checked (Store::CreateDutModel), as the audit
+// entry's JSON.
+Result<json> CheckedLimits(const std::vector<SpecLimit>& spec_limits) {
+  json limits = json::array();
+  for (std::size_t i = 0; i < spec_limits.size(); ++i) {
+    const SpecLimit& l = spec_limits[i];
+    if (l.metric.empty()) return InvalidArgumentError("spec_limits.metric: must not be empty");
+    if ((l.lower && !std::isfinite(*l.lower)) || (l.upper && !std::isfinite(*l.upper))) {
+      return InvalidArgumentError("spec_limits[" + l.metric + "]: limits must be finite");
+    }
+    if (l.lower && l.upper && *l.lower > *l.upper) {
+      return InvalidArgumentError("spec_limits[" + l.metric + "]: lower > upper");
+    }
+    const bool guard = l.rule == DecisionRule::kGuardBand;
+    if (guard && !(std::isfinite(l.guard_band_multiple) && l.guard_band_multiple > 0)) {
+      return InvalidArgumentError("spec_limits[" + l.metric +
+                                  "]: a guard band's multiple must be finite and > 0");
+    }
+    if (!guard && l.guard_band_multiple != 0) {
+      return InvalidArgumentError("spec_limits[" + l.metric +
+                                  "]: a guard band multiple needs the guard_band rule");
+    }
+    for (std::size_t k = 0; k < i; ++k) {
+      if (spec_limits[k].metric == l.metric) {
+        return InvalidArgumentError("spec_limits: metric '" + l.metric + "' given twice");
+      }
+    }
+    json j = {{"metric", l.metric},
+              {"unit", l.unit},
+              {"lower", l.lower ? json(*l.lower) : json()},
+              {"upper", l.upper ? json(*l.upper) : json()},
+              {"decision_rule", DecisionRuleName(l.rule)}};
+    if (guard) j["guard_band_multiple"] = l.guard_band_multiple;
+    limits.push_back(std::move(j));
+  }
+  return limits;
+}
+
 }  // namespace
+
+Status SqliteStore::InsertSpecLimitRevision(std::int64_t model_id, std::int64_t revision,
+                                            const std::vector<SpecLimit>& limits,
+                                            const Context& ctx) {
+  GYROCAL_ASSIGN_OR_RETURN(auto rev, db_->Prepare("INSERT INTO spec_limit_revisions(model_id, "
+                                                  "revision, created_at_us, actor, reason) "
+                                                  "VALUES (?,?,?,?,?)"));
+  GYROCAL_RETURN_IF_ERROR(rev->Bind(1, model_id)
+                              .Bind(2, revision)
+                              .Bind(3, ctx.now_us)
+                              .Bind(4, ctx.actor)
+                              .Bind(5, ctx.reason)
+                              .Run());
+  for (const SpecLimit& l : limits) {
+    GYROCAL_ASSIGN_OR_RETURN(
+        auto li, db_->Prepare("INSERT INTO spec_limits_by_revision(model_id, revision, metric, "
+                              "unit, lower_limit, upper_limit, decision_rule, "
+                              "guard_band_multiple) VALUES (?,?,?,?,?,?,?,?)"));
+    GYROCAL_RETURN_IF_ERROR(li->Bind(1, model_id)
+                                .Bind(2, revision)
+                                .Bind(3, l.metric)
+                                .Bind(4, l.unit)
+                                .Bind(5, l.lower)
+                                .Bind(6, l.upper)
+                                .Bind(7, DecisionRuleName(l.rule))
+                                .Bind(8, l.guard_band_multiple)
+                                .Run());
+  }
+  return Status::Ok();
+}
 
 Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Context& ctx) {
   if (model.name.empty()) return InvalidArgumentError("model.name: must not be empty");
@@ -224,20 +305,7 @@ Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Contex
   for (const DutChannel& c : model.channel_list) {
     channel_list.push_back({{"name", c.name}, {"unit", c.unit}});
   }
-  json limits = json::array();
-  for (const SpecLimit& l : model.spec_limits) {
-    if (l.metric.empty()) return InvalidArgumentError("spec_limits.metric: must not be empty");
-    if ((l.lower && !std::isfinite(*l.lower)) || (l.upper && !std::isfinite(*l.upper))) {
-      return InvalidArgumentError("spec_limits[" + l.metric + "]: limits must be finite");
-    }
-    if (l.lower && l.upper && *l.lower > *l.upper) {
-      return InvalidArgumentError("spec_limits[" + l.metric + "]: lower > upper");
-    }
-    limits.push_back({{"metric", l.metric},
-                      {"unit", l.unit},
-                      {"lower", l.lower ? json(*l.lower) : json()},
-                      {"upper", l.upper ? json(*l.upper) : json()}});
-  }
+  GYROCAL_ASSIGN_OR_RETURN(const json limits, CheckedLimits(model.spec_limits));
   return Write([&]() -> Result<DutModel> {
     GYROCAL_ASSIGN_OR_RETURN(auto ins, db_->Prepare("INSERT INTO dut_models(name, kind, "
                                                     "channels, created_at_us, manufacturer, "
@@ -264,17 +332,8 @@ Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Contex
                                   .Bind(4, c.unit)
                                   .Run());
     }
-    for (const SpecLimit& l : model.spec_limits) {
-      GYROCAL_ASSIGN_OR_RETURN(auto li, db_->Prepare("INSERT INTO spec_limits(model_id, metric, "
-                                                     "unit, lower_limit, upper_limit) VALUES "
-                                                     "(?,?,?,?,?)"));
-      Status ls =
-          li->Bind(1, id).Bind(2, l.metric).Bind(3, l.unit).Bind(4, l.lower).Bind(5, l.upper).Run();
-      if (ls.code() == StatusCode::kAlreadyExists) {
-        return InvalidArgumentError("spec_limits: metric '" + l.metric + "' given twice");
-      }
-      GYROCAL_RETURN_IF_ERROR(ls);
-    }
+    // The limits given at creation are revision 1 (migration 7: spec_limits is not written).
+    GYROCAL_RETURN_IF_ERROR(InsertSpecLimitRevision(id, 1, model.spec_limits, ctx));
     GYROCAL_RETURN_IF_ERROR(Audit("create_dut_model", "dut_model", std::to_string(id),
                                   json{{"name", model.name},
                                        {"kind", model.kind},
@@ -282,17 +341,88 @@ Result<DutModel> SqliteStore::CreateDutModel(const DutModel& model, const Contex
                                        {"display_name", model.display_name},
                                        {"channels", channels},
                                        {"channel_list", channel_list},
-                                       {"spec_limits", limits}}
+                                       {"spec_limits", limits},
+                                       {"limits_revision", 1}}
                                       .dump(-1, ' ', false, json::error_handler_t::replace),
                                   ctx));
     return LoadModel(id);
   });
 }
 
+Result<DutModel> SqliteStore::ReviseSpecLimits(std::int64_t model_id,
+                                               const std::vector<SpecLimit>& spec_limits,
+                                               std::int64_t base_revision, const Context& ctx) {
+  if (ctx.reason.empty()) {
+    return InvalidArgumentError("reason: a revision of the spec limits must say why");
+  }
+  GYROCAL_ASSIGN_OR_RETURN(const json limits, CheckedLimits(spec_limits));
+  return Write([&]() -> Result<DutModel> {
+    GYROCAL_ASSIGN_OR_RETURN(const DutModel before, LoadModel(model_id));
+    if (base_revision != 0 && base_revision != before.limits_revision) {
+      return FailedPreconditionError(
+          "model '" + before.name + "': the spec limits are at revision " +
+          std::to_string(before.limits_revision) + ", not " + std::to_string(base_revision) +
+          " (revised meanwhile: read them again)");
+    }
+    const std::int64_t revision = before.limits_revision + 1;
+    GYROCAL_RETURN_IF_ERROR(InsertSpecLimitRevision(model_id, revision, spec_limits, ctx));
+    GYROCAL_RETURN_IF_ERROR(Audit("revise_spec_limits", "dut_model", std::to_string(model_id),
+                                  json{{"limits_revision", revision},
+                                       {"previous_revision", before.limits_revision},
+                                       {"spec_limits", limits}}
+                                      .dump(-1, ' ', false, json::error_handler_t::replace),
+                                  ctx));
+    return LoadModel(model_id);
+  });
+}
+
+Result<std::vector<SpecLimit>> SqliteStore::LoadSpecLimits(std::int64_t model_id,
+                                                           std::int64_t revision) {
+  GYROCAL_ASSIGN_OR_RETURN(auto l, db_->Prepare("SELECT metric, unit, lower_limit, upper_limit, "
+                                                "decision_rule, guard_band_multiple FROM "
+                                                "spec_limits_by_revision WHERE model_id = ? AND "
+                                                "revision = ? ORDER BY metric"));
+  l->Bind(1, model_id).Bind(2, revision);
+  std::vector<SpecLimit> out;
+  while (true) {
+    GYROCAL_ASSIGN_OR_RETURN(const bool more, l->Step());
+    if (!more) break;
+    SpecLimit s{l->Text(0), l->Text(1), l->OptDouble(2), l->OptDouble(3)};
+    // The schema admits only the two names (migration 7's CHECK).
+    s.rule = ParseDecisionRule(l->Text(4)).value_or(DecisionRule::kSimpleAcceptance);
+    s.guard_band_multiple = l->Double(5);
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+Result<SpecLimitRevision> SqliteStore::GetSpecLimitRevision(std::int64_t model_id,
+                                                            std::int64_t revision) {
+  std::lock_guard<std::mutex> lock(mu_);
+  GYROCAL_ASSIGN_OR_RETURN(const DutModel m, LoadModel(model_id));
+  const std::int64_t want = revision == 0 ? m.limits_revision : revision;
+  GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT created_at_us, actor, reason FROM "
+                                                "spec_limit_revisions WHERE model_id = ? AND "
+                                                "revision = ?"));
+  q->Bind(1, model_id).Bind(2, want);
+  GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+  if (!row) {
+    return NotFoundError("model '" + m.name + "' has no spec limit revision " +
+                         std::to_string(want) + " (its revisions are 1 to " +
+                         std::to_string(m.limits_revision) + ")");
+  }
+  SpecLimitRevision r{model_id, want, q->Int(0), q->Text(1), q->Text(2), {}};
+  q.reset();
+  GYROCAL_ASSIGN_OR_RETURN(r.spec_limits, LoadSpecLimits(model_id, want));
+  return r;
+}
+
 Result<DutModel> SqliteStore::LoadModel(std::int64_t id) {
   GYROCAL_ASSIGN_OR_RETURN(auto q, db_->Prepare("SELECT id, name, kind, channels, created_at_us, "
-                                                "manufacturer, display_name FROM dut_models "
-                                                "WHERE id = ?"));
+                                                "manufacturer, display_name, (SELECT "
+                                                "coalesce(max(revision), 0) FROM "
+                                                "spec_limit_revisions WHERE model_id = "
+                                                "dut_models.id) FROM dut_models WHERE id = ?"));
   q->Bind(1, id);
   GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
   if (!row) return NotFoundError("DUT model " + std::to_string(id) + " not found");
@@ -304,6 +434,7 @@ Result<DutModel> SqliteStore::LoadModel(std::int64_t id) {
   m.created_at_us = q->Int(4);
   m.manufacturer = q->Text(5);
   m.display_name = q->Text(6);
+  m.limits_revision = q->Int(7);
   q.reset();
   // A model stored before migration 3 has no channel rows: it keeps the count only.
   GYROCAL_ASSIGN_OR_RETURN(auto c, db_->Prepare("SELECT name, unit FROM dut_model_channels "
@@ -315,15 +446,7 @@ Result<DutModel> SqliteStore::LoadModel(std::int64_t id) {
     m.channel_list.push_back({c->Text(0), c->Text(1)});
   }
   c.reset();
-  GYROCAL_ASSIGN_OR_RETURN(auto l, db_->Prepare("SELECT metric, unit, lower_limit, upper_limit "
-                                                "FROM spec_limits WHERE model_id = ? ORDER BY "
-                                                "metric"));
-  l->Bind(1, id);
-  while (true) {
-    GYROCAL_ASSIGN_OR_RETURN(const bool more, l->Step());
-    if (!more) break;
-    m.spec_limits.push_back({l->Text(0), l->Text(1), l->OptDouble(2), l->OptDouble(3)});
-  }
+  GYROCAL_ASSIGN_OR_RETURN(m.spec_limits, LoadSpecLimits(id, m.limits_revision));
   return m;
 }
 

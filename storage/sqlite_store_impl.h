@@ -30,6 +30,10 @@ class SqliteStore final : public Store {
 
   Result<DutModel> CreateDutModel(const DutModel& model, const Context& ctx) override;
   Result<DutModel> GetDutModel(std::int64_t id) override;
+  Result<DutModel> ReviseSpecLimits(std::int64_t model_id, const std::vector<SpecLimit>& limits,
+                                    std::int64_t base_revision, const Context& ctx) override;
+  Result<SpecLimitRevision> GetSpecLimitRevision(std::int64_t model_id,
+                                                 std::int64_t revision) override;
   Result<std::vector<DutModel>> ListDutModels() override;
   Result<Dut> CreateDut(std::int64_t model_id, const std::string& serial,
                         const Context& ctx) override;
@@ -134,7 +138,12 @@ class SqliteStore final : public Store {
                std::string details_json, const Context& ctx);
 
   // Row loaders; the caller holds mu_.
-  Result<DutModel> LoadModel(std::int64_t id);
+  Result<DutModel> LoadModel(std::int64_t id);  // with its current spec limits
+  Result<std::vector<SpecLimit>> LoadSpecLimits(std::int64_t model_id, std::int64_t revision);
+  // Inside a Write: revision `revision` of the model's limits (checked), by ctx's actor and
+  // reason.
+  Status InsertSpecLimitRevision(std::int64_t model_id, std::int64_t revision,
+                                 const std::vector<SpecLimit>& limits, const Context& ctx);
   Result<Station> LoadStation(const std::string& id);
   Result<Job> LoadJob(std::int64_t id);
   Result<std::vector<Job>> LoadJobs(Stmt& s);

@@ -117,10 +117,41 @@ INSTANTIATE_TEST_SUITE_P(Sqlite, SqliteStoreTest,
 TEST_P(SqliteStoreTest, ConnectionSettingsAndMigrations) {
   RawDb raw(dir());
   EXPECT_EQ(raw.Scalar("PRAGMA journal_mode"), "wal");
-  const std::string latest = std::to_string(internal::Migrations().size());
-  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"), latest);
+  // The versions increase but need not be contiguous: the last is the latest, the count is
+  // how many there are.
+  const auto& all = internal::Migrations();
+  for (std::size_t i = 1; i < all.size(); ++i) EXPECT_GT(all[i].version, all[i - 1].version);
+  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
+            std::to_string(all.back().version));
   Reopen();  // migrations are not re-applied
-  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), latest);
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), std::to_string(all.size()));
+}
+
+// A database that recorded a version this binary does not know was written by a newer one.
+TEST_P(SqliteStoreTest, ADatabaseFromANewerGyrocalIsRefused) {
+  RawDb raw(dir());
+  ASSERT_EQ(raw.Exec("INSERT INTO schema_migrations(version, name) VALUES (9999, 'future')"),
+            SQLITE_OK);
+  auto newer = OpenSqliteStore(dir());
+  ASSERT_FALSE(newer.ok());
+  EXPECT_EQ(newer.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_THAT(newer.status().message(), HasSubstr("schema version 9999 is not known"));
+  ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 9999"), SQLITE_OK);
+}
+
+// Every migration the database has not recorded is applied, also one below the latest it
+// has: a version appended on one branch while another released a later one.
+TEST_P(SqliteStoreTest, AMigrationMissingBelowTheLatestIsApplied) {
+  {
+    RawDb raw(dir());
+    ASSERT_EQ(raw.Exec("DROP INDEX jobs_by_dut"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 4"), SQLITE_OK);
+  }
+  Reopen();
+  RawDb raw(dir());
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM sqlite_master WHERE name = 'jobs_by_dut'"), "1");
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"),
+            std::to_string(internal::Migrations().size()));
 }
 
 TEST_P(SqliteStoreTest, ImmutableTablesRejectUpdateAndDeleteInTheDatabase) {
@@ -241,7 +272,7 @@ TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
   Reopen();
   RawDb raw(dir());
   EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
-            std::to_string(internal::Migrations().size()));
+            std::to_string(internal::Migrations().back().version));
   auto models = store().ListDutModels();
   ASSERT_TRUE(models.ok()) << models.status();
   ASSERT_EQ(models->size(), 1u);
@@ -259,6 +290,79 @@ TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
   EXPECT_EQ(store().GetDutModel(created->id)->channel_list,
             (std::vector<DutChannel>{{"gz", "deg/s"}}));
   EXPECT_TRUE(Problems("audit chain").empty());
+}
+
+// A store as migration 5 left it (limits in spec_limits, verdicts without decisions): its
+// models' limits become revision 1, with the creator and reason of their audit entries, and
+// its results keep their verdicts and hashes.
+TEST_P(SqliteStoreTest, MigrationSevenMakesTheExistingLimitsRevisionOne) {
+  const std::int64_t id = MakeResult();
+  const std::int64_t model = store().GetDut(store().GetResult(id)->r.dut_id)->model_id;
+  const DutModel before = *store().GetDutModel(model);
+  {
+    // Back to the shape before migration 7.
+    RawDb raw(dir());
+    ASSERT_EQ(raw.Exec("INSERT INTO spec_limits SELECT model_id, metric, unit, lower_limit, "
+                       "upper_limit FROM spec_limits_by_revision"),
+              SQLITE_OK);
+    for (const char* t : {"spec_limit_revisions", "spec_limits_by_revision"}) {
+      ASSERT_EQ(raw.Exec(std::string("DROP TABLE ") + t), SQLITE_OK) << t;  // its triggers too
+    }
+    ASSERT_EQ(raw.Exec("DROP TRIGGER results_no_update"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("UPDATE results SET verdicts_json = (SELECT json_group_array(json_remove("
+                       "v.value, '$.verdict', '$.decision_rule', '$.guard_band_multiple', "
+                       "'$.expanded_uncertainty', '$.guard_band', '$.reason')) FROM "
+                       "json_each(results.verdicts_json) v)"),
+              SQLITE_OK);
+    ASSERT_EQ(raw.Exec("CREATE TRIGGER results_no_update BEFORE UPDATE ON results BEGIN "
+                       "SELECT RAISE(ABORT, 'results rows are immutable'); END"),
+              SQLITE_OK);
+    ASSERT_EQ(raw.Exec("ALTER TABLE results DROP COLUMN limits_revision"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("ALTER TABLE metrics DROP COLUMN verdict"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 7"), SQLITE_OK);
+    ASSERT_EQ(raw.Scalar("SELECT verdicts_json FROM results"),
+              R"([{"lower":null,"metric":"bias_dph","pass":true,"unit":"deg/h","upper":1.0,)"
+              R"("value":0.1}])");
+  }
+  Reopen();
+  const DutModel after = *store().GetDutModel(model);
+  EXPECT_EQ(after.limits_revision, 1);
+  ASSERT_EQ(after.spec_limits.size(), before.spec_limits.size());
+  ASSERT_EQ(after.spec_limits.size(), 1u);
+  EXPECT_EQ(after.spec_limits[0].metric, "scale_factor_ppm");
+  EXPECT_EQ(after.spec_limits[0].unit, "ppm");
+  EXPECT_EQ(after.spec_limits[0].lower, -50.0);
+  EXPECT_EQ(after.spec_limits[0].upper, 50.0);
+  EXPECT_EQ(after.spec_limits[0].rule, DecisionRule::kSimpleAcceptance);
+  EXPECT_EQ(after.spec_limits[0].guard_band_multiple, 0);
+  auto rev = store().GetSpecLimitRevision(model, 1);
+  ASSERT_TRUE(rev.ok()) << rev.status();
+  EXPECT_EQ(rev->actor, "test");  // the create_dut_model entry's (Ctx)
+  EXPECT_EQ(rev->reason, "unit test");
+  EXPECT_EQ(rev->created_at_us, before.created_at_us);
+  // The result: no revision recorded, its verdict simple acceptance PASS, its hash intact.
+  auto r = store().GetResult(id);
+  ASSERT_TRUE(r.ok());
+  EXPECT_FALSE(r->r.limits_revision.has_value());
+  ASSERT_EQ(r->r.verdicts.size(), 1u);
+  EXPECT_FALSE(r->r.verdicts[0].decision.has_value());
+  EXPECT_EQ(DecisionOf(r->r.verdicts[0]), Decision::kPass);
+  EXPECT_EQ(r->r.verdicts[0].rule, DecisionRule::kSimpleAcceptance);
+  EXPECT_TRUE(Problems("results").empty());
+  EXPECT_TRUE(Problems("audit chain").empty());
+  RawDb raw(dir());
+  EXPECT_EQ(raw.Scalar("SELECT verdict FROM metrics"), "PASS");           // filled from pass
+  EXPECT_NE(raw.Exec("UPDATE metrics SET verdict = 'FAIL'"), SQLITE_OK);  // immutable again
+  EXPECT_NE(raw.Exec("UPDATE spec_limits_by_revision SET upper_limit = 1"), SQLITE_OK);
+  EXPECT_NE(raw.Exec("DELETE FROM spec_limit_revisions"), SQLITE_OK);
+  // The migrated store revises: revision 2, and revision 1 stays as it was.
+  SpecLimit tighter{"scale_factor_ppm", "ppm", -20.0, 20.0, DecisionRule::kGuardBand, 1};
+  auto revised = store().ReviseSpecLimits(model, {tighter}, 1, Ctx(kT0 + 5));
+  ASSERT_TRUE(revised.ok()) << revised.status();
+  EXPECT_EQ(revised->limits_revision, 2);
+  EXPECT_EQ(store().GetSpecLimitRevision(model, 1)->spec_limits.at(0).upper, 50.0);
+  // spec_limits is no longer written: it holds what it held before migration 7.
+  EXPECT_EQ(raw.Scalar("SELECT group_concat(upper_limit) FROM spec_limits"), "50.0");
 }
 
 // The schema refuses a second result of a job whatever writes it; a duplicate stored before

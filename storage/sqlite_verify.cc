@@ -159,20 +159,41 @@ Result<VerifyReport> SqliteStore::Verify() {
       }
     }
     {
-      // metrics.pass is the result's verdict for that metric, denormalised for trends;
-      // it must agree with the hashed verdicts_json.
+      // metrics.pass and metrics.verdict are the result's verdict for that metric,
+      // denormalised for trends; they must agree with the hashed verdicts_json (a verdict
+      // stored before decision rules has no "verdict": PASS or FAIL by its pass).
       GYROCAL_ASSIGN_OR_RETURN(
-          auto q, db_->Prepare("SELECT m.id, m.result_id, m.metric FROM metrics m JOIN results r "
-                               "ON r.id = m.result_id WHERE m.pass IS NOT (SELECT "
-                               "json_extract(v.value, '$.pass') FROM json_each(r.verdicts_json) v "
-                               "WHERE json_extract(v.value, '$.metric') = m.metric LIMIT 1) "
-                               "ORDER BY m.id"));
+          auto q,
+          db_->Prepare("SELECT m.id, m.result_id, m.metric FROM metrics m JOIN results r "
+                       "ON r.id = m.result_id WHERE m.pass IS NOT (SELECT "
+                       "json_extract(v.value, '$.pass') FROM json_each(r.verdicts_json) v "
+                       "WHERE json_extract(v.value, '$.metric') = m.metric LIMIT 1) "
+                       "OR m.verdict IS NOT (SELECT coalesce(json_extract(v.value, '$.verdict'), "
+                       "CASE json_extract(v.value, '$.pass') WHEN 1 THEN 'PASS' ELSE 'FAIL' END) "
+                       "FROM json_each(r.verdicts_json) v WHERE json_extract(v.value, "
+                       "'$.metric') = m.metric LIMIT 1) ORDER BY m.id"));
       while (true) {
         GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
         if (!row) break;
         results.problems.push_back("result " + std::to_string(q->Int(1)) + ": metric " +
                                    q->Text(2) + " (row " + std::to_string(q->Int(0)) +
                                    ") has a verdict that differs from the result's");
+      }
+    }
+    {
+      // The revision a result was judged against is one of its model's (revisions are
+      // immutable, so only an edit under the store loses one).
+      GYROCAL_ASSIGN_OR_RETURN(
+          auto q, db_->Prepare("SELECT r.id, r.limits_revision FROM results r JOIN duts d ON "
+                               "d.id = r.dut_id WHERE r.limits_revision IS NOT NULL AND NOT "
+                               "EXISTS (SELECT 1 FROM spec_limit_revisions s WHERE s.model_id = "
+                               "d.model_id AND s.revision = r.limits_revision) ORDER BY r.id"));
+      while (true) {
+        GYROCAL_ASSIGN_OR_RETURN(const bool row, q->Step());
+        if (!row) break;
+        results.problems.push_back("result " + std::to_string(q->Int(0)) +
+                                   ": judged against spec limit revision " +
+                                   std::to_string(q->Int(1)) + ", which its model does not have");
       }
     }
     {

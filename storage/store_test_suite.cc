@@ -83,6 +83,125 @@ TEST_P(StoreTest, ModelsRoundTripAndNamesAreUnique) {
   EXPECT_EQ(store().ListDutModels()->size(), 1u);
 }
 
+// A model's limits are replaced by new revisions, each checked, audited with its actor and
+// reason, and kept: an older one reads back as it was, and a result keeps the revision it
+// was judged against.
+TEST_P(StoreTest, SpecLimitsAreRevisedAndEveryRevisionIsKept) {
+  const std::int64_t dut = MakeDut();  // FOG-100: scale_factor_ppm in [-50, 50]
+  const std::int64_t model = store().GetDut(dut)->model_id;
+  EXPECT_EQ(store().GetDutModel(model)->limits_revision, 1);
+  auto first = store().GetSpecLimitRevision(model, 1);
+  ASSERT_TRUE(first.ok()) << first.status();
+  EXPECT_EQ(first->actor, "test");
+  EXPECT_EQ(first->reason, "unit test");
+  EXPECT_EQ(first->created_at_us, kT0);
+  ASSERT_EQ(first->spec_limits.size(), 1u);
+  EXPECT_EQ(first->spec_limits[0].rule, DecisionRule::kSimpleAcceptance);
+
+  const SpecLimit guarded{"scale_factor_ppm", "ppm", -40.0, 40.0, DecisionRule::kGuardBand, 2};
+  const Context admin{"admin:root", "tighter after the supplier change", kT0 + 10};
+  // Refused: no reason; the checks of CreateDutModel.
+  EXPECT_EQ(
+      store().ReviseSpecLimits(model, {guarded}, 0, Context{"admin:root", "", kT0}).status().code(),
+      StatusCode::kInvalidArgument);
+  for (const SpecLimit& bad : std::vector<SpecLimit>{
+           {"scale_factor_ppm", "ppm", 2.0, 1.0},                                // lower > upper
+           {"scale_factor_ppm", "ppm", -1.0, 1.0, DecisionRule::kGuardBand, 0},  // no multiple
+           {"scale_factor_ppm", "ppm", -1.0, 1.0, DecisionRule::kGuardBand, -1},
+           {"scale_factor_ppm", "ppm", -1.0, 1.0, DecisionRule::kSimpleAcceptance, 2},
+           {"", "ppm", -1.0, 1.0}}) {
+    EXPECT_EQ(store().ReviseSpecLimits(model, {bad}, 0, admin).status().code(),
+              StatusCode::kInvalidArgument)
+        << bad.metric << " " << bad.guard_band_multiple;
+  }
+  EXPECT_EQ(store().ReviseSpecLimits(model, {guarded, guarded}, 0, admin).status().code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(store().ReviseSpecLimits(model + 100, {guarded}, 0, admin).status().code(),
+            StatusCode::kNotFound);
+  EXPECT_EQ(store().GetDutModel(model)->limits_revision, 1);  // nothing was stored
+
+  auto revised = store().ReviseSpecLimits(model, {guarded}, 1, admin);
+  ASSERT_TRUE(revised.ok()) << revised.status();
+  EXPECT_EQ(revised->limits_revision, 2);
+  ASSERT_EQ(revised->spec_limits.size(), 1u);
+  EXPECT_EQ(revised->spec_limits[0].rule, DecisionRule::kGuardBand);
+  EXPECT_EQ(revised->spec_limits[0].guard_band_multiple, 2);
+  EXPECT_EQ(revised->spec_limits[0].upper, 40.0);
+  // Revised meanwhile: a revision based on 1 is refused.
+  auto stale = store().ReviseSpecLimits(model, {}, 1, admin);
+  EXPECT_EQ(stale.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_THAT(stale.status().message(), HasSubstr("at revision 2, not 1"));
+  auto entries = store().ListAudit(0, 100);
+  ASSERT_TRUE(entries.ok());
+  const AuditEntry& last = entries->back();
+  EXPECT_EQ(last.action, "revise_spec_limits");
+  EXPECT_EQ(last.entity_id, std::to_string(model));
+  EXPECT_EQ(last.actor, "admin:root");
+  EXPECT_EQ(last.reason, "tighter after the supplier change");
+  EXPECT_THAT(last.details_json, HasSubstr(R"("limits_revision":2)"));
+  EXPECT_THAT(last.details_json, HasSubstr(R"("decision_rule":"guard_band")"));
+
+  // Results judged against either revision; one naming a revision the model lacks is refused.
+  NewResult r;
+  r.dut_id = dut;
+  r.software_version = "0.1.0";
+  r.reference_certificate = "CERT-X";
+  r.verdicts = {{"scale_factor_ppm", 39.0, "ppm", -50.0, 50.0, true}};
+  r.pass = true;
+  r.metrics = {{"scale_factor_ppm", 39.0, "ppm", 0.25, kT0 + 20}};
+  r.limits_revision = 1;
+  auto old_result = store().AddResult(r, std::nullopt, Ctx(kT0 + 20));
+  ASSERT_TRUE(old_result.ok()) << old_result.status();
+  // Revision 2: 39 is inside 40 by less than w = 2 · 0.5.
+  r.verdicts = {{"scale_factor_ppm", 39.0, "ppm", -40.0, 40.0, true, Decision::kConditionalPass,
+                 DecisionRule::kGuardBand, 2, 0.5, 1.0}};
+  r.pass = false;
+  r.metrics[0].measured_at_us = kT0 + 30;
+  r.limits_revision = 3;
+  EXPECT_EQ(store().AddResult(r, std::nullopt, Ctx(kT0 + 30)).status().code(),
+            StatusCode::kNotFound);
+  r.limits_revision = 2;
+  r.verdicts[0].pass = false;  // disagrees with CONDITIONAL_PASS
+  EXPECT_EQ(store().AddResult(r, std::nullopt, Ctx(kT0 + 30)).status().code(),
+            StatusCode::kInvalidArgument);
+  r.verdicts[0].pass = true;
+  auto new_result = store().AddResult(r, std::nullopt, Ctx(kT0 + 30));
+  ASSERT_TRUE(new_result.ok()) << new_result.status();
+
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) Reopen();
+    EXPECT_EQ(store().GetSpecLimitRevision(model, 1)->spec_limits.at(0).upper, 50.0);
+    auto current = store().GetSpecLimitRevision(model, 0);
+    ASSERT_TRUE(current.ok());
+    EXPECT_EQ(current->revision, 2);
+    EXPECT_EQ(current->actor, "admin:root");
+    EXPECT_EQ(current->created_at_us, kT0 + 10);
+    EXPECT_EQ(store().GetSpecLimitRevision(model, 3).status().code(), StatusCode::kNotFound);
+    EXPECT_EQ(store().GetResult(old_result->id)->r.limits_revision, 1);
+    auto got = store().GetResult(new_result->id);
+    ASSERT_TRUE(got.ok());
+    EXPECT_EQ(got->r.limits_revision, 2);
+    const Verdict& v = got->r.verdicts.at(0);
+    EXPECT_EQ(v.decision, Decision::kConditionalPass);
+    EXPECT_EQ(v.rule, DecisionRule::kGuardBand);
+    EXPECT_EQ(v.guard_band_multiple, 2);
+    EXPECT_EQ(v.expanded_uncertainty, 0.5);
+    EXPECT_EQ(v.guard_band, 1.0);
+    EXPECT_TRUE(v.pass);
+    EXPECT_FALSE(got->r.pass);
+    EXPECT_EQ(got->content_hash, ResultContentHash(*got));
+    auto trend = store().QueryTrend(model, "scale_factor_ppm", kT0, kT0 + 100, 10);
+    ASSERT_TRUE(trend.ok());
+    ASSERT_EQ(trend->size(), 2u);
+    EXPECT_EQ((*trend)[0].decision, Decision::kPass);
+    EXPECT_EQ((*trend)[1].decision, Decision::kConditionalPass);
+    EXPECT_EQ((*trend)[1].pass, std::optional<bool>(true));  // within the limits
+  }
+  auto report = store().Verify();
+  ASSERT_TRUE(report.ok());
+  EXPECT_TRUE(report->ok());
+}
+
 // A model with its manufacturer, display name and two named channels.
 DutModel NamedChannelModel() {
   DutModel m;

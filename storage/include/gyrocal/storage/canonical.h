@@ -40,7 +40,12 @@ std::string AuditEntryHash(const AuditEntry& e);
 // software_version, reference_certificate, pass ("1"/"0"), supersedes, the count of raw
 // hashes and each hash, the count of verdicts and each verdict (metric, value, unit,
 // lower, upper, pass), the count of metrics and each metric (metric, value, unit,
-// uncertainty, measured_at_us), in the order given.
+// uncertainty, measured_at_us), in the order given. Then, only when the result has a
+// limits revision or a verdict with more than the original fields (a decision other than
+// PASS/FAIL, a guard band, a reason): "decisions-v1", limits_revision (empty when absent),
+// the count of verdicts and for each its decision name, rule name, guard_band_multiple,
+// expanded_uncertainty, guard_band and reason. Results stored before decision rules keep
+// their hash.
 std::string ResultCanonical(const StoredResult& r);
 std::string ResultContentHash(const StoredResult& r);
 

@@ -97,10 +97,26 @@ class Store {
   virtual ~Store() = default;
 
   // --- DUT models and DUTs ---
-  // INVALID_ARGUMENT: empty name/kind, channels < 1, duplicate metric or lower > upper;
-  // ALREADY_EXISTS: name taken.
+  // INVALID_ARGUMENT: empty name/kind, channels < 1, or a bad spec limit (an empty metric
+  // or one given twice, a bound not finite, lower > upper, a guard band whose multiple is
+  // not finite and > 0, a multiple under simple acceptance); ALREADY_EXISTS: name taken. The limits
+  // become the model's revision 1 (actor and reason from ctx).
   virtual Result<DutModel> CreateDutModel(const DutModel& model, const Context& ctx) = 0;
+  // The model with its current spec limits and their revision number.
   virtual Result<DutModel> GetDutModel(std::int64_t id) = 0;
+  // Replaces the model's spec limits by a new revision (the current one + 1), checked as
+  // CreateDutModel checks them, audited `revise_spec_limits` with ctx.actor and ctx.reason.
+  // Results already stored keep the revision they were judged against. INVALID_ARGUMENT: a
+  // refused limit, or an empty ctx.reason (a revision says why); NOT_FOUND: unknown model;
+  // FAILED_PRECONDITION: `base_revision` is not 0 and not the current revision (someone
+  // revised the limits meanwhile). Returns the model with its new limits.
+  virtual Result<DutModel> ReviseSpecLimits(std::int64_t model_id,
+                                            const std::vector<SpecLimit>& limits,
+                                            std::int64_t base_revision, const Context& ctx) = 0;
+  // One revision of a model's limits; `revision` 0 is the current one. NOT_FOUND for an
+  // unknown model or revision.
+  virtual Result<SpecLimitRevision> GetSpecLimitRevision(std::int64_t model_id,
+                                                         std::int64_t revision) = 0;
   virtual Result<std::vector<DutModel>> ListDutModels() = 0;
   // NOT_FOUND: unknown model; ALREADY_EXISTS: (model, serial) taken.
   virtual Result<Dut> CreateDut(std::int64_t model_id, const std::string& serial,
@@ -218,7 +234,8 @@ class Store {
   // --- Results and metrics ---
   // job_id != 0 and no `supersedes`: the job must be leased with `fence` (ABORTED if
   // stale). With `supersedes`: the old result must exist (NOT_FOUND); no fence needed.
-  // NOT_FOUND for unknown DUT or blob hashes.
+  // NOT_FOUND for unknown DUT or blob hashes, or a `limits_revision` the DUT's model does not
+  // have. INVALID_ARGUMENT: a verdict whose decision disagrees with its `pass`.
   // A job has at most one result that supersedes none (the schema refuses a second:
   // ALREADY_EXISTS); a correction is a new result that names the one it supersedes.
   virtual Result<StoredResult> AddResult(const NewResult& result,

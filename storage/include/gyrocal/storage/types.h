@@ -29,11 +29,38 @@ struct Context {
   TimeUs now_us = 0;   // the call's time
 };
 
+// How a verdict is decided against a spec limit (docs/api.md "Decision rules"). Stored as
+// text names (DecisionRuleName): add-only, never rename.
+enum class DecisionRule : int {
+  // PASS iff the value is within the limits (inclusive); the uncertainty is not used.
+  kSimpleAcceptance = 1,
+  // ILAC-G8:09/2019 guarded acceptance with a guard band w = r·U around each limit.
+  kGuardBand = 2,
+};
+std::string_view DecisionRuleName(DecisionRule r);  // "simple_acceptance", "guard_band"
+std::optional<DecisionRule> ParseDecisionRule(std::string_view name);
+
 // A limit a metric of a DUT model must meet; either bound may be absent.
 struct SpecLimit {
   std::string metric;                  // e.g. "scale_factor_ppm"
   std::string unit;                    // unit of the limits and of the metric's values, e.g. "ppm"
   std::optional<double> lower, upper;  // inclusive bounds, in `unit`
+  // Added with decision rules (schema migration 7), after the original fields so that
+  // existing aggregate initialisers keep their meaning. A limit stored before them is simple
+  // acceptance.
+  DecisionRule rule = DecisionRule::kSimpleAcceptance;
+  double guard_band_multiple = 0;  // r of w = r·U: > 0 under kGuardBand, 0 otherwise
+};
+
+// One revision of a model's spec limits (docs/storage.md "spec_limit_revisions"). Immutable
+// once stored; revision 1 holds the limits the model was created with.
+struct SpecLimitRevision {
+  std::int64_t model_id = 0;
+  std::int64_t revision = 0;  // 1, 2, ... per model
+  TimeUs created_at_us = 0;
+  std::string actor;   // who made it (Context::actor); '' when the store did not record it
+  std::string reason;  // why (Context::reason); required for every revision after the first
+  std::vector<SpecLimit> spec_limits;  // ordered by metric
 };
 
 // One output channel of a DUT model, as named on the acquisition stream without the
@@ -59,6 +86,9 @@ struct DutModel {
   std::string display_name;              // free text, may be empty
   std::vector<DutChannel> channel_list;  // in channel order; empty for a model stored
                                          // before migration 3 or created with a count only
+  // Added in schema migration 7: the revision `spec_limits` belong to (the current one when
+  // the store returns a model; CreateDutModel ignores it: a new model's limits are revision 1).
+  std::int64_t limits_revision = 0;
 };
 
 struct Dut {
@@ -169,14 +199,40 @@ struct MappedBlob {
   std::shared_ptr<const void> owner;
 };
 
+// The decision for one spec limit (docs/api.md "Decision rules"): the API's Verdict values
+// without "VERDICT_". Stored as text names (DecisionName): add-only, never rename.
+enum class Decision : int {
+  kPass = 1,
+  kFail = 2,
+  kConditionalPass = 3,  // inside the limits, but by less than the guard band
+  kConditionalFail = 4,  // outside the limits, but by less than the guard band
+  kNotEvaluated = 5,     // the rule could not be applied (a guard band without an uncertainty)
+};
+// "PASS", "FAIL", "CONDITIONAL_PASS", "CONDITIONAL_FAIL", "NOT_EVALUATED".
+std::string_view DecisionName(Decision d);
+std::optional<Decision> ParseDecision(std::string_view name);
+// PASS and CONDITIONAL_PASS: the value is within the limits (metrics.pass = 1).
+bool IsWithinLimits(Decision d);
+
 // Outcome of one spec limit for a result.
 struct Verdict {
   std::string metric;
   double value = 0;
   std::string unit;
   std::optional<double> lower, upper;
-  bool pass = false;
+  bool pass = false;  // within the limits: IsWithinLimits(decision)
+  // Added with decision rules (schema migration 7), after the original fields. A verdict
+  // stored before them has no decision (it is PASS or FAIL by `pass`, DecisionOf) and the
+  // defaults below.
+  std::optional<Decision> decision{};
+  DecisionRule rule = DecisionRule::kSimpleAcceptance;
+  double guard_band_multiple = 0;   // r; 0 under simple acceptance
+  double expanded_uncertainty = 0;  // U of the value the guard band was formed from
+  double guard_band = 0;            // w = r·U, in `unit`; 0 under simple acceptance
+  std::string reason{};             // why: NOT_EVALUATED, a unit mismatch; may be empty
 };
+// The verdict's decision; PASS or FAIL by `pass` for one stored without it.
+Decision DecisionOf(const Verdict& v);
 
 // One reported number (indexed for trends by model, metric and time).
 struct Metric {
@@ -198,6 +254,10 @@ struct NewResult {
   bool pass = false;                       // overall verdict
   std::optional<std::int64_t> supersedes;  // result this one corrects
   std::vector<Metric> metrics;
+  // Added in schema migration 7: the revision of the model's spec limits the verdicts were
+  // formed against; nullopt for a result stored before revisions (when every model had only
+  // the limits it was created with) or stored without one.
+  std::optional<std::int64_t> limits_revision{};
 };
 
 // Immutable once stored. `content_hash` covers every field (docs/storage.md).
@@ -215,8 +275,9 @@ struct MetricPoint {
   std::string unit;
   double uncertainty = 0;
   TimeUs measured_at_us = 0;
-  std::string serial;        // the DUT's serial
-  std::optional<bool> pass;  // the metric's verdict; nullopt when no limit applied
+  std::string serial;                  // the DUT's serial
+  std::optional<bool> pass;            // the metric's verdict; nullopt when no limit applied
+  std::optional<Decision> decision{};  // the same in full (metrics.verdict); nullopt: no limit
 };
 
 // One hash-chained audit entry (docs/storage.md gives the canonical form).
