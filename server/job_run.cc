@@ -549,10 +549,14 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
     const double u = std::isfinite(m.standard_uncertainty) ? m.standard_uncertainty : 0;
     res.metrics.push_back({m.metric, m.value, m.unit, u, now});
   }
+  // Judged against the limits current now (a job queued before a revision of the limits
+  // takes the revision in force when its result is formed, docs/api.md "Revisable limits"),
+  // and the result records which.
   Judgement judged =
       JudgeMetrics(FindJobType(claimed_.job.job_type), model->spec_limits, res.metrics);
   res.verdicts = std::move(judged.verdicts);
   res.pass = judged.pass;
+  if (model->limits_revision > 0) res.limits_revision = model->limits_revision;
   // Only when there is one: otherwise the stored analysis equals `gyrocal analyze`'s.
   if (out->analysis.is_object() && !judged.unchecked.empty()) {
     out->analysis["unchecked_limits"] = UncheckedLimitsJson(judged.unchecked);

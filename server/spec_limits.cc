@@ -5,6 +5,7 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <cmath>
 #include <regex>
 
 #include "gyrocal/server/job_types.h"
@@ -100,6 +101,19 @@ Result<storage::SpecLimit> CheckSpecLimit(storage::SpecLimit limit,
         fmt::format("{}.metric: '{}' is not a metric any job type reports; the metric keys are: {} "
                     "(docs/api.md \"Metric keys\")",
                     where, limit.metric, fmt::join(keys, ", ")));
+  }
+  if (limit.rule == storage::DecisionRule::kGuardBand) {
+    if (limit.guard_band_multiple == 0) limit.guard_band_multiple = 1;  // w = U by default
+    if (!(std::isfinite(limit.guard_band_multiple) && limit.guard_band_multiple > 0)) {
+      return InvalidArgumentError(
+          fmt::format("{}.guard_band_multiple: must be a finite number > 0 (0: 1), got {}", where,
+                      limit.guard_band_multiple));
+    }
+  } else if (limit.guard_band_multiple != 0) {
+    return InvalidArgumentError(fmt::format(
+        "{}.guard_band_multiple: {} needs decision_rule guard_band (simple acceptance uses no "
+        "guard band)",
+        where, limit.guard_band_multiple));
   }
   const std::string want = NormalizeUnit(limit.unit);
   for (const std::string& u : units) {

@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "gyrocal/server/job_types.h"
 
 namespace gyrocal::server {
@@ -84,6 +86,29 @@ TEST(SpecLimitsTest, AUnitOfAnotherQuantityOrNoUnitIsRefusedListingTheUnits) {
   // The frequency response's sensitivity in each quantity the DUT may measure.
   EXPECT_THAT(MetricUnits("response.dc_sensitivity", {"V"}),
               ::testing::ElementsAre("V/deg", "V/(deg/s)", "V/(deg/s^2)"));
+}
+
+// The decision rule is checked with the rest of the limit: a guard band's multiple 0 is 1,
+// a multiple must be a finite number > 0, and simple acceptance takes none.
+TEST(SpecLimitsTest, TheDecisionRuleIsCheckedWithTheLimit) {
+  storage::SpecLimit g = Limit("rate.bias", "mV");
+  g.rule = storage::DecisionRule::kGuardBand;
+  auto one = CheckSpecLimit(g, {"mV"}, "lim");
+  ASSERT_TRUE(one.ok()) << one.status();
+  EXPECT_EQ(one->guard_band_multiple, 1);
+  g.guard_band_multiple = 2.5;
+  EXPECT_EQ(CheckSpecLimit(g, {"mV"}, "lim")->guard_band_multiple, 2.5);
+  for (const double bad : {-1.0, std::nan(""), double(INFINITY)}) {
+    g.guard_band_multiple = bad;
+    auto r = CheckSpecLimit(g, {"mV"}, "model.spec_limits[1]");
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument) << bad;
+    EXPECT_THAT(r.status().message(), HasSubstr("model.spec_limits[1].guard_band_multiple"));
+  }
+  storage::SpecLimit simple = Limit("rate.bias", "mV");
+  simple.guard_band_multiple = 2;
+  auto r = CheckSpecLimit(simple, {"mV"}, "lim");
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(r.status().message(), HasSubstr("needs decision_rule guard_band"));
 }
 
 }  // namespace

@@ -30,9 +30,12 @@ std::vector<std::string> MetricUnits(std::string_view key,
                                      const std::vector<std::string>& channel_units);
 
 // Checks `limit` (named `where` in errors, e.g. "model.spec_limits[2]"): INVALID_ARGUMENT
-// for a key no job type reports (listing the keys) or a unit, empty included, that the
-// metric is never reported in for these channels (listing the units it is). Returns the
-// limit with its unit in the spelling the results carry.
+// for a key no job type reports (listing the keys), a unit, empty included, that the
+// metric is never reported in for these channels (listing the units it is), a guard band
+// whose multiple is not a finite number > 0, or a multiple under simple acceptance. Returns
+// the limit with its unit in the spelling the results carry and a guard band's multiple 0
+// made 1 (docs/api.md "Decision rules"). The same check for a new model and for a revision
+// of its limits.
 Result<storage::SpecLimit> CheckSpecLimit(storage::SpecLimit limit,
                                           const std::vector<std::string>& channel_units,
                                           std::string_view where);

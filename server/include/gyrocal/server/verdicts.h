@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -15,12 +16,54 @@
 namespace gyrocal::server {
 
 // The values of the API's Verdict enum (gyrocal.v1.Verdict), numbered alike.
-enum class Verdict { kUnspecified = 0, kPass = 1, kFail = 2, kNotEvaluated = 3 };
+enum class Verdict {
+  kUnspecified = 0,
+  kPass = 1,
+  kFail = 2,
+  kNotEvaluated = 3,
+  kConditionalPass = 4,
+  kConditionalFail = 5,
+};
+Verdict VerdictOf(storage::Decision d);
+std::string_view VerdictName(Verdict v);  // "PASS", "CONDITIONAL_FAIL", ...; "UNSPECIFIED"
 
-// A result's overall verdict: FAIL when a checked limit failed; else NOT_EVALUATED when a
-// limit went unchecked (UncheckedLimits) or no spec limit applied to any of its metrics
-// (nothing was checked); else PASS.
+// The coverage factor k of a metric's expanded uncertainty U = k·u, and U: the one place
+// that states them, read by the decision rules and by every adapter that reports a
+// Quantity (docs/api.md "Known gaps": k = 2 for every metric).
+double CoverageFactor(std::string_view metric);
+double ExpandedUncertainty(std::string_view metric, double standard_uncertainty);
+
+// The decision for one value against one limit by the limit's rule (docs/api.md "Decision
+// rules"):
+// - simple acceptance: PASS when lower <= x <= upper (an absent bound holds), else FAIL; U
+//   is not used and w = 0;
+// - guard band (ILAC-G8:09/2019 guarded acceptance), w = r·U: PASS when the value is inside
+//   every bound by at least w (lower + w <= x <= upper - w), FAIL when it is outside one by
+//   at least w (x <= lower - w or x >= upper + w), else CONDITIONAL_PASS inside the limits
+//   and CONDITIONAL_FAIL outside them. A value with no known uncertainty (U not > 0 or not
+//   finite: the method stated none) cannot be judged: NOT_EVALUATED with the reason, unless
+//   the limit has no bound at all (PASS).
+struct Decided {
+  storage::Decision decision = storage::Decision::kNotEvaluated;
+  double guard_band = 0;  // w, in the limit's unit
+  std::string reason;     // for NOT_EVALUATED
+};
+Decided Decide(const storage::SpecLimit& limit, double value, double expanded_uncertainty);
+
+// The verdict over a result's verdicts, from the strongest evidence down: FAIL when one
+// FAILed; else CONDITIONAL_FAIL when one did; else NOT_EVALUATED when one was NOT_EVALUATED,
+// a limit went unchecked (`unchecked`) or nothing was checked; else CONDITIONAL_PASS when
+// one was; else PASS. Only PASS passes (results.pass, the job's PASS).
+Verdict OverallVerdict(const std::vector<storage::Verdict>& verdicts, bool unchecked);
+
+// A result's overall verdict: OverallVerdict of its verdicts and its unchecked limits
+// (UncheckedLimits). A result stored before decision rules reads as it did: FAIL when a
+// checked limit failed, NOT_EVALUATED when a limit went unchecked or none applied, else PASS.
 Verdict ResultVerdict(const storage::NewResult& result);
+
+// The metrics of a result's NOT_EVALUATED verdicts: reported, but without the uncertainty
+// their guard band needs.
+std::vector<std::string> NotJudgedMetrics(const storage::NewResult& result);
 
 // The spec limits of the DUT's model that the result's job type reports a metric for but
 // that this job did not report (e.g. an Allan bias instability a short record does not
@@ -33,17 +76,21 @@ struct Judgement {
   std::vector<storage::Verdict> verdicts;  // one per limit on a reported metric
   // The limits for metrics `type` reports but these metrics lack (UncheckedLimits).
   std::vector<storage::SpecLimit> unchecked;
-  bool pass = false;  // every checked limit passed, and none went unchecked
-  // For the job: "PASS", "FAIL: outside the spec limits: K1, K2 (limit in U, measured in
-  // V)", or "NOT_EVALUATED", followed by "; spec limits not evaluated (this job did not
-  // report the metric): K3" when a limit went unchecked.
+  Verdict verdict = Verdict::kNotEvaluated;  // OverallVerdict
+  bool pass = false;                         // verdict is PASS
+  // For the job: the verdict's name, then what made it so, e.g. "PASS", "FAIL: outside the
+  // spec limits: K1, K2 (limit in U, measured in V)", "CONDITIONAL_PASS: inside the spec
+  // limits by less than the guard band: K (w = 0.002 mV/(deg/s))", each further part after
+  // "; ", and "; spec limits not evaluated (this job did not report the metric): K3" when a
+  // limit went unchecked.
   std::string message;
 };
 
-// Each limit on a reported metric is checked, bounds inclusive; a limit stated in another
-// unit than the measurement (NormalizeUnit) cannot be compared and FAILs, saying so. A limit
-// for a metric `type` reports (IsMetricKeyOf) that `metrics` lack is unchecked; one for a
-// metric the type never reports does not apply (`type` null: none is unchecked).
+// Each limit on a reported metric is decided by its rule (Decide, with U from
+// ExpandedUncertainty), bounds inclusive; a limit stated in another unit than the
+// measurement (NormalizeUnit) cannot be compared and FAILs, saying so. A limit for a metric
+// `type` reports (IsMetricKeyOf) that `metrics` lack is unchecked; one for a metric the type
+// never reports does not apply (`type` null: none is unchecked).
 Judgement JudgeMetrics(const JobTypeInfo* type, const std::vector<storage::SpecLimit>& limits,
                        const std::vector<storage::Metric>& metrics);
 
@@ -57,6 +104,7 @@ struct PlanJob {
   Verdict verdict = Verdict::kUnspecified;  // its result's, when completed
   std::string message;                      // why it failed or was cancelled
   std::vector<std::string> unchecked;       // metrics of limits its result did not evaluate
+  std::vector<std::string> not_judged{};    // NotJudgedMetrics of its result
 };
 
 struct PlanVerdict {
@@ -67,10 +115,13 @@ struct PlanVerdict {
   std::string message;  // why the verdict is what it is, for an operator
 };
 
-// The DUT's overall verdict over a plan's jobs: FAIL as soon as one job completed FAIL;
-// otherwise undecided (UNSPECIFIED) until every job is final; then NOT_EVALUATED when a job
-// failed or was cancelled (the DUT was not fully tested), when a job left a limit
-// unchecked, or when no job had a limit to check; else PASS.
+// The DUT's overall verdict over a plan's jobs, the one place it is formed (the API's
+// GetPlan, and the CLI for a server without it): FAIL as soon as one job completed FAIL;
+// otherwise undecided (UNSPECIFIED) until every job is final; then CONDITIONAL_FAIL when a
+// job completed CONDITIONAL_FAIL; else NOT_EVALUATED when a job failed or was cancelled (the
+// DUT was not fully tested), when a job left a limit unchecked or not judged, or when no
+// job had a limit to check; else CONDITIONAL_PASS when a job completed CONDITIONAL_PASS;
+// else PASS. Jobs without a limit to check do not count against it.
 PlanVerdict SummarizePlan(const std::vector<PlanJob>& jobs);
 
 }  // namespace gyrocal::server
