@@ -133,6 +133,17 @@ v1::JobType JobTypeFromName(std::string_view n) {
 
 v1::Verdict ToProto(Verdict v) { return static_cast<v1::Verdict>(static_cast<int>(v)); }
 
+void SpecLimitToProto(const storage::SpecLimit& l, v1::SpecLimit* out) {
+  out->set_metric(l.metric);
+  out->set_unit(l.unit);
+  if (l.lower) out->set_lower(*l.lower);
+  if (l.upper) out->set_upper(*l.upper);
+  const bool guard = l.rule == storage::DecisionRule::kGuardBand;
+  out->set_decision_rule(guard ? v1::DECISION_RULE_GUARD_BAND
+                               : v1::DECISION_RULE_SIMPLE_ACCEPTANCE);
+  out->set_guard_band_multiple(l.guard_band_multiple);
+}
+
 Status JobToProto(State& st, const storage::Job& j, v1::Job* out) {
   out->Clear();
   out->set_job_id(std::to_string(j.id));

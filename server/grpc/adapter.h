@@ -79,6 +79,8 @@ std::string JobTypeName(v1::JobType t);
 v1::JobType JobTypeFromName(std::string_view name);
 Status JobToProto(State& st, const storage::Job& j, v1::Job* out);
 v1::Verdict ToProto(Verdict v);
+// A limit with its decision rule, SIMPLE_ACCEPTANCE or GUARD_BAND (never UNSPECIFIED).
+void SpecLimitToProto(const storage::SpecLimit& l, v1::SpecLimit* out);
 
 std::unique_ptr<grpc::Service> MakeCatalogService(State& st);
 std::unique_ptr<grpc::Service> MakeJobService(State& st);

@@ -24,7 +24,47 @@ Status CheckModelId(const std::string& id) {
       fmt::format("model.model_id must match [a-z0-9_-]{{1,64}}, got '{}'", id));
 }
 
-void ModelToProto(const storage::DutModel& m, v1::DutModel* out) {
+// The spec limits of a request (`where`: "model.spec_limits" or "spec_limits"), each checked
+// against what the job types report for these channel units (CheckSpecLimit): the same
+// checks for a new model and for a revision of its limits.
+Result<std::vector<storage::SpecLimit>> SpecLimitsFromProto(
+    const google::protobuf::RepeatedPtrField<v1::SpecLimit>& in,
+    const std::vector<storage::DutChannel>& channels, std::string_view where) {
+  std::vector<std::string> units;
+  for (const storage::DutChannel& c : channels) units.push_back(c.unit);
+  std::vector<storage::SpecLimit> out;
+  for (int i = 0; i < in.size(); ++i) {
+    const v1::SpecLimit& l = in[i];
+    const std::string at = fmt::format("{}[{}]", where, i);
+    if (l.metric().empty()) return InvalidArgumentError(at + ".metric is required");
+    if (l.has_lower() && l.has_upper() && l.lower() > l.upper()) {
+      return InvalidArgumentError(at + ": lower must be <= upper");
+    }
+    storage::SpecLimit s{l.metric(), l.unit(), std::nullopt, std::nullopt};
+    if (l.has_lower()) s.lower = l.lower();
+    if (l.has_upper()) s.upper = l.upper();
+    switch (l.decision_rule()) {
+      case v1::DECISION_RULE_UNSPECIFIED:
+      case v1::DECISION_RULE_SIMPLE_ACCEPTANCE:
+        s.rule = storage::DecisionRule::kSimpleAcceptance;
+        break;
+      case v1::DECISION_RULE_GUARD_BAND:
+        s.rule = storage::DecisionRule::kGuardBand;
+        break;
+      default:
+        return InvalidArgumentError(
+            fmt::format("{}.decision_rule: {} is not a decision rule", at, int(l.decision_rule())));
+    }
+    s.guard_band_multiple = l.guard_band_multiple();
+    GYROCAL_ASSIGN_OR_RETURN(s, CheckSpecLimit(std::move(s), units, at));
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+// The model with the limits of `rev` (one of its revisions) and the revision's record.
+void ModelToProto(const storage::DutModel& m, const storage::SpecLimitRevision& rev,
+                  v1::DutModel* out) {
   out->set_model_id(m.name);
   out->set_name("models/" + m.name);
   for (int k = 1; k < 4; ++k) {
@@ -41,14 +81,22 @@ void ModelToProto(const storage::DutModel& m, v1::DutModel* out) {
   if (m.channel_list.empty()) {
     for (int i = 0; i < m.channels; ++i) out->add_channels()->set_name(fmt::format("ch{}", i));
   }
-  for (const storage::SpecLimit& l : m.spec_limits) {
-    v1::SpecLimit* s = out->add_spec_limits();
-    s->set_metric(l.metric);
-    s->set_unit(l.unit);
-    if (l.lower) s->set_lower(*l.lower);
-    if (l.upper) s->set_upper(*l.upper);
-  }
+  for (const storage::SpecLimit& l : rev.spec_limits) SpecLimitToProto(l, out->add_spec_limits());
   SetTime(out->mutable_create_time(), m.created_at_us);
+  v1::SpecLimitRevision* r = out->mutable_limits_revision();
+  r->set_revision(rev.revision);
+  SetTime(r->mutable_create_time(), rev.created_at_us);
+  r->set_actor(rev.actor);
+  r->set_reason(rev.reason);
+}
+
+// The model with revision `revision` of its limits (0: the current one).
+Status ModelRevisionToProto(State& st, const storage::DutModel& m, std::int64_t revision,
+                            v1::DutModel* out) {
+  GYROCAL_ASSIGN_OR_RETURN(const storage::SpecLimitRevision rev,
+                           st.store.GetSpecLimitRevision(m.id, revision));
+  ModelToProto(m, rev, out);
+  return Status();
 }
 
 Status DutToProto(State& st, const storage::Dut& d, v1::Dut* out) {
@@ -145,28 +193,12 @@ class Catalog final : public v1::CatalogService::Service {
         row.channel_list.push_back({ch.name(), ch.unit()});
       }
       row.channels = m.channels_size();
-      for (int i = 0; i < m.spec_limits_size(); ++i) {
-        const v1::SpecLimit& l = m.spec_limits(i);
-        if (l.metric().empty()) {
-          return InvalidArgumentError(fmt::format("model.spec_limits[{}].metric is required", i));
-        }
-        if (l.has_lower() && l.has_upper() && l.lower() > l.upper()) {
-          return InvalidArgumentError(
-              fmt::format("model.spec_limits[{}]: lower must be <= upper", i));
-        }
-        storage::SpecLimit s{l.metric(), l.unit(), std::nullopt, std::nullopt};
-        if (l.has_lower()) s.lower = l.lower();
-        if (l.has_upper()) s.upper = l.upper();
-        std::vector<std::string> units;
-        for (const storage::DutChannel& c : row.channel_list) units.push_back(c.unit);
-        GYROCAL_ASSIGN_OR_RETURN(
-            s, CheckSpecLimit(std::move(s), units, fmt::format("model.spec_limits[{}]", i)));
-        row.spec_limits.push_back(s);
-      }
+      GYROCAL_ASSIGN_OR_RETURN(
+          row.spec_limits,
+          SpecLimitsFromProto(m.spec_limits(), row.channel_list, "model.spec_limits"));
       GYROCAL_ASSIGN_OR_RETURN(storage::DutModel saved,
                                st_.store.CreateDutModel(row, Ctx(st_, user, "CreateDutModel")));
-      ModelToProto(saved, out);
-      return Status();
+      return ModelRevisionToProto(st_, saved, saved.limits_revision, out);
     });
   }
 
@@ -174,9 +206,34 @@ class Catalog final : public v1::CatalogService::Service {
                            v1::DutModel* out) override {
     return Guard([&]() -> Status {
       GYROCAL_RETURN_IF_ERROR(Authorize(st_, c, {"operator", "qa", "admin"}).status());
+      if (req->limits_revision() < 0) {
+        return InvalidArgumentError("limits_revision must be >= 0 (0: the current limits)");
+      }
       GYROCAL_ASSIGN_OR_RETURN(storage::DutModel m, FindModel(st_, req->model_id()));
-      ModelToProto(m, out);
-      return Status();
+      return ModelRevisionToProto(st_, m, req->limits_revision(), out);
+    });
+  }
+
+  // A new revision of the model's limits, checked as CreateDutModel checks them (against the
+  // model's channels), audited with the token's user and the request's reason.
+  grpc::Status ReviseSpecLimits(ServerContext* c, const v1::ReviseSpecLimitsRequest* req,
+                                v1::DutModel* out) override {
+    return Guard([&]() -> Status {
+      GYROCAL_ASSIGN_OR_RETURN(std::string user, Authorize(st_, c, {"admin"}));
+      if (req->reason().empty()) {
+        return InvalidArgumentError("reason is required: a revision of the spec limits says why");
+      }
+      if (req->base_revision() < 0) {
+        return InvalidArgumentError("base_revision must be >= 0 (0: whatever is current)");
+      }
+      GYROCAL_ASSIGN_OR_RETURN(storage::DutModel m, FindModel(st_, req->model_id()));
+      GYROCAL_ASSIGN_OR_RETURN(
+          std::vector<storage::SpecLimit> limits,
+          SpecLimitsFromProto(req->spec_limits(), m.channel_list, "spec_limits"));
+      GYROCAL_ASSIGN_OR_RETURN(storage::DutModel saved,
+                               st_.store.ReviseSpecLimits(m.id, limits, req->base_revision(),
+                                                          Ctx(st_, user, req->reason())));
+      return ModelRevisionToProto(st_, saved, saved.limits_revision, out);
     });
   }
 
@@ -194,7 +251,7 @@ class Catalog final : public v1::CatalogService::Service {
           out->set_next_page_token(EncodePageToken(after, "models"));
           break;
         }
-        ModelToProto(m, out->add_models());
+        GYROCAL_RETURN_IF_ERROR(ModelRevisionToProto(st_, m, m.limits_revision, out->add_models()));
         after = m.id;
       }
       return Status();

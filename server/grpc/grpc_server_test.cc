@@ -394,6 +394,166 @@ TEST_F(GrpcServerTest, IdempotentSubmitRunsToCompletedWithResultAndWatch) {
   EXPECT_GE(vr.checks_size(), 1);
 }
 
+// The job's last event: WatchJob read until the stream ends (it ends after a final state).
+v1::Job WatchToTheEnd(v1::JobService::Stub& jobs, const std::string& token,
+                      const std::string& job_id) {
+  v1::WatchJobRequest w;
+  w.set_job_id(job_id);
+  grpc::ClientContext c;
+  c.AddMetadata("authorization", "Bearer " + token);
+  auto reader = jobs.WatchJob(&c, w);
+  v1::JobEvent ev;
+  v1::Job last;
+  while (reader->Read(&ev)) last = ev.job();
+  const grpc::Status s = reader->Finish();
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  return last;
+}
+
+const v1::Metric* FindMetric(const v1::Result& r, const std::string& key) {
+  for (const v1::Metric& m : r.metrics()) {
+    if (m.metric() == key) return &m;
+  }
+  return nullptr;
+}
+
+// Revisable limits and a guard band through the API: a result judged against revision 1
+// keeps it after the limits are revised; the next result is judged against revision 2, a
+// guard band whose outcome is CONDITIONAL_PASS by construction.
+TEST_F(GrpcServerTest, RevisedLimitsJudgeLaterResultsWhileEarlierOnesKeepTheirRevision) {
+  const std::string dut = MakeDut("fog-rev", "SN-R");  // revision 1: K <= 1e9, simple
+  v1::GetDutModelRequest gm;
+  gm.set_model_id("fog-rev");
+  v1::DutModel model;
+  ASSERT_TRUE(catalog_->GetDutModel(Ctx(kOp).get(), gm, &model).ok());
+  EXPECT_EQ(model.limits_revision().revision(), 1);
+  EXPECT_EQ(model.limits_revision().actor(), "root");
+  ASSERT_EQ(model.spec_limits_size(), 1);
+  EXPECT_EQ(model.spec_limits(0).decision_rule(), v1::DECISION_RULE_SIMPLE_ACCEPTANCE);
+  engine_->Start();
+  v1::Job j1;
+  ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), RateJob(dut, "rev-1"), &j1).ok());
+  j1 = WatchToTheEnd(*jobs_, kOp, j1.job_id());
+  ASSERT_EQ(j1.state(), v1::JOB_STATE_COMPLETED) << j1.message();
+  EXPECT_EQ(j1.verdict(), v1::VERDICT_PASS);
+  v1::GetResultRequest gr;
+  gr.set_result_id(j1.result_id());
+  v1::Result r1;
+  ASSERT_TRUE(results_->GetResult(Ctx(kQa).get(), gr, &r1).ok());
+  EXPECT_EQ(r1.limits_revision(), 1);
+  const v1::Metric* sf1 = FindMetric(r1, "rate.scale_factor");
+  ASSERT_NE(sf1, nullptr);
+  EXPECT_EQ(sf1->verdict(), v1::VERDICT_PASS);
+  EXPECT_EQ(sf1->limit().decision_rule(), v1::DECISION_RULE_SIMPLE_ACCEPTANCE);
+  EXPECT_EQ(sf1->guard_band(), 0);
+  const double k1 = sf1->quantity().value();
+  ASSERT_GT(k1, 0);
+
+  // Revision 2: K within ±1 % of the first result, under a guard band of r = 1000. K's
+  // uncertainty is never below the reference certificate's relative 1e-5 (docs/methods.md §5,
+  // "Budget of K"), so w = 1000·U >= 1000·2·1e-5·K = 2 % of K: wider than half the tolerance
+  // (1 %), which leaves no value a PASS, while the same simulated DUT's K lies far inside
+  // ±1 % (its scatter is ppm-level): CONDITIONAL_PASS.
+  v1::ReviseSpecLimitsRequest rv;
+  rv.set_model_id("fog-rev");
+  rv.set_reason("guard band after the supplier audit");
+  rv.set_base_revision(1);
+  v1::SpecLimit* l = rv.add_spec_limits();
+  l->set_metric("rate.scale_factor");
+  l->set_unit("mV/(deg/s)");
+  l->set_lower(0.99 * k1);
+  l->set_upper(1.01 * k1);
+  l->set_decision_rule(v1::DECISION_RULE_GUARD_BAND);
+  l->set_guard_band_multiple(1000);
+  v1::DutModel revised;
+  // Refused: another role, no reason, a limit CreateDutModel refuses, an unknown model, a
+  // stale base revision.
+  EXPECT_EQ(catalog_->ReviseSpecLimits(Ctx(kOp).get(), rv, &revised).error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+  v1::ReviseSpecLimitsRequest bad = rv;
+  bad.clear_reason();
+  EXPECT_EQ(catalog_->ReviseSpecLimits(Ctx(kAdmin).get(), bad, &revised).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  bad = rv;
+  bad.mutable_spec_limits(0)->set_unit("ppm");
+  grpc::Status s = catalog_->ReviseSpecLimits(Ctx(kAdmin).get(), bad, &revised);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("spec_limits[0].unit"));
+  bad = rv;
+  bad.mutable_spec_limits(0)->set_guard_band_multiple(-1);
+  s = catalog_->ReviseSpecLimits(Ctx(kAdmin).get(), bad, &revised);
+  EXPECT_THAT(s.error_message(), HasSubstr("spec_limits[0].guard_band_multiple"));
+  bad = rv;
+  bad.set_model_id("no-such-model");
+  EXPECT_EQ(catalog_->ReviseSpecLimits(Ctx(kAdmin).get(), bad, &revised).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  bad = rv;
+  bad.set_base_revision(7);
+  EXPECT_EQ(catalog_->ReviseSpecLimits(Ctx(kAdmin).get(), bad, &revised).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+  s = catalog_->ReviseSpecLimits(Ctx(kAdmin).get(), rv, &revised);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(revised.limits_revision().revision(), 2);
+  EXPECT_EQ(revised.limits_revision().actor(), "root");
+  EXPECT_EQ(revised.limits_revision().reason(), "guard band after the supplier audit");
+  ASSERT_EQ(revised.spec_limits_size(), 1);
+  EXPECT_EQ(revised.spec_limits(0).decision_rule(), v1::DECISION_RULE_GUARD_BAND);
+  EXPECT_EQ(revised.spec_limits(0).guard_band_multiple(), 1000);
+
+  v1::Job j2;
+  ASSERT_TRUE(jobs_->SubmitJob(Ctx(kOp).get(), RateJob(dut, "rev-2"), &j2).ok());
+  j2 = WatchToTheEnd(*jobs_, kOp, j2.job_id());
+  ASSERT_EQ(j2.state(), v1::JOB_STATE_COMPLETED) << j2.message();
+  EXPECT_EQ(j2.verdict(), v1::VERDICT_CONDITIONAL_PASS) << j2.message();
+  EXPECT_THAT(j2.message(), ::testing::StartsWith("CONDITIONAL_PASS: inside the spec limits by "
+                                                  "less than the guard band: rate.scale_factor"));
+  gr.set_result_id(j2.result_id());
+  v1::Result r2;
+  ASSERT_TRUE(results_->GetResult(Ctx(kQa).get(), gr, &r2).ok());
+  EXPECT_EQ(r2.limits_revision(), 2);
+  EXPECT_EQ(r2.verdict(), v1::VERDICT_CONDITIONAL_PASS);
+  const v1::Metric* sf2 = FindMetric(r2, "rate.scale_factor");
+  ASSERT_NE(sf2, nullptr);
+  EXPECT_EQ(sf2->verdict(), v1::VERDICT_CONDITIONAL_PASS);
+  EXPECT_EQ(sf2->limit().decision_rule(), v1::DECISION_RULE_GUARD_BAND);
+  EXPECT_EQ(sf2->limit().guard_band_multiple(), 1000);
+  EXPECT_EQ(sf2->limit().lower(), 0.99 * k1);
+  // w = r·U of the reported quantity, the same U (ExpandedUncertainty) in both places.
+  EXPECT_DOUBLE_EQ(sf2->guard_band(), 1000 * sf2->quantity().expanded_uncertainty());
+  EXPECT_GE(sf2->quantity().standard_uncertainty(), 1e-5 * sf2->quantity().value());
+
+  // The first result keeps revision 1 and its PASS.
+  gr.set_result_id(j1.result_id());
+  ASSERT_TRUE(results_->GetResult(Ctx(kQa).get(), gr, &r1).ok());
+  EXPECT_EQ(r1.limits_revision(), 1);
+  EXPECT_EQ(r1.verdict(), v1::VERDICT_PASS);
+  EXPECT_EQ(FindMetric(r1, "rate.scale_factor")->limit().upper(), 1e9);
+  // The model: revision 2 now, revision 1 on request, no revision 3.
+  ASSERT_TRUE(catalog_->GetDutModel(Ctx(kQa).get(), gm, &model).ok());
+  EXPECT_EQ(model.limits_revision().revision(), 2);
+  EXPECT_EQ(model.spec_limits(0).decision_rule(), v1::DECISION_RULE_GUARD_BAND);
+  gm.set_limits_revision(1);
+  ASSERT_TRUE(catalog_->GetDutModel(Ctx(kQa).get(), gm, &model).ok());
+  EXPECT_EQ(model.limits_revision().revision(), 1);
+  EXPECT_EQ(model.spec_limits(0).upper(), 1e9);
+  EXPECT_EQ(model.spec_limits(0).decision_rule(), v1::DECISION_RULE_SIMPLE_ACCEPTANCE);
+  gm.set_limits_revision(3);
+  EXPECT_EQ(catalog_->GetDutModel(Ctx(kQa).get(), gm, &model).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  // The trend shows each point's verdict in full.
+  v1::QueryTrendRequest tr;
+  tr.set_model_id("fog-rev");
+  tr.set_metric("rate.scale_factor");
+  v1::QueryTrendResponse tresp;
+  ASSERT_TRUE(results_->QueryTrend(Ctx(kQa).get(), tr, &tresp).ok());
+  ASSERT_EQ(tresp.points_size(), 2);
+  EXPECT_EQ(tresp.points(0).verdict(), v1::VERDICT_PASS);
+  EXPECT_EQ(tresp.points(1).verdict(), v1::VERDICT_CONDITIONAL_PASS);
+  v1::VerifyRecordsResponse vr;
+  ASSERT_TRUE(audit_->VerifyRecords(Ctx(kQa).get(), {}, &vr).ok());
+  EXPECT_TRUE(vr.ok());
+}
+
 TEST_F(GrpcServerTest, ListJobsPaginationAndCancel) {
   const std::string dut = MakeDut("fog-d", "SN4");
   std::vector<std::string> ids;

@@ -17,7 +17,7 @@ namespace {
 using grpc::ServerContext;
 
 // The DUT's overall verdict over the plan's jobs (verdicts.h); a job whose result left a
-// limit unchecked is read from its result.
+// limit unchecked or not judged is read from its result.
 Status SetPlanVerdict(State& st, v1::Plan* plan) {
   std::vector<PlanJob> jobs;
   for (const v1::Job& j : plan->jobs()) {
@@ -30,6 +30,7 @@ Status SetPlanVerdict(State& st, v1::Plan* plan) {
       GYROCAL_ASSIGN_OR_RETURN(std::int64_t rid, ParseId("result_id", j.result_id()));
       GYROCAL_ASSIGN_OR_RETURN(storage::StoredResult r, st.store.GetResult(rid));
       for (const storage::SpecLimit& l : UncheckedLimits(r.r)) pj.unchecked.push_back(l.metric);
+      pj.not_judged = NotJudgedMetrics(r.r);
     }
     jobs.push_back(std::move(pj));
   }

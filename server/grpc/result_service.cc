@@ -11,12 +11,14 @@ namespace {
 
 using grpc::ServerContext;
 
-void QuantityToProto(double value, const std::string& unit, double u, v1::Quantity* q) {
+// U and k from the one helper the decision rules read too (verdicts.h).
+void QuantityToProto(const std::string& metric, double value, const std::string& unit, double u,
+                     v1::Quantity* q) {
   q->set_value(value);
   q->set_unit(unit);
   q->set_standard_uncertainty(u);
-  q->set_coverage_factor(2);
-  q->set_expanded_uncertainty(2 * u);
+  q->set_coverage_factor(CoverageFactor(metric));
+  q->set_expanded_uncertainty(ExpandedUncertainty(metric, u));
 }
 
 Status ResultToProto(State& st, const storage::StoredResult& s, v1::Result* out) {
@@ -36,16 +38,15 @@ Status ResultToProto(State& st, const storage::StoredResult& s, v1::Result* out)
   for (const storage::Metric& m : r.metrics) {
     v1::Metric* pm = out->add_metrics();
     pm->set_metric(m.metric);
-    QuantityToProto(m.value, m.unit, m.uncertainty, pm->mutable_quantity());
+    QuantityToProto(m.metric, m.value, m.unit, m.uncertainty, pm->mutable_quantity());
     pm->set_verdict(v1::VERDICT_NOT_EVALUATED);
     for (const storage::Verdict& v : r.verdicts) {
       if (v.metric != m.metric) continue;
-      pm->set_verdict(v.pass ? v1::VERDICT_PASS : v1::VERDICT_FAIL);
-      v1::SpecLimit* l = pm->mutable_limit();
-      l->set_metric(v.metric);
-      l->set_unit(v.unit);
-      if (v.lower) l->set_lower(*v.lower);
-      if (v.upper) l->set_upper(*v.upper);
+      pm->set_verdict(ToProto(VerdictOf(storage::DecisionOf(v))));
+      SpecLimitToProto({v.metric, v.unit, v.lower, v.upper, v.rule, v.guard_band_multiple},
+                       pm->mutable_limit());
+      pm->set_guard_band(v.guard_band);
+      pm->set_verdict_reason(v.reason);
     }
   }
   // A limit the job left unchecked: a metric row without a quantity, NOT_EVALUATED.
@@ -53,13 +54,13 @@ Status ResultToProto(State& st, const storage::StoredResult& s, v1::Result* out)
     v1::Metric* pm = out->add_metrics();
     pm->set_metric(u.metric);
     pm->set_verdict(v1::VERDICT_NOT_EVALUATED);
-    v1::SpecLimit* l = pm->mutable_limit();
-    l->set_metric(u.metric);
-    l->set_unit(u.unit);
-    if (u.lower) l->set_lower(*u.lower);
-    if (u.upper) l->set_upper(*u.upper);
+    SpecLimitToProto(u, pm->mutable_limit());
+    pm->set_verdict_reason("this job did not report the metric");
   }
   out->set_verdict(ToProto(ResultVerdict(r)));
+  // A result stored before limits had revisions was judged against the model's only limits,
+  // those of its creation: revision 1 (docs/api.md "Revisable limits").
+  out->set_limits_revision(r.limits_revision.value_or(1));
   out->set_analysis_json(r.summary_json);
   out->set_software_version(r.software_version);
   out->set_reference_certificate(r.reference_certificate);
@@ -142,10 +143,12 @@ class Results final : public v1::ResultService::Service {
         t->set_dut_id(std::to_string(p.dut_id));
         t->set_serial(p.serial);
         t->set_result_id(std::to_string(p.result_id));
-        QuantityToProto(p.value, p.unit, p.uncertainty, t->mutable_quantity());
-        t->set_verdict(!p.pass   ? v1::VERDICT_NOT_EVALUATED
-                       : *p.pass ? v1::VERDICT_PASS
-                                 : v1::VERDICT_FAIL);
+        QuantityToProto(req->metric(), p.value, p.unit, p.uncertainty, t->mutable_quantity());
+        // metrics.verdict, or (a row stored without it) PASS or FAIL by metrics.pass.
+        t->set_verdict(p.decision ? ToProto(VerdictOf(*p.decision))
+                       : !p.pass  ? v1::VERDICT_NOT_EVALUATED
+                       : *p.pass  ? v1::VERDICT_PASS
+                                  : v1::VERDICT_FAIL);
       }
       return Status();
     });
