@@ -172,9 +172,8 @@ Judgement JudgeMetrics(const JobTypeInfo* type, const std::vector<storage::SpecL
     parts.emplace_back("outside the spec limits by less than the guard band: " + cf, true);
   }
   if (!not_judged.empty()) {
-    parts.emplace_back(
-        "not evaluated (a guard band needs the uncertainty, which was not stated): " + not_judged,
-        true);
+    parts.emplace_back("a guard band needs the uncertainty, which was not stated: " + not_judged,
+                       true);
   }
   if (std::string cp = GuardedList(j.verdicts, storage::Decision::kConditionalPass); !cp.empty()) {
     parts.emplace_back("inside the spec limits by less than the guard band: " + cp, true);

@@ -197,8 +197,8 @@ TEST(DecisionRulesTest, AGuardBandWithoutAnUncertaintyIsNotEvaluated) {
   EXPECT_FALSE(j.verdicts[0].pass);
   EXPECT_EQ(j.verdicts[1].decision, Decision::kPass);
   EXPECT_EQ(j.message,
-            "NOT_EVALUATED: not evaluated (a guard band needs the uncertainty, which was not "
-            "stated): rate.bias");
+            "NOT_EVALUATED: a guard band needs the uncertainty, which was not stated: "
+            "rate.bias");
   storage::NewResult r;
   r.verdicts = j.verdicts;
   r.pass = j.pass;
