@@ -1,7 +1,9 @@
 // gyrocal models | duts | stations: the CatalogService verbs.
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <nlohmann/json.hpp>
 
 #include "cli/client_common.h"
 #include "gyrocal/v1/catalog.grpc.pb.h"
@@ -30,6 +32,67 @@ Status ParseBound(const std::string& text, const std::string& limit, double* v) 
   return Status();
 }
 
+// "guard_band", "SIMPLE_ACCEPTANCE", "DECISION_RULE_GUARD_BAND" → the enum.
+Result<v1::DecisionRule> ParseDecisionRule(const std::string& text, const std::string& what) {
+  std::string upper;
+  for (char c : text) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  const std::string full = upper.rfind("DECISION_RULE_", 0) == 0 ? upper : "DECISION_RULE_" + upper;
+  v1::DecisionRule r = v1::DECISION_RULE_UNSPECIFIED;
+  if (!v1::DecisionRule_Parse(full, &r) || r == v1::DECISION_RULE_UNSPECIFIED) {
+    return InvalidArgumentError(what +
+                                ": the decision rule must be simple_acceptance or "
+                                "guard_band, got '" +
+                                text + "'");
+  }
+  return r;
+}
+
+// --limit METRIC:LOWER:UPPER[:UNIT[:RULE[:R]]] into a SpecLimit.
+Status ParseLimit(const std::string& l, v1::SpecLimit* s) {
+  const std::vector<std::string> f = Split(l, ':');
+  if (f.size() < 3 || f.size() > 6 || f[0].empty()) {
+    return InvalidArgumentError("--limit must be METRIC:LOWER:UPPER[:UNIT[:RULE[:R]]], got '" + l +
+                                "'");
+  }
+  s->set_metric(f[0]);
+  double v = 0;
+  if (!f[1].empty()) {
+    GYROCAL_RETURN_IF_ERROR(ParseBound(f[1], l, &v));
+    s->set_lower(v);
+  }
+  if (!f[2].empty()) {
+    GYROCAL_RETURN_IF_ERROR(ParseBound(f[2], l, &v));
+    s->set_upper(v);
+  }
+  if (f.size() >= 4) s->set_unit(f[3]);
+  if (f.size() >= 5) {
+    GYROCAL_ASSIGN_OR_RETURN(const v1::DecisionRule r,
+                             ParseDecisionRule(f[4], "--limit '" + l + "'"));
+    s->set_decision_rule(r);
+  }
+  if (f.size() == 6) {
+    GYROCAL_RETURN_IF_ERROR(ParseBound(f[5], l, &v));
+    s->set_guard_band_multiple(v);
+  }
+  return Status();
+}
+
+// A model or limits file with short decision-rule names ("guard_band") made the enum's.
+Result<std::string> NormalizeRules(const std::string& text, const std::string& what) {
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return text;  // FromJson says what is wrong
+  if (!j.contains("spec_limits") || !j["spec_limits"].is_array()) return text;
+  for (std::size_t i = 0; i < j["spec_limits"].size(); ++i) {
+    nlohmann::json& l = j["spec_limits"][i];
+    if (!l.is_object() || !l.contains("decision_rule") || !l["decision_rule"].is_string()) continue;
+    GYROCAL_ASSIGN_OR_RETURN(const v1::DecisionRule r,
+                             ParseDecisionRule(l["decision_rule"].get<std::string>(),
+                                               what + ": spec_limits[" + std::to_string(i) + "]"));
+    l["decision_rule"] = v1::DecisionRule_Name(r);
+  }
+  return j.dump();
+}
+
 Result<v1::DutModel> ModelFromFlags(const ModelsArgs& a) {
   v1::DutModel m;
   m.set_model_id(a.model_id);
@@ -54,24 +117,7 @@ Result<v1::DutModel> ModelFromFlags(const ModelsArgs& a) {
     ch->set_name(f[0]);
     ch->set_unit(f[1]);
   }
-  for (const std::string& l : a.limits) {
-    const std::vector<std::string> f = Split(l, ':');
-    if ((f.size() != 3 && f.size() != 4) || f[0].empty()) {
-      return InvalidArgumentError("--limit must be METRIC:LOWER:UPPER[:UNIT], got '" + l + "'");
-    }
-    v1::SpecLimit* s = m.add_spec_limits();
-    s->set_metric(f[0]);
-    double v = 0;
-    if (!f[1].empty()) {
-      GYROCAL_RETURN_IF_ERROR(ParseBound(f[1], l, &v));
-      s->set_lower(v);
-    }
-    if (!f[2].empty()) {
-      GYROCAL_RETURN_IF_ERROR(ParseBound(f[2], l, &v));
-      s->set_upper(v);
-    }
-    if (f.size() == 4) s->set_unit(f[3]);
-  }
+  for (const std::string& l : a.limits) GYROCAL_RETURN_IF_ERROR(ParseLimit(l, m.add_spec_limits()));
   return m;
 }
 
@@ -84,10 +130,19 @@ void PrintModel(const v1::DutModel& m) {
                 c.unit().empty() ? "" : (" [" + c.unit() + "]").c_str());
   }
   for (const v1::SpecLimit& l : m.spec_limits()) {
-    std::printf("limit: %s %s%s%s\n", l.metric().c_str(), LimitText(l).c_str(),
-                l.unit().empty() ? "" : " ", l.unit().c_str());
+    // The rule follows a guard-banded limit only: a simple one prints as it always did.
+    const bool guard = l.decision_rule() == v1::DECISION_RULE_GUARD_BAND;
+    std::printf("limit: %s %s%s%s%s%s\n", l.metric().c_str(), LimitText(l).c_str(),
+                l.unit().empty() ? "" : " ", l.unit().c_str(), guard ? " " : "",
+                guard ? RuleText(l).c_str() : "");
   }
   std::printf("created: %s\n", FormatTime(m.create_time()).c_str());
+  if (m.has_limits_revision()) {
+    const v1::SpecLimitRevision& r = m.limits_revision();
+    std::printf("limits_revision: %lld (%s%s%s%s%s)\n", static_cast<long long>(r.revision()),
+                FormatTime(r.create_time()).c_str(), r.actor().empty() ? "" : " by ",
+                r.actor().c_str(), r.reason().empty() ? "" : ": ", r.reason().c_str());
+  }
 }
 
 void PrintDut(const v1::Dut& d) {
@@ -187,7 +242,39 @@ int RunModelsList(const GlobalArgs&, const ModelsArgs& a) {
 int RunModelsGet(const GlobalArgs&, const ModelsArgs& a) {
   v1::GetDutModelRequest req;
   req.set_model_id(a.model_id);
+  req.set_limits_revision(a.revision);
   return CallAndPrint(a.client, &v1::CatalogService::Stub::GetDutModel, req, PrintModel);
+}
+
+int RunModelsReviseLimits(const GlobalArgs&, const ModelsArgs& a) {
+  v1::ReviseSpecLimitsRequest req;
+  if (!a.file.empty()) {
+    if (!a.limits.empty()) {
+      return ReportClientError(InvalidArgumentError(
+          "--file and --limit cannot be combined (put every limit in the file)"));
+    }
+    Result<std::string> text = TextOrFile("@" + a.file, "--file");
+    if (text.ok()) text = NormalizeRules(*text, "--file " + a.file);
+    if (!text.ok()) return ReportClientError(text.status());
+    Status s = FromJson(*text, "--file " + a.file, &req);
+    if (!s.ok()) return ReportClientError(s);
+  } else if (a.limits.empty()) {
+    return ReportClientError(InvalidArgumentError(
+        "revise-limits needs --limit (repeatable) or --file (whose spec_limits may be [] to "
+        "remove every limit)"));
+  }
+  for (const std::string& l : a.limits) {
+    Status s = ParseLimit(l, req.add_spec_limits());
+    if (!s.ok()) return ReportClientError(s);
+  }
+  req.set_model_id(a.model_id);
+  if (!a.reason.empty()) req.set_reason(a.reason);
+  if (req.reason().empty()) {
+    return ReportClientError(InvalidArgumentError(
+        "revise-limits needs --reason: a revision of the spec limits says why"));
+  }
+  if (a.base_revision != 0) req.set_base_revision(a.base_revision);
+  return CallAndPrint(a.client, &v1::CatalogService::Stub::ReviseSpecLimits, req, PrintModel);
 }
 
 int RunModelsCreate(const GlobalArgs&, const ModelsArgs& a) {
@@ -200,6 +287,7 @@ int RunModelsCreate(const GlobalArgs&, const ModelsArgs& a) {
           "combined (put them in the file; --model-id may override its model_id)"));
     }
     Result<std::string> text = TextOrFile("@" + a.file, "--file");
+    if (text.ok()) text = NormalizeRules(*text, "--file " + a.file);
     if (!text.ok()) return ReportClientError(text.status());
     Status s = FromJson(*text, "--file " + a.file, req.mutable_model());
     if (!s.ok()) return ReportClientError(s);

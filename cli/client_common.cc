@@ -17,6 +17,7 @@
 #include <sstream>
 
 #include "gyrocal/server/job_types.h"
+#include "gyrocal/server/verdicts.h"
 #include "gyrocal/v1/jobs.grpc.pb.h"
 
 namespace gyrocal::cli {
@@ -285,6 +286,12 @@ std::string LimitText(const v1::SpecLimit& l) {
   return out;
 }
 
+std::string RuleText(const v1::SpecLimit& l) {
+  if (l.decision_rule() != v1::DECISION_RULE_GUARD_BAND) return "simple_acceptance";
+  // The server returns the multiple it applies; 0 is the API's "1" for a request.
+  return "guard_band r=" + Short(l.guard_band_multiple() == 0 ? 1 : l.guard_band_multiple());
+}
+
 void PrintTable(const std::vector<std::string>& header,
                 const std::vector<std::vector<std::string>>& rows) {
   std::vector<std::size_t> w(header.size());
@@ -348,37 +355,27 @@ Result<v1::Plan> FetchPlan(const Connection& c, const std::string& plan_id) {
     GYROCAL_RETURN_IF_ERROR(c.Check(s));
     return plan;
   }
-  // An older server: the same rules as the Plan message, from the plan's jobs.
+  // An older server: the plan verdict from the plan's jobs, by the server's own rules
+  // (server::SummarizePlan, the one place they are written), without what only the results
+  // say (the limits a job left unchecked).
   GYROCAL_ASSIGN_OR_RETURN(std::vector<v1::Job> jobs, ListPlanJobs(c, plan_id));
   plan.set_plan_id(plan_id);
   plan.set_dut_id(jobs.front().spec().dut_id());
-  bool done = true, any_fail = false, any_pass = false;
-  int completed = 0, failed = 0;
+  std::vector<server::PlanJob> summary;
   for (const v1::Job& j : jobs) {
     *plan.add_jobs() = j;
-    done &= IsFinal(j.state());
-    completed += j.state() == v1::JOB_STATE_COMPLETED;
-    failed += j.state() == v1::JOB_STATE_FAILED || j.state() == v1::JOB_STATE_CANCELLED;
-    any_fail |= j.state() == v1::JOB_STATE_COMPLETED && j.verdict() == v1::VERDICT_FAIL;
-    any_pass |= j.state() == v1::JOB_STATE_COMPLETED && j.verdict() == v1::VERDICT_PASS;
+    summary.push_back({"job " + j.job_id() + " (" + JobTypeShort(j.spec().type()) + ")",
+                       static_cast<storage::JobState>(static_cast<int>(j.state())),
+                       static_cast<server::Verdict>(static_cast<int>(j.verdict())),
+                       j.message(),
+                       {}});
   }
-  // Jobs with no limit to check (NOT_EVALUATED) do not count against a PASS.
-  const bool all_pass = done && failed == 0 && any_pass;
-  plan.set_done(done);
-  plan.set_jobs_completed(completed);
-  plan.set_jobs_failed(failed);
-  if (any_fail) {
-    plan.set_verdict(v1::VERDICT_FAIL);
-    plan.set_message("a job completed with a FAIL verdict");
-  } else if (all_pass) {
-    plan.set_verdict(v1::VERDICT_PASS);
-    plan.set_message("every job completed, none failed a limit");
-  } else if (done) {
-    plan.set_verdict(v1::VERDICT_NOT_EVALUATED);
-    plan.set_message("every job is final, but one did not complete or none had a limit");
-  } else {
-    plan.set_message("jobs are still to finish");
-  }
+  const server::PlanVerdict v = server::SummarizePlan(summary);
+  plan.set_done(v.done);
+  plan.set_jobs_completed(v.jobs_completed);
+  plan.set_jobs_failed(v.jobs_failed);
+  plan.set_verdict(static_cast<v1::Verdict>(static_cast<int>(v.verdict)));
+  plan.set_message(v.message);
   return plan;
 }
 

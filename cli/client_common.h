@@ -114,6 +114,8 @@ std::string Short(double v);
 
 // "[lower, upper]" with -inf / inf for an absent side.
 std::string LimitText(const v1::SpecLimit& l);
+// The limit's decision rule: "simple_acceptance", or "guard_band r=R" (R its multiple).
+std::string RuleText(const v1::SpecLimit& l);
 
 // Prints rows under a header, columns padded to their widest cell.
 void PrintTable(const std::vector<std::string>& header,

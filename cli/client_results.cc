@@ -46,17 +46,35 @@ void PrintResult(const Connection& c, const v1::Result& r) {
   if (!r.supersedes_result_id().empty()) {
     std::printf("supersedes_result_id: %s\n", r.supersedes_result_id().c_str());
   }
+  if (r.limits_revision() != 0) {
+    std::printf("limits_revision: %lld\n", static_cast<long long>(r.limits_revision()));
+  }
   std::printf("created: %s\n\n", FormatTime(r.create_time()).c_str());
   std::vector<std::vector<std::string>> rows;
+  std::vector<std::string> notes;
   for (const v1::Metric& m : r.metrics()) {
     const v1::Quantity& q = m.quantity();
     // A limit the job did not evaluate has no quantity.
     const auto [value, u] =
         m.has_quantity() ? ValueAndUncertainty(q) : std::pair<std::string, std::string>{"-", "-"};
+    // The rule each verdict was decided by, with the guard band it used (docs/cli.md).
+    std::string rule = "-";
+    if (m.has_limit()) {
+      rule = RuleText(m.limit());
+      if (m.limit().decision_rule() == v1::DECISION_RULE_GUARD_BAND && m.guard_band() > 0) {
+        // w to two significant digits, as U is printed (it is r·U).
+        rule += " w=" + analysis::RoundToUncertainty(0, m.guard_band()).uncertainty;
+      }
+    }
     rows.push_back({m.metric(), value, u, q.unit().empty() ? "-" : q.unit(),
-                    m.has_limit() ? LimitText(m.limit()) : "-", VerdictShort(m.verdict())});
+                    m.has_limit() ? LimitText(m.limit()) : "-", VerdictShort(m.verdict()), rule});
+    if (!m.verdict_reason().empty() && m.verdict() != v1::VERDICT_PASS) {
+      notes.push_back(m.metric() + ": " + VerdictShort(m.verdict()) + ", " + m.verdict_reason());
+    }
   }
-  PrintTable({"metric", "value", "U", "unit", "limit", "verdict"}, rows);
+  PrintTable({"metric", "value", "U", "unit", "limit", "verdict", "rule"}, rows);
+  if (!notes.empty()) std::printf("\n");
+  for (const std::string& n : notes) std::printf("note: %s\n", n.c_str());
   std::printf("\nverdict: %s\n", VerdictShort(r.verdict()).c_str());
 }
 

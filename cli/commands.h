@@ -181,16 +181,24 @@ struct ClientArgs {
 // gyrocal models [list|get|create].
 struct ModelsArgs {
   ClientArgs client;
-  std::string model_id;               // get, create
-  std::string file;                   // create: a DutModel in protobuf JSON
+  std::string model_id;  // get, create, revise-limits
+  // create: a DutModel in protobuf JSON; revise-limits: a ReviseSpecLimitsRequest
+  // ({"spec_limits": [...]}). decision_rule may be short: "guard_band", "simple_acceptance".
+  std::string file;
   std::string kind;                   // create: gyro|imu|angular_accelerometer
   std::vector<std::string> channels;  // create: NAME:UNIT
   std::string manufacturer, display_name;
-  std::vector<std::string> limits;  // create: METRIC:LOWER:UPPER[:UNIT], empty side unbounded
+  // create, revise-limits: METRIC:LOWER:UPPER[:UNIT[:RULE[:R]]], an empty side unbounded,
+  // RULE simple_acceptance (default) or guard_band, R its multiple (default 1).
+  std::vector<std::string> limits;
+  std::int64_t revision = 0;       // get: that revision of the limits (0: the current one)
+  std::string reason;              // revise-limits: required
+  std::int64_t base_revision = 0;  // revise-limits: must be the current one (0: any)
 };
 int RunModelsList(const GlobalArgs& g, const ModelsArgs& a);
 int RunModelsGet(const GlobalArgs& g, const ModelsArgs& a);
 int RunModelsCreate(const GlobalArgs& g, const ModelsArgs& a);
+int RunModelsReviseLimits(const GlobalArgs& g, const ModelsArgs& a);
 
 // gyrocal duts [list|get|create].
 struct DutsArgs {

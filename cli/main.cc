@@ -254,13 +254,17 @@ void AddConnection(CLI::App* s, gyrocal::cli::ClientArgs& c, bool json) {
 void AddCatalogVerbs(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<int()>& run) {
   using namespace gyrocal::cli;  // NOLINT: the Run* functions
   static ModelsArgs models;
-  CLI::App* m = app.add_subcommand("models", "DUT models: list (default), get, create");
+  CLI::App* m =
+      app.add_subcommand("models", "DUT models: list (default), get, create, revise-limits");
   AddConnection(m, models.client);
   CLI::App* ml = m->add_subcommand("list", "List the DUT models");
   AddConnection(ml, models.client);
   ml->callback([&] { run = [&] { return RunModelsList(g, models); }; });
   CLI::App* mg = m->add_subcommand("get", "Show one DUT model");
   mg->add_option("MODEL_ID", models.model_id, "Model id")->required();
+  mg->add_option("--revision", models.revision,
+                 "Show that revision of the spec limits (default: the current one)")
+      ->check(CLI::PositiveNumber);
   AddConnection(mg, models.client);
   mg->callback([&] { run = [&] { return RunModelsGet(g, models); }; });
   CLI::App* mc = m->add_subcommand("create", "Create a DUT model (admin); prints it");
@@ -270,10 +274,24 @@ void AddCatalogVerbs(CLI::App& app, gyrocal::cli::GlobalArgs& g, std::function<i
   mc->add_option("--channel", models.channels, "Output channel NAME:UNIT (repeatable)");
   mc->add_option("--manufacturer", models.manufacturer, "Manufacturer");
   mc->add_option("--display-name", models.display_name, "Display name");
-  mc->add_option("--limit", models.limits,
-                 "Spec limit METRIC:LOWER:UPPER[:UNIT] (repeatable; empty LOWER/UPPER: unbounded)");
+  constexpr const char* kLimitHelp =
+      "Spec limit METRIC:LOWER:UPPER[:UNIT[:RULE[:R]]] (repeatable; empty LOWER/UPPER: "
+      "unbounded; RULE simple_acceptance or guard_band, R its multiple, default 1)";
+  mc->add_option("--limit", models.limits, kLimitHelp);
   AddConnection(mc, models.client);
   mc->callback([&] { run = [&] { return RunModelsCreate(g, models); }; });
+  CLI::App* mr = m->add_subcommand(
+      "revise-limits", "Replace a model's spec limits by a new revision (admin); prints the model");
+  mr->add_option("MODEL_ID", models.model_id, "Model id")->required();
+  mr->add_option("--limit", models.limits, kLimitHelp);
+  mr->add_option("--file", models.file,
+                 "The new limits as protobuf JSON {\"spec_limits\": [...]} (instead of --limit)");
+  mr->add_option("--reason", models.reason, "Why (required; goes to the audit log)");
+  mr->add_option("--base-revision", models.base_revision,
+                 "Refuse unless this is the current revision (someone revised it meanwhile)")
+      ->check(CLI::PositiveNumber);
+  AddConnection(mr, models.client);
+  mr->callback([&] { run = [&] { return RunModelsReviseLimits(g, models); }; });
   m->callback([&, m] {
     if (m->get_subcommands().empty()) run = [&] { return RunModelsList(g, models); };
   });

@@ -70,7 +70,10 @@ def main():
               "models create prints the model", out)
         with open(os.path.join(tmp, "model.json"), "w") as f:
             json.dump({"model_id": "cli-imu", "kind": "DUT_KIND_IMU",
-                       "channels": [{"name": "gx", "unit": "deg/s"}]}, f)
+                       "channels": [{"name": "gx", "unit": "deg/s"}],
+                       "spec_limits": [{"metric": "rate.bias", "unit": "deg/s", "upper": 1,
+                                        "decision_rule": "guard_band",
+                                        "guard_band_multiple": 2}]}, f)
         out = ok(lab, "admin", "models", "create", "--file", os.path.join(tmp, "model.json"),
                  "--json")
         check(json.loads(out.stdout).get("model_id") == "cli-imu", "models create --file", out)
@@ -79,6 +82,15 @@ def main():
         out = ok(lab, "qa", "models", "get", "cli-fog")
         check("manufacturer: ACME" in out.stdout and "channel: out [mV]" in out.stdout,
               "models get prints the stored manufacturer and channel with its unit", out)
+        out = ok(lab, "qa", "models", "get", "cli-imu")
+        check(re.search(r"^limit: rate\.bias \[-inf, 1\] deg/s guard_band r=2$", out.stdout, re.M)
+              and re.search(r"^limits_revision: 1 \(\S+ by admin:test", out.stdout, re.M),
+              "a model file's short decision rule; models get prints the rule and revision", out)
+        out = gyrocal(lab, "admin", "models", "create", "--model-id", "x", "--kind", "gyro",
+                      "--channel", "out:mV", "--limit", "rate.bias::1:mV:guarded")
+        check(out.returncode == 2 and "simple_acceptance or guard_band" in out.stderr
+              and len(out.stderr.strip().splitlines()) == 1,
+              "an unknown decision rule in --limit: one line, exit 2", out)
         out = ok(lab, "qa", "models", "get", "cli-fog", "--json")
         got = json.loads(out.stdout)
         check(got.get("kind") == "DUT_KIND_SINGLE_AXIS_GYRO" and len(got["spec_limits"]) == 2,
@@ -202,6 +214,50 @@ def main():
         out = ok(lab, "qa", "trend", "--model", "cli-fog", "--metric", "rate.scale_factor")
         check(re.search(r"^n: 3$", out.stdout, re.M) and "std_dev:" in out.stdout,
               "trend table with statistics", out)
+
+        # Revisable limits and a guard band (docs/cli.md "models revise-limits"): revision 2
+        # holds the scale factor within ±1 % of this job's under a guard band of r = 1000. A
+        # job at one rate has no residual to give K a type A uncertainty, so u(K) is the
+        # certificate's relative 1e-5 (docs/methods.md §5, "Budget of K"): w = 1000·2e-5·K =
+        # 2 % of K, wider than half the tolerance, which leaves no PASS, while the same DUT's
+        # K lies far inside ±1 %: CONDITIONAL_PASS.
+        k = metrics["rate.scale_factor"]["quantity"]["value"]
+        guarded_limit = f"rate.scale_factor:{0.99 * k!r}:{1.01 * k!r}:mV/(deg/s):guard_band:1000"
+        revise = ["models", "revise-limits", "cli-fog", "--limit", "rate.nonlinearity_ppm::1e9:ppm",
+                  "--limit", guarded_limit]
+        out = gyrocal(lab, "admin", *revise)
+        check(out.returncode == 2 and "--reason" in out.stderr,
+              "revise-limits without --reason: exit 2", out)
+        out = gyrocal(lab, "operator", *revise, "--reason", "tighter")
+        check(out.returncode == 2 and "PERMISSION_DENIED" in out.stderr,
+              "an operator revising limits: PERMISSION_DENIED, exit 2", out)
+        out = ok(lab, "admin", *revise, "--reason", "guard band after the audit",
+                 "--base-revision", "1")
+        check(re.search(r"^limits_revision: 2 \(\S+ by admin:test: guard band after the audit\)$",
+                        out.stdout, re.M)
+              and re.search(r"^limit: rate\.scale_factor \[\S+, \S+\] mV/\(deg/s\) "
+                            r"guard_band r=1000$", out.stdout, re.M),
+              "revise-limits prints the model at revision 2 with its rule", out)
+        out = gyrocal(lab, "admin", *revise, "--reason", "again", "--base-revision", "1")
+        check(out.returncode == 2 and "FAILED_PRECONDITION" in out.stderr,
+              "revise-limits on a stale --base-revision: FAILED_PRECONDITION, exit 2", out)
+        out = ok(lab, "qa", "models", "get", "cli-fog", "--revision", "1")
+        check(re.search(r"^limits_revision: 1 ", out.stdout, re.M) and "guard_band" not in out.stdout,
+              "models get --revision 1: the limits as created", out)
+        out = ok(lab, "operator", "submit", "--dut", dut, "--type", "rate_scale_factor",
+                 "--params", rate)
+        guarded = field(out, "job_id")
+        ok(lab, "operator", "watch", guarded)
+        out = ok(lab, "qa", "result", "--job", guarded)
+        check(field(out, "limits_revision") == "2"
+              and re.search(r"^rate\.scale_factor .* CONDITIONAL_PASS +guard_band r=1000 w=\S+$",
+                            out.stdout, re.M)
+              and re.search(r"^verdict: CONDITIONAL_PASS$", out.stdout, re.M),
+              "result: judged against revision 2, the rule and w beside the verdict", out)
+        out = ok(lab, "qa", "result", "--job", job)
+        check(field(out, "limits_revision") == "1"
+              and re.search(r"^rate\.scale_factor .* PASS +simple_acceptance$", out.stdout, re.M),
+              "the first result keeps revision 1 and its simple acceptance", out)
 
         # Job listing filters.
         out = ok(lab, "qa", "jobs", "list", "--plan", plan, "--json")
