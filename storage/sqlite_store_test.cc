@@ -92,8 +92,9 @@ class SqliteStoreTest : public StoreTest {
     ADD_FAILURE() << "no check " << check;
     return {};
   }
-  // Back from the version-5 shape to the version-2 one (migrations apply above the
-  // recorded maximum, so a test reshaping to an older version undoes the newer ones too).
+  // Back from the version-5 shape to the version-2 one: what migrations 5, 4 and 3 made is
+  // undone and their rows removed, so that the next open applies them again (it applies
+  // every migration the database has not recorded; later ones, recorded, stay).
   static void UndoMigrationThree(RawDb& raw) {
     // The later migrations first: 5, then 4.
     ASSERT_EQ(raw.Exec("DROP TRIGGER results_one_per_job"), SQLITE_OK);

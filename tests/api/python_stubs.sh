@@ -16,7 +16,7 @@ sys.path.insert(0, ".")
 expected = {
     "catalog": ("CatalogService", ["CreateDutModel", "GetDutModel", "ListDutModels", "CreateDut",
                                    "GetDut", "ListDuts", "GetStation", "ListStations",
-                                   "AddReferenceStandard"]),
+                                   "AddReferenceStandard", "ReviseSpecLimits"]),
     "jobs": ("JobService", ["SubmitJob", "SubmitPlan", "CancelJob", "GetJob", "ListJobs", "GetPlan",
                          "WatchJob"]),
     "results": ("ResultService", ["GetResult", "ListResults", "QueryTrend"]),
@@ -33,6 +33,9 @@ assert [m.name for m in results.DESCRIPTOR.services_by_name["AuditService"].meth
 jobs = importlib.import_module("gyrocal.v1.jobs_pb2")
 # Enum numbers are part of the contract (add-only).
 assert jobs.JOB_STATE_INTERRUPTED == 7 and jobs.JOB_TYPE_SHOCK_DELAY == 5
+common = importlib.import_module("gyrocal.v1.common_pb2")
+assert common.VERDICT_NOT_EVALUATED == 3 and common.VERDICT_CONDITIONAL_PASS == 4
+assert common.VERDICT_CONDITIONAL_FAIL == 5 and common.DECISION_RULE_GUARD_BAND == 2
 spec = jobs.JobSpec(type=jobs.JOB_TYPE_RATE_SCALE_FACTOR, dut_id="d1",
                     rate_scale_factor=jobs.RateScaleFactorParams(rates_dps=[10, 100]))
 assert jobs.JobSpec.FromString(spec.SerializeToString()) == spec
