@@ -67,6 +67,9 @@ Decided Decide(const storage::SpecLimit& lim, double x, double U) {
             "its uncertainty is not stated, and the guard band w = r·U needs it"};
   }
   const double w = lim.guard_band_multiple * U;
+  if (!std::isfinite(w)) {
+    return {Decision::kNotEvaluated, 0, "its guard band w = r·U is not a finite number"};
+  }
   if (within(w)) return {Decision::kPass, w, ""};
   const bool far_out = (lim.lower && x <= *lim.lower - w) || (lim.upper && x >= *lim.upper + w);
   if (far_out) return {Decision::kFail, w, ""};
@@ -149,7 +152,7 @@ Judgement JudgeMetrics(const JobTypeInfo* type, const std::vector<storage::SpecL
       const Decided d = Decide(lim, m->value, U);
       v.decision = d.decision;
       v.guard_band = d.guard_band;
-      v.expanded_uncertainty = guarded && std::isfinite(U) ? U : 0;
+      v.expanded_uncertainty = guarded && std::isfinite(U) && U > 0 ? U : 0;
       v.reason = d.reason;
     }
     v.pass = storage::IsWithinLimits(*v.decision);

@@ -185,6 +185,8 @@ TEST(DecisionRulesTest, AGuardBandWithoutAnUncertaintyIsNotEvaluated) {
     EXPECT_EQ(d.decision, Decision::kNotEvaluated) << U;
     EXPECT_THAT(d.reason, ::testing::HasSubstr("uncertainty is not stated")) << U;
   }
+  // A band that overflows is no band either.
+  EXPECT_EQ(Decide(Guarded(1.0, 2.0, 1e300), 1.5, 1e300).decision, Decision::kNotEvaluated);
   const JobTypeInfo* rate = FindJobType("rate_scale_factor");
   const std::vector<storage::Metric> metrics = {{"rate.bias", 1.5, "mV", 0, 0},
                                                 {"rate.scale_factor", 6.6, "mV/(deg/s)", 0, 0}};

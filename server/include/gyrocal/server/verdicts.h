@@ -41,8 +41,8 @@ double ExpandedUncertainty(std::string_view metric, double standard_uncertainty)
 //   every bound by at least w (lower + w <= x <= upper - w), FAIL when it is outside one by
 //   at least w (x <= lower - w or x >= upper + w), else CONDITIONAL_PASS inside the limits
 //   and CONDITIONAL_FAIL outside them. A value with no known uncertainty (U not > 0 or not
-//   finite: the method stated none) cannot be judged: NOT_EVALUATED with the reason, unless
-//   the limit has no bound at all (PASS).
+//   finite: the method stated none), or whose w is not finite, cannot be judged:
+//   NOT_EVALUATED with the reason, unless the limit has no bound at all (PASS).
 struct Decided {
   storage::Decision decision = storage::Decision::kNotEvaluated;
   double guard_band = 0;  // w, in the limit's unit
