@@ -216,11 +216,10 @@ def main():
               "trend table with statistics", out)
 
         # Revisable limits and a guard band (docs/cli.md "models revise-limits"): revision 2
-        # holds the scale factor within ±1 % of this job's under a guard band of r = 1000. A
-        # job at one rate has no residual to give K a type A uncertainty, so u(K) is the
-        # certificate's relative 1e-5 (docs/methods.md §5, "Budget of K"): w = 1000·2e-5·K =
-        # 2 % of K, wider than half the tolerance, which leaves no PASS, while the same DUT's
-        # K lies far inside ±1 %: CONDITIONAL_PASS.
+        # holds the scale factor within ±1 % of this job's under a guard band of r = 1000.
+        # u(K) is never below the certificate's relative 1e-5 (docs/methods.md §5, "Budget
+        # of K"), so w = 1000·U >= 1000·2e-5·K = 2 % of K, wider than half the tolerance,
+        # which leaves no PASS, while the same DUT's K lies far inside ±1 %: CONDITIONAL_PASS.
         k = metrics["rate.scale_factor"]["quantity"]["value"]
         guarded_limit = f"rate.scale_factor:{0.99 * k!r}:{1.01 * k!r}:mV/(deg/s):guard_band:1000"
         revise = ["models", "revise-limits", "cli-fog", "--limit", "rate.nonlinearity_ppm::1e9:ppm",
