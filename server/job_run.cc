@@ -565,10 +565,14 @@ JobEngine::Run::Next JobEngine::Run::Finish() {
     }
     res.metrics.push_back(std::move(stored));
   }
+  // Judged against the limits current now (a job queued before a revision of the limits
+  // takes the revision in force when its result is formed, docs/api.md "Revisable limits"),
+  // and the result records which.
   Judgement judged =
       JudgeMetrics(FindJobType(claimed_.job.job_type), model->spec_limits, res.metrics);
   res.verdicts = std::move(judged.verdicts);
   res.pass = judged.pass;
+  if (model->limits_revision > 0) res.limits_revision = model->limits_revision;
   // Only when there is one: otherwise the stored analysis equals `gyrocal analyze`'s.
   if (out->analysis.is_object() && !judged.unchecked.empty()) {
     out->analysis["unchecked_limits"] = UncheckedLimitsJson(judged.unchecked);

@@ -45,7 +45,12 @@ std::string AuditEntryHash(const AuditEntry& e);
 // dof or uncertainty_evaluated differs from what a row stored before migration 6 reads as
 // (2, unknown, true), the prefix is "gyrocal-result-v2" instead and every metric adds
 // coverage_factor, dof (empty when unknown, "inf" when infinite) and uncertainty_evaluated
-// ("1"/"0"): the hashes of results stored before stay valid.
+// ("1"/"0"). Then, after the metrics in either form and only when the result has a limits
+// revision or a verdict with more than the original fields (a decision other than
+// PASS/FAIL, a guard band, a reason): "decisions-v1", limits_revision (empty when absent),
+// the count of verdicts and for each its decision name, rule name, guard_band_multiple,
+// expanded_uncertainty, guard_band and reason. The two additions are independent, so the
+// hashes of results stored before either (v1 or v2, with or without the trailer) stay valid.
 std::string ResultCanonical(const StoredResult& r);
 std::string ResultContentHash(const StoredResult& r);
 
