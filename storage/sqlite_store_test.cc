@@ -93,8 +93,9 @@ class SqliteStoreTest : public StoreTest {
     ADD_FAILURE() << "no check " << check;
     return {};
   }
-  // Back from the version-6 shape to the version-5 one: metrics rows as they were stored
-  // before migration 6.
+  // Back from the version-7 shape to one without migration 6: the metrics rows as they were
+  // stored before it. The next open applies it again (it applies every migration the
+  // database has not recorded; migration 7, recorded, stays).
   static void UndoMigrationSix(RawDb& raw) {
     for (const char* column : {"coverage_factor", "dof", "uncertainty_evaluated"}) {
       ASSERT_EQ(raw.Exec(std::string("ALTER TABLE metrics DROP COLUMN ") + column), SQLITE_OK)
@@ -102,13 +103,11 @@ class SqliteStoreTest : public StoreTest {
     }
     ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 6"), SQLITE_OK);
   }
-  // Back from the latest shape to the version-2 one (migrations apply above the recorded
-  // maximum, so a test reshaping to an older version undoes the newer ones too).
+  // Back from the version-5 shape to the version-2 one: what migrations 5, 4 and 3 made is
+  // undone and their rows removed, so that the next open applies them again (it applies
+  // every migration the database has not recorded; later ones, recorded, stay).
   static void UndoMigrationThree(RawDb& raw) {
-    // The later migrations first: 8, 6, 5, then 4.
-    ASSERT_EQ(raw.Exec("DROP TABLE dut_model_noise"), SQLITE_OK);
-    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 8"), SQLITE_OK);
-    UndoMigrationSix(raw);
+    // The later migrations first: 5, then 4.
     ASSERT_EQ(raw.Exec("DROP TRIGGER results_one_per_job"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 5"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DROP INDEX jobs_by_dut"), SQLITE_OK);
@@ -118,8 +117,8 @@ class SqliteStoreTest : public StoreTest {
     ASSERT_EQ(raw.Exec("ALTER TABLE dut_models DROP COLUMN display_name"), SQLITE_OK);
     ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 3"), SQLITE_OK);
   }
-  // Reshapes the store's file to an older schema with `undo`, opens it again (the newer
-  // migrations run) and checks that it is at the latest version.
+  // Reshapes the store's file to an older schema with `undo`, opens it again (the migrations
+  // it undid run again) and checks that every migration is recorded.
   void ReopenAfter(void (*undo)(RawDb&)) {
     {
       RawDb raw(dir());
@@ -127,8 +126,10 @@ class SqliteStoreTest : public StoreTest {
     }
     Reopen();
     RawDb raw(dir());
-    EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
+    EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"),
               std::to_string(internal::Migrations().size()));
+    EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
+              std::to_string(internal::Migrations().back().version));
   }
   std::string blob_hash_;
 };
@@ -142,11 +143,41 @@ INSTANTIATE_TEST_SUITE_P(Sqlite, SqliteStoreTest,
 TEST_P(SqliteStoreTest, ConnectionSettingsAndMigrations) {
   RawDb raw(dir());
   EXPECT_EQ(raw.Scalar("PRAGMA journal_mode"), "wal");
-  const std::string latest = std::to_string(internal::Migrations().back().version);
-  const std::string count = std::to_string(internal::Migrations().size());
-  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"), latest);
+  // The versions increase but need not be contiguous: the last is the latest, the count is
+  // how many there are.
+  const auto& all = internal::Migrations();
+  for (std::size_t i = 1; i < all.size(); ++i) EXPECT_GT(all[i].version, all[i - 1].version);
+  EXPECT_EQ(raw.Scalar("SELECT max(version) FROM schema_migrations"),
+            std::to_string(all.back().version));
   Reopen();  // migrations are not re-applied
-  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), count);
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"), std::to_string(all.size()));
+}
+
+// A database that recorded a version this binary does not know was written by a newer one.
+TEST_P(SqliteStoreTest, ADatabaseFromANewerGyrocalIsRefused) {
+  RawDb raw(dir());
+  ASSERT_EQ(raw.Exec("INSERT INTO schema_migrations(version, name) VALUES (9999, 'future')"),
+            SQLITE_OK);
+  auto newer = OpenSqliteStore(dir());
+  ASSERT_FALSE(newer.ok());
+  EXPECT_EQ(newer.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_THAT(newer.status().message(), HasSubstr("schema version 9999 is not known"));
+  ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 9999"), SQLITE_OK);
+}
+
+// Every migration the database has not recorded is applied, also one below the latest it
+// has: a version appended on one branch while another released a later one.
+TEST_P(SqliteStoreTest, AMigrationMissingBelowTheLatestIsApplied) {
+  {
+    RawDb raw(dir());
+    ASSERT_EQ(raw.Exec("DROP INDEX jobs_by_dut"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 4"), SQLITE_OK);
+  }
+  Reopen();
+  RawDb raw(dir());
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM sqlite_master WHERE name = 'jobs_by_dut'"), "1");
+  EXPECT_EQ(raw.Scalar("SELECT count(*) FROM schema_migrations"),
+            std::to_string(internal::Migrations().size()));
 }
 
 TEST_P(SqliteStoreTest, ImmutableTablesRejectUpdateAndDeleteInTheDatabase) {
@@ -293,11 +324,20 @@ TEST_P(SqliteStoreTest, ModelStoredBeforeMigrationThreeLoadsWithItsCountOnly) {
 TEST_P(SqliteStoreTest, ResultsStoredBeforeMigrationSixKeepTheirHashes) {
   const std::int64_t id = MakeResult();
   const std::string hash_before = store().GetResult(id)->content_hash;
+  // And one judged by a guard band against revision 1 (migration 7, which a store may have
+  // had before migration 6): its form is v1 with the decisions trailer.
+  NewResult judged = store().GetResult(id)->r;
+  judged.supersedes = id;
+  judged.limits_revision = 1;
+  judged.verdicts = {{"bias_dph", 0.1, "deg/h", std::nullopt, 1.0, true, Decision::kConditionalPass,
+                      DecisionRule::kGuardBand, 1, 0.02, 0.02}};
+  auto with_decisions = store().AddResult(judged, std::nullopt, Ctx(kT0));
+  ASSERT_TRUE(with_decisions.ok()) << with_decisions.status();
   ReopenAfter(UndoMigrationSix);
   RawDb raw(dir());
   EXPECT_EQ(raw.Scalar("SELECT count(*) FROM metrics WHERE coverage_factor IS NULL AND dof IS "
                        "NULL AND uncertainty_evaluated = 1"),
-            "1");
+            "2");
   auto old = store().GetResult(id);
   ASSERT_TRUE(old.ok()) << old.status();
   ASSERT_EQ(old->r.metrics.size(), 1u);
@@ -307,12 +347,16 @@ TEST_P(SqliteStoreTest, ResultsStoredBeforeMigrationSixKeepTheirHashes) {
   EXPECT_EQ(old->content_hash, hash_before);
   EXPECT_EQ(ResultContentHash(*old), hash_before);
   EXPECT_EQ(ResultCanonical(*old).rfind("gyrocal-result-v1", 0), 0u);
+  auto decided = store().GetResult(with_decisions->id);
+  ASSERT_TRUE(decided.ok()) << decided.status();
+  EXPECT_EQ(ResultContentHash(*decided), with_decisions->content_hash);
+  EXPECT_EQ(ResultCanonical(*decided).rfind("gyrocal-result-v1", 0), 0u);
+  EXPECT_NE(ResultCanonical(*decided).find("12:decisions-v1,1:1,"), std::string::npos);
   EXPECT_TRUE(Problems("results").empty());
 
   // A new result on the migrated store: a k from 3 dof, an infinite dof (stored as the REAL
-  // Inf) and a metric not evaluated.
-  NewResult r = old->r;
-  r.supersedes = id;
+  // Inf) and a metric not evaluated, judged by a guard band (v2 with the decisions trailer).
+  NewResult r = decided->r;
   r.metrics = {{"bias_dph", 0.1, "deg/h", 0.01, kT0, 3.182446305284263, 3.0, true},
                {"scale_dph", 2.0, "1", 1e-4, kT0, 1.959963984540054,
                 std::numeric_limits<double>::infinity(), true},
@@ -329,6 +373,9 @@ TEST_P(SqliteStoreTest, ResultsStoredBeforeMigrationSixKeepTheirHashes) {
   ASSERT_TRUE(again.ok());
   EXPECT_EQ(again->r.metrics[1].dof, std::numeric_limits<double>::infinity());
   EXPECT_EQ(ResultContentHash(*again), added->content_hash);
+  const std::string form = ResultCanonical(*again);
+  EXPECT_EQ(form.rfind("gyrocal-result-v2", 0), 0u);
+  EXPECT_NE(form.find("12:decisions-v1,1:1,"), std::string::npos);
 }
 
 // The new fields are part of the content hash: changing one under the store is detected,
@@ -349,6 +396,77 @@ TEST_P(SqliteStoreTest, EditedCoverageFactorDofOrEvaluatedFlagIsDetected) {
               SQLITE_OK);
     EXPECT_TRUE(Problems("results").empty()) << "restored after: " << edit;
   }
+}
+
+// A store as migration 6 left it (limits in spec_limits, verdicts without decisions): its
+// models' limits become revision 1, with the creator and reason of their audit entries, and
+// its results keep their verdicts and hashes.
+TEST_P(SqliteStoreTest, MigrationSevenMakesTheExistingLimitsRevisionOne) {
+  const std::int64_t id = MakeResult();
+  const std::int64_t model = store().GetDut(store().GetResult(id)->r.dut_id)->model_id;
+  const DutModel before = *store().GetDutModel(model);
+  // Back to the shape before migration 7.
+  ReopenAfter([](RawDb& raw) {
+    ASSERT_EQ(raw.Exec("INSERT INTO spec_limits SELECT model_id, metric, unit, lower_limit, "
+                       "upper_limit FROM spec_limits_by_revision"),
+              SQLITE_OK);
+    for (const char* t : {"spec_limit_revisions", "spec_limits_by_revision"}) {
+      ASSERT_EQ(raw.Exec(std::string("DROP TABLE ") + t), SQLITE_OK) << t;  // its triggers too
+    }
+    ASSERT_EQ(raw.Exec("DROP TRIGGER results_no_update"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("UPDATE results SET verdicts_json = (SELECT json_group_array(json_remove("
+                       "v.value, '$.verdict', '$.decision_rule', '$.guard_band_multiple', "
+                       "'$.expanded_uncertainty', '$.guard_band', '$.reason')) FROM "
+                       "json_each(results.verdicts_json) v)"),
+              SQLITE_OK);
+    ASSERT_EQ(raw.Exec("CREATE TRIGGER results_no_update BEFORE UPDATE ON results BEGIN "
+                       "SELECT RAISE(ABORT, 'results rows are immutable'); END"),
+              SQLITE_OK);
+    ASSERT_EQ(raw.Exec("ALTER TABLE results DROP COLUMN limits_revision"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("ALTER TABLE metrics DROP COLUMN verdict"), SQLITE_OK);
+    ASSERT_EQ(raw.Exec("DELETE FROM schema_migrations WHERE version = 7"), SQLITE_OK);
+    ASSERT_EQ(raw.Scalar("SELECT verdicts_json FROM results"),
+              R"([{"lower":null,"metric":"bias_dph","pass":true,"unit":"deg/h","upper":1.0,)"
+              R"("value":0.1}])");
+  });
+  const DutModel after = *store().GetDutModel(model);
+  EXPECT_EQ(after.limits_revision, 1);
+  ASSERT_EQ(after.spec_limits.size(), before.spec_limits.size());
+  ASSERT_EQ(after.spec_limits.size(), 1u);
+  EXPECT_EQ(after.spec_limits[0].metric, "scale_factor_ppm");
+  EXPECT_EQ(after.spec_limits[0].unit, "ppm");
+  EXPECT_EQ(after.spec_limits[0].lower, -50.0);
+  EXPECT_EQ(after.spec_limits[0].upper, 50.0);
+  EXPECT_EQ(after.spec_limits[0].rule, DecisionRule::kSimpleAcceptance);
+  EXPECT_EQ(after.spec_limits[0].guard_band_multiple, 0);
+  auto rev = store().GetSpecLimitRevision(model, 1);
+  ASSERT_TRUE(rev.ok()) << rev.status();
+  EXPECT_EQ(rev->actor, "test");  // the create_dut_model entry's (Ctx)
+  EXPECT_EQ(rev->reason, "unit test");
+  EXPECT_EQ(rev->created_at_us, before.created_at_us);
+  // The result: no revision recorded, its verdict simple acceptance PASS, its hash intact.
+  auto r = store().GetResult(id);
+  ASSERT_TRUE(r.ok());
+  EXPECT_FALSE(r->r.limits_revision.has_value());
+  ASSERT_EQ(r->r.verdicts.size(), 1u);
+  EXPECT_FALSE(r->r.verdicts[0].decision.has_value());
+  EXPECT_EQ(DecisionOf(r->r.verdicts[0]), Decision::kPass);
+  EXPECT_EQ(r->r.verdicts[0].rule, DecisionRule::kSimpleAcceptance);
+  EXPECT_TRUE(Problems("results").empty());
+  EXPECT_TRUE(Problems("audit chain").empty());
+  RawDb raw(dir());
+  EXPECT_EQ(raw.Scalar("SELECT verdict FROM metrics"), "PASS");           // filled from pass
+  EXPECT_NE(raw.Exec("UPDATE metrics SET verdict = 'FAIL'"), SQLITE_OK);  // immutable again
+  EXPECT_NE(raw.Exec("UPDATE spec_limits_by_revision SET upper_limit = 1"), SQLITE_OK);
+  EXPECT_NE(raw.Exec("DELETE FROM spec_limit_revisions"), SQLITE_OK);
+  // The migrated store revises: revision 2, and revision 1 stays as it was.
+  SpecLimit tighter{"scale_factor_ppm", "ppm", -20.0, 20.0, DecisionRule::kGuardBand, 1};
+  auto revised = store().ReviseSpecLimits(model, {tighter}, 1, Ctx(kT0 + 5));
+  ASSERT_TRUE(revised.ok()) << revised.status();
+  EXPECT_EQ(revised->limits_revision, 2);
+  EXPECT_EQ(store().GetSpecLimitRevision(model, 1)->spec_limits.at(0).upper, 50.0);
+  // spec_limits is no longer written: it holds what it held before migration 7.
+  EXPECT_EQ(raw.Scalar("SELECT group_concat(upper_limit) FROM spec_limits"), "50.0");
 }
 
 // The schema refuses a second result of a job whatever writes it; a duplicate stored before

@@ -11,8 +11,10 @@ namespace {
 
 using grpc::ServerContext;
 
-// A stored metric (storage::Metric or a trend's MetricPoint) as a Quantity: U = k·u with the
-// stored k, and an uncertainty not evaluated flagged with every number of it 0 (docs/api.md).
+// A stored metric (storage::Metric or a trend's MetricPoint) as a Quantity: k and U = k·u
+// from the one helper the decision rules read too (verdicts.h), so a guard band is formed
+// from the U reported here; an uncertainty not evaluated is flagged with every number of it
+// 0 (docs/api.md "Quantities").
 template <typename StoredMetric>
 void QuantityToProto(const StoredMetric& m, v1::Quantity* q) {
   q->set_value(m.value);
@@ -22,8 +24,8 @@ void QuantityToProto(const StoredMetric& m, v1::Quantity* q) {
     return;
   }
   q->set_standard_uncertainty(m.uncertainty);
-  q->set_coverage_factor(m.coverage_factor);
-  q->set_expanded_uncertainty(m.coverage_factor * m.uncertainty);
+  q->set_coverage_factor(CoverageFactor(m));
+  q->set_expanded_uncertainty(ExpandedUncertainty(m));
   q->set_effective_dof(m.dof.value_or(0));  // 0: not known
 }
 
@@ -48,12 +50,11 @@ Status ResultToProto(State& st, const storage::StoredResult& s, v1::Result* out)
     pm->set_verdict(v1::VERDICT_NOT_EVALUATED);
     for (const storage::Verdict& v : r.verdicts) {
       if (v.metric != m.metric) continue;
-      pm->set_verdict(v.pass ? v1::VERDICT_PASS : v1::VERDICT_FAIL);
-      v1::SpecLimit* l = pm->mutable_limit();
-      l->set_metric(v.metric);
-      l->set_unit(v.unit);
-      if (v.lower) l->set_lower(*v.lower);
-      if (v.upper) l->set_upper(*v.upper);
+      pm->set_verdict(ToProto(VerdictOf(storage::DecisionOf(v))));
+      SpecLimitToProto({v.metric, v.unit, v.lower, v.upper, v.rule, v.guard_band_multiple},
+                       pm->mutable_limit());
+      pm->set_guard_band(v.guard_band);
+      pm->set_verdict_reason(v.reason);
     }
   }
   // A limit the job left unchecked: a metric row without a quantity, NOT_EVALUATED.
@@ -61,13 +62,13 @@ Status ResultToProto(State& st, const storage::StoredResult& s, v1::Result* out)
     v1::Metric* pm = out->add_metrics();
     pm->set_metric(u.metric);
     pm->set_verdict(v1::VERDICT_NOT_EVALUATED);
-    v1::SpecLimit* l = pm->mutable_limit();
-    l->set_metric(u.metric);
-    l->set_unit(u.unit);
-    if (u.lower) l->set_lower(*u.lower);
-    if (u.upper) l->set_upper(*u.upper);
+    SpecLimitToProto(u, pm->mutable_limit());
+    pm->set_verdict_reason("this job did not report the metric");
   }
   out->set_verdict(ToProto(ResultVerdict(r)));
+  // A result stored before limits had revisions was judged against the model's only limits,
+  // those of its creation: revision 1 (docs/api.md "Revisable limits").
+  out->set_limits_revision(r.limits_revision.value_or(1));
   out->set_analysis_json(r.summary_json);
   out->set_software_version(r.software_version);
   out->set_reference_certificate(r.reference_certificate);
@@ -153,9 +154,11 @@ class Results final : public v1::ResultService::Service {
         t->set_serial(p.serial);
         t->set_result_id(std::to_string(p.result_id));
         QuantityToProto(p, t->mutable_quantity());
-        t->set_verdict(!p.pass   ? v1::VERDICT_NOT_EVALUATED
-                       : *p.pass ? v1::VERDICT_PASS
-                                 : v1::VERDICT_FAIL);
+        // metrics.verdict, or (a row stored without it) PASS or FAIL by metrics.pass.
+        t->set_verdict(p.decision ? ToProto(VerdictOf(*p.decision))
+                       : !p.pass  ? v1::VERDICT_NOT_EVALUATED
+                       : *p.pass  ? v1::VERDICT_PASS
+                                  : v1::VERDICT_FAIL);
       }
       return Status();
     });
