@@ -12,9 +12,9 @@ add_library(gyrocal_analysis_edf STATIC edf.cc)
 target_link_libraries(gyrocal_analysis_edf PUBLIC gyrocal_analysis_base PRIVATE Boost::headers)
 
 # IEEE 952 noise-term fit (Ceres).
-add_library(gyrocal_analysis_noise_fit STATIC noise_fit.cc)
+add_library(gyrocal_analysis_noise_fit STATIC noise_fit.cc avar_covariance.cc)
 target_link_libraries(gyrocal_analysis_noise_fit PUBLIC gyrocal_analysis_base
-                      PRIVATE Ceres::ceres Eigen3::Eigen)
+                      PRIVATE Ceres::ceres Eigen3::Eigen Boost::headers)
 
 # Overlapping Allan / Hadamard / modified Allan deviation.
 add_library(gyrocal_analysis_allan STATIC taus.cc phase.cc mirrored_buffer.cc allan_kernel.cc allan.cc)
@@ -64,7 +64,7 @@ gyrocal_add_test(NAME analysis_uncertainty_test SOURCES uncertainty_test.cc
                  LIBS gyrocal_analysis_base)
 gyrocal_add_test(NAME analysis_edf_test SOURCES edf_test.cc LIBS gyrocal_analysis_edf)
 gyrocal_add_test(NAME analysis_noise_fit_test SOURCES noise_fit_test.cc
-                 LIBS gyrocal_analysis_noise_fit)
+                 LIBS gyrocal_analysis_noise_fit gyrocal_analysis_edf)
 gyrocal_add_test(NAME analysis_rate_test SOURCES rate_scale_factor_test.cc
                  LIBS gyrocal_analysis_rate)
 gyrocal_add_test(NAME analysis_allan_test

@@ -2,6 +2,9 @@
 
 #include <ceres/ceres.h>
 
+#include <boost/math/special_functions/digamma.hpp>
+#include <boost/math/special_functions/trigamma.hpp>
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -34,6 +37,12 @@ constexpr double kRankTolerance = 1e-12;
 // KKT test on the bound: a held parameter is released when the cost falls by more than
 // this many conditional standard uncertainties per unit step; below it is roundoff.
 constexpr double kKktSlope = 1e-8;
+// τ/τ0 of a point of a stated record must be a whole number to this relative precision
+// (τ = m/rate is exact to a few ulps).
+constexpr double kWholeMultipleTolerance = 1e-9;
+// Generalised least squares stops iterating once no scaled parameter moved by more than
+// this many of its standard uncertainties in a round.
+constexpr double kGlsSettled = 1e-3;
 
 // f_j(τ): the Allan variance of term j per unit of its variance-scale parameter a_j = c_j².
 double Basis(int j, double tau_s) {
@@ -61,20 +70,35 @@ IndexList Where(const Mask& mask, bool value) {
   return out;
 }
 
-// The curve in scaled parameters: model_i = Σ_j D_ij p_j with D_ij = s_j f_j(τ_i);
-// residual r_i = w_i ln(model_i / avar_i), w_i = sqrt(edf_i / 2); Jacobian
-// J_ij = w_i D_ij / model_i. ln of the ratio, not a difference of two logs, keeps full
-// relative precision at any scale.
+// The curve in scaled parameters: model_i = Σ_j D_ij p_j with D_ij = s_j f_j(τ_i); log
+// residual g_i = ln(model_i / avar_i) + offset_i (offset: the expected ln(avar_i/model_i),
+// 0 for the independent fit). Residuals r = W g with W = diag(weight) (independent
+// points, weight_i = sqrt(edf_i / 2)) or, for generalised least squares, W = whiten =
+// L⁻¹ with L Lᵀ the covariance of the log points; Jacobian J = W diag(1/model) D. ln of
+// the ratio, not a difference of two logs, keeps full relative precision at any scale.
 struct ScaledCurve {
   MatrixXd design;
   VectorXd avar;
   VectorXd weight;
+  VectorXd offset;  // empty: zero
+  MatrixXd whiten;  // empty: diag(weight)
 
-  VectorXd Residuals(const VectorXd& p) const {
-    return weight.cwiseProduct(((design * p).array() / avar.array()).log().matrix());
+  VectorXd LogResiduals(const VectorXd& p) const {
+    VectorXd g = ((design * p).array() / avar.array()).log().matrix();
+    if (offset.size() > 0) g += offset;
+    return g;
   }
+  VectorXd Whiten(const VectorXd& v) const {
+    return whiten.size() > 0 ? VectorXd(whiten * v) : VectorXd(weight.cwiseProduct(v));
+  }
+  // Wᵀ v, for the Hessian of the whitened cost.
+  VectorXd WhitenTransposed(const VectorXd& v) const {
+    return whiten.size() > 0 ? VectorXd(whiten.transpose() * v) : VectorXd(weight.cwiseProduct(v));
+  }
+  VectorXd Residuals(const VectorXd& p) const { return Whiten(LogResiduals(p)); }
   MatrixXd Jacobian(const VectorXd& p) const {
-    return weight.cwiseQuotient(design * p).asDiagonal() * design;
+    const MatrixXd jg = (design * p).cwiseInverse().asDiagonal() * design;
+    return whiten.size() > 0 ? MatrixXd(whiten * jg) : MatrixXd(weight.asDiagonal() * jg);
   }
 };
 
@@ -209,9 +233,9 @@ ceres::Solver::Summary SolveBounded(const ScaledCurve& curve, const IndexList& c
                                     int max_iterations, VectorXd& p) {
   VectorXd q = p(cols);
   ceres::Problem problem;
-  problem.AddResidualBlock(
-      new LogAvarCost({curve.design(Eigen::all, cols), curve.avar, curve.weight}), nullptr,
-      q.data());
+  problem.AddResidualBlock(new LogAvarCost({curve.design(Eigen::all, cols), curve.avar,
+                                            curve.weight, curve.offset, curve.whiten}),
+                           nullptr, q.data());
   for (int c = 0; c < static_cast<int>(q.size()); ++c) {
     problem.SetParameterLowerBound(q.data(), c, 0.0);
   }
@@ -292,22 +316,22 @@ Mask ActiveSetSolve(const ScaledCurve& curve, int max_iterations, VectorXd& p,
 // Newton polish of the free parameters after LM. LM accepts a step only when the cost
 // measurably falls, and a cost of O(n) in double precision stops resolving changes
 // within ~1e-7 standard uncertainties of the optimum. Newton steps on the exact Hessian
-// H = Σ_i (w_i² − w_i r_i) D_i D_iᵀ / m_i² converge quadratically there; a step is kept
-// only when it shrinks the gradient, which stays accurate where the cost no longer is.
-// p is left as it is when a step would leave the feasible set or H is not positive.
+// H = JᵀJ − Σ_i (Wᵀr)_i D_i D_iᵀ / m_i² (r = W g the whitened residuals; for independent
+// points Σ_i (w_i² − w_i r_i) D_i D_iᵀ / m_i²) converge quadratically there; a step is
+// kept only when it shrinks the gradient, which stays accurate where the cost no longer
+// is. p is left as it is when a step would leave the feasible set or H is not positive.
 void NewtonPolish(const ScaledCurve& curve, const IndexList& cols, VectorXd& p) {
   if (cols.empty()) return;
-  const auto m = static_cast<Index>(cols.size());
   auto gradient = [&](const VectorXd& x, VectorXd& g, MatrixXd& h) {
     const VectorXd model = curve.design * x;
     const VectorXd r = curve.Residuals(x);
-    g.setZero(m);
-    h.setZero(m, m);
+    const MatrixXd jac = curve.Jacobian(x)(Eigen::all, cols);
+    const VectorXd wr = curve.WhitenTransposed(r);
+    g = jac.transpose() * r;
+    h = jac.transpose() * jac;
     for (Index i = 0; i < curve.design.rows(); ++i) {
       const VectorXd d = curve.design(i, cols).transpose() / model[i];
-      const double w = curve.weight[i];
-      g += w * r[i] * d;
-      h += (w * w - w * r[i]) * d * d.transpose();
+      h -= wr[i] * d * d.transpose();
     }
   };
   VectorXd g;
@@ -329,7 +353,46 @@ void NewtonPolish(const ScaledCurve& curve, const IndexList& cols, VectorXd& p) 
   }
 }
 
-Status ValidatePoints(std::span<const AvarPoint> points) {
+// Generalised least-squares weights for the curve at the variance scales `a` (native,
+// all five terms): the covariance C of the Allan points under that model
+// (OverlappingAvarCovariance), each point's EDF ν_i = 2 model_i² / C_ii, the exact mean
+// ψ(ν_i/2) − ln(ν_i/2) and variance ψ′(ν_i/2) of ln(χ²_ν/ν) for the log residual, and the
+// correlations of C between points; whiten = L⁻¹ of the log covariance. False (curve
+// unchanged) when that covariance is not positive definite in double precision.
+bool SetGlsWeights(std::span<const AvarPoint> points, const NoiseFitOptions& options,
+                   const std::array<double, kNumNoiseTerms>& a, ScaledCurve& curve, VectorXd& edf) {
+  const auto n = static_cast<Index>(points.size());
+  std::vector<std::int64_t> m;
+  for (const AvarPoint& pt : points) {
+    m.push_back(static_cast<std::int64_t>(std::llround(pt.tau_s / options.tau0_s)));
+  }
+  const std::vector<double> c =
+      OverlappingAvarCovariance(m, options.n_phase_points, options.tau0_s, a);
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
+      cov(c.data(), n, n);
+  VectorXd sd(n), offset(n);
+  edf.resize(n);
+  for (Index i = 0; i < n; ++i) {
+    double model = 0;
+    for (int j = 0; j < kNumNoiseTerms; ++j) {
+      model += a[static_cast<std::size_t>(j)] * Basis(j, points[static_cast<std::size_t>(i)].tau_s);
+    }
+    if (!(cov(i, i) > 0) || !(model > 0)) return false;
+    edf[i] = 2 * model * model / cov(i, i);
+    sd[i] = std::sqrt(boost::math::trigamma(edf[i] / 2));
+    offset[i] = boost::math::digamma(edf[i] / 2) - std::log(edf[i] / 2);
+  }
+  const VectorXd inv_root = cov.diagonal().cwiseSqrt().cwiseInverse();
+  const MatrixXd log_cov =
+      (sd.cwiseProduct(inv_root)).asDiagonal() * cov * (sd.cwiseProduct(inv_root)).asDiagonal();
+  const Eigen::LLT<MatrixXd> llt(log_cov);
+  if (llt.info() != Eigen::Success) return false;
+  curve.whiten = llt.matrixL().solve(MatrixXd::Identity(n, n));
+  curve.offset = offset;
+  return true;
+}
+
+Status ValidatePoints(std::span<const AvarPoint> points, const NoiseFitOptions& options) {
   if (points.size() < 2) {
     return InvalidArgumentError("noise fit needs at least 2 Allan variance points, got " +
                                 std::to_string(points.size()));
@@ -347,6 +410,20 @@ Status ValidatePoints(std::span<const AvarPoint> points) {
       if (bad(Basis(j, p.tau_s)) || bad(p.avar / Basis(j, p.tau_s))) {
         return InvalidArgumentError("Allan variance point " + std::to_string(i) +
                                     ": tau_s or avar outside the representable range");
+      }
+    }
+  }
+  if (options.tau0_s > 0) {
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const double m = points[i].tau_s / options.tau0_s;
+      const double mr = std::round(m);
+      if (!(mr >= 1) || std::abs(m - mr) > kWholeMultipleTolerance * mr ||
+          2 * mr > static_cast<double>(options.n_phase_points - 1)) {
+        return InvalidArgumentError(
+            "Allan variance point " + std::to_string(i) +
+            ": tau_s=" + std::to_string(points[i].tau_s) +
+            " is not m·tau0_s with 1 <= m <= (M − 1)/2 (tau0_s=" + std::to_string(options.tau0_s) +
+            ", M=" + std::to_string(options.n_phase_points) + ")");
       }
     }
   }
@@ -374,7 +451,7 @@ Result<NoiseFitSummary> Fit(std::span<const AvarPoint> points, const NoiseFitOpt
   // p_j is O(1) or less, whatever the units and however far apart (up to 20 orders of
   // magnitude) the five a_j are.
   VectorXd scale = VectorXd::Constant(k, std::numeric_limits<double>::infinity());
-  ScaledCurve curve{MatrixXd(n, k), VectorXd(n), VectorXd(n)};
+  ScaledCurve curve{MatrixXd(n, k), VectorXd(n), VectorXd(n), {}, {}};
   for (Index i = 0; i < n; ++i) {
     const AvarPoint& pt = points[static_cast<std::size_t>(i)];
     curve.avar[i] = pt.avar;
@@ -394,9 +471,57 @@ Result<NoiseFitSummary> Fit(std::span<const AvarPoint> points, const NoiseFitOpt
   VectorXd p =
       Nnls(curve.weight.cwiseQuotient(curve.avar).asDiagonal() * curve.design, curve.weight);
   NoiseFitSummary out;
-  const Mask at_bound = ActiveSetSolve(curve, options.max_iterations, p, out);
-  const IndexList free_cols = Where(at_bound, false);
+  Mask at_bound = ActiveSetSolve(curve, options.max_iterations, p, out);
+  IndexList free_cols = Where(at_bound, false);
   if (out.converged) NewtonPolish(curve, free_cols, p);
+  if (options.tau0_s > 0 && out.converged) {
+    // Generalised least squares from the independent fit: weights from the model just
+    // fitted, refit, until the parameters settle (docs/methods.md §4).
+    int iterations = out.iterations;
+    for (int round = 0; round < options.gls_rounds; ++round) {
+      std::array<double, kNumNoiseTerms> a{};
+      for (Index c = 0; c < k; ++c) a[static_cast<std::size_t>(terms[c])] = scale[c] * p[c];
+      VectorXd edf;
+      if (!SetGlsWeights(points, options, a, curve, edf)) {
+        out.message +=
+            " Covariance of the Allan points not positive definite: points taken as independent.";
+        curve.whiten.resize(0, 0);
+        curve.offset.resize(0);
+        break;
+      }
+      const VectorXd before = p;
+      at_bound = ActiveSetSolve(curve, options.max_iterations, p, out);
+      iterations += out.iterations;
+      free_cols = Where(at_bound, false);
+      if (!out.converged) break;
+      NewtonPolish(curve, free_cols, p);
+      out.generalized = true;
+      out.gls_rounds = round + 1;
+      out.model_edf.assign(edf.data(), edf.data() + edf.size());
+      // Settled: no parameter moved by kGlsSettled of its standard uncertainty.
+      const MatrixXd jac = curve.Jacobian(p);
+      IndexList all(static_cast<std::size_t>(k));
+      for (Index c = 0; c < k; ++c) all[static_cast<std::size_t>(c)] = c;
+      const VectorXd sd = Covariance(jac, all).diagonal().cwiseSqrt();
+      bool settled = true;
+      for (Index c = 0; c < k; ++c) {
+        if (std::isfinite(sd[c]) && std::abs(p[c] - before[c]) > kGlsSettled * sd[c])
+          settled = false;
+      }
+      if (settled) break;
+    }
+    out.iterations = iterations;
+    // The reported χ², covariance and EDFs are those of the weights at the final
+    // parameters (a round that stopped at the cap used the previous round's).
+    if (out.generalized) {
+      std::array<double, kNumNoiseTerms> a{};
+      for (Index c = 0; c < k; ++c) a[static_cast<std::size_t>(terms[c])] = scale[c] * p[c];
+      VectorXd edf;
+      if (SetGlsWeights(points, options, a, curve, edf)) {
+        out.model_edf.assign(edf.data(), edf.data() + edf.size());
+      }
+    }
+  }
   if (!((curve.design * p).array() > 0).all()) {  // LM rejects such steps: not expected
     return InternalError("noise fit: every noise term reached zero");
   }
@@ -510,6 +635,15 @@ Status NoiseFitOptions::Validate() const {
   if (std::none_of(enabled.begin(), enabled.end(), [](bool e) { return e; })) {
     return InvalidArgumentError("noise fit: at least one noise term must be enabled");
   }
+  if (!std::isfinite(tau0_s) || tau0_s < 0) {
+    return InvalidArgumentError("noise fit: tau0_s must be finite and >= 0, got " +
+                                std::to_string(tau0_s));
+  }
+  if (tau0_s > 0 && (n_phase_points < 3 || gls_rounds < 1)) {
+    return InvalidArgumentError(
+        "noise fit: with tau0_s, n_phase_points must be >= 3 and gls_rounds >= 1, got " +
+        std::to_string(n_phase_points) + " and " + std::to_string(gls_rounds));
+  }
   return Status::Ok();
 }
 
@@ -529,7 +663,7 @@ double NoiseModelAvar(const std::array<double, kNumNoiseTerms>& coefficients, do
 Result<NoiseFitSummary> FitAllanNoise(std::span<const AvarPoint> points,
                                       const NoiseFitOptions& options) {
   GYROCAL_RETURN_IF_ERROR(options.Validate());
-  GYROCAL_RETURN_IF_ERROR(ValidatePoints(points));
+  GYROCAL_RETURN_IF_ERROR(ValidatePoints(points, options));
   // Third-party code (Ceres, Eigen, the standard library) may throw; nothing escapes.
   try {
     return Fit(points, options);

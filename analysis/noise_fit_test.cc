@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "gyrocal/analysis/edf.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -632,6 +634,91 @@ TEST(NoiseFitTest, ScalingTheCurveScalesTheCoefficients) {
         }
       }
     }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Covariance of the Allan points (OverlappingAvarCovariance).
+
+// One power-law term alone: the diagonal is 2σ⁴/ν, and ν must be the Greenhall–Riley EDF
+// of that noise type (edf.h), computed independently (its own sums and asymptotic
+// tables), wherever both describe the same process: from m = 64 on, where the sampled
+// processes follow the continuous-time kernels to O(1/m²) < 3e-4. The published algorithm
+// steps by up to 4 % where it switches to the asymptotic form (edf.h, white FM) and 0.3 %
+// otherwise: 5 % for white FM, 1 % for RRW and flicker FM. For white FM the sampled phase
+// is an exact random walk at every m, and ν is also NIST SP 1065 Table 5's closed form
+// [3(M−1)/(2m) − 2(M−2)/M]·4m²/(4m² + 5), a large-record form whose own error is of order
+// m/M: within 2m/M relative.
+TEST(AvarCovarianceTest, DiagonalIsTheEdfOfEachNoiseType) {
+  constexpr std::int64_t kPoints = 100001;
+  constexpr double kTau0 = 0.01;
+  constexpr std::int64_t kContinuousFrom = 64;
+  const std::vector<std::int64_t> m = {1, 2, 4, 16, 64, 256, 1024, 4096, 16384, 32768};
+  struct Case {
+    int term;
+    int alpha;
+    double rel_tol;
+  };
+  for (const Case& c : {Case{kN, 0, 0.05}, Case{kB, -1, 0.01}, Case{kK, -2, 0.01}}) {
+    Coefficients a{};
+    a[c.term] = 1.0;
+    const std::vector<double> cov = OverlappingAvarCovariance(m, kPoints, kTau0, a);
+    for (std::size_t i = 0; i < m.size(); ++i) {
+      const double mm = static_cast<double>(m[i]);
+      const double avar = NoiseModelAvar(a, mm * kTau0);
+      const double edf = 2 * avar * avar / cov[i * m.size() + i];
+      if (c.term == kN) {
+        const double n = static_cast<double>(kPoints);
+        const double table5 =
+            (3 * (n - 1) / (2 * mm) - 2 * (n - 2) / n) * 4 * mm * mm / (4 * mm * mm + 5);
+        EXPECT_NEAR(edf, table5, 2 * mm / n * table5) << "m " << m[i];
+      }
+      if (m[i] < kContinuousFrom) continue;
+      const Result<double> gr = GreenhallEdf(c.alpha, 2, m[i], kPoints, true, false);
+      ASSERT_TRUE(gr.ok());
+      EXPECT_NEAR(edf, *gr, c.rel_tol * *gr) << "term " << c.term << " m " << m[i];
+    }
+  }
+}
+
+// White phase noise: d_k = x_{k+2m} − 2x_{k+m} + x_k, Var = 6Q², so with N = M − 2m terms
+// Var(σ̂²) = Σ_Δ n(Δ)·2c(Δ)²/(2τ²N)², c(0) = 6Q², c(±m) = −4Q², c(±2m) = Q² for m >= 1:
+// exactly 2·(36N + 2·16(N − m) + 2·(N − 2m))Q⁴/(2τ²N)² (the exact lag sum; rounding only).
+TEST(AvarCovarianceTest, WhitePhaseNoiseExactVariance) {
+  constexpr std::int64_t kPoints = 1001;
+  constexpr double kTau0 = 0.5;
+  const std::vector<std::int64_t> m = {1, 3, 10, 100};
+  Coefficients a{};
+  a[kQ] = 2.0;
+  const std::vector<double> cov = OverlappingAvarCovariance(m, kPoints, kTau0, a);
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    const double mm = static_cast<double>(m[i]);
+    const double n = static_cast<double>(kPoints) - 2 * mm;
+    const double tau = mm * kTau0;
+    const double expected = 2 * (36 * n + 32 * (n - mm) + 2 * (n - 2 * mm)) * a[kQ] * a[kQ] /
+                            std::pow(2 * tau * tau * n, 2);
+    EXPECT_NEAR(cov[i * m.size() + i], expected, 1e-12 * expected) << m[i];
+  }
+}
+
+// The lag integral used beyond 4096 lags against the exact lag sum: a record just long
+// enough that the same pair is summed exactly (span <= 4096) and, scaled by two in m and
+// record length, integrated. With every term present the covariance of σ̂² scales
+// between the two as each term's law (the IEEE exponents) only up to the discrete
+// corrections O(1/m²) and the record-length factor, so compare instead the correlation
+// coefficients, which are scale-free: equal to 1e-3 (the O(1/m²) of m = 64…256 is < 3e-4).
+TEST(AvarCovarianceTest, LagIntegralMatchesTheExactSum) {
+  for (int term : {kN, kK}) {
+    Coefficients a{};
+    a[term] = 1.0;
+    const std::vector<std::int64_t> small = {256, 512};  // span 2·(256 + 512)·2 < 4096
+    const std::vector<std::int64_t> large = {1024, 2048};
+    const std::vector<double> cs = OverlappingAvarCovariance(small, 40001, 1.0, a);
+    const std::vector<double> cl = OverlappingAvarCovariance(large, 160001, 1.0, a);
+    const double rs = cs[1] / std::sqrt(cs[0] * cs[3]);
+    const double rl = cl[1] / std::sqrt(cl[0] * cl[3]);
+    EXPECT_NEAR(rl, rs, 1e-3) << "term " << term;
+    EXPECT_GT(rs, 0.3);
   }
 }
 

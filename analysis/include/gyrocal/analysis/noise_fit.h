@@ -27,9 +27,11 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "gyrocal/common/status.h"
 
@@ -64,9 +66,21 @@ struct NoiseFitOptions {
   double resolve_sigma = 2.0;
   // Cap on Ceres iterations, summed over the solves of the active-set method.
   int max_iterations = 200;
+  // The record the points come from: its sample period τ0 (s) and its number of phase
+  // points M (samples + 1). When tau0_s > 0 every point's τ must be a whole multiple
+  // m·τ0 with 1 <= m <= (M − 1)/2, and after the independent fit the fit is redone as
+  // generalised least squares: the covariance of the log Allan points across τ under the
+  // fitted model (OverlappingAvarCovariance, correlations and each point's EDF) and the
+  // exact mean ψ(ν/2) − ln(ν/2) of ln(χ²_ν/ν), re-evaluated at each new fit for
+  // `gls_rounds` rounds (docs/methods.md §4). With tau0_s = 0 the points are taken as
+  // independent with log variance 2/edf.
+  double tau0_s = 0;
+  std::int64_t n_phase_points = 0;
+  int gls_rounds = 6;
 
-  // INVALID_ARGUMENT unless resolve_sigma is finite and > 0, max_iterations >= 1 and at
-  // least one term is enabled.
+  // INVALID_ARGUMENT unless resolve_sigma is finite and > 0, max_iterations >= 1, at
+  // least one term is enabled, tau0_s is finite and >= 0, and when tau0_s > 0,
+  // n_phase_points >= 3 and gls_rounds >= 1.
   Status Validate() const;
 };
 
@@ -104,9 +118,27 @@ struct NoiseFitSummary {
   bool covariance_scaled = false;  // uncertainties inflated by sqrt(reduced_chi2)
   // Ceres converged and no term on the bound would lower chi2 by growing (KKT).
   bool converged = false;
-  int iterations = 0;   // Ceres iterations, all solves
+  int iterations = 0;  // Ceres iterations, all solves
+  // Generalised least squares ran (NoiseFitOptions::tau0_s > 0) and converged: chi2,
+  // dof and every uncertainty are those of the correlated fit; gls_rounds it took.
+  bool generalized = false;
+  int gls_rounds = 0;
+  // When generalized: each point's EDF under the fitted model (same order as the points),
+  // the ν of the weights.
+  std::vector<double> model_edf;
   std::string message;  // Ceres termination message, or why a step was skipped
 };
+
+// Covariance (row-major, m.size() × m.size(), native units⁴) of the overlapping Allan
+// variance estimates at averaging factors m (1 <= m_i <= (M − 1)/2) of a record of M =
+// n_phase_points phase points sampled every tau0_s, when the rate is Gaussian noise with
+// the IEEE 952 terms of variance scales a = (Q², N², B², K², R²) (native units², the
+// ramp a deterministic line). Its diagonal is 2σ⁴/ν with ν the EDF of each point under
+// that model. Exact sums over lags up to a span of 4096 samples, a Gauss–Legendre integral
+// beyond (docs/methods.md §4). CHECK-fails on arguments out of range. Pure; thread-safe.
+std::vector<double> OverlappingAvarCovariance(std::span<const std::int64_t> m,
+                                              std::int64_t n_phase_points, double tau0_s,
+                                              const std::array<double, kNumNoiseTerms>& a);
 
 // Model Allan variance at τ for native coefficients {Q, N, B, K, R}.
 double NoiseModelAvar(const std::array<double, kNumNoiseTerms>& coefficients, double tau_s);
