@@ -113,6 +113,14 @@ std::vector<std::pair<int, bool>> IdentifyNoise(const PhaseRecord& phase,
 void ReportNoise(const NoiseFitSummary& fit, bool fit_ran, const AllanOptions& options,
                  AllanResult* r) {
   const double u = DegPerSecPerUnit(options.unit);
+  // Estimates only when every enabled term is determined (otherwise they depend on which
+  // terms the solver held at zero; noise_fit.h).
+  bool determined = fit_ran;
+  for (int i = 0; i < kNumNoiseTerms; ++i) {
+    if (options.noise_fit.enabled[i] && !std::isfinite(fit.terms[i].uncertainty)) {
+      determined = false;
+    }
+  }
   for (int i = 0; i < kNumNoiseTerms; ++i) {
     const auto term = static_cast<NoiseTerm>(i);
     const NoiseCoefficient& c = fit.terms[i];
@@ -126,6 +134,11 @@ void ReportNoise(const NoiseFitSummary& fit, bool fit_ran, const AllanOptions& o
     rep.value = c.resolved ? c.value * f : kNaN;
     rep.uncertainty = c.resolved ? c.uncertainty * f : kNaN;
     rep.upper_limit = c.resolved || !fit_ran ? kNaN : c.upper_limit * f;
+    const bool estimated = determined && options.noise_fit.enabled[i];
+    rep.estimate = estimated ? c.value * f : kNaN;
+    rep.estimate_uncertainty = estimated ? c.uncertainty * f : kNaN;
+    rep.dof = fit.covariance_scaled ? static_cast<double>(fit.dof)
+                                    : std::numeric_limits<double>::infinity();
     // Without a fit no term dominates anywhere (the summary's defaults are not ranges).
     rep.dominant_tau_min_s = fit_ran ? c.dominant_tau_min_s : kNaN;
     rep.dominant_tau_max_s = fit_ran ? c.dominant_tau_max_s : kNaN;
@@ -232,7 +245,11 @@ Result<AllanResult> AnalyzeAllan(const PhaseRecord& phase, const AllanOptions& o
     }
     bool fit_ran = false;
     if (curve.size() >= 2) {
-      Result<NoiseFitSummary> fit = FitAllanNoise(curve, options.noise_fit);
+      // The record itself: the fit weighs the points with their covariance across τ.
+      NoiseFitOptions fit_options = options.noise_fit;
+      fit_options.tau0_s = 1.0 / options.sample_rate_hz;
+      fit_options.n_phase_points = n_points;
+      Result<NoiseFitSummary> fit = FitAllanNoise(curve, fit_options);
       if (fit.ok()) {
         fit_ran = true;
         r.noise_fit = *fit;

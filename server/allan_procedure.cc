@@ -108,9 +108,13 @@ class AllanVarianceProcedure final : public Procedure {
                                   {"factor", k},
                                   {"sample_rate_hz", o.sample_rate_hz},
                                   {"method", "means of non-overlapping groups of factor samples"}};
+    // Every term the fit determines, resolved or not: selecting the significant ones would
+    // bias what is reported (docs/methods.md §4, "What is reported").
     for (std::size_t i = 0; i < r.noise.size() && i < 5; ++i) {
       const analysis::NoiseTermReport& t = r.noise[i];
-      if (t.resolved) out.metrics.push_back({kMetricKeys[i], t.value, t.unit, t.uncertainty});
+      if (std::isfinite(t.estimate)) {
+        out.metrics.push_back({kMetricKeys[i], t.estimate, t.unit, t.estimate_uncertainty});
+      }
     }
     return out;
   }

@@ -69,6 +69,9 @@ json AllanResultToJson(const AllanResult& r) {
                                 : json(nullptr);
       o["per_sample_sigma"] = Num(t.per_sample_sigma);
       o["meaning"] = t.meaning;
+      o["estimate"] = Num(t.estimate);
+      o["estimate_uncertainty"] = Num(t.estimate_uncertainty);
+      o["dof"] = std::isfinite(t.dof) ? json(t.dof) : json(nullptr);
       noise[std::string(NoiseTermKey(t.term))] = o;
     }
     j["noise"] = noise;
@@ -79,6 +82,8 @@ json AllanResultToJson(const AllanResult& r) {
                       {"dof", f.dof},
                       {"reduced_chi2", Num(f.reduced_chi2)},
                       {"covariance_scaled", f.covariance_scaled},
+                      {"generalized", f.generalized},
+                      {"gls_rounds", f.gls_rounds},
                       {"message", f.message}};
   }
   // The options the numbers were computed with (what makes a stored result reproducible).

@@ -112,7 +112,17 @@ struct NoiseTermReport {
   double value = 0;        // customary unit; meaningful only when resolved
   double uncertainty = 0;  // standard uncertainty, customary unit; when resolved
   double upper_limit = 0;  // when not resolved: rough upper limit, customary unit
-  std::string unit;        // "deg", "deg/sqrt(h)", "deg/h", "deg/h/sqrt(h)", "deg/h^2"
+  // The fitted coefficient and its standard uncertainty (customary unit) whether resolved
+  // or not, possibly compatible with zero (0 on the bound): what the allan_variance job
+  // reports as its metrics (docs/methods.md §4, "What is reported"). NaN when the fit did
+  // not run or does not determine every enabled term.
+  double estimate = 0;
+  double estimate_uncertainty = 0;
+  // Degrees of freedom of the uncertainty: the fit's points − free parameters when it was
+  // scaled by the reduced χ² (a residual-based estimate), infinite when it is the noise
+  // model's own covariance.
+  double dof = 0;
+  std::string unit;  // "deg", "deg/sqrt(h)", "deg/h", "deg/h/sqrt(h)", "deg/h^2"
   // What the number is: continuous-time density vs coefficient vs per-sample sigma.
   std::string meaning;
   // Measured τ range where the term dominates the fitted curve; NaN when nowhere.
