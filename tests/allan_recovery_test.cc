@@ -12,15 +12,16 @@
 // from the sim headers) and estimate − target is the statistical error that the reported
 // uncertainty must cover.
 //
-// Calibration of the reported uncertainty σ̂. The fit treats the Allan points as
-// independent although adjacent octaves share data, so σ̂ is optimistic (noise_fit.h
-// says so). For N there is a bound: the fit claims var(ln N̂²) = 2/Σν_i while no
-// estimator beats the Cramér–Rao bound 2/n for n Gaussian samples, and Σν_i ≈ 2n on an
-// octave grid, so the true scatter is at least √2 σ̂. DISABLED_CalibratePulls runs every
-// scenario below over many seeds and prints the pull (estimate − target)/σ̂; the k of
-// each test is 3 SD of that measured pull plus its measured mean (numbers at each
-// constant). Run it with --gtest_also_run_disabled_tests --gtest_filter=*Calibrate*.
+// Calibration of the reported uncertainty σ̂. AnalyzeAllan's fit is the generalised least
+// squares of docs/methods.md §4 (the covariance of the Allan points across τ), so σ̂ is
+// meant as a standard uncertainty. DISABLED_CalibratePulls runs every scenario below over
+// many seeds and prints the pull (estimate − target)/σ̂; the k of each test is 3 SD of
+// that measured pull plus its measured mean (numbers at each constant). Run it with
+// --gtest_also_run_disabled_tests --gtest_filter=*Calibrate*. DISABLED_ValidationSetupPulls
+// does the same for the setup of `gyrocal validate --procedure allan_variance`.
 #include <gtest/gtest.h>
+
+#include <boost/math/special_functions/trigamma.hpp>
 
 #include <algorithm>
 #include <array>
@@ -304,25 +305,68 @@ double TargetCustomary(const Recovery& r, NoiseTerm t) {
   return r.target.terms[Index(t)].value * kCustomaryPerNative[Index(t)];
 }
 
+// x = A⁻¹·b for a symmetric positive definite A (n × n, row-major), by Cholesky.
+std::vector<double> SolveSpd(std::vector<double> a, std::vector<double> b) {
+  const std::size_t n = b.size();
+  for (std::size_t j = 0; j < n; ++j) {
+    for (std::size_t k = 0; k < j; ++k) a[j * n + j] -= a[j * n + k] * a[j * n + k];
+    GYROCAL_CHECK(a[j * n + j] > 0, "SolveSpd: not positive definite");
+    a[j * n + j] = std::sqrt(a[j * n + j]);
+    for (std::size_t i = j + 1; i < n; ++i) {
+      for (std::size_t k = 0; k < j; ++k) a[i * n + j] -= a[i * n + k] * a[j * n + k];
+      a[i * n + j] /= a[j * n + j];
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {  // L y = b
+    for (std::size_t k = 0; k < i; ++k) b[i] -= a[i * n + k] * b[k];
+    b[i] /= a[i * n + i];
+  }
+  for (std::size_t i = n; i-- > 0;) {  // Lᵀ x = y
+    for (std::size_t k = i + 1; k < n; ++k) b[i] -= a[k * n + i] * b[k];
+    b[i] /= a[i * n + i];
+  }
+  return b;
+}
+
 // How strongly the fit's own χ² excludes term `t` at its reported upper limit UL,
 // UL² = a + 2σ_a (noise_fit.h), to first order: adding ΔA = UL² − a of the term to the
-// fitted curve moves the log of point i by ΔA·f_t(τ_i)/model_i, so in the fit's metric
-// (weights √(ν_i/2), divided by its covariance scale when applied) with the other terms
-// held, Z = ΔA·‖J_t‖, ‖J_t‖² = Σ (ν_i/2)(f_t(τ_i)/model_i)². That is 2σ_a/σ_a|others, which
-// is >= 2 because the marginal σ_a the fit uses is at least the conditional one; it
-// equals 2/√(1 − ρ²), ρ the multiple correlation of the term with the free ones.
+// fitted curve moves the log of point i by ΔA·J_i, J_i = f_t(τ_i)/model_i, so in the
+// fit's metric — the generalised least squares of methods.md §4, log covariance Σ with
+// the correlations of OverlappingAvarCovariance at the fitted model and variances
+// ψ′(ν_i/2) at the model EDFs the fit used, times its covariance scale when applied —
+// with the other terms held, Z = ΔA·√(JᵀΣ⁻¹J). That is 2σ_a/σ_a|others, which is >= 2
+// because the marginal σ_a the fit uses is at least the conditional one; it equals
+// 2/√(1 − ρ²), ρ the multiple correlation of the term with the free ones.
 double UpperLimitExclusion(const AllanResult& r, NoiseTerm t) {
-  std::array<double, kNumNoiseTerms> c{};
-  for (int j = 0; j < kNumNoiseTerms; ++j) c[j] = r.noise_fit.terms[j].value;
-  const auto& term = r.noise_fit.terms[Index(t)];
-  const double added = term.upper_limit * term.upper_limit - term.variance_scale;
-  const double scale = r.noise_fit.covariance_scaled ? r.noise_fit.reduced_chi2 : 1.0;
-  double j2 = 0;
-  for (const AllanPoint& p : r.points) {
-    const double f =
-        analysis::NoiseTermAvar(t, 1.0, p.tau_s) / analysis::NoiseModelAvar(c, p.tau_s);
-    j2 += p.edf / 2 * f * f;
+  const NoiseFitSummary& fit = r.noise_fit;
+  GYROCAL_CHECK(fit.generalized && fit.model_edf.size() == r.points.size(),
+                "UpperLimitExclusion: expects the generalised fit of every point");
+  std::array<double, kNumNoiseTerms> c{}, a{};
+  for (int j = 0; j < kNumNoiseTerms; ++j) {
+    c[j] = fit.terms[j].value;
+    a[j] = fit.terms[j].variance_scale;
   }
+  const auto& term = fit.terms[Index(t)];
+  const double added = term.upper_limit * term.upper_limit - term.variance_scale;
+  const double scale = fit.covariance_scaled ? fit.reduced_chi2 : 1.0;
+  std::vector<std::int64_t> m;
+  for (const AllanPoint& p : r.points) m.push_back(p.m);
+  const std::vector<double> cov =
+      analysis::OverlappingAvarCovariance(m, r.n_samples + 1, 1.0 / r.sample_rate_hz, a);
+  const std::size_t n = m.size();
+  std::vector<double> log_cov(n * n), jt(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    jt[i] = analysis::NoiseTermAvar(t, 1.0, r.points[i].tau_s) /
+            analysis::NoiseModelAvar(c, r.points[i].tau_s);
+    for (std::size_t k = 0; k < n; ++k) {
+      log_cov[i * n + k] = cov[i * n + k] / std::sqrt(cov[i * n + i] * cov[k * n + k]) *
+                           std::sqrt(boost::math::trigamma(fit.model_edf[i] / 2) *
+                                     boost::math::trigamma(fit.model_edf[k] / 2));
+    }
+  }
+  const std::vector<double> x = SolveSpd(log_cov, jt);
+  double j2 = 0;
+  for (std::size_t i = 0; i < n; ++i) j2 += jt[i] * x[i];
   return added * std::sqrt(j2 / scale);
 }
 
@@ -383,25 +427,25 @@ void ExpectNotResolved(const char* scenario, const Recovery& r, NoiseTerm t, dou
 // misidentified seeds (≈ 9 % of white-noise records) widen the pull SD by up to 0.5.
 
 // k for N: |mean| + 3 SD of the pull (estimate − target)/σ̂. Over the scenarios the pull
-// SD is 1.11 … 1.50 and the mean −0.48 … +0.12 (white, 300 seeds: −0.29, 1.36): the √2 of
-// the Cramér–Rao argument (file comment), and a negative mean from the Q–N correlation
-// while Q̂ (truly 0) is off its bound.
-constexpr double kArwPullK = 0.5 + 3 * 1.5;
-// k for K: RrwScenario, 200 seeds: pull mean −0.80, SD 1.36. The mean comes from the few
-// low-EDF points that carry K: ln of a χ²_ν/ν variate averages ψ(ν/2) − ln(ν/2) (−1.27 at
-// ν = 1, −0.58 at ν = 2), which the fit does not correct (noise_fit.h).
-constexpr double kRrwPullK = 0.8 + 3 * 1.4;
-// k for B: FlickerScenario, 100 seeds: pull mean −0.36, SD 1.50; TacticalScenario
-// (Gauss–Markov sum), 100 seeds: −0.05, 1.46.
-constexpr double kBiasInstabilityPullK = 0.4 + 3 * 1.5;
-// k for Q: QuantizedScenario(0.45), 200 seeds: pull mean +0.07, SD 1.00 (against the
-// truth instead of the target: mean −3.2, the −0.7 % systematic of kQuantizerModelRelTol).
-constexpr double kQuantizationPullK = 0.1 + 3 * 1.0;
-
+// SD is 0.87 … 1.09 and the mean −0.29 … +0.52 (white, 300 seeds: −0.29, 0.96; tactical,
+// 100 seeds: +0.07, 1.09; quantized at dither 0.45, 200 seeds: +0.52, 0.87, the Q–N
+// correlation under a quantizer whose error is not quite white, which the target fit of
+// the exact curve weighs differently).
+constexpr double kArwPullK = 0.6 + 3 * 1.1;
+// k for K: RrwScenario, 200 seeds: pull mean −0.31, SD 0.77 (the fit now uses the exact
+// mean of ln(χ²_ν/ν) at the few low-EDF points that carry K).
+constexpr double kRrwPullK = 0.4 + 3 * 0.8;
+// k for B: FlickerScenario, 100 seeds: pull mean −0.10, SD 0.90; TacticalScenario
+// (Gauss–Markov sum), the 86 of 100 seeds where B is resolved: +0.18, 0.83.
+constexpr double kBiasInstabilityPullK = 0.2 + 3 * 0.9;
+// k for Q: QuantizedScenario(0.45), 200 seeds: pull mean −0.47, SD 0.87 (against the
+// truth instead of the target: mean −3.4, the −0.8 % systematic of kQuantizerModelRelTol).
+constexpr double kQuantizationPullK = 0.5 + 3 * 0.9;
 // The realized scatter of N̂/N for white noise, independent of σ̂ (which the fit inflates
-// when it goes wrong): WhiteScenario, 300 seeds, robust SD 0.098 % at n = 2^20, 1.42 × the
-// Cramér–Rao bound 1/√(2n) = 0.069 %. 5 SD of that.
-constexpr double kArwScatterPerCramerRao = 1.42;
+// when it goes wrong): WhiteScenario, 300 seeds, robust SD 0.090 % at n = 2^20, 1.31 × the
+// Cramér–Rao bound 1/√(2n) = 0.069 % (the log fit of octave points is not efficient). 5 SD
+// of that.
+constexpr double kArwScatterPerCramerRao = 1.31;
 constexpr double kArwScatterK = 5;
 
 // The expected curve of white noise is the IEEE model itself (N²/τ), so the target equals
@@ -692,9 +736,9 @@ TEST(AllanRecoveryTest, ArwUncertaintyCoverage) {
   }
   std::printf("[recovery] coverage of |N - truth| < sigma: %d of %d\n", covered, kSeeds);
   // If σ̂ were a true standard uncertainty, covered ~ Binomial(50, 0.683): mean 34.1,
-  // SD 3.3, so 3 SD is [24, 44]. If it is low by the Cramér–Rao factor √2 (file comment),
-  // the coverage is P(|z| < 1/√2) = 0.52: mean 26, still inside. The test catches a σ̂
-  // that is off by more than that (for 2σ̂ too small the coverage is 0.38, mean 19).
+  // SD 3.3, so 3 SD is [24, 44]. The independent-point fit's σ̂, about 1/√2 of the truth
+  // here, gave P(|z| < 1/√2) = 0.52, mean 26; the band catches a σ̂ off by more than that
+  // (for 2σ̂ too small the coverage is 0.38, mean 19) or 1.6 times too large (0.89, 44).
   constexpr int kMinCovered = 24;
   constexpr int kMaxCovered = 44;
   EXPECT_GE(covered, kMinCovered);
@@ -825,6 +869,51 @@ TEST(AllanRecoveryTest, DISABLED_CalibratePulls) {
       if (!covers[j].v.empty()) std::printf("  UL >= truth %.3f", covers[j].Mean());
       std::printf("\n");
     }
+  }
+}
+
+// The setup of `gyrocal validate --procedure allan_variance` (docs/validation.md §7.1):
+// tactical at 200 Hz, one hour. Prints, per term, the raw fit's normalised errors
+// against the truth, in the coefficient (value, uncertainty) and the variance scale
+// (a, σ_a), and a/σ_a. Not a test (a minute).
+TEST(AllanRecoveryTest, DISABLED_ValidationSetupPulls) {
+  ThreadPool pool(kThreads);
+  Scenario s = TacticalScenario();
+  s.n_samples = 720000;
+  const auto truth = InjectedTerms(s.params);
+  constexpr int kSeeds = 200;
+  std::array<Stats, kNumNoiseTerms> ne, ne_a, ratio, at_bound;
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    const Recovery r = RunScenario(s, static_cast<std::uint64_t>(seed), &pool);
+    for (int j = 0; j < kNumNoiseTerms; ++j) {
+      const auto& t = r.result.noise_fit.terms[j];
+      const double f = kCustomaryPerNative[j];
+      ne[j].v.push_back((t.value * f - truth[j]) / (t.uncertainty * f));
+      ne_a[j].v.push_back((t.variance_scale - std::pow(truth[j] / f, 2)) /
+                          t.variance_scale_uncertainty);
+      ratio[j].v.push_back(t.variance_scale_uncertainty > 0
+                               ? std::pow(truth[j] / f, 2) / t.variance_scale_uncertainty
+                               : 0);
+      at_bound[j].v.push_back(t.at_lower_bound ? 1 : 0);
+    }
+    if (seed == 1) {
+      std::printf("[validation] generalized %d rounds %d chi2 %.2f dof %d\n",
+                  r.result.noise_fit.generalized, r.result.noise_fit.gls_rounds,
+                  r.result.noise_fit.chi2, r.result.noise_fit.dof);
+    }
+  }
+  for (int j = 0; j < kNumNoiseTerms; ++j) {
+    auto rms = [](const Stats& st) {
+      double q = 0;
+      for (double x : st.v) q += x * x;
+      return std::sqrt(q / static_cast<double>(st.v.size()));
+    };
+    std::printf(
+        "[validation] %-18s ne mean %+.2f rms %.2f cov2 %.2f | a: mean %+.2f rms %.2f cov2 %.2f | "
+        "a_true/sigma_a %.3g at bound %.2f\n",
+        std::string(NoiseTermKey(static_cast<NoiseTerm>(j))).c_str(), ne[j].Mean(), rms(ne[j]),
+        ne[j].FractionBelow(2), ne_a[j].Mean(), rms(ne_a[j]), ne_a[j].FractionBelow(2),
+        ratio[j].Median(), at_bound[j].Mean());
   }
 }
 

@@ -3,4 +3,4 @@
 # tactical grade), and unit handling on such a record.
 gyrocal_add_test(NAME allan_recovery_test
                  SOURCES allan_recovery_test.cc allan_recovery_units_test.cc
-                 LIBS gyrocal::analysis gyrocal::sim_models)
+                 LIBS gyrocal::analysis gyrocal::sim_models Boost::headers)
