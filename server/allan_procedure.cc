@@ -110,17 +110,15 @@ class AllanVarianceProcedure final : public Procedure {
                                   {"factor", k},
                                   {"sample_rate_hz", o.sample_rate_hz},
                                   {"method", "means of non-overlapping groups of factor samples"}};
-    // The terms' uncertainties rest on the fit's residuals (points − free parameters dof)
-    // when the covariance was scaled by the reduced χ²; otherwise on the points' EDF-based
-    // variances, taken as known (docs/methods.md §4, §10).
-    const analysis::NoiseFitSummary& fit = r.noise_fit;
-    const double dof = fit.covariance_scaled && fit.dof > 0
-                           ? static_cast<double>(fit.dof)
-                           : std::numeric_limits<double>::infinity();
+    // Every term the fit determines, resolved or not: selecting the significant ones would
+    // bias what is reported (docs/methods.md §4, "What is reported"); each with the dof of its
+    // uncertainty (the fit's when scaled by the reduced χ², else infinite) and k(dof).
     for (std::size_t i = 0; i < r.noise.size() && i < 5; ++i) {
       const analysis::NoiseTermReport& t = r.noise[i];
-      if (t.resolved) {
-        out.metrics.push_back(MetricWithDof(kMetricKeys[i], t.value, t.unit, t.uncertainty, dof));
+      if (std::isfinite(t.estimate)) {
+        out.metrics.push_back(
+            MetricWithDof(kMetricKeys[i], t.estimate, t.unit, t.estimate_uncertainty,
+                          t.dof > 0 ? t.dof : std::numeric_limits<double>::infinity()));
       }
     }
     return out;

@@ -262,7 +262,6 @@ std::string ImmutabilityTriggers(const char* table) {
   return out;
 }
 
-
 // A model's noise per channel (docs/storage.md): the terms the multi-position fit turns into
 // the covariance of its stop means. Models stored before have no rows: no noise model.
 constexpr const char* kMigration8 = R"sql(
