@@ -133,21 +133,20 @@ TEST(DynamicProceduresTest, SixteenPositionsRecoverTheImuModel) {
                  std::to_string(check_all(*out, 5 * 1.5, "independent stops")));
   check_all(*modelled, 5, "noise model");
   EXPECT_EQ(Get(*out, "gyro.bias_x_dph").unit, "deg/h");
-  // σ from the residuals (the procedure gives none): the gyro biases rest on 16 − 7 = 9 dof
-  // (their budgets' other components have sensitivity or input 0), the other gyro
-  // parameters on the same fit, the accelerometer's on 16 − 5 = 11; each k = t_0.975(ν).
+  // σ from the residuals (no noise model): every metric is its budget, whose fit component
+  // rests on its axis' residual dof — 16 − 7 = 9 for the gyro parameters, 16 − 5 = 11 for
+  // the accelerometer's — and whose other components (gravity, table angle, latitude,
+  // heading) are type B with infinite dof, so by Welch–Satterthwaite ν_eff =
+  // ν·(u_c/u_fit)⁴ ≥ ν; each k = t_0.975(ν_eff).
   for (const std::string x : kXyz) {
-    const MetricValue& b = Get(*out, "gyro.bias_" + x + "_dph");
-    EXPECT_DOUBLE_EQ(b.dof, 9) << x;
-    EXPECT_NEAR(b.coverage_factor, analysis::CoverageFactor(9), 1e-14) << x;
-    EXPECT_EQ(Get(*out, "gyro.g_sensitivity_" + x + "x_dph_per_g").dof, 9) << x;
-    EXPECT_EQ(Get(*out, "accel.k2_" + x + "_per_mps2").dof, 11) << x;
-    EXPECT_EQ(Get(*out, "accel.k2_" + x + "_per_mps2").coverage_factor,
-              analysis::CoverageFactor(11))
-        << x;
-    // The scale factor's budget adds the gravity reference (type B, normal gravity here):
-    // ν_eff ≥ 11.
-    EXPECT_GE(Get(*out, "accel.scale_misalignment_" + x + x).dof, 11) << x;
+    for (const auto& [key, nu] : {std::pair{"gyro.bias_" + x + "_dph", 9.0},
+                                  {"gyro.g_sensitivity_" + x + "x_dph_per_g", 9.0},
+                                  {"accel.k2_" + x + "_per_mps2", 11.0},
+                                  {"accel.scale_misalignment_" + x + x, 11.0}}) {
+      const MetricValue& m = Get(*out, key);
+      EXPECT_GE(m.dof, nu * (1 - 1e-12)) << key;
+      EXPECT_EQ(m.coverage_factor, analysis::CoverageFactor(m.dof)) << key;
+    }
   }
 
   const nlohmann::json& j = modelled->analysis;

@@ -186,7 +186,7 @@ Result<ValidationSetup> ResponseSetup(std::uint64_t seed, std::string id, double
   s.certificate_relative = 1e-4;
   s.certificate = "VALIDATION-VE";
   GYROCAL_ASSIGN_OR_RETURN(s.station, Station("vibration_exciter", std::move(id), seed, kRate,
-                                              speed > 0 ? speed : 50, s.certificate_relative));
+                                              speed > 0 ? speed : 2000, s.certificate_relative));
   GYROCAL_ASSIGN_OR_RETURN(sim::GyroErrorParams g, CleanGyro(kRate));
   const sim::DutDynamics dyn{.delay_s = 1e-3, .bandwidth_hz = 120, .damping = 0.7};
   GYROCAL_ASSIGN_OR_RETURN(

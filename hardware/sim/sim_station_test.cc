@@ -124,6 +124,9 @@ TEST(SimStationTest, DutLagsTheTableChannelsByTheStatedGroupDelay) {
   ASSERT_TRUE(sub.ok()) << sub.status();
   SimStationConfig c = RateTableConfig(id);
   c.table.table.cogging_accel_dps2 = 0;
+  // 5× real time: the reader takes every row of the ramp from the stream, and at 50× a loaded
+  // machine (the suite on two cores) fell behind the reader's 256 blocks (0.5 s at 50×).
+  c.table.speed = 5;
   GyroErrorParams g;  // K = 1, no errors, no noise
   g.sample_rate_hz = c.sample_rate_hz;
   const DutDynamics dyn{.delay_s = 5e-4, .bandwidth_hz = 120, .damping = 0.6};
