@@ -143,7 +143,8 @@ RoundedMeasurement RoundToUncertainty(double value, double u) {
 namespace gyrocal::analysis {
 
 UncertaintyBudget MeanOfRepeats(std::string quantity, std::string unit,
-                                const std::vector<UncertaintyBudget>& repeats) {
+                                const std::vector<UncertaintyBudget>& repeats,
+                                bool observed_scatter) {
   if (repeats.empty()) return UncertaintyBudget(std::move(quantity), std::move(unit), 0);
   const auto n = static_cast<double>(repeats.size());
   double mean = 0;
@@ -179,7 +180,7 @@ UncertaintyBudget MeanOfRepeats(std::string quantity, std::string unit,
   for (const UncertaintyBudget& b : repeats) scatter += (b.value() - mean) * (b.value() - mean);
   const double s_mean = repeats.size() > 1 ? std::sqrt(scatter / (n - 1) / n) : 0;
   const double u_a = std::sqrt(var_a);
-  if (repeats.size() > 1 && s_mean > u_a) {
+  if (observed_scatter && repeats.size() > 1 && s_mean > u_a) {
     out.Add("scatter of the repeats (observed, s/sqrt(n))", UncertaintyKind::kTypeA, s_mean, unit,
             1, n - 1);
   } else if (u_a > 0) {

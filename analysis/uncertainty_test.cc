@@ -233,6 +233,10 @@ TEST(MeanOfRepeatsTest, TypeAAveragesDownTypeBStaysAndALargerScatterWins) {
   EXPECT_DOUBLE_EQ(s.components()[0].contribution(), 1.0);
   EXPECT_DOUBLE_EQ(s.components()[0].dof, 1);
   EXPECT_NE(s.components()[0].name.find("scatter"), std::string::npos);
+  // Different quantities averaged by definition: their spread is not taken for scatter.
+  const UncertaintyBudget d = MeanOfRepeats("delay", "s", spread, /*observed_scatter=*/false);
+  EXPECT_NEAR(d.components()[0].contribution(), 0.2 * std::sqrt(2.0) / 2, 1e-15);
+  EXPECT_EQ(d.components()[0].name.find("scatter"), std::string::npos);
   EXPECT_TRUE(MeanOfRepeats("x", "s", {}).components().empty());
 }
 

@@ -164,7 +164,9 @@ class ShockDelayProcedure final : public Procedure {
     const std::string s_unit = unit_out + "/(" + analysis::ShockQuantityUnit(quantity_) + ")";
     // Each width's metrics are the means of its pulses, the overall ones the means of the
     // widths' (each width counts once: a width-dependent quantity is not pooled over
-    // pulses), with budgets of means of repeats (docs/methods.md §8.5, §10).
+    // pulses), with budgets of means of repeats (docs/methods.md §8.5, §10) — the widths'
+    // spread is the quantity's width dependence, not noise, so the overall mean propagates
+    // the widths' budgets only.
     nlohmann::json budgets = nlohmann::json::object();
     std::vector<analysis::UncertaintyBudget> width_s, width_d;
     std::vector<MetricValue> per_width;
@@ -179,9 +181,9 @@ class ShockDelayProcedure final : public Procedure {
       budgets[kd] = analysis::UncertaintyBudgetToJson(width_d.back());
     }
     const analysis::UncertaintyBudget all_s =
-        analysis::MeanOfRepeats("shock.sensitivity", s_unit, width_s);
+        analysis::MeanOfRepeats("shock.sensitivity", s_unit, width_s, /*observed_scatter=*/false);
     const analysis::UncertaintyBudget all_d =
-        analysis::MeanOfRepeats("shock.delay_s", "s", width_d);
+        analysis::MeanOfRepeats("shock.delay_s", "s", width_d, /*observed_scatter=*/false);
     budgets["shock.sensitivity"] = analysis::UncertaintyBudgetToJson(all_s);
     budgets["shock.delay_s"] = analysis::UncertaintyBudgetToJson(all_d);
     out.metrics.push_back(MetricFromBudget("shock.sensitivity", s_unit, all_s));

@@ -122,7 +122,11 @@ namespace gyrocal::analysis {
 // a time base, a synchronisation: common to every repeat) is carried once, at the mean of
 // its contributions, as it does not average down. `quantity` and `unit` name the result.
 // The repeats must share the unit; an empty span gives an empty budget.
+// `observed_scatter` false: the inputs are not repeats of one quantity but different ones
+// averaged by definition (e.g. the means at different pulse widths of a width-dependent
+// delay), whose spread is no uncertainty of that mean: the type A part is propagated only.
 UncertaintyBudget MeanOfRepeats(std::string quantity, std::string unit,
-                                const std::vector<UncertaintyBudget>& repeats);
+                                const std::vector<UncertaintyBudget>& repeats,
+                                bool observed_scatter = true);
 
 }  // namespace gyrocal::analysis
