@@ -19,11 +19,6 @@ namespace {
 
 using storage::JobState;
 
-bool Retryable(StatusCode c) {
-  return c == StatusCode::kUnavailable || c == StatusCode::kDeadlineExceeded ||
-         c == StatusCode::kDataLoss || c == StatusCode::kAborted;
-}
-
 }  // namespace
 
 std::string StopAndWaitForRest(hardware::Turntable& table, Clock& clock, double timeout_s) {
@@ -361,7 +356,7 @@ Result<StepData> JobEngine::Run::RunStepWithRetry(int index, Next& next) {
                                  stream_->failure().ToString()));
       return s;
     }
-    if (!Retryable(s.code()) && !RefusedForHeartbeatLost(s)) {
+    if (!IsRetryableStepError(s.code()) && !RefusedForHeartbeatLost(s)) {
       next = Fail(fmt::format("{} failed: {} (not retried: fix the parameters or the station's "
                               "state and resubmit){}",
                               StepName(index), s.ToString(),

@@ -8,6 +8,11 @@
 
 namespace gyrocal::server {
 
+bool IsRetryableStepError(StatusCode c) {
+  return c == StatusCode::kUnavailable || c == StatusCode::kDeadlineExceeded ||
+         c == StatusCode::kDataLoss || c == StatusCode::kAborted;
+}
+
 double CoverageFactorOf(const MetricValue& m) {
   if (m.coverage_factor > 0) return m.coverage_factor;
   return analysis::CoverageFactor(m.dof > 0 ? m.dof : std::numeric_limits<double>::infinity());

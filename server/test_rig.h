@@ -71,12 +71,9 @@ using SimContext = validation::BenchContext;
 
 // Every step in order, then the analysis, as the engine runs a procedure.
 inline Result<ProcedureOutput> RunAll(Procedure& p, ProcedureContext& ctx) {
-  std::vector<StepData> steps;
-  for (int i = 0; i < static_cast<int>(p.steps().size()); ++i) {
-    GYROCAL_ASSIGN_OR_RETURN(StepData d, p.RunStep(i, ctx));
-    steps.push_back(std::move(d));
-  }
-  GYROCAL_ASSIGN_OR_RETURN(ProcedureOutput out, p.Analyze(steps));
+  // One attempt per step: a test sees the first failure.
+  GYROCAL_ASSIGN_OR_RETURN(ProcedureOutput out,
+                           validation::RunProcedure(p, ctx, /*max_attempts=*/1));
   // Every metric is one the registry declares for the type (docs/api.md "Metric keys").
   const JobTypeInfo* type = FindJobType(p.type());
   EXPECT_NE(type, nullptr) << "no registry entry for " << p.type();

@@ -68,10 +68,9 @@ Result<server::ProcedureOutput> RunProcedure(server::Procedure& p, server::Proce
         steps.push_back(*std::move(d));
         break;
       }
-      const StatusCode c = d.status().code();
-      const bool retryable = c == StatusCode::kUnavailable || c == StatusCode::kDeadlineExceeded ||
-                             c == StatusCode::kDataLoss || c == StatusCode::kAborted;
-      if (!retryable || attempt >= max_attempts) return d.status();
+      if (!server::IsRetryableStepError(d.status().code()) || attempt >= max_attempts) {
+        return d.status();
+      }
       // As the engine does before another attempt: the table stopped, a latched fault (a
       // heartbeat the loaded machine delivered late) cleared.
       (void)ctx.table().Stop();

@@ -152,6 +152,10 @@ class Procedure {
   }
 };
 
+// The codes of a failed step that the engine runs again (UNAVAILABLE, DEADLINE_EXCEEDED,
+// DATA_LOSS, ABORTED: Procedure::RunStep); any other fails the job.
+bool IsRetryableStepError(StatusCode code);
+
 // Builds the procedure of a job type (the registry of job_types.h: its entry's `make`) from
 // its parameters (the JSON form of the type's params message, docs/api.md), validated
 // against the station: INVALID_ARGUMENT naming the field and the rule (or an unknown type,
