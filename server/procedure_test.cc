@@ -125,7 +125,9 @@ TEST(ProcedureTest, RateScaleFactorWithTwoStepsEvaluatesTheStepNoise) {
   EXPECT_GE(k->standard_uncertainty / std::abs(k->value), 5e-6);  // the certificate
   const MetricValue* nl = FindMetric(*out, "rate.nonlinearity_ppm");
   ASSERT_NE(nl, nullptr);
-  EXPECT_EQ(nl->value, 0);
+  // 0 up to the rounding of the two-point line: residuals of ~1e-13 mV on outputs of 660 mV
+  // are ~1e-10 ppm of the full-scale output; 1e-6 ppm bounds that with margin.
+  EXPECT_NEAR(nl->value, 0, 1e-6);
   EXPECT_TRUE(std::isnan(nl->standard_uncertainty));
   EXPECT_EQ(FindMetric(*out, "rate.asymmetry_ppm"), nullptr);  // not identifiable
 }
