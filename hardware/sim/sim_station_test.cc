@@ -141,11 +141,23 @@ TEST(SimStationTest, DutLagsTheTableChannelsByTheStatedGroupDelay) {
   auto table = hardware::ModbusTurntable::Connect(mo);
   ASSERT_TRUE(table.ok()) << table.status();
   constexpr double kAccel = 500, kRate = 400;
+  // The reader's first blocks arrive once DDS discovery is done, which on a loaded machine
+  // can be after a ramp commanded at once has begun: take the at-rest reading first.
+  double at_rest = NAN;
+  {
+    Result<hardware::SampleBlock> b = (*sub)->Next(5s);
+    ASSERT_TRUE(b.ok()) << b.status();
+    const std::size_t c_out = *b->FindChannel("dut.out");
+    const std::size_t c_rate = *b->FindChannel("table.axis0.rate");
+    for (std::size_t i = 0; i < b->n_samples; ++i) {
+      if (b->column(c_rate)[i] == 0) at_rest = b->column(c_out)[i];
+    }
+  }
   ASSERT_TRUE((*table)->HoldRate({0, kRate, kAccel}).ok());
   // At rest the DUT reads the vertical Earth rate, in steady state; on the ramp it reads
   // that plus the table rate τ earlier. Rows from 0.2 s into the ramp (the DUT's start-up
   // transient, pole radius ≈ 0.64 per sample, is gone) to 0.1 s before its end.
-  double at_rest = NAN, worst = 0;
+  double worst = 0;
   std::size_t on_ramp = 0;
   bool ramp_over = false;
   while (!ramp_over) {
